@@ -1,0 +1,1 @@
+"""Control side of the hmr prototype: estimator, tension allocator, actuator controllers, valves."""

@@ -1,0 +1,1 @@
+"""Pure control cores (numpy/filterpy, no rclpy). They never import simulator code."""

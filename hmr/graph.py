@@ -1,0 +1,127 @@
+"""The node graph of a scenario: which processes, with which parameters and topics.
+
+One place knows the topology; the launcher starts it, the plant's lockstep barrier waits on it,
+every node's start gate counts its peers from it."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from .scenario import Scenario
+
+# Topic names and types (the interface contract; see README "Topics").
+CLOCK = ("/clock", "rosgraph_msgs/msg/Clock")
+RELATIVE_MOTION = ("/sim/relative_motion", "nav_msgs/msg/Odometry")
+EXCITATION = ("/sim/excitation", "geometry_msgs/msg/WrenchStamped")
+LINE_STATES = ("/sim/line_states", "hmr_msgs/msg/LineStateArray")
+ACTUATOR_STATES = ("/sim/actuator_states", "hmr_msgs/msg/ActuatorStateArray")
+MEAS_POSITION = ("/sensors/relative_position", "hmr_msgs/msg/PositionMeasurement")
+MEAS_TENSIONS = ("/sensors/line_tensions", "hmr_msgs/msg/LineStateArray")
+ESTIMATE = ("/estimator/relative_motion", "nav_msgs/msg/Odometry")
+SETPOINTS = ("/allocator/tension_setpoints", "hmr_msgs/msg/TensionSetpoints")
+RECORDER_PROGRESS = ("/recorder/progress", "rosgraph_msgs/msg/Clock")
+READY = ("/hmr/ready", "diagnostic_msgs/msg/DiagnosticStatus")
+
+
+def valve_command_topic(actuator_id: str) -> tuple[str, str]:
+    return (f"/actuators/{actuator_id}/valve_command", "hmr_msgs/msg/ValveCommand")
+
+
+def valve_state_topic(actuator_id: str) -> tuple[str, str]:
+    return (f"/valves/{actuator_id}/state", "hmr_msgs/msg/ValveState")
+
+
+@dataclass
+class NodeSpec:
+    name: str
+    module: str  # python -m <module>
+    params: dict[str, Any]
+    publishes: list[tuple[str, str]] = field(default_factory=list)
+    subscribes: list[tuple[str, str]] = field(default_factory=list)
+    # (topic, type) this node's answer for a step is recognised by, in the plant's barrier.
+    answer: tuple[str, str] | None = None
+
+
+def node_specs(sc: Scenario) -> list[NodeSpec]:
+    """Nodes in chain order (the order the plant's barrier names a missing answer in)."""
+    v = sc.values
+    act = sc.actuator_ids
+    dirs = [sc.actuator_direction(a) for a in act]
+    common = {"dt_s": sc.dt_s}
+    if v["excitation.type"] == "bichromatic":
+        amps = [c["amplitude_kn"] * 1e3 for c in v["excitation.components"]]
+        freqs = [c["frequency_rad_s"] for c in v["excitation.components"]]
+    else:
+        amps = [v["excitation.amplitude_kn"] * 1e3]
+        freqs = [v["excitation.frequency_rad_s"]]
+    plant_pub = [CLOCK, RELATIVE_MOTION, EXCITATION, LINE_STATES] + ([ACTUATOR_STATES] if act else [])
+    plant_params = {
+        **common,
+        "axis": v["axis"], "n_steps": sc.n_steps, "mode": v["mode"], "seed": v["seed"],
+        "total_mass_kg": sc.total_mass_kg, "damping_n_s_m": sc.damping_n_s_m,
+        "line_stiffness_n_m": sc.line_stiffness_n_m, "line_pretension_n": v["plant.line_pretension_kn"] * 1e3,
+        "integrator": v["plant.integrator"],
+        "excitation_type": v["excitation.type"], "excitation_amplitudes_n": amps, "excitation_frequencies_rad_s": freqs,
+        "excitation_ramp_s": v["excitation.ramp_s"], "jonswap_hs_m": v["excitation.hs_m"], "jonswap_tp_s": v["excitation.tp_s"],
+        "jonswap_gamma": v["excitation.gamma"],
+        "jonswap_force_per_wave_amplitude_n_m": v["excitation.amplitude_kn"] * 1e3 / (0.5 * v["excitation.hs_m"]),
+        "actuator_ids": ",".join(act), "actuator_directions": dirs or [0],
+        "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3,
+        "actuator_max_tension_rate_n_s": v["actuators.max_tension_rate_kn_s"] * 1e3,
+        "actuator_initial_tension_n": v["allocator.min_tension_kn"] * 1e3,
+        "lockstep_timeout_s": v["lockstep.timeout_s"], "startup_timeout_s": v["lockstep.startup_timeout_s"],
+    }
+    specs = [NodeSpec("plant", "sim_nodes.plant_node", plant_params, plant_pub,
+                      [valve_state_topic(a) for a in act])]
+    specs.append(NodeSpec("sensors", "sim_nodes.sensors_node", {
+        "seed": v["seed"], "position_noise_m": v["sensors.position_noise_m"],
+        "position_decimation": int(round(v["exchange_rate_hz"] / v["sensors.position_rate_hz"])),
+        "dropout_probability": v["sensors.dropout_probability"], "tension_noise_n": v["sensors.tension_noise_kn"] * 1e3,
+        "actuated": bool(act)},
+        [MEAS_POSITION] + ([MEAS_TENSIONS] if act else []), [RELATIVE_MOTION] + ([LINE_STATES] if act else []),
+        answer=MEAS_POSITION))
+    specs.append(NodeSpec("estimator", "control_nodes.estimator_node", {
+        **common, "measurement_sigma_m": v["estimator.measurement_sigma_m"], "jerk_psd_m2_s5": v["estimator.jerk_psd_m2_s5"]},
+        [ESTIMATE], [MEAS_POSITION], answer=ESTIMATE))
+    if act:
+        specs.append(NodeSpec("allocator", "control_nodes.allocator_node", {
+            **common, "axis": v["axis"], "kp_n_m": v["controller.kp_kn_m"] * 1e3, "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,
+            "kd_n_s_m": v["controller.kd_kn_s_m"] * 1e3, "integral_limit_n": v["controller.integral_limit_kn"] * 1e3,
+            "setpoint_m": v["controller.setpoint_m"], "min_tension_n": v["allocator.min_tension_kn"] * 1e3,
+            "actuator_ids": ",".join(act), "actuator_directions": dirs,
+            "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3},
+            [SETPOINTS], [ESTIMATE], answer=SETPOINTS))
+        for a in act:
+            specs.append(NodeSpec(f"actuator_{a}", "control_nodes.actuator_node", {
+                "actuator_id": a, "kp_per_n": v["actuators.force_kp_per_kn"] / 1e3},
+                [valve_command_topic(a)], [SETPOINTS, MEAS_TENSIONS], answer=valve_command_topic(a)))
+        for a in act:
+            specs.append(NodeSpec(f"valve_{a}", "control_nodes.valve_node", {
+                **common, "valve_id": a, "mode": v["mode"], "time_constant_s": v["valves.time_constant_s"],
+                "rate_limit_per_s": v["valves.rate_limit_per_s"], "stale_timeout_s": v["valves.stale_timeout_s"]},
+                [valve_state_topic(a)], [valve_command_topic(a)], answer=valve_state_topic(a)))
+    return specs
+
+
+def expected_peers(specs: list[NodeSpec], *, recorder: bool = True) -> dict[str, dict[str, int]]:
+    """For each node: topic -> number of matched peers its endpoint on that topic must see before
+    the run starts (subscribers for its publishers, publishers for its subscriptions). The recorder
+    subscribes to every topic; the plant subscribes to every answer topic for its barrier."""
+    subs: dict[str, set[str]] = {}
+    pubs: dict[str, set[str]] = {}
+    for s in specs:
+        for t, _ in s.publishes:
+            pubs.setdefault(t, set()).add(s.name)
+        for t, _ in s.subscribes:
+            subs.setdefault(t, set()).add(s.name)
+        if s.answer is not None and s.name != "plant":
+            subs.setdefault(s.answer[0], set()).add("plant")
+    out: dict[str, dict[str, int]] = {}
+    for s in specs:
+        peers: dict[str, int] = {}
+        for t, _ in s.publishes:
+            peers[t] = len(subs.get(t, set()) - {s.name}) + (1 if recorder else 0)
+        for t, _ in s.subscribes:
+            peers[t] = len(pubs.get(t, set()) - {s.name})
+        out[s.name] = peers
+    return out

@@ -1,0 +1,66 @@
+"""The whole loop in one process, calling the same cores in the same order as the DDS graph does
+in lockstep. For fast studies, and as the reference the DDS runs are checked against."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from control_nodes.core.build import allocator_from_params, estimator_from_params, force_controller_from_params, valve_from_params
+from sim_nodes.models.build import plant_from_params, sensors_from_params
+
+from .graph import node_specs
+from .scenario import Scenario
+
+
+@dataclass
+class InProcessResult:
+    t_s: np.ndarray
+    x_m: np.ndarray            # relative position along the axis (ground truth)
+    v_m_s: np.ndarray
+    x_est_m: np.ndarray
+    v_est_m_s: np.ndarray
+    force_demand_n: np.ndarray
+    tensions_n: np.ndarray     # (steps, actuators)
+    openings: np.ndarray       # (steps, actuators)
+
+
+def run(sc: Scenario) -> InProcessResult:
+    specs = {s.name: s for s in node_specs(sc)}
+    plant = plant_from_params(specs["plant"].params)
+    pos_sensor, tension_sensor = sensors_from_params(specs["sensors"].params)
+    estimator = estimator_from_params(specs["estimator"].params)
+    act = sc.actuator_ids
+    if act:
+        pid, allocator = allocator_from_params(specs["allocator"].params)
+        ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
+        valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
+    n, dt = sc.n_steps, sc.dt_s
+    sway = sc["axis"] == "sway"
+    out = {k: np.zeros(n + 1) for k in ("t", "x", "v", "xe", "ve", "fd")}
+    tens = np.zeros((n + 1, len(act)))
+    opens = np.zeros((n + 1, len(act)))
+    saturated = False
+    for k in range(n + 1):
+        x, v = plant.position_m, plant.velocity_m_s
+        out["t"][k], out["x"][k], out["v"][k] = plant.t, x, v
+        tens[k] = plant.actuator_tensions_n
+        s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
+        est = estimator.step((s.x_m, s.y_m) if s.valid else None)
+        xe, ve = (est.y_m, est.vy_m_s) if sway else (est.x_m, est.vx_m_s)
+        out["xe"][k], out["ve"][k] = xe, ve
+        if k == n:
+            break
+        openings = []
+        if act:
+            fd = pid.force_n(xe, ve, dt, saturated)
+            alloc = allocator.allocate(fd)
+            saturated = alloc.saturated
+            out["fd"][k] = fd
+            measured = tension_sensor.sample(k, plant.actuator_tensions_n)
+            for i in range(len(act)):
+                valves[i].set_command(ctrls[i].command(float(alloc.tensions_n[i]), float(measured[i])))
+                openings.append(valves[i].advance(dt))
+            opens[k] = openings
+        plant.step(dt, openings)
+    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens)

@@ -1,0 +1,21 @@
+cmake_minimum_required(VERSION 3.16)
+project(hmr_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/LineState.msg"
+  "msg/LineStateArray.msg"
+  "msg/PositionMeasurement.msg"
+  "msg/TensionSetpoints.msg"
+  "msg/ValveCommand.msg"
+  "msg/ValveState.msg"
+  "msg/ActuatorState.msg"
+  "msg/ActuatorStateArray.msg"
+  DEPENDENCIES std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,47 @@
+"""Build the simulator cores from flat SI parameter maps (the plant and sensors nodes' ROS
+parameters; the in-process runner passes the same maps)."""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from .excitation import HarmonicExcitation, bichromatic, jonswap, regular
+from .ideal_actuator import IdealTensionActuator
+from .lines import standard_lines
+from .plant import BodyParameters, Plant1Dof
+from .sensors import PositionSensor, TensionSensor
+
+
+def ids(value: str) -> list[str]:
+    """'front_1,aft_1' -> ['front_1', 'aft_1'] ('' -> [])."""
+    return [s for s in (part.strip() for part in value.split(",")) if s]
+
+
+def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
+    kind = p["excitation_type"]
+    amps = list(p["excitation_amplitudes_n"])
+    freqs = list(p["excitation_frequencies_rad_s"])
+    ramp = float(p["excitation_ramp_s"])
+    if kind == "regular":
+        return regular(amps[0], freqs[0], ramp)
+    if kind == "bichromatic":
+        return bichromatic(amps, freqs, ramp)
+    if kind == "jonswap":
+        return jonswap(float(p["jonswap_hs_m"]), float(p["jonswap_tp_s"]), float(p["jonswap_gamma"]),
+                       float(p["jonswap_force_per_wave_amplitude_n_m"]), ramp, int(p["seed"]))
+    raise ValueError(f"excitation_type {kind!r}: must be regular, bichromatic or jonswap")
+
+
+def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof:
+    body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
+    lines = standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"]))
+    act_ids = ids(p["actuator_ids"])
+    directions = list(p["actuator_directions"]) if act_ids else []
+    actuators = [IdealTensionActuator(a, int(d), float(p["actuator_max_tension_n"]), float(p["actuator_max_tension_rate_n_s"]),
+                                      float(p["actuator_initial_tension_n"]))
+                 for a, d in zip(act_ids, directions)]
+    return Plant1Dof(body, excitation_from_params(p), lines, actuators, method=str(p["integrator"]))
+
+
+def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:
+    return (PositionSensor(float(p["position_noise_m"]), int(p["position_decimation"]), float(p["dropout_probability"]), int(p["seed"])),
+            TensionSensor(float(p["tension_noise_n"]), int(p["seed"])))

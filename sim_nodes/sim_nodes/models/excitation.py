@@ -1,0 +1,90 @@
+"""External (wave) force on the cargo along one axis: regular, bichromatic and JONSWAP, with ramp-up."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+
+def smooth_ramp(t: float | np.ndarray, ramp_s: float) -> float | np.ndarray:
+    """Half-cosine ramp from 0 at t = 0 to 1 at t = ramp_s (continuous slope, so it excites
+    the lightly damped natural mode far less than a linear or step start)."""
+    if ramp_s <= 0.0:
+        return np.ones_like(t) if isinstance(t, np.ndarray) else 1.0
+    s = np.clip(np.asarray(t, dtype=float) / ramp_s, 0.0, 1.0)
+    r = 0.5 - 0.5 * np.cos(np.pi * s)
+    return r if isinstance(t, np.ndarray) else float(r)
+
+
+@dataclass(frozen=True)
+class HarmonicExcitation:
+    """Sum of sines F(t) = ramp(t) * sum_i A_i sin(w_i t + phi_i). Regular = one component."""
+
+    amplitudes_n: tuple[float, ...]
+    frequencies_rad_s: tuple[float, ...]
+    phases_rad: tuple[float, ...] = ()
+    ramp_s: float = 0.0
+    _a: np.ndarray = field(init=False, repr=False, compare=False)
+    _w: np.ndarray = field(init=False, repr=False, compare=False)
+    _p: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        phases = self.phases_rad or (0.0,) * len(self.amplitudes_n)
+        if not (len(self.amplitudes_n) == len(self.frequencies_rad_s) == len(phases)):
+            raise ValueError("amplitudes, frequencies and phases must have the same length")
+        object.__setattr__(self, "_a", np.asarray(self.amplitudes_n, dtype=float))
+        object.__setattr__(self, "_w", np.asarray(self.frequencies_rad_s, dtype=float))
+        object.__setattr__(self, "_p", np.asarray(phases, dtype=float))
+
+    def force_n(self, t: float) -> float:
+        return float(smooth_ramp(t, self.ramp_s) * np.dot(self._a, np.sin(self._w * t + self._p)))
+
+    def force_array_n(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        s = np.sin(np.outer(t, self._w) + self._p) @ self._a
+        return smooth_ramp(t, self.ramp_s) * s
+
+
+def regular(amplitude_n: float, frequency_rad_s: float, ramp_s: float) -> HarmonicExcitation:
+    """F0 sin(w t) (B-13) with a ramp-up (section 4.5)."""
+    return HarmonicExcitation((amplitude_n,), (frequency_rad_s,), (0.0,), ramp_s)
+
+
+def bichromatic(amplitudes_n: Sequence[float], frequencies_rad_s: Sequence[float], ramp_s: float) -> HarmonicExcitation:
+    """Sum of regular components, all starting in phase (section 4.5, 'Irregular')."""
+    return HarmonicExcitation(tuple(amplitudes_n), tuple(frequencies_rad_s), (0.0,) * len(amplitudes_n), ramp_s)
+
+
+def jonswap_spectrum(w: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:
+    """JONSWAP wave elevation spectrum S(w) [m^2 s/rad] (DNV-RP-C205 3.5.5), normalised so that
+    4 sqrt(m0) = Hs exactly on the given frequency grid's support."""
+    wp = 2.0 * np.pi / tp_s
+    sigma = np.where(w <= wp, 0.07, 0.09)
+    a_gamma = 1.0 - 0.287 * np.log(gamma)
+    pm = (5.0 / 16.0) * hs_m**2 * wp**4 * w ** (-5.0) * np.exp(-1.25 * (w / wp) ** (-4.0))
+    return a_gamma * pm * gamma ** np.exp(-0.5 * ((w - wp) / (sigma * wp)) ** 2)
+
+
+def jonswap(hs_m: float, tp_s: float, gamma: float, force_per_wave_amplitude_n_per_m: float,
+            ramp_s: float, seed: int, n_components: int = 200,
+            w_min: float = 0.2, w_max: float = 2.0) -> HarmonicExcitation:
+    """Irregular force from a JONSWAP sea: random-phase wave components of amplitude
+    a_i = sqrt(2 S(w_i) dw), each giving force = force_per_wave_amplitude * a_i.
+
+    The thesis gives no force transfer function for the irregular sea. We take a constant
+    (frequency-independent) force per metre of wave amplitude, scaled so that the regular design
+    wave (H = Hs, T = Tp, amplitude Hs/2, section 2.4) gives the design force amplitude:
+    force_per_wave_amplitude = F_design / (Hs/2). Frequencies are jittered within their bins
+    (seeded) so the record does not repeat within the run."""
+    rng = np.random.default_rng(seed)
+    edges = np.linspace(w_min, w_max, n_components + 1)
+    dw = edges[1] - edges[0]
+    w = edges[:-1] + dw * rng.uniform(0.0, 1.0, n_components)
+    s = jonswap_spectrum(w, hs_m, tp_s, gamma)
+    # Renormalise so the discrete spectrum has exactly the requested Hs.
+    m0 = float(np.sum(s) * dw)
+    s *= (hs_m / 4.0) ** 2 / m0
+    wave_amp = np.sqrt(2.0 * s * dw)
+    phases = rng.uniform(0.0, 2.0 * np.pi, n_components)
+    return HarmonicExcitation(tuple(force_per_wave_amplitude_n_per_m * wave_amp), tuple(w), tuple(phases), ramp_s)
