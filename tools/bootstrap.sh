@@ -23,6 +23,7 @@ fi
 want=$(stamp requirements.lock)
 if [ "$(cat "$VENV/.hmr-requirements" 2>/dev/null)" != "$want" ]; then
   echo "bootstrap: installing pinned packages (requirements.lock)"
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check pip==25.3
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r requirements.lock
   echo "$want" > "$VENV/.hmr-requirements"
   rm -f "$VENV/.hmr-msgs"
@@ -31,7 +32,7 @@ fi
 # The wheels were built in a manylinux container; their exported CMake config hard-codes its paths.
 INC=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['include'])")
 NPI=$("$VENV/bin/python" -c "import numpy; print(numpy.get_include())")
-grep -rl "/opt/python/cp311-cp311" "$VENV"/share/*/cmake 2>/dev/null | xargs -r sed -i \
+{ grep -rl "/opt/python/cp311-cp311" "$VENV"/share/*/cmake 2>/dev/null || true; } | xargs -r sed -i \
   -e "s#/opt/python/cp311-cp311/include/python3.11#$INC#g" \
   -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$NPI#g"
 

@@ -1,0 +1,66 @@
+"""Actuator controller node (one per actuator): the force loop from tension setpoint and measured
+line tension to a valve command. It fires once both inputs of a step have arrived, whatever their
+order, so lockstep runs repeat exactly."""
+from __future__ import annotations
+
+import sys
+
+from hmr_msgs.msg import LineStateArray, TensionSetpoints, ValveCommand
+
+from hmr.ros.node import GraphNode, main_for, stamp_ns
+
+from .core.build import force_controller_from_params
+
+DEFAULTS = {"actuator_id": "", "kp_per_n": 0.0}
+
+
+class ActuatorNode(GraphNode):
+    def __init__(self) -> None:
+        super().__init__("actuator", DEFAULTS)  # the launcher remaps the name to actuator_<id>
+        self.aid = self.p["actuator_id"]
+        if not self.aid:
+            raise ValueError("parameter actuator_id is empty: which actuator does this controller drive?")
+        self.core = force_controller_from_params(self.p)
+        self.topic = f"/actuators/{self.aid}/valve_command"
+        self.publisher(self.topic, ValveCommand)
+        self.setpoints: dict[int, float] = {}
+        self.measured: dict[int, float] = {}
+        self.subscription("/allocator/tension_setpoints", TensionSetpoints, self.on_setpoints)
+        self.subscription("/sensors/line_tensions", LineStateArray, self.on_tensions)
+
+    def on_setpoints(self, msg: TensionSetpoints) -> None:
+        try:
+            i = list(msg.actuator_ids).index(self.aid)
+        except ValueError:
+            self.get_logger().error(f"setpoints carry no entry for actuator {self.aid!r}")
+            return
+        self.setpoints[stamp_ns(msg.header.stamp)] = msg.tension_n[i]
+        self._fire(stamp_ns(msg.header.stamp), msg.header.stamp)
+
+    def on_tensions(self, msg: LineStateArray) -> None:
+        for line in msg.lines:
+            if line.name == self.aid:
+                self.measured[stamp_ns(msg.header.stamp)] = line.tension_n
+                self._fire(stamp_ns(msg.header.stamp), msg.header.stamp)
+                return
+        self.get_logger().error(f"line tensions carry no line named {self.aid!r}")
+
+    def _fire(self, ns: int, stamp) -> None:
+        if ns not in self.setpoints or ns not in self.measured:
+            return
+        u = self.core.command(self.setpoints.pop(ns), self.measured.pop(ns))
+        # Drop anything older (a step can only complete once).
+        for d in (self.setpoints, self.measured):
+            for old in [s for s in d if s < ns]:
+                del d[old]
+        out = ValveCommand(valve_id=self.aid, command=u)
+        out.header.stamp = stamp
+        self.publish(self.topic, out)
+
+
+def main(args: list[str] | None = None) -> None:
+    main_for(ActuatorNode, args)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

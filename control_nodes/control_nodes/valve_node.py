@@ -1,0 +1,64 @@
+"""Valve node (one per valve): the actuation-side HIL boundary. In simulation it models the valve
+driver and spool (first-order lag, saturation, rate limit); on hardware it would drive the valve.
+Fail-safe: in real-time mode a command stream older than stale_timeout_s closes the valve."""
+from __future__ import annotations
+
+import sys
+
+from hmr_msgs.msg import ValveCommand, ValveState
+from rclpy.clock import Clock, ClockType
+
+from hmr.ros.node import GraphNode, main_for, stamp_ns
+
+from .core.build import valve_from_params
+
+DEFAULTS = {"dt_s": 0.02, "valve_id": "", "mode": "lockstep", "time_constant_s": 0.05, "rate_limit_per_s": 0.0,
+            "stale_timeout_s": 0.5}
+
+
+class ValveNode(GraphNode):
+    def __init__(self) -> None:
+        super().__init__("valve", DEFAULTS)  # the launcher remaps the name to valve_<id>
+        self.vid = self.p["valve_id"]
+        if not self.vid:
+            raise ValueError("parameter valve_id is empty: which valve is this?")
+        self.core = valve_from_params(self.p)
+        self.topic = f"/valves/{self.vid}/state"
+        self.publisher(self.topic, ValveState)
+        self.subscription(f"/actuators/{self.vid}/valve_command", ValveCommand, self.on_command)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_rx = None
+        self._last_stamp = None
+        if self.p["mode"] == "realtime":
+            self.create_timer(self.p["dt_s"], self.watchdog, clock=self._steady)
+
+    def on_command(self, msg: ValveCommand) -> None:
+        self._last_rx = self._steady.now().nanoseconds
+        self._last_stamp = msg.header.stamp
+        if not self.core.fail_safe:
+            self.core.set_command(msg.command)
+        mean = self.core.advance(self.p["dt_s"])
+        self._publish(msg.header.stamp, msg.command, mean)
+
+    def _publish(self, stamp, command: float, opening: float) -> None:
+        out = ValveState(valve_id=self.vid, command=command, opening=opening, fail_safe=self.core.fail_safe)
+        out.header.stamp = stamp
+        self.publish(self.topic, out)
+
+    def watchdog(self) -> None:
+        """Real-time mode: no command for stale_timeout_s of wall time -> fail-safe (closed)."""
+        if self._last_rx is None or self.core.fail_safe or not self.ready:
+            return
+        age_s = (self._steady.now().nanoseconds - self._last_rx) / 1e9
+        if age_s > self.p["stale_timeout_s"]:
+            self.core.trip()
+            self.get_logger().error(f"valve {self.vid}: command stream stale for {age_s:.2f} s, closing (fail-safe)")
+            self._publish(self._last_stamp, 0.0, self.core.advance(self.p["dt_s"]))
+
+
+def main(args: list[str] | None = None) -> None:
+    main_for(ValveNode, args)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

@@ -1,0 +1,27 @@
+from setuptools import setup
+
+package_name = 'control_nodes'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=['control_nodes', 'control_nodes.core'],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='hmr developers',
+    maintainer_email='hmr@example.invalid',
+    description='Control nodes: Kalman estimator, PID tension allocator after Lee, actuator controllers, valves',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'estimator = control_nodes.estimator_node:main',
+            'allocator = control_nodes.allocator_node:main',
+            'actuator = control_nodes.actuator_node:main',
+            'valve = control_nodes.valve_node:main',
+        ],
+    },
+)

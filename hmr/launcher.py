@@ -1,0 +1,260 @@
+"""Starts a scenario's node graph, one OS process per node, watches it, stops it, summarises it.
+
+There is no `ros2 launch` in the PyPI wheels; this is the project's own launcher. Each node runs
+in its own process group (so it and anything it spawns is stopped by group id, never by name)
+with stdout/stderr in <bag>/logs/<node>.log, its parameters in <bag>/params/<node>.yaml."""
+from __future__ import annotations
+
+import json
+import os
+import queue
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import yaml
+
+from . import summary as summary_mod
+from .graph import NodeSpec, RECORDER_PROGRESS, READY, expected_peers, node_specs
+from .ros.dds import DomainLease, ros_environment
+from .scenario import Scenario
+
+RECORDER_MODULE = "hmr.recorder.node"
+
+
+@dataclass
+class NodeProcess:
+    name: str
+    popen: subprocess.Popen
+    log: Path
+    log_file: IO[str] | None = None
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def signal_group(self, sig: int) -> None:
+        try:
+            os.killpg(self.popen.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def tail(self, n: int = 8) -> str:
+        try:
+            return "\n".join(self.log.read_text(errors="replace").splitlines()[-n:])
+        except OSError:
+            return ""
+
+
+@dataclass
+class RunResult:
+    exit_code: int
+    bag_dir: Path
+    summary: dict[str, Any] | None = None
+    fault: dict[str, Any] | None = None
+    reason: str = ""
+
+
+def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], dict[str, dict[str, int]]]:
+    """The scenario's nodes plus the recorder, with the plant's barrier and every start gate."""
+    specs = node_specs(sc)
+    plant = specs[0]
+    barrier = [[s.name, s.answer[0], s.answer[1]] for s in specs if s.answer is not None]
+    barrier.append(["recorder", *RECORDER_PROGRESS])
+    for _, topic, tname in barrier:
+        if (topic, tname) not in plant.subscribes:
+            plant.subscribes.append((topic, tname))
+    plant.params["barrier_json"] = json.dumps(barrier)
+    plant.params["ready_nodes"] = ",".join([s.name for s in specs[1:]] + ["recorder"])
+    publishers: dict[str, list[Any]] = {}
+    for s in specs:
+        for topic, tname in s.publishes:
+            publishers.setdefault(topic, [tname, 0])[1] += 1
+    publishers[READY[0]] = [READY[1], len(specs)]
+    peers = expected_peers(specs)
+    # The recorder also subscribes to everything, and the plant to the recorder's progress.
+    peers["plant"][RECORDER_PROGRESS[0]] = 1
+    peers["recorder"] = {RECORDER_PROGRESS[0]: 1}
+    recorder = NodeSpec("recorder", RECORDER_MODULE, {"bag_dir": str(bag_dir), "topics_json": json.dumps(publishers)},
+                        [RECORDER_PROGRESS], [(t, v[0]) for t, v in publishers.items()])
+    return specs + [recorder], peers
+
+
+def write_params(spec: NodeSpec, peers: dict[str, int], path: Path) -> None:
+    params = dict(spec.params)
+    params["use_sim_time"] = True
+    params["expected_peers_json"] = json.dumps(peers)
+    path.write_text(yaml.safe_dump({spec.name: {"ros__parameters": params}}, sort_keys=False))
+
+
+class Launcher:
+    def __init__(self, sc: Scenario, bag_dir: Path, *, quiet: bool = False, progress_stream: IO[str] = sys.stderr,
+                 domain_id: int | None = None, python: str = sys.executable) -> None:
+        self.sc = sc
+        self.bag_dir = bag_dir
+        self.quiet = quiet
+        self.out = progress_stream
+        self.python = python
+        self.lease = DomainLease(domain_id)
+        self.procs: list[NodeProcess] = []
+        self.plant_lines: queue.Queue[str] = queue.Queue()
+        self.interrupted = False
+        self._decile = -1
+
+    # --- start -----------------------------------------------------------------------------
+    def _start(self, spec: NodeSpec, peers: dict[str, int], env: dict[str, str]) -> NodeProcess:
+        params = self.bag_dir / "params" / f"{spec.name}.yaml"
+        write_params(spec, peers, params)
+        log = self.bag_dir / "logs" / f"{spec.name}.log"
+        cmd = [self.python, "-m", spec.module, "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
+        if spec.name == "plant":
+            popen = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                     start_new_session=True, stdin=subprocess.DEVNULL)
+            proc = NodeProcess(spec.name, popen, log, open(log, "w"))
+            threading.Thread(target=self._pump_plant, args=(proc,), daemon=True).start()
+        else:
+            f = open(log, "w")
+            popen = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT, start_new_session=True,
+                                     stdin=subprocess.DEVNULL)
+            proc = NodeProcess(spec.name, popen, log, f)
+        return proc
+
+    def _pump_plant(self, proc: NodeProcess) -> None:
+        assert proc.popen.stdout is not None and proc.log_file is not None
+        for line in proc.popen.stdout:
+            proc.log_file.write(line)
+            proc.log_file.flush()
+            self.plant_lines.put(line.rstrip("\n"))
+
+    # --- progress --------------------------------------------------------------------------
+    def _show(self, line: str) -> None:
+        if self.quiet:
+            return
+        if line.startswith("PROGRESS"):
+            kv = dict(item.split("=", 1) for item in line.split()[1:])
+            step, of = int(kv["step"]), int(kv["of"])
+            text = f"  t = {float(kv['t_s']):8.1f} / {self.sc['duration_s']:.0f} s  ({100 * step / max(of, 1):3.0f} %)  real-time factor {float(kv['rtf']):6.1f}"
+            if self.sc["mode"] == "realtime":
+                text += f"  deadline misses {kv['misses']}"
+            if self.out.isatty():
+                self.out.write("\r" + text)
+                if step >= of:
+                    self.out.write("\n")
+            elif (decile := 10 * step // max(of, 1)) > self._decile:
+                self._decile = decile
+                self.out.write(text + "\n")
+            self.out.flush()
+        elif line.startswith("START"):
+            self.out.write(f"  graph up: {line.split('startup_s=')[1]} s to start and match every endpoint\n")
+        elif line.startswith("FAULT"):
+            self.out.write(f"  {line}\n")
+
+    # --- stop ------------------------------------------------------------------------------
+    def _stop(self, procs: list[NodeProcess], grace_s: float) -> None:
+        for p in procs:
+            if p.alive():
+                p.signal_group(signal.SIGINT)
+        deadline = time.monotonic() + grace_s
+        for p in procs:
+            while p.alive() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            if p.alive():
+                p.signal_group(signal.SIGKILL)
+                p.popen.wait()
+            else:
+                p.signal_group(signal.SIGKILL)  # anything the node left in its group
+        for p in procs:
+            p.popen.wait()
+            if p.log_file is not None and p.name != "plant":
+                p.log_file.close()
+
+    def stop_all(self) -> None:
+        others = [p for p in self.procs if p.name != "recorder"]
+        self._stop(others, 10.0)
+        self._stop([p for p in self.procs if p.name == "recorder"], 60.0)
+
+    # --- run -------------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        for sub in ("params", "logs"):
+            (self.bag_dir / sub).mkdir(parents=True, exist_ok=True)
+        (self.bag_dir / "scenario.yaml").write_text(self.sc.to_yaml())
+        specs, peers = graph_with_recorder(self.sc, self.bag_dir)
+        env = ros_environment(self.lease.domain_id)
+        env["HMR_RUN_DIR"] = str(self.bag_dir)
+        if not self.quiet:
+            self.out.write(f"hmr run {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
+                           f"({self.sc['mode']}), bag {self.bag_dir}\n")
+        old_int = signal.getsignal(signal.SIGINT)
+        old_term = signal.getsignal(signal.SIGTERM)
+
+        def on_signal(signum: int, frame: Any) -> None:
+            self.interrupted = True
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+        wall0 = time.monotonic()
+        result: RunResult
+        try:
+            # Recorder first, so it is subscribed before anything is published; the start gate makes sure anyway.
+            order = [specs[-1]] + specs[:-1]
+            for spec in order:
+                self.procs.append(self._start(spec, peers[spec.name], env))
+            result = self._watch()
+        finally:
+            self.stop_all()
+            signal.signal(signal.SIGINT, old_int)
+            signal.signal(signal.SIGTERM, old_term)
+            self.lease.release()
+        wall = time.monotonic() - wall0
+        try:
+            result.summary = summary_mod.compute(self.bag_dir, self.sc, wall_s=wall, stats_dir=self.bag_dir / "stats")
+            result.summary["exit"] = {"code": result.exit_code, "reason": result.reason, "fault": result.fault}
+            (self.bag_dir / "summary.json").write_text(json.dumps(result.summary, indent=1))
+        except Exception as e:  # a bag cut short may not hold enough to summarise
+            result.reason += f" (no summary: {e})"
+        return result
+
+    def _watch(self) -> RunResult:
+        plant = next(p for p in self.procs if p.name == "plant")
+        while True:
+            try:
+                while True:
+                    self._show(self.plant_lines.get_nowait())
+            except queue.Empty:
+                pass
+            if self.interrupted:
+                return RunResult(130, self.bag_dir, reason="interrupted (Ctrl-C): graph stopped, bag finalised")
+            for p in self.procs:
+                if p is plant or p.alive():
+                    continue
+                return RunResult(1, self.bag_dir, fault={"node": p.name, "exit_code": p.popen.returncode},
+                                 reason=f"node {p.name} died (exit code {p.popen.returncode}); last lines of {p.log}:\n{p.tail()}")
+            rc = plant.popen.poll()
+            if rc is not None:
+                time.sleep(0.1)
+                try:
+                    while True:
+                        self._show(self.plant_lines.get_nowait())
+                except queue.Empty:
+                    pass
+                if rc == 0:
+                    return RunResult(0, self.bag_dir, reason="completed")
+                fault_file = self.bag_dir / "fault.json"
+                if fault_file.is_file():
+                    fault = json.loads(fault_file.read_text())
+                    return RunResult(1, self.bag_dir, fault=fault, reason=f"node {fault['node']} stopped answering: {fault['reason']}")
+                return RunResult(1, self.bag_dir, fault={"node": "plant", "exit_code": rc},
+                                 reason=f"node plant died (exit code {rc}); last lines of {plant.log}:\n{plant.tail()}")
+            time.sleep(0.05)
+
+
+def prepare_bag_dir(path: Path, overwrite: bool) -> None:
+    if path.exists() and any(path.iterdir()):
+        if not overwrite:
+            raise FileExistsError(f"{path} exists and is not empty (use --overwrite to replace it)")
+        shutil.rmtree(path)
+    path.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,139 @@
+"""Recorder node: every topic of the graph, serialized as received, into a rosbag2-style MCAP bag.
+
+Log time is sim time: the latest /clock this recorder has seen (the /clock message itself is logged
+at its own value). It subscribes to the graph's topics up front and to any other topic that
+appears. In lockstep it answers each /clock on /recorder/progress, so the plant never runs ahead
+of the recording - which is why nothing is lost. On SIGINT/SIGTERM it drains what is still in
+flight, then finalises the bag (summary, indexes, metadata.yaml)."""
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
+from hmr.ros.node import GraphNode, message_type, stamp_ns
+
+from .bag import BagWriter, qos_dict
+
+PROGRESS_TOPIC = "/recorder/progress"
+DEFAULTS = {"bag_dir": "", "topics_json": "{}", "compression": "zstd", "drain_quiet_s": 0.5, "drain_max_s": 20.0}
+
+
+def _sub_qos(durability: DurabilityPolicy) -> QoSProfile:
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1,
+                      durability=durability)
+
+
+class RecorderNode(GraphNode):
+    def __init__(self) -> None:
+        super().__init__("recorder", DEFAULTS)
+        if not self.p["bag_dir"]:
+            raise ValueError("parameter bag_dir is empty: where should the bag go?")
+        self.bag = BagWriter(Path(self.p["bag_dir"]), compression=self.p["compression"])
+        # topic -> [type, number of publishers the graph will have]
+        self.expected_topics: dict[str, list[Any]] = json.loads(self.p["topics_json"])
+        self.sim_ns = 0
+        self.last_rx = time.monotonic()
+        self.received: dict[str, int] = {}
+        self._types: dict[str, str] = {PROGRESS_TOPIC: "rosgraph_msgs/msg/Clock"}
+        self.publisher(PROGRESS_TOPIC, Clock)
+        self.bag.add_topic(PROGRESS_TOPIC, "rosgraph_msgs/msg/Clock", [qos_dict(self._pubs[PROGRESS_TOPIC].qos_profile)])
+        # The start gate counts, for each topic, the publishers that must have matched our reader.
+        self._expected.update({t: int(n) for t, (_, n) in self.expected_topics.items()})
+        for topic, (tname, _) in self.expected_topics.items():
+            self._record(topic, tname)
+        self.create_timer(0.2, self._discover, clock=self._wall)
+
+    # --- subscriptions ---------------------------------------------------------------------
+    def _record(self, topic: str, tname: str) -> None:
+        if topic in self._subs or topic == PROGRESS_TOPIC:
+            return
+        infos = self.get_publishers_info_by_topic(topic)
+        latched = topic == "/hmr/ready" or (infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos))
+        qos = _sub_qos(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        cls = message_type(tname)
+        is_clock = topic == "/clock"
+        self._subs[topic] = self.create_subscription(cls, topic, lambda data, t=topic, c=is_clock: self._on_raw(t, data, c),
+                                                     qos, raw=True)
+        self._types[topic] = tname
+
+    def _ensure_topic(self, topic: str) -> None:
+        if not self.bag.has_topic(topic):
+            offered = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            self.bag.add_topic(topic, self._types[topic], offered)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic not in self._subs and topic != PROGRESS_TOPIC and types:
+                try:
+                    self._record(topic, types[0])
+                except ValueError as e:
+                    self.get_logger().warning(f"not recording {topic}: {e}")
+
+    def _on_raw(self, topic: str, data: bytes, is_clock: bool) -> None:
+        self.last_rx = time.monotonic()
+        self._ensure_topic(topic)
+        if is_clock:
+            clock = deserialize_message(data, Clock)
+            self.sim_ns = stamp_ns(clock.clock)
+            self.bag.write(topic, data, self.sim_ns)
+            # Answer the plant's barrier: everything up to this step is in the bag's hands.
+            progress = Clock(clock=clock.clock)
+            self.publish(PROGRESS_TOPIC, progress)
+            self.bag.write(PROGRESS_TOPIC, serialize_message(progress), self.sim_ns)
+        else:
+            self.bag.write(topic, data, self.sim_ns)
+        self.received[topic] = self.received.get(topic, 0) + 1
+
+    # --- lifetime --------------------------------------------------------------------------
+    def run(self) -> int:
+        stop = {"flag": False}
+
+        def on_signal(signum: int, frame: Any) -> None:
+            stop["flag"] = True
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+        ex = SingleThreadedExecutor()
+        ex.add_node(self)
+        while not stop["flag"]:
+            ex.spin_once(timeout_sec=0.1)
+        # Drain: keep taking messages until the graph has been quiet for drain_quiet_s.
+        t_end = time.monotonic() + self.p["drain_max_s"]
+        while time.monotonic() - self.last_rx < self.p["drain_quiet_s"] and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        self.bag.finish()
+        print(f"BAG {self.p['bag_dir']} messages={sum(self.bag.counts().values())}", flush=True)
+        return 0
+
+    def write_stats(self) -> None:
+        super().write_stats()
+        self.bag.finish()
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 0
+    try:
+        node = RecorderNode()
+        code = node.run()
+    finally:
+        if node is not None:
+            node.write_stats()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

@@ -1,0 +1,149 @@
+"""GraphNode: the base of every hmr node - parameters, counted publishers, the start gate.
+
+The start gate: a node announces itself on /hmr/ready only once each of its endpoints has matched
+the number of peers the launcher told it to expect (parameter `expected_peers_json`), so the plant
+starts stepping only when every publisher/subscriber pair of the graph is connected - never after
+a fixed sleep (late joiners would miss the first messages)."""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Every data topic: reliable, volatile, a deep queue (lockstep keeps at most a few steps in flight).
+DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200,
+                      durability=DurabilityPolicy.VOLATILE)
+# Announcements that late joiners must still see.
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+READY_TOPIC = "/hmr/ready"
+
+
+def message_type(name: str) -> type:
+    """'nav_msgs/msg/Odometry' -> the message class."""
+    try:
+        pkg, kind, cls = name.split("/")
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
+    except (ValueError, ImportError, AttributeError) as e:
+        raise ValueError(f"unknown message type {name!r}: {e}") from None
+
+
+def type_name(cls: type) -> str:
+    mod = cls.__module__.split(".")
+    return f"{mod[0]}/{mod[1]}/{cls.__name__}"
+
+
+def stamp_ns(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def to_stamp(ns: int) -> Time:
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+class GraphNode(Node):
+    """Declares `defaults` as ROS parameters (values come from the launcher's params file), counts
+    what it publishes per topic, and runs the start gate on a wall-clock timer."""
+
+    def __init__(self, name: str, defaults: dict[str, Any]) -> None:
+        super().__init__(name)
+        self.declare_parameter("expected_peers_json", "{}")
+        for key, value in defaults.items():
+            self.declare_parameter(key, value)
+        self.p: dict[str, Any] = {k: self.get_parameter(k).value for k in defaults}
+        self._expected: dict[str, int] = json.loads(self.get_parameter("expected_peers_json").value)
+        self._pubs: dict[str, Any] = {}
+        self._subs: dict[str, Any] = {}
+        self.published: dict[str, int] = {}
+        self.ready = False
+        self._ready_pub = self.create_publisher(DiagnosticStatus, READY_TOPIC, LATCHED_QOS)
+        self.published[READY_TOPIC] = 0
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._gate_timer = self.create_timer(0.05, self._check_gate, clock=self._wall)
+
+    # --- endpoints -------------------------------------------------------------------------
+    def publisher(self, topic: str, msg_type: type, qos: QoSProfile = DATA_QOS) -> None:
+        self._pubs[topic] = self.create_publisher(msg_type, topic, qos)
+        self.published.setdefault(topic, 0)
+
+    def publish(self, topic: str, msg: Any) -> None:
+        self._pubs[topic].publish(msg)
+        self.published[topic] += 1
+
+    def subscription(self, topic: str, msg_type: type, callback: Callable[[Any], None], qos: QoSProfile = DATA_QOS) -> None:
+        self._subs[topic] = self.create_subscription(msg_type, topic, callback, qos)
+
+    # --- start gate ------------------------------------------------------------------------
+    def unmatched(self) -> dict[str, tuple[int, int]]:
+        """topic -> (matched, expected) for every endpoint still short of its peers."""
+        short = {}
+        for topic, want in self._expected.items():
+            if topic in self._pubs:
+                have = self._pubs[topic].get_subscription_count()
+            elif topic in self._subs:
+                have = self._subs[topic].get_publisher_count()
+            else:
+                have = 0
+            if have < want:
+                short[topic] = (have, want)
+        return short
+
+    def _check_gate(self) -> None:
+        if self.ready:
+            return
+        if self.unmatched():
+            return
+        self.ready = True
+        self._gate_timer.cancel()
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_name(), message="ready",
+                                  hardware_id=str(os.getpid()),
+                                  values=[KeyValue(key="endpoints", value=str(len(self._expected)))])
+        self._ready_pub.publish(status)
+        self.published[READY_TOPIC] += 1
+        self.on_ready()
+
+    def on_ready(self) -> None:
+        """Hook: called once, when every endpoint has its peers."""
+
+    # --- end of run ------------------------------------------------------------------------
+    def write_stats(self) -> None:
+        run_dir = os.environ.get("HMR_RUN_DIR")
+        if not run_dir:
+            return
+        d = Path(run_dir) / "stats"
+        d.mkdir(parents=True, exist_ok=True)
+        (d / f"{self.get_name()}.json").write_text(json.dumps({"node": self.get_name(), "published": self.published}, indent=1))
+
+    def run(self) -> int:
+        """Default: purely reactive, spin until shut down."""
+        rclpy.spin(self)
+        return 0
+
+
+def main_for(node_cls: Callable[[], GraphNode], args: list[str] | None = None) -> None:
+    """A node process's main(): init, run, always write stats, destroy and shut down."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = node_cls()
+        code = node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.write_stats()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)

@@ -1,0 +1,125 @@
+"""What a run did, from its bag: relative motion over the settled part, loads, recording check."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rclpy.serialization import deserialize_message
+
+from .recorder.bag import read_raw, topic_counts
+from .ros.node import message_type, stamp_ns
+from .scenario import Scenario
+
+LIMIT_M = 0.15  # thesis 2.6: half a cribbing beam
+
+
+def series(bag_dir: str | Path, topic: str, fields: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Decode one topic of a bag into arrays: t_s (header/clock stamp) and one array per field,
+    each given as a function of the message."""
+    cols: dict[str, list[float]] = {"t_s": [], **{k: [] for k in fields}}
+    cls = None
+    for m in read_raw(bag_dir, {topic}):
+        cls = cls or message_type(m.type)
+        msg = deserialize_message(m.data, cls)
+        cols["t_s"].append(stamp_ns(msg.header.stamp) / 1e9)
+        for k, f in fields.items():
+            cols[k].append(f(msg))
+    return {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+
+
+def harmonic_amplitude(t: np.ndarray, x: np.ndarray, omega: float) -> float:
+    """Amplitude of the component of x at omega (least-squares fit of sin, cos and a mean): the
+    steady-state response, free of the lightly damped natural-mode transient (SPEC 2)."""
+    a = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
+    c, *_ = np.linalg.lstsq(a, x, rcond=None)
+    return float(np.hypot(c[0], c[1]))
+
+
+def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, stats_dir: Path | None = None) -> dict[str, Any]:
+    sway = sc["axis"] == "sway"
+    pos = (lambda m: m.pose.pose.position.y) if sway else (lambda m: m.pose.pose.position.x)
+    rm = series(bag_dir, "/sim/relative_motion", {"x": pos})
+    t, x = rm["t_s"], rm["x"]
+    settle = sc["summary.settle_after_s"]
+    w = t >= settle
+    out: dict[str, Any] = {
+        "scenario": sc.name, "system": sc["system"], "axis": sc["axis"], "mode": sc["mode"], "seed": sc["seed"],
+        "duration_s": float(t[-1]) if len(t) else 0.0, "steps": int(len(t)),
+        "settled_window_s": [settle, float(t[-1]) if len(t) else settle],
+        "settled_max_abs_m": float(np.max(np.abs(x[w]))) if w.any() else None,
+        "settled_rms_m": float(np.sqrt(np.mean(x[w] ** 2))) if w.any() else None,
+        "overall_max_abs_m": float(np.max(np.abs(x))) if len(x) else None,
+        "limit_m": LIMIT_M,
+    }
+    out["within_limit"] = out["settled_max_abs_m"] is not None and out["settled_max_abs_m"] <= LIMIT_M
+    if sc["excitation.type"] == "regular" and w.any():
+        omega = sc["excitation.frequency_rad_s"]
+        out["settled_amplitude_at_excitation_m"] = harmonic_amplitude(t[w], x[w], omega)
+        if sc["system"] == "standard":
+            from sim_nodes.models.plant import steady_amplitude_m
+            out["closed_form_amplitude_m"] = steady_amplitude_m(sc["excitation.amplitude_kn"] * 1e3, omega, sc.total_mass_kg,
+                                                                sc.damping_n_s_m, sc.line_stiffness_n_m)
+    lines = series(bag_dir, "/sim/line_states", {"min_standard": lambda m: min(l.tension_n for l in m.lines if l.name.startswith("standard"))})
+    out["standard_lines_min_tension_kn"] = float(lines["min_standard"].min() / 1e3) if len(lines["t_s"]) else None
+    out["standard_lines_went_slack"] = bool(len(lines["t_s"]) and lines["min_standard"].min() <= 0.0)
+    if sc.actuator_ids:
+        sp = series(bag_dir, "/allocator/tension_setpoints", {"fd": lambda m: m.force_demand_n, "fa": lambda m: m.force_allocated_n,
+                                                               "sat": lambda m: float(m.saturated)})
+        ws = sp["t_s"] >= settle
+        act = {}
+        ids = sc.actuator_ids
+        ast = series(bag_dir, "/sim/actuator_states", {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)})
+        wa = ast["t_s"] >= settle
+        for a in ids:
+            act[a] = {"max_tension_kn": float(ast[a].max() / 1e3), "min_tension_kn": float(ast[a].min() / 1e3),
+                      "settled_max_tension_kn": float(ast[a][wa].max() / 1e3) if wa.any() else None}
+        out["actuators"] = act
+        out["controller"] = {"settled_max_force_demand_kn": float(np.abs(sp["fd"][ws]).max() / 1e3) if ws.any() else None,
+                             "settled_max_force_allocated_kn": float(np.abs(sp["fa"][ws]).max() / 1e3) if ws.any() else None,
+                             "settled_saturated_fraction": float(sp["sat"][ws].mean()) if ws.any() else None}
+    if wall_s is not None:
+        out["wall_s"] = round(wall_s, 2)
+        out["real_time_factor"] = round(out["duration_s"] / wall_s, 2) if wall_s > 0 else None
+    out["recording"] = recording_check(bag_dir, stats_dir)
+    return out
+
+
+def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, Any]:
+    """Per-topic counts in the bag against what each publisher says it sent."""
+    bag = topic_counts(bag_dir)
+    sent: dict[str, int] = {}
+    if stats_dir is not None and stats_dir.is_dir():
+        for f in sorted(stats_dir.glob("*.json")):
+            for topic, n in json.loads(f.read_text())["published"].items():
+                sent[topic] = sent.get(topic, 0) + n
+    mismatched = {t: {"sent": n, "in_bag": bag.get(t, 0)} for t, n in sent.items() if bag.get(t, 0) != n}
+    return {"topics": len(bag), "messages": int(sum(bag.values())), "checked_topics": len(sent),
+            "complete": bool(sent) and not mismatched, "mismatched": mismatched}
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    def f(v: Any, unit: str = "") -> str:
+        return "n/a" if v is None else (f"{v:.3f}{unit}" if isinstance(v, float) else f"{v}{unit}")
+    rows = [
+        f"scenario            {s['scenario']}  (system {s['system']}, axis {s['axis']}, {s['mode']}, seed {s['seed']})",
+        f"simulated           {s['duration_s']:.1f} s in {s['steps']} steps" + (f", {s['wall_s']:.1f} s wall, real-time factor {s['real_time_factor']:.1f}" if "wall_s" in s else ""),
+        f"settled window      {s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s",
+        f"relative motion     max |x| {f(s['settled_max_abs_m'], ' m')}, RMS {f(s['settled_rms_m'], ' m')}  (limit {s['limit_m']} m: {'within' if s['within_limit'] else 'EXCEEDED'})",
+    ]
+    if "settled_amplitude_at_excitation_m" in s:
+        line = f"amplitude at w      {f(s['settled_amplitude_at_excitation_m'], ' m')}"
+        if "closed_form_amplitude_m" in s:
+            line += f"  (closed form (B-3): {f(s['closed_form_amplitude_m'], ' m')})"
+        rows.append(line)
+    rows.append(f"standard lines      min tension {f(s['standard_lines_min_tension_kn'], ' kN')}{', WENT SLACK' if s['standard_lines_went_slack'] else ''}")
+    if "actuators" in s:
+        c = s["controller"]
+        rows.append(f"controller          max force demand {f(c['settled_max_force_demand_kn'], ' kN')}, allocated {f(c['settled_max_force_allocated_kn'], ' kN')}, saturated {100 * (c['settled_saturated_fraction'] or 0):.0f} % of steps")
+        for a, v in s["actuators"].items():
+            rows.append(f"  actuator {a:<8s} tension {v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN")
+    r = s["recording"]
+    rows.append(f"recording           {r['messages']} messages on {r['topics']} topics; "
+                + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}"))
+    return "\n".join(rows)

@@ -1,0 +1,232 @@
+"""Plant node: owns sim time. Integrates the HTV-cargo plant, publishes /clock and ground truth,
+and in lockstep waits for every node's answer to step k before integrating to k+1."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from geometry_msgs.msg import WrenchStamped
+from hmr_msgs.msg import ActuatorState, ActuatorStateArray, LineState, LineStateArray, ValveState
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+
+from hmr.ros.node import GraphNode, LATCHED_QOS, READY_TOPIC, main_for, message_type, stamp_ns, to_stamp
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from .models.build import ids, plant_from_params
+
+DEFAULTS = {
+    "dt_s": 0.02, "n_steps": 1, "mode": "lockstep", "axis": "sway", "seed": 1,
+    "total_mass_kg": 1.0, "damping_n_s_m": 0.0, "line_stiffness_n_m": 0.0, "line_pretension_n": 0.0,
+    "integrator": "RK45",
+    "excitation_type": "regular", "excitation_amplitudes_n": [0.0], "excitation_frequencies_rad_s": [1.0],
+    "excitation_ramp_s": 0.0, "jonswap_hs_m": 2.0, "jonswap_tp_s": 10.0, "jonswap_gamma": 3.3,
+    "jonswap_force_per_wave_amplitude_n_m": 0.0,
+    "actuator_ids": "", "actuator_directions": [0], "actuator_max_tension_n": 0.0,
+    "actuator_max_tension_rate_n_s": 0.0, "actuator_initial_tension_n": 0.0,
+    "lockstep_timeout_s": 20.0, "startup_timeout_s": 60.0,
+    # [[node, topic, type], ...] in chain order: the answers to wait for each step.
+    "barrier_json": "[]",
+    # Nodes whose /hmr/ready must arrive before the first step.
+    "ready_nodes": "",
+}
+
+
+class PlantNode(GraphNode):
+    def __init__(self) -> None:
+        super().__init__("plant", DEFAULTS)
+        p = self.p
+        self.core = plant_from_params(p)
+        self.dt_ns = int(round(p["dt_s"] * 1e9))
+        self.sway = p["axis"] == "sway"
+        self.actuator_ids = ids(p["actuator_ids"])
+        self.publisher("/clock", Clock)
+        self.publisher("/sim/relative_motion", Odometry)
+        self.publisher("/sim/excitation", WrenchStamped)
+        self.publisher("/sim/line_states", LineStateArray)
+        if self.actuator_ids:
+            self.publisher("/sim/actuator_states", ActuatorStateArray)
+        self.barrier = [tuple(b) for b in json.loads(p["barrier_json"])]
+        self.answers: dict[str, int] = {}
+        self.openings: dict[str, tuple[int, float]] = {}
+        for node, topic, tname in self.barrier:
+            cls = message_type(tname)
+            if cls is ValveState:
+                self.subscription(topic, cls, self._on_valve_state)
+            else:
+                self.subscription(topic, cls, self._answer_cb(topic, cls))
+        self.ready_from: set[str] = set()
+        self.create_subscription(DiagnosticStatus, READY_TOPIC, self._on_ready_msg, LATCHED_QOS)
+        self.deadline_misses = 0
+
+    # --- inputs ----------------------------------------------------------------------------
+    def _answer_cb(self, topic: str, cls: type):
+        if cls is Clock:
+            def cb(msg) -> None:
+                self.answers[topic] = stamp_ns(msg.clock)
+        else:
+            def cb(msg) -> None:
+                self.answers[topic] = stamp_ns(msg.header.stamp)
+        return cb
+
+    def _on_valve_state(self, msg: ValveState) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        self.answers[f"/valves/{msg.valve_id}/state"] = ns
+        self.openings[msg.valve_id] = (ns, msg.opening)
+
+    def _on_ready_msg(self, msg: DiagnosticStatus) -> None:
+        self.ready_from.add(msg.name)
+
+    # --- outputs ---------------------------------------------------------------------------
+    def publish_state(self, t_ns: int) -> None:
+        stamp = to_stamp(t_ns)
+        core = self.core
+        x, v = core.position_m, core.velocity_m_s
+        self.publish("/clock", Clock(clock=stamp))
+        odo = Odometry()
+        odo.header.stamp = stamp
+        odo.header.frame_id = "htv_deck"
+        odo.child_frame_id = "cargo_keel"
+        odo.pose.pose.orientation.w = 1.0
+        if self.sway:
+            odo.pose.pose.position.y, odo.twist.twist.linear.y = x, v
+        else:
+            odo.pose.pose.position.x, odo.twist.twist.linear.x = x, v
+        self.publish("/sim/relative_motion", odo)
+        w = WrenchStamped()
+        w.header.stamp = stamp
+        w.header.frame_id = "cargo_keel"
+        f = core.external_force_n()
+        if self.sway:
+            w.wrench.force.y = f
+        else:
+            w.wrench.force.x = f
+        self.publish("/sim/excitation", w)
+        lines = LineStateArray()
+        lines.header.stamp = stamp
+        for line in core.lines:
+            t = line.tension_n(x)
+            lines.lines.append(LineState(name=line.name, direction=line.direction, tension_n=t,
+                                         stiffness_n_per_m=line.stiffness_n_per_m, slack=t <= 0.0))
+        tensions = core.actuator_tensions_n
+        for act, t in zip(core.actuators, tensions):
+            lines.lines.append(LineState(name=act.actuator_id, direction=act.direction, tension_n=float(t),
+                                         stiffness_n_per_m=0.0, slack=bool(t <= 0.0)))
+        self.publish("/sim/line_states", lines)
+        if self.actuator_ids:
+            arr = ActuatorStateArray()
+            arr.header.stamp = stamp
+            for act, t, o in zip(core.actuators, tensions, core.openings):
+                arr.actuators.append(ActuatorState(actuator_id=act.actuator_id, model="ideal", tension_n=float(t),
+                                                   valve_opening=float(o)))
+            self.publish("/sim/actuator_states", arr)
+
+    # --- the loop ---------------------------------------------------------------------------
+    def fault(self, reason: str, node: str, **extra) -> int:
+        info = {"node": node, "reason": reason, **extra}
+        run_dir = os.environ.get("HMR_RUN_DIR")
+        if run_dir:
+            Path(run_dir, "fault.json").write_text(json.dumps(info, indent=1))
+        print(f"FAULT node={node}: {reason}", flush=True)
+        return 3
+
+    def run(self) -> int:
+        ex = SingleThreadedExecutor()
+        ex.add_node(self)
+        want_ready = set(ids(self.p["ready_nodes"]))
+        t0 = time.monotonic()
+        while not (self.ready and want_ready <= self.ready_from):
+            ex.spin_once(timeout_sec=0.05)
+            if time.monotonic() - t0 > self.p["startup_timeout_s"]:
+                missing = sorted(want_ready - self.ready_from) + (["plant"] if not self.ready else [])
+                short = {t: f"{a}/{b}" for t, (a, b) in self.unmatched().items()}
+                return self.fault(f"start-up: no ready from {', '.join(missing)} within {self.p['startup_timeout_s']:g} s"
+                                  + (f"; plant endpoints short of peers: {short}" if short else ""), missing[0] if missing else "plant")
+        print(f"START nodes={len(want_ready) + 1} startup_s={time.monotonic() - t0:.2f}", flush=True)
+        n = int(self.p["n_steps"])
+        if self.p["mode"] == "realtime":
+            return self._run_realtime(ex, n)
+        return self._run_lockstep(ex, n)
+
+    def _wait_barrier(self, ex: SingleThreadedExecutor, k: int, t_ns: int) -> int | None:
+        timeout = self.p["lockstep_timeout_s"]
+        t_start = time.monotonic()
+        while True:
+            missing = [b for b in self.barrier if self.answers.get(b[1], -1) < t_ns]
+            if not missing:
+                return None
+            ex.spin_once(timeout_sec=0.5)
+            if time.monotonic() - t_start > timeout:
+                node, topic, _ = missing[0]
+                return self.fault(f"no answer on {topic} for step {k} (t = {t_ns / 1e9:.3f} s) within {timeout:g} s wall"
+                                  + (f"; also waiting for {', '.join(m[0] for m in missing[1:])}" if len(missing) > 1 else ""),
+                                  node, step=k, t_s=t_ns / 1e9, topic=topic, waiting_for=[m[0] for m in missing])
+
+    def _openings(self) -> list[float]:
+        return [self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
+
+    def _progress(self, k: int, n: int, wall0: float, last: list[float], final: bool = False) -> None:
+        now = time.monotonic()
+        if final or now - last[0] >= 1.0:
+            last[0] = now
+            sim = k * self.p["dt_s"]
+            rtf = sim / max(now - wall0, 1e-9)
+            print(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}", flush=True)
+
+    def _run_lockstep(self, ex: SingleThreadedExecutor, n: int) -> int:
+        wall0 = time.monotonic()
+        last = [wall0]
+        for k in range(n + 1):
+            t_ns = k * self.dt_ns
+            self.publish_state(t_ns)
+            code = self._wait_barrier(ex, k, t_ns)
+            if code is not None:
+                return code
+            if k == n:
+                break
+            self.core.step(self.p["dt_s"], self._openings())
+            if not all(math.isfinite(v) for v in self.core.y):
+                return self.fault(f"plant state not finite at step {k}", "plant")
+            self._progress(k + 1, n, wall0, last)
+        self._progress(n, n, wall0, last, final=True)
+        print("DONE", flush=True)
+        return 0
+
+    def _run_realtime(self, ex: SingleThreadedExecutor, n: int) -> int:
+        """Steps on the wall clock; commands that are late are counted as deadline misses and the
+        last value is held."""
+        dt = self.p["dt_s"]
+        wall0 = time.monotonic()
+        last = [wall0]
+        for k in range(n + 1):
+            t_ns = k * self.dt_ns
+            self.publish_state(t_ns)
+            if k == n:
+                break
+            deadline = wall0 + (k + 1) * dt
+            while (rem := deadline - time.monotonic()) > 0:
+                ex.spin_once(timeout_sec=rem)
+            late = [a for a in self.actuator_ids if self.openings.get(a, (-1, 0.0))[0] < t_ns]
+            self.deadline_misses += len(late)
+            self.core.step(dt, self._openings())
+            self._progress(k + 1, n, wall0, last)
+        # Let the last answers arrive before declaring the run done.
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        self._progress(n, n, wall0, last, final=True)
+        print(f"DONE deadline_misses={self.deadline_misses}", flush=True)
+        return 0
+
+
+def main(args: list[str] | None = None) -> None:
+    main_for(PlantNode, args)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

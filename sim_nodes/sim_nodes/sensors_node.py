@@ -1,0 +1,57 @@
+"""Sensors node: turns ground truth into what instruments give (noise, rate, dropouts).
+The measurement-side HIL boundary: on hardware, a driver publishing the same topics replaces it."""
+from __future__ import annotations
+
+import sys
+
+from hmr_msgs.msg import LineState, LineStateArray, PositionMeasurement
+from nav_msgs.msg import Odometry
+
+from hmr.ros.node import GraphNode, main_for, stamp_ns
+
+from .models.build import sensors_from_params
+
+DEFAULTS = {"dt_s": 0.02, "seed": 1, "position_noise_m": 0.0, "position_decimation": 1,
+            "dropout_probability": 0.0, "tension_noise_n": 0.0, "actuated": False}
+
+
+class SensorsNode(GraphNode):
+    def __init__(self) -> None:
+        super().__init__("sensors", DEFAULTS)
+        self.position, self.tension = sensors_from_params(self.p)
+        self.dt_ns = int(round(self.p["dt_s"] * 1e9))
+        self.publisher("/sensors/relative_position", PositionMeasurement)
+        self.subscription("/sim/relative_motion", Odometry, self.on_motion)
+        if self.p["actuated"]:
+            self.publisher("/sensors/line_tensions", LineStateArray)
+            self.subscription("/sim/line_states", LineStateArray, self.on_lines)
+
+    def step_of(self, stamp) -> int:
+        return int(round(stamp_ns(stamp) / self.dt_ns))
+
+    def on_motion(self, msg: Odometry) -> None:
+        k = self.step_of(msg.header.stamp)
+        pos = msg.pose.pose.position
+        s = self.position.sample(k, pos.x, pos.y)
+        out = PositionMeasurement(valid=s.valid, x_m=s.x_m, y_m=s.y_m, sigma_m=s.sigma_m)
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = msg.header.frame_id
+        self.publish("/sensors/relative_position", out)
+
+    def on_lines(self, msg: LineStateArray) -> None:
+        k = self.step_of(msg.header.stamp)
+        measured = self.tension.sample(k, [line.tension_n for line in msg.lines])
+        out = LineStateArray()
+        out.header = msg.header
+        for line, t in zip(msg.lines, measured):
+            out.lines.append(LineState(name=line.name, direction=line.direction, tension_n=float(t),
+                                       stiffness_n_per_m=line.stiffness_n_per_m, slack=bool(t <= 0.0)))
+        self.publish("/sensors/line_tensions", out)
+
+
+def main(args: list[str] | None = None) -> None:
+    main_for(SensorsNode, args)
+
+
+if __name__ == "__main__":
+    main(sys.argv)
