@@ -74,7 +74,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
     specs = [NodeSpec("plant", "sim_nodes.plant_node", plant_params, plant_pub,
                       [valve_state_topic(a) for a in act])]
     specs.append(NodeSpec("sensors", "sim_nodes.sensors_node", {
-        "seed": v["seed"], "position_noise_m": v["sensors.position_noise_m"],
+        **common, "seed": v["seed"], "position_noise_m": v["sensors.position_noise_m"],
         "position_decimation": int(round(v["exchange_rate_hz"] / v["sensors.position_rate_hz"])),
         "dropout_probability": v["sensors.dropout_probability"], "tension_noise_n": v["sensors.tension_noise_kn"] * 1e3,
         "actuated": bool(act)},

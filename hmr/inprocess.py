@@ -57,7 +57,10 @@ def run(sc: Scenario) -> InProcessResult:
             alloc = allocator.allocate(fd)
             saturated = alloc.saturated
             out["fd"][k] = fd
-            measured = tension_sensor.sample(k, plant.actuator_tensions_n)
+            # The sensors node measures every line of /sim/line_states: standard lines first, then
+            # the actuators' (the noise draw depends on the position in that list).
+            all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)
+            measured = tension_sensor.sample(k, all_lines)[len(plant.lines):]
             for i in range(len(act)):
                 valves[i].set_command(ctrls[i].command(float(alloc.tensions_n[i]), float(measured[i])))
                 openings.append(valves[i].advance(dt))

@@ -80,7 +80,8 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
     # The recorder also subscribes to everything, and the plant to the recorder's progress.
     peers["plant"][RECORDER_PROGRESS[0]] = 1
     peers["recorder"] = {RECORDER_PROGRESS[0]: 1}
-    recorder = NodeSpec("recorder", RECORDER_MODULE, {"bag_dir": str(bag_dir), "topics_json": json.dumps(publishers)},
+    recorder = NodeSpec("recorder", RECORDER_MODULE, {"bag_dir": str(bag_dir), "topics_json": json.dumps(publishers),
+                                                      "compression": "zstd", "drain_quiet_s": 0.5, "drain_max_s": 20.0},
                         [RECORDER_PROGRESS], [(t, v[0]) for t, v in publishers.items()])
     return specs + [recorder], peers
 

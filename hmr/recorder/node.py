@@ -21,7 +21,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import GraphNode, message_type, stamp_ns
+from hmr.ros.node import GraphNode, make_executor, message_type, stamp_ns
 
 from .bag import BagWriter, qos_dict
 
@@ -103,7 +103,7 @@ class RecorderNode(GraphNode):
             stop["flag"] = True
         signal.signal(signal.SIGINT, on_signal)
         signal.signal(signal.SIGTERM, on_signal)
-        ex = SingleThreadedExecutor()
+        ex = make_executor()
         ex.add_node(self)
         while not stop["flag"]:
             ex.spin_once(timeout_sec=0.1)

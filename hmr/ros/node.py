@@ -17,7 +17,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -28,6 +28,12 @@ DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPol
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 READY_TOPIC = "/hmr/ready"
+
+
+def make_executor() -> SingleThreadedExecutor:
+    """The executor every hmr node spins. (rclpy's experimental EventsExecutor of these wheels was
+    tried: a reactive node on it spun one core at 100 % and its spin_once never returned.)"""
+    return SingleThreadedExecutor()
 
 
 def message_type(name: str) -> type:
@@ -59,6 +65,10 @@ class GraphNode(Node):
     def __init__(self, name: str, defaults: dict[str, Any]) -> None:
         super().__init__(name)
         self.declare_parameter("expected_peers_json", "{}")
+        missing = sorted(k for k in defaults if k not in self._parameter_overrides)
+        if missing:
+            # A silently used default is how a node ends up on another time step than its peers.
+            raise ValueError(f"node {name}: parameters not given (use --params-file): {', '.join(missing)}")
         for key, value in defaults.items():
             self.declare_parameter(key, value)
         self.p: dict[str, Any] = {k: self.get_parameter(k).value for k in defaults}
@@ -127,7 +137,9 @@ class GraphNode(Node):
 
     def run(self) -> int:
         """Default: purely reactive, spin until shut down."""
-        rclpy.spin(self)
+        ex = make_executor()
+        ex.add_node(self)
+        ex.spin()
         return 0
 
 

@@ -15,7 +15,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import GraphNode, LATCHED_QOS, READY_TOPIC, main_for, message_type, stamp_ns, to_stamp
+from hmr.ros.node import GraphNode, make_executor, LATCHED_QOS, READY_TOPIC, main_for, message_type, stamp_ns, to_stamp
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from .models.build import ids, plant_from_params
@@ -136,7 +136,7 @@ class PlantNode(GraphNode):
         return 3
 
     def run(self) -> int:
-        ex = SingleThreadedExecutor()
+        ex = make_executor()
         ex.add_node(self)
         want_ready = set(ids(self.p["ready_nodes"]))
         t0 = time.monotonic()
