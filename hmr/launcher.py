@@ -26,6 +26,14 @@ from .ros.dds import DomainLease, ros_environment
 from .scenario import Scenario
 
 RECORDER_MODULE = "hmr.recorder.node"
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_launcher() -> None:
+    """In the child before exec: get SIGTERM if the launcher dies, however it dies, so no node
+    outlives its run (each node has its own session, so a terminal's Ctrl-C does not reach it)."""
+    import ctypes
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 @dataclass
@@ -115,13 +123,13 @@ class Launcher:
         cmd = [self.python, "-m", spec.module, "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
         if spec.name == "plant":
             popen = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True, stdin=subprocess.DEVNULL)
+                                     start_new_session=True, stdin=subprocess.DEVNULL, preexec_fn=_die_with_launcher)
             proc = NodeProcess(spec.name, popen, log, open(log, "w"))
             threading.Thread(target=self._pump_plant, args=(proc,), daemon=True).start()
         else:
             f = open(log, "w")
             popen = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT, start_new_session=True,
-                                     stdin=subprocess.DEVNULL)
+                                     stdin=subprocess.DEVNULL, preexec_fn=_die_with_launcher)
             proc = NodeProcess(spec.name, popen, log, f)
         return proc
 
@@ -204,6 +212,7 @@ class Launcher:
             order = [specs[-1]] + specs[:-1]
             for spec in order:
                 self.procs.append(self._start(spec, peers[spec.name], env))
+            (self.bag_dir / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.procs}, indent=1))
             result = self._watch()
         finally:
             self.stop_all()

@@ -7,6 +7,11 @@ system: line_tension_ideal
 axis: surge
 duration_s: 300
 seed: 1
+# 20 Hz exchange instead of the 50 Hz default: 200 samples per wave period; the valve spool lag
+# (0.05 s) is integrated exactly inside the valve node and the force loop (time constant 0.2 s)
+# has Kp * R * dt = 0.25 per step. Same motion as at 50 Hz within 3 mm (in-process check), and
+# the 13-process graph runs 2.5 times faster.
+exchange_rate_hz: 20
 excitation:
   type: regular
   amplitude_kn: 8000

@@ -1,0 +1,73 @@
+"""Scenario validation: every bad input is named, with its value and what is allowed."""
+from pathlib import Path
+
+import pytest
+
+from hmr.scenario import SCHEMA, ScenarioError, load, parse_override, validate
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "ros_ws" / "scenarios"
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.name)
+def test_shipped_scenarios_validate(path):
+    sc = load(path)
+    assert sc.name == path.stem
+    assert sc.n_steps > 0
+
+
+def test_contract_keys_exist():
+    for key in ("system", "axis", "duration_s", "seed", "excitation.type", "excitation.amplitude_kn",
+                "excitation.frequency_rad_s", "excitation.ramp_s", "excitation.components", "excitation.hs_m",
+                "excitation.tp_s", "excitation.gamma"):
+        assert key in SCHEMA
+
+
+def test_defaults_follow_the_axis():
+    sway = validate({"axis": "sway"})
+    surge = validate({"axis": "surge"})
+    assert sway["plant.added_mass_t"] == 80000 and sway["plant.line_stiffness_kn_m"] == 1150
+    assert surge["plant.added_mass_t"] == 7500 and surge["plant.damping_t_s"] == 1.0
+    assert sway.total_mass_kg == pytest.approx(158.5e6)
+
+
+@pytest.mark.parametrize("raw,words", [
+    ({"system": "magic"}, ["system", "'magic'", "standard", "line_tension_ideal"]),
+    ({"axis": "heave"}, ["axis", "surge", "sway"]),
+    ({"plant": {"mass_t": -5}}, ["plant.mass_t", "-5", ">"]),
+    ({"duration_s": float("nan")}, ["duration_s", "finite"]),
+    ({"duration_s": "long"}, ["duration_s", "'long'", "number"]),
+    ({"seed": 1.5}, ["seed", "integer"]),
+    ({"excitation": {"amplitude": 3}}, ["excitation.amplitude", "unknown key", "excitation.amplitude_kn"]),
+    ({"bogus": 1}, ["bogus", "unknown key"]),
+    ({"excitation": {"type": "bichromatic"}}, ["excitation.components", "at least one"]),
+    ({"excitation": {"components": [{"amplitude_kn": 1}]}}, ["excitation.components[0]", "frequency_rad_s"]),
+    ({"sensors": {"position_rate_hz": 7}}, ["sensors.position_rate_hz", "divide"]),
+    ({"sensors": {"dropout_probability": 1.5}}, ["sensors.dropout_probability", "1.5", "<= 1"]),
+    ({"system": True}, ["system", "True"]),
+])
+def test_bad_input_is_named(raw, words):
+    with pytest.raises(ScenarioError) as e:
+        validate(raw)
+    for w in words:
+        assert w in str(e.value)
+
+
+def test_overrides_are_yaml_and_validated(tmp_path):
+    f = tmp_path / "s.yaml"
+    f.write_text("system: standard\naxis: surge\n")
+    sc = load(f, ["excitation.amplitude_kn=8000", "system=line_tension_ideal"])
+    assert sc["excitation.amplitude_kn"] == 8000.0 and sc["system"] == "line_tension_ideal"
+    assert parse_override("excitation.components=[{amplitude_kn: 1, frequency_rad_s: 2}]")[1] == [{"amplitude_kn": 1, "frequency_rad_s": 2}]
+    with pytest.raises(ScenarioError, match="plant.mass_t"):
+        load(f, ["plant.mass_t=-1"])
+    with pytest.raises(ScenarioError, match="dotted.key=value"):
+        load(f, ["nonsense"])
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        load(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("- a list\n")
+    with pytest.raises(ScenarioError, match="mapping"):
+        load(bad)
