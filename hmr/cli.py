@@ -51,7 +51,7 @@ def cmd_summary(args: argparse.Namespace) -> int:
 def cmd_play(args: argparse.Namespace) -> int:
     from .player import play
     return play(Path(args.bag), rate=args.rate, loop=args.loop, start_s=args.start, topics=args.topics,
-                domain_id=args.domain_id, publish_clock=not args.no_clock)
+                domain_id=args.domain_id, publish_clock=not args.no_clock, wait_for=args.wait_for, delay_s=args.delay)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -81,6 +81,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=float, default=0.0, help="start offset into the bag [s]")
     p.add_argument("--topics", nargs="*", help="only these topics")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    p.add_argument("--delay", type=float, default=0.5, help="seconds to wait after creating publishers (and --wait-for)")
+    p.add_argument("--wait-for", action="append", metavar="TOPIC", help="wait until TOPIC has a subscriber before playing (repeatable)")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)")
     p.set_defaults(func=cmd_play)
     return ap

@@ -13,7 +13,12 @@ from .ros.dds import DomainLease, ros_environment
 
 
 def play(bag_dir: Path, *, rate: float = 1.0, loop: bool = False, start_s: float = 0.0, topics: list[str] | None = None,
-         domain_id: int | None = None, publish_clock: bool = True, max_messages: int | None = None) -> int:
+         domain_id: int | None = None, publish_clock: bool = True, max_messages: int | None = None,
+         wait_for: list[str] | None = None, wait_timeout_s: float = 30.0, delay_s: float = 0.0) -> int:
+    """Publish the bag's messages paced by log time / rate. Publishers for every topic are created
+    first; `wait_for` topics must each have matched a subscriber before the first message goes out
+    (otherwise, as with any DDS publisher, messages sent before discovery completes are not seen),
+    then `delay_s` more passes so the subscriber's side of the match completes too."""
     if rate <= 0.0:
         raise ValueError(f"--rate {rate}: must be > 0")
     mcap_path(bag_dir)  # a clear error before anything starts
@@ -36,6 +41,22 @@ def play(bag_dir: Path, *, rate: float = 1.0, loop: bool = False, start_s: float
     signal.signal(signal.SIGINT, lambda *a: stop.update(flag=True))
     want = set(topics) if topics else None
     sent = 0
+    from mcap.reader import make_reader
+    with open(mcap_path(bag_dir), "rb") as f:
+        summ = make_reader(f).get_summary()
+    for ch in summ.channels.values():
+        if (want and ch.topic not in want) or (ch.topic == "/clock" and not publish_clock):
+            continue
+        pubs[ch.topic] = node.create_publisher(message_type(summ.schemas[ch.schema_id].name), ch.topic, qos)
+    for topic in wait_for or []:
+        if topic not in pubs:
+            raise ValueError(f"--wait-for {topic}: the bag has no such topic (or it is filtered out)")
+        t0 = time.monotonic()
+        while pubs[topic].get_subscription_count() < 1:
+            if time.monotonic() - t0 > wait_timeout_s:
+                raise TimeoutError(f"--wait-for {topic}: no subscriber matched within {wait_timeout_s:g} s")
+            time.sleep(0.05)
+    time.sleep(delay_s)
     print(f"hmr play {bag_dir}: ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, rate {rate:g}" + (", looping" if loop else ""), flush=True)
     try:
         while not stop["flag"]:
@@ -46,8 +67,6 @@ def play(bag_dir: Path, *, rate: float = 1.0, loop: bool = False, start_s: float
                     break
                 if m.log_time_ns < start_s * 1e9 or (want and m.topic not in want) or (m.topic == "/clock" and not publish_clock):
                     continue
-                if m.topic not in pubs:
-                    pubs[m.topic] = node.create_publisher(message_type(m.type), m.topic, qos)
                 t_bag0 = m.log_time_ns if t_bag0 is None else t_bag0
                 due = wall0 + (m.log_time_ns - t_bag0) / 1e9 / rate
                 if (delay := due - time.monotonic()) > 0:

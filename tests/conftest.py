@@ -1,0 +1,83 @@
+"""Shared fixtures. DDS tests start real node processes; every one of them is stopped at the end
+of its test, by process group id, even when the test fails."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIOS = REPO / "ros_ws" / "scenarios"
+HMR = [sys.executable, "-m", "hmr.cli"]
+
+
+def _ours(pid: int, bag: Path) -> bool:
+    """Is pid a node of the run in `bag`? (Its command line names that run's params file.)"""
+    try:
+        return str(bag) in Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+    except OSError:
+        return False
+
+
+class Runs:
+    """Starts `hmr run` subprocesses; cleanup() stops them and any node they left behind."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        self.tmp = tmp_path
+        self.procs: list[tuple[subprocess.Popen, Path]] = []
+
+    def start(self, scenario: str, *sets: str, name: str = "bag", extra: tuple[str, ...] = ()) -> tuple[subprocess.Popen, Path]:
+        bag = self.tmp / name
+        cmd = HMR + ["run", str(SCENARIOS / scenario), "--bag", str(bag), "--overwrite", *extra]
+        for s in sets:
+            cmd += ["--set", s]
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                             start_new_session=True)
+        self.procs.append((p, bag))
+        return p, bag
+
+    def run(self, scenario: str, *sets: str, name: str = "bag", timeout: float = 600, extra: tuple[str, ...] = ()):
+        p, bag = self.start(scenario, *sets, name=name, extra=extra)
+        out, err = p.communicate(timeout=timeout)
+        return p.returncode, out, err, bag
+
+    def cleanup(self) -> None:
+        for p, bag in self.procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+                try:
+                    p.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    os.killpg(p.pid, signal.SIGKILL)
+                    p.wait()
+            pids = bag / "pids.json"
+            if pids.is_file():
+                for pid in json.loads(pids.read_text()).values():
+                    if _ours(pid, bag):
+                        try:
+                            os.killpg(pid, signal.SIGKILL)
+                        except ProcessLookupError:
+                            pass
+
+
+@pytest.fixture
+def runs(tmp_path):
+    r = Runs(tmp_path)
+    try:
+        yield r
+    finally:
+        r.cleanup()
+
+
+def wait_for(predicate, timeout: float, what: str) -> None:
+    t0 = time.monotonic()
+    while not predicate():
+        if time.monotonic() - t0 > timeout:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.1)

@@ -1,0 +1,202 @@
+"""The node graph over DDS: every node its own process, lockstep, recording, faults.
+
+These start real ROS 2 processes on a ROS_DOMAIN_ID of their own (loopback only)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message
+from rosbags.highlevel import AnyReader
+
+from hmr import inprocess, scenario, summary
+from hmr.recorder.bag import read_raw, topic_counts
+
+from conftest import HMR, REPO, SCENARIOS, wait_for
+
+pytestmark = pytest.mark.dds
+SHORT_CONTROL = ("duration_s=20", "summary.settle_after_s=10", "excitation.ramp_s=10")
+# Topics whose payloads carry wall-clock or process facts by design: the rosout log (wall-time
+# stamps), parameter events (wall-time stamps), readiness announcements (process ids).
+NON_DETERMINISTIC = {"/rosout", "/parameter_events", "/hmr/ready"}
+
+
+def payloads(bag):
+    out: dict[str, list[bytes]] = {}
+    for m in read_raw(bag):
+        if m.topic not in NON_DETERMINISTIC:
+            out.setdefault(m.topic, []).append(m.data)
+    return out
+
+
+def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
+    rc, out, err, bag1 = runs.run("line_tension_ideal_surge.yaml", *SHORT_CONTROL, name="a")
+    assert rc == 0, err
+    rc2, _, err2, bag2 = runs.run("line_tension_ideal_surge.yaml", *SHORT_CONTROL, name="b")
+    assert rc2 == 0, err2
+    s = json.loads((bag1 / "summary.json").read_text())
+
+    # every node a separate OS process: one readiness announcement per node, each from its own pid
+    ready = [deserialize_message(m.data, __import__("diagnostic_msgs.msg", fromlist=["DiagnosticStatus"]).DiagnosticStatus)
+             for m in read_raw(bag1, {"/hmr/ready"})]
+    names = {r.name for r in ready}
+    assert names == {"plant", "sensors", "estimator", "allocator", "recorder",
+                     *{f"{k}_{a}" for k in ("actuator", "valve") for a in ("front_1", "front_2", "aft_1", "aft_2")}}
+    pids = {r.hardware_id for r in ready}
+    assert len(pids) == len(names) and str(os.getpid()) not in pids
+
+    # nothing lost: per-topic counts in the bag equal what each publisher says it sent
+    assert s["recording"]["complete"], s["recording"]
+    sent: dict[str, int] = {}
+    for f in (bag1 / "stats").glob("*.json"):
+        for t, n in json.loads(f.read_text())["published"].items():
+            sent[t] = sent.get(t, 0) + n
+    counts = topic_counts(bag1)
+    for t, n in sent.items():
+        assert counts.get(t) == n, t
+    steps = int(round(20 * 20)) + 1
+    assert counts["/clock"] == steps and counts["/valves/aft_2/state"] == steps
+
+    # same scenario and seed: identical payloads on every deterministic topic
+    p1, p2 = payloads(bag1), payloads(bag2)
+    assert p1.keys() == p2.keys()
+    for t in p1:
+        assert p1[t] == p2[t], f"payloads differ on {t}"
+
+    # and the DDS graph computes exactly what the same cores compute in one process
+    sc = scenario.load(bag1 / "scenario.yaml")
+    ref = inprocess.run(sc)
+    x = summary.series(bag1, "/sim/relative_motion", {"x": lambda m: m.pose.pose.position.x})["x"]
+    assert np.array_equal(x, ref.x_m)
+
+    # an independent reader opens the bag and decodes every message, our own types included
+    n = 0
+    with AnyReader([bag1]) as reader:
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            n += 1
+    assert n == sum(counts.values())
+
+
+def test_standard_sway_base_case_through_the_graph(runs):
+    rc, out, err, bag = runs.run("standard_sway.yaml", "duration_s=300", "summary.settle_after_s=180")
+    assert rc == 0, err
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["settled_amplitude_at_excitation_m"] == pytest.approx(s["closed_form_amplitude_m"], rel=0.01)
+    assert s["closed_form_amplitude_m"] == pytest.approx(0.405, abs=1e-3)
+    assert not s["within_limit"] and s["recording"]["complete"]
+    assert "amplitude at w" in out and "0.405" in out
+
+
+def test_killed_node_is_named_and_bag_kept(runs):
+    p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", name="kill")
+    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    pid = json.loads((bag / "pids.json").read_text())["valve_front_2"]
+    os.kill(pid, signal.SIGKILL)
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 1
+    assert "valve_front_2" in err and "died" in err
+    assert topic_counts(bag)["/clock"] > 0          # the bag was finalised and is readable
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["exit"]["fault"]["node"] == "valve_front_2"
+
+
+def test_node_that_stops_answering_is_named_within_the_timeout(runs):
+    p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", "lockstep.timeout_s=3", name="stop")
+    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    pid = json.loads((bag / "pids.json").read_text())["allocator"]
+    os.kill(pid, signal.SIGSTOP)
+    t0 = time.monotonic()
+    try:
+        out, err = p.communicate(timeout=120)
+    finally:
+        try:
+            os.kill(pid, signal.SIGCONT)   # the launcher has normally killed it by now
+        except ProcessLookupError:
+            pass
+    assert p.returncode == 1
+    assert "allocator stopped answering" in err
+    assert time.monotonic() - t0 < 60
+    fault = json.loads((bag / "fault.json").read_text())
+    assert fault["node"] == "allocator" and fault["topic"] == "/allocator/tension_setpoints"
+
+
+@pytest.mark.parametrize("sets,key", [
+    (["plant.mass_t=-1"], "plant.mass_t"),
+    (["system=warp_drive"], "system"),
+    (["duration_s=.nan"], "duration_s"),
+    (["excitation.amplitude_kn=big"], "excitation.amplitude_kn"),
+    (["no_such.key=1"], "no_such.key"),
+])
+def test_bad_scenario_input_exits_2_before_anything_starts(tmp_path, sets, key):
+    bag = tmp_path / "never"
+    cmd = HMR + ["run", str(SCENARIOS / "standard_sway.yaml"), "--bag", str(bag)]
+    for s in sets:
+        cmd += ["--set", s]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert r.returncode == 2
+    assert key in r.stderr
+    assert not bag.exists()
+
+
+def test_bad_scenario_file_exits_2(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("system: standard\nplant:\n  mass_t: -3\n")
+    r = subprocess.run(HMR + ["run", str(f), "--bag", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert r.returncode == 2 and "plant.mass_t = -3" in r.stderr
+
+
+def test_realtime_mode_runs_on_the_wall_clock(runs):
+    t0 = time.monotonic()
+    rc, out, err, bag = runs.run("line_tension_ideal_surge.yaml", "duration_s=8", "summary.settle_after_s=4",
+                                 "excitation.ramp_s=2", extra=("--mode", "realtime"))
+    assert rc == 0, err
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["mode"] == "realtime" and s["recording"]["complete"]
+    assert time.monotonic() - t0 >= 8.0                  # it cannot finish before sim time has passed on the wall
+    assert "DONE deadline_misses=" in (bag / "logs" / "plant.log").read_text()
+
+
+def test_player_replays_a_bag(runs, tmp_path):
+    rc, _, err, bag = runs.run("standard_surge.yaml", "duration_s=4", "summary.settle_after_s=2", "excitation.ramp_s=1", name="src")
+    assert rc == 0, err
+    from hmr.ros.dds import DomainLease, ros_environment
+    lease = DomainLease()
+    env = ros_environment(lease.domain_id)
+    listener = subprocess.Popen([HMR[0], "-c", LISTENER], env=env, stdout=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        play = subprocess.run(HMR + ["play", str(bag), "--rate", "4", "--domain-id", str(lease.domain_id),
+                                     "--wait-for", "/sim/relative_motion", "--delay", "2"], env=env,
+                              capture_output=True, text=True, timeout=120, cwd=REPO)
+        assert play.returncode == 0, play.stderr
+        time.sleep(1.0)
+        os.killpg(listener.pid, signal.SIGINT)
+        out, _ = listener.communicate(timeout=30)
+    finally:
+        if listener.poll() is None:
+            os.killpg(listener.pid, signal.SIGKILL)
+        lease.release()
+    got = int(out.strip().splitlines()[-1])
+    assert got == topic_counts(bag)["/sim/relative_motion"]
+
+
+LISTENER = """
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+from nav_msgs.msg import Odometry
+rclpy.init()
+n = rclpy.create_node('listener')
+count = [0]
+n.create_subscription(Odometry, '/sim/relative_motion', lambda m: count.__setitem__(0, count[0] + 1),
+                      QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000))
+try:
+    rclpy.spin(n)
+except BaseException:
+    pass
+print(count[0], flush=True)
+"""
