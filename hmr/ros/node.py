@@ -63,7 +63,9 @@ class GraphNode(Node):
     what it publishes per topic, and runs the start gate on a wall-clock timer."""
 
     def __init__(self, name: str, defaults: dict[str, Any]) -> None:
-        super().__init__(name)
+        # No parameter services: parameters come from the launcher's file and never change at run time,
+        # and six services per node make every executor wait set (and so every callback) slower.
+        super().__init__(name, start_parameter_services=False)
         self.declare_parameter("expected_peers_json", "{}")
         missing = sorted(k for k in defaults if k not in self._parameter_overrides)
         if missing:
@@ -148,12 +150,22 @@ def main_for(node_cls: Callable[[], GraphNode], args: list[str] | None = None) -
     rclpy.init(args=args)
     node = None
     code = 0
+    profiler = None
+    if os.environ.get("HMR_PROFILE") and os.environ.get("HMR_RUN_DIR"):
+        import cProfile
+        profiler = cProfile.Profile()
+        profiler.enable()
     try:
         node = node_cls()
         code = node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if profiler is not None:
+            profiler.disable()
+            d = Path(os.environ["HMR_RUN_DIR"]) / "profile"
+            d.mkdir(exist_ok=True)
+            profiler.dump_stats(str(d / f"{node.get_name() if node else node_cls.__name__}.prof"))
         if node is not None:
             node.write_stats()
             node.destroy_node()

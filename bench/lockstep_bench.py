@@ -1,0 +1,95 @@
+"""Lockstep performance, measured in one run on this machine (numbers, not assertions):
+
+1. real-time factor of the stepping phase for the standard graph (4 processes) and the full
+   line_tension_ideal graph (13 processes), from the plant's own progress line;
+2. DDS hop latency: median round trip / 2 between two processes (same QoS and executor);
+3. the ratio of the achieved step rate to the limit a step's chain of hops implies
+   (1 / (hop latency x chain depth)): how close the graph runs to its latency bound.
+
+    make bench        (writes bench/out/bench.json)"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from hmr.ros.dds import DomainLease, ros_environment  # noqa: E402
+
+# plant -> sensors -> estimator -> allocator -> actuator -> valve -> plant
+CHAIN_DEPTH = {"standard": 3, "line_tension_ideal": 6}  # standard: plant -> sensors -> estimator -> plant
+
+
+def hop_latency_us(n: int = 2000) -> dict:
+    lease = DomainLease()
+    env = ros_environment(lease.domain_id)
+    echo = subprocess.Popen([sys.executable, str(REPO / "bench" / "pingpong.py"), "echo"], env=env, start_new_session=True)
+    try:
+        out = subprocess.run([sys.executable, str(REPO / "bench" / "pingpong.py"), "ping", str(n)], env=env,
+                             capture_output=True, text=True, timeout=300, check=True).stdout
+    finally:
+        os.killpg(echo.pid, signal.SIGINT)
+        try:
+            echo.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(echo.pid, signal.SIGKILL)
+        lease.release()
+    rtt = json.loads(out)["rtt_us"]
+    return {"round_trips": len(rtt), "rtt_median_us": statistics.median(rtt), "hop_median_us": statistics.median(rtt) / 2,
+            "rtt_p90_us": sorted(rtt)[int(0.9 * len(rtt))]}
+
+
+def lockstep_run(scenario: str, duration_s: float) -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        bag = Path(d) / "bag"
+        t0 = time.monotonic()
+        subprocess.run([sys.executable, "-m", "hmr.cli", "run", str(REPO / "ros_ws" / "scenarios" / scenario), "--bag", str(bag),
+                        "--quiet", "--set", f"duration_s={duration_s}", "--set", f"summary.settle_after_s={duration_s / 2}"],
+                       cwd=REPO, check=True, capture_output=True, timeout=1800)
+        wall = time.monotonic() - t0
+        summary = json.loads((bag / "summary.json").read_text())
+        progress = [line for line in (bag / "logs" / "plant.log").read_text().splitlines() if line.startswith("PROGRESS")]
+        kv = dict(item.split("=", 1) for item in progress[-1].split()[1:])
+        start = [line for line in (bag / "logs" / "plant.log").read_text().splitlines() if line.startswith("START")][0]
+        stepping_rtf = float(kv["rtf"])
+        rate = 1.0 / (duration_s / summary["steps"])
+        return {"scenario": scenario, "system": summary["system"], "processes": len(json.loads((bag / "pids.json").read_text())),
+                "duration_s": duration_s, "steps": summary["steps"], "exchange_rate_hz": rate,
+                "stepping_real_time_factor": stepping_rtf, "steps_per_s": stepping_rtf * rate,
+                "startup_s": float(start.split("startup_s=")[1]), "total_wall_s": round(wall, 1),
+                "recording_complete": summary["recording"]["complete"]}
+
+
+def main() -> None:
+    out_dir = REPO / "bench" / "out"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    print("measuring DDS hop latency (2,000 round trips) ...", flush=True)
+    hop = hop_latency_us()
+    print(f"  round trip median {hop['rtt_median_us']:.0f} us (p90 {hop['rtt_p90_us']:.0f} us) -> hop {hop['hop_median_us']:.0f} us")
+    runs = []
+    for scen, dur in (("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)):
+        print(f"lockstep run {scen}, {dur:.0f} s sim ...", flush=True)
+        r = lockstep_run(scen, dur)
+        depth = CHAIN_DEPTH[r["system"]]
+        r["chain_depth_hops"] = depth
+        r["latency_bound_steps_per_s"] = 1e6 / (hop["hop_median_us"] * depth)
+        r["achieved_over_bound"] = r["steps_per_s"] / r["latency_bound_steps_per_s"]
+        runs.append(r)
+        print(f"  {r['processes']} processes, {r['exchange_rate_hz']:.0f} Hz exchange: {r['steps_per_s']:.0f} steps/s, "
+              f"real-time factor {r['stepping_real_time_factor']:.1f} (stepping), start-up {r['startup_s']:.1f} s; "
+              f"latency bound {r['latency_bound_steps_per_s']:.0f} steps/s ({depth} hops x {hop['hop_median_us']:.0f} us) -> "
+              f"achieved/bound {r['achieved_over_bound']:.2f}")
+    result = {"machine": {"cpus": os.cpu_count()}, "hop_latency": hop, "lockstep": runs}
+    (out_dir / "bench.json").write_text(json.dumps(result, indent=1))
+    print(f"written {out_dir / 'bench.json'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,81 @@
+"""`make demo`: the base cases through the ROS 2 graph, recorded, summarised, compared.
+
+1. sway base case, standard cargo handling system (expect ~0.405 m, the closed form (B-3));
+2. surge base case, standard system (expect ~0.266 m);
+3. surge base case with Lee's active tension control through the whole loop (idealised actuators);
+then a table of the three beside the thesis's numbers and a plot, bags/demo_surge_sway.png."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+BAGS = REPO / "bags"
+RUNS = [
+    ("standard_sway", "sway, standard lines", "0.405 m closed form (B-3); 0.4 m in AQWA (6.1)"),
+    ("standard_surge", "surge, standard lines", "0.266 m closed form (B-3); 0.3 m in AQWA (6.1)"),
+    ("line_tension_ideal_surge", "surge, active tension control", "Lee (2012): reduced, at very high line tensions"),
+]
+
+
+def run(name: str) -> dict:
+    print(f"\n=== {name} " + "=" * (70 - len(name)), flush=True)
+    cmd = [str(REPO / ".venv" / "bin" / "hmr"), "run", str(REPO / "ros_ws" / "scenarios" / f"{name}.yaml"),
+           "--bag", str(BAGS / name), "--overwrite"]
+    rc = subprocess.call(cmd, cwd=REPO)
+    if rc != 0:
+        sys.exit(f"demo: hmr run {name} failed (exit {rc}); see bags/{name}/logs/")
+    return json.loads((BAGS / name / "summary.json").read_text())
+
+
+def plot(results: dict[str, dict]) -> Path | None:
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    from hmr.summary import series
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=False)
+    for ax, names, field in ((axes[0], ["standard_sway"], "y"), (axes[1], ["standard_surge", "line_tension_ideal_surge"], "x")):
+        for n in names:
+            s = series(BAGS / n, "/sim/relative_motion", {"v": (lambda m, f=field: getattr(m.pose.pose.position, f))})
+            ax.plot(s["t_s"], s["v"], lw=0.8, label=f"{n}: settled max {results[n]['settled_max_abs_m']:.3f} m")
+        for lim in (0.15, -0.15):
+            ax.axhline(lim, color="r", ls="--", lw=0.8)
+        ax.set_ylabel(f"relative {'sway' if field == 'y' else 'surge'} [m]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8)
+    axes[1].set_xlabel("sim time [s]")
+    axes[0].set_title("Relative motion, design regular wave 0.63 rad/s (dashed: +-0.15 m limit)")
+    fig.tight_layout()
+    out = BAGS / "demo_surge_sway.png"
+    fig.savefig(out, dpi=110)
+    return out
+
+
+def main() -> None:
+    BAGS.mkdir(exist_ok=True)
+    results = {name: run(name) for name, _, _ in RUNS}
+    print("\n=== demo summary " + "=" * 62)
+    print(f"{'case':<34s}{'amplitude at w':>15s}{'settled max':>13s}{'RTF':>7s}  {'recording':<10s} thesis")
+    for name, label, thesis in RUNS:
+        s = results[name]
+        amp = s.get("settled_amplitude_at_excitation_m")
+        print(f"{label:<34s}{amp:>13.3f} m{s['settled_max_abs_m']:>11.3f} m{s['real_time_factor']:>7.1f}  "
+              f"{'complete' if s['recording']['complete'] else 'INCOMPLETE':<10s} {thesis}")
+    a, b = results["standard_surge"], results["line_tension_ideal_surge"]
+    red = 100 * (1 - b["settled_amplitude_at_excitation_m"] / a["settled_amplitude_at_excitation_m"])
+    peak = max(v["max_tension_kn"] for v in b["actuators"].values())
+    print(f"\nactive tension control: surge amplitude {a['settled_amplitude_at_excitation_m']:.3f} -> "
+          f"{b['settled_amplitude_at_excitation_m']:.3f} m (-{red:.0f} %), peak actuator tension {peak:.0f} kN "
+          f"(limit {4000} kN = 2 lines x 2,000 kN), saturated {100 * b['controller']['settled_saturated_fraction']:.0f} % of steps")
+    print("(the actuators in that run are the idealised stand-in, not the thesis's cylinders)")
+    png = plot(results)
+    print(f"\nbags: {', '.join(f'bags/{n}' for n, _, _ in RUNS)}" + (f"\nplot: {png.relative_to(REPO)}" if png else ""))
+
+
+if __name__ == "__main__":
+    main()
