@@ -116,6 +116,7 @@ class Launcher:
         self.plant_lines: queue.Queue[str] = queue.Queue()
         self.interrupted = False
         self._decile = -1
+        self.stepping_rtf: float | None = None
 
     # --- start -----------------------------------------------------------------------------
     def _start(self, spec: NodeSpec, peers: dict[str, int], env: dict[str, str]) -> NodeProcess:
@@ -144,14 +145,15 @@ class Launcher:
 
     # --- progress --------------------------------------------------------------------------
     def _show(self, line: str) -> None:
-        if self.quiet:
-            return
         if line.startswith("PROGRESS"):
             kv = dict(item.split("=", 1) for item in line.split()[1:])
+            self.stepping_rtf = float(kv["rtf"])
             step, of = int(kv["step"]), int(kv["of"])
             text = f"  t = {float(kv['t_s']):8.1f} / {self.sc['duration_s']:.0f} s  ({100 * step / max(of, 1):3.0f} %)  real-time factor {float(kv['rtf']):6.1f}"
             if self.sc["mode"] == "realtime":
                 text += f"  deadline misses {kv['misses']}"
+            if self.quiet:
+                return
             if self.out.isatty():
                 self.out.write("\r" + text)
                 if step >= of:
@@ -160,6 +162,8 @@ class Launcher:
                 self._decile = decile
                 self.out.write(text + "\n")
             self.out.flush()
+        elif self.quiet:
+            return
         elif line.startswith("START"):
             self.out.write(f"  graph up: {line.split('startup_s=')[1]} s to start and match every endpoint\n")
         elif line.startswith("FAULT"):
@@ -224,6 +228,7 @@ class Launcher:
         wall = time.monotonic() - wall0
         try:
             result.summary = summary_mod.compute(self.bag_dir, self.sc, wall_s=wall, stats_dir=self.bag_dir / "stats")
+            result.summary["stepping_real_time_factor"] = self.stepping_rtf
             result.summary["exit"] = {"code": result.exit_code, "reason": result.reason, "fault": result.fault}
             (self.bag_dir / "summary.json").write_text(json.dumps(result.summary, indent=1))
         except Exception as e:  # a bag cut short may not hold enough to summarise

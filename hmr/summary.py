@@ -104,7 +104,8 @@ def format_summary(s: dict[str, Any]) -> str:
         return "n/a" if v is None else (f"{v:.3f}{unit}" if isinstance(v, float) else f"{v}{unit}")
     rows = [
         f"scenario            {s['scenario']}  (system {s['system']}, axis {s['axis']}, {s['mode']}, seed {s['seed']})",
-        f"simulated           {s['duration_s']:.1f} s in {s['steps']} steps" + (f", {s['wall_s']:.1f} s wall, real-time factor {s['real_time_factor']:.1f}" if "wall_s" in s else ""),
+        f"simulated           {s['duration_s']:.1f} s in {s['steps']} steps" + (f", {s['wall_s']:.1f} s wall with start-up, real-time factor {s['real_time_factor']:.1f}" if "wall_s" in s else "")
+        + (f" ({s['stepping_real_time_factor']:.1f} while stepping)" if s.get("stepping_real_time_factor") else ""),
         f"settled window      {s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s",
         f"relative motion     max |x| {f(s['settled_max_abs_m'], ' m')}, RMS {f(s['settled_rms_m'], ' m')}  (limit {s['limit_m']} m: {'within' if s['within_limit'] else 'EXCEEDED'})",
     ]

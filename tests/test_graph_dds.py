@@ -200,3 +200,19 @@ except BaseException:
     pass
 print(count[0], flush=True)
 """
+
+
+def test_ctrl_c_stops_every_node_and_finalises_the_bag(runs):
+    p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", name="intr")
+    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    pids = json.loads((bag / "pids.json").read_text())
+    os.killpg(p.pid, signal.SIGINT)           # what a terminal's Ctrl-C does to the launcher's group
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 130
+    assert "interrupted" in err
+    for name, pid in pids.items():
+        assert not os.path.exists(f"/proc/{pid}"), f"{name} still running"
+    counts = topic_counts(bag)                 # summary section present: the MCAP was finished
+    assert counts["/clock"] > 0
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["recording"]["complete"], s["recording"]

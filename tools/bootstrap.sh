@@ -39,7 +39,7 @@ NPI=$("$VENV/bin/python" -c "import numpy; print(numpy.get_include())")
 want=$(stamp msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg)
 if [ "$(cat "$VENV/.hmr-msgs" 2>/dev/null)" != "$want" ]; then
   echo "bootstrap: building msgs/ (hmr_msgs) with colcon"
-  mkdir -p ros_ws/src
+  mkdir -p ros_ws/src ros_ws/build
   ln -sfn ../../msgs ros_ws/src/msgs
   (
     cd ros_ws

@@ -61,10 +61,11 @@ def main() -> None:
     results = {name: run(name) for name, _, _ in RUNS}
     print("\n=== demo summary " + "=" * 62)
     print(f"{'case':<34s}{'amplitude at w':>15s}{'settled max':>13s}{'RTF':>7s}  {'recording':<10s} thesis")
+    print(f"{'':<34s}{'':>15s}{'':>13s}{'(step)':>7s}")
     for name, label, thesis in RUNS:
         s = results[name]
         amp = s.get("settled_amplitude_at_excitation_m")
-        print(f"{label:<34s}{amp:>13.3f} m{s['settled_max_abs_m']:>11.3f} m{s['real_time_factor']:>7.1f}  "
+        print(f"{label:<34s}{amp:>13.3f} m{s['settled_max_abs_m']:>11.3f} m{s['stepping_real_time_factor']:>7.1f}  "
               f"{'complete' if s['recording']['complete'] else 'INCOMPLETE':<10s} {thesis}")
     a, b = results["standard_surge"], results["line_tension_ideal_surge"]
     red = 100 * (1 - b["settled_amplitude_at_excitation_m"] / a["settled_amplitude_at_excitation_m"])

@@ -8,7 +8,6 @@ flight, then finalises the bag (summary, indexes, metadata.yaml)."""
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -21,7 +20,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import GraphNode, make_executor, message_type, stamp_ns
+from hmr.ros.node import STOP, GraphNode, install_stop_handlers, make_executor, message_type, stamp_ns
 
 from .bag import BagWriter, qos_dict
 
@@ -97,15 +96,9 @@ class RecorderNode(GraphNode):
 
     # --- lifetime --------------------------------------------------------------------------
     def run(self) -> int:
-        stop = {"flag": False}
-
-        def on_signal(signum: int, frame: Any) -> None:
-            stop["flag"] = True
-        signal.signal(signal.SIGINT, on_signal)
-        signal.signal(signal.SIGTERM, on_signal)
         ex = make_executor()
         ex.add_node(self)
-        while not stop["flag"]:
+        while not STOP.is_set():
             ex.spin_once(timeout_sec=0.1)
         # Drain: keep taking messages until the graph has been quiet for drain_quiet_s.
         t_end = time.monotonic() + self.p["drain_max_s"]
@@ -122,6 +115,7 @@ class RecorderNode(GraphNode):
 
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    install_stop_handlers()
     node = None
     code = 0
     try:

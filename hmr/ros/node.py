@@ -9,7 +9,9 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any, Callable
 
@@ -28,6 +30,16 @@ DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPol
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 READY_TOPIC = "/hmr/ready"
+# Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
+# steps), never in the middle of a publish: what a node counts as sent is what it sent.
+STOP = threading.Event()
+
+
+def install_stop_handlers() -> None:
+    def on_signal(signum: int, frame: Any) -> None:
+        STOP.set()
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
 
 
 def make_executor() -> SingleThreadedExecutor:
@@ -141,13 +153,16 @@ class GraphNode(Node):
         """Default: purely reactive, spin until shut down."""
         ex = make_executor()
         ex.add_node(self)
-        ex.spin()
+        while not STOP.is_set():
+            ex.spin_once(timeout_sec=0.1)
         return 0
 
 
 def main_for(node_cls: Callable[[], GraphNode], args: list[str] | None = None) -> None:
-    """A node process's main(): init, run, always write stats, destroy and shut down."""
-    rclpy.init(args=args)
+    """A node process's main(): init, run until SIGINT/SIGTERM, always write stats, destroy, shut down."""
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    install_stop_handlers()
     node = None
     code = 0
     profiler = None

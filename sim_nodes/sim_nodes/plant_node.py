@@ -15,7 +15,7 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import GraphNode, make_executor, LATCHED_QOS, READY_TOPIC, main_for, message_type, stamp_ns, to_stamp
+from hmr.ros.node import LATCHED_QOS, READY_TOPIC, STOP, GraphNode, main_for, make_executor, message_type, stamp_ns, to_stamp
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from .models.build import ids, plant_from_params
@@ -141,6 +141,8 @@ class PlantNode(GraphNode):
         want_ready = set(ids(self.p["ready_nodes"]))
         t0 = time.monotonic()
         while not (self.ready and want_ready <= self.ready_from):
+            if STOP.is_set():
+                return 130
             ex.spin_once(timeout_sec=0.05)
             if time.monotonic() - t0 > self.p["startup_timeout_s"]:
                 missing = sorted(want_ready - self.ready_from) + (["plant"] if not self.ready else [])
@@ -160,6 +162,9 @@ class PlantNode(GraphNode):
             missing = [b for b in self.barrier if self.answers.get(b[1], -1) < t_ns]
             if not missing:
                 return None
+            if STOP.is_set():
+                print(f"STOPPED at step {k} (signal)", flush=True)
+                return 130
             ex.spin_once(timeout_sec=0.5)
             if time.monotonic() - t_start > timeout:
                 node, topic, _ = missing[0]
@@ -211,6 +216,9 @@ class PlantNode(GraphNode):
             deadline = wall0 + (k + 1) * dt
             while (rem := deadline - time.monotonic()) > 0:
                 ex.spin_once(timeout_sec=rem)
+            if STOP.is_set():
+                print(f"STOPPED at step {k} (signal)", flush=True)
+                return 130
             late = [a for a in self.actuator_ids if self.openings.get(a, (-1, 0.0))[0] < t_ns]
             self.deadline_misses += len(late)
             self.core.step(dt, self._openings())
