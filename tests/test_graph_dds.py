@@ -202,10 +202,16 @@ print(count[0], flush=True)
 """
 
 
-def test_ctrl_c_stops_every_node_and_finalises_the_bag(runs):
+def test_sockets_are_loopback_and_ctrl_c_stops_every_node_and_finalises_the_bag(runs):
     p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", name="intr")
     wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
     pids = json.loads((bag / "pids.json").read_text())
+    # DDS stays on this host: every socket of every node is bound to a loopback address
+    sockets = {name: inet_sockets(pid) for name, pid in pids.items()}
+    assert all(sockets.values()), sockets     # each node has its sockets (the check sees them)
+    for name, socks in sockets.items():
+        for proto, addr in socks:
+            assert addr.startswith("127.") or addr == "::1", f"{name}: {proto} socket bound to {addr}"
     os.killpg(p.pid, signal.SIGINT)           # what a terminal's Ctrl-C does to the launcher's group
     out, err = p.communicate(timeout=120)
     assert p.returncode == 130
@@ -216,3 +222,31 @@ def test_ctrl_c_stops_every_node_and_finalises_the_bag(runs):
     assert counts["/clock"] > 0
     s = json.loads((bag / "summary.json").read_text())
     assert s["recording"]["complete"], s["recording"]
+
+
+def inet_sockets(pid: int) -> list[tuple[str, str]]:
+    """(protocol, local IP) of every IPv4/IPv6 socket the process holds, from /proc (no tools needed)."""
+    import ipaddress
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    out = []
+    for proto in ("udp", "udp6", "tcp", "tcp6"):
+        with open(f"/proc/{pid}/net/{proto}") as f:
+            for line in f.readlines()[1:]:
+                cols = line.split()
+                if cols[9] not in inodes:
+                    continue
+                hexip = cols[1].split(":")[0]
+                raw = bytes.fromhex(hexip)
+                if len(raw) == 4:
+                    ip = str(ipaddress.IPv4Address(raw[::-1]))
+                else:
+                    ip = str(ipaddress.IPv6Address(b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))))
+                out.append((proto, ip))
+    return out
