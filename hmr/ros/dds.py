@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-PROFILE = REPO / "ros_ws" / "config" / "fastdds_loopback.xml"
+PROFILE = Path(os.environ.get("HMR_FASTDDS_PROFILE", REPO / "ros_ws" / "config" / "fastdds_loopback.xml")).resolve()
 LOCK_DIR = Path(os.environ.get("HMR_DOMAIN_LOCK_DIR", "/tmp/hmr-domain-locks"))
 # Fast DDS maps a domain to UDP ports 7400 + 250 * id (+ offsets); ids above ~230 overflow.
 DOMAIN_RANGE = range(20, 200)

@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any, Callable
 
@@ -149,6 +150,16 @@ class GraphNode(Node):
         d.mkdir(parents=True, exist_ok=True)
         (d / f"{self.get_name()}.json").write_text(json.dumps({"node": self.get_name(), "published": self.published}, indent=1))
 
+    def flush(self, timeout_s: float = 2.0) -> None:
+        """Before the node goes: wait (bounded) until every reader has acknowledged what this node
+        published, so a message sent just before a stop is not lost with the writer."""
+        from rclpy.duration import Duration
+        deadline = time.monotonic() + timeout_s
+        for pub in [*self._pubs.values(), self._ready_pub]:
+            left = deadline - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                return
+
     def run(self) -> int:
         """Default: purely reactive, spin until shut down."""
         ex = make_executor()
@@ -182,6 +193,7 @@ def main_for(node_cls: Callable[[], GraphNode], args: list[str] | None = None) -
             d.mkdir(exist_ok=True)
             profiler.dump_stats(str(d / f"{node.get_name() if node else node_cls.__name__}.prof"))
         if node is not None:
+            node.flush()
             node.write_stats()
             node.destroy_node()
         rclpy.try_shutdown()
