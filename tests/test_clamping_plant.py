@@ -1,0 +1,60 @@
+"""Cargo between the clamping structures (issue 3, pure core): equilibrium, push-only contact,
+stiffening as the control valves close."""
+import numpy as np
+import pytest
+
+from sim_nodes.models.clamping import ClampingPlant, valve_schedule_m
+from sim_nodes.models.excitation import HarmonicExcitation
+from sim_nodes.models.lines import standard_lines
+from sim_nodes.models.plant import BodyParameters
+
+BODY = BodyParameters(158e6, 0.0, 131.4e3)
+
+
+def plant(force: HarmonicExcitation, n: int = 5) -> ClampingPlant:
+    return ClampingPlant(BODY, force, standard_lines(1.15e6, 1e6), n)
+
+
+def test_installed_devices_hold_the_cargo_in_equilibrium():
+    p = plant(HarmonicExcitation((0.0,), (1.0,)))
+    for _ in range(100):
+        p.step(0.1, [0.05, 0.05])
+    assert abs(p.position_m) < 1e-6
+    a, b = p.side_state(0), p.side_state(1)
+    assert a.in_contact and b.in_contact
+    assert a.contact_force_n == pytest.approx(b.contact_force_n, rel=1e-6)
+    # each pad presses with the fender pre-compression plus the settled pressure's net force
+    assert a.contact_force_n == pytest.approx(a.device_force_n, rel=1e-3)
+
+
+def static_push(diameter_m: float) -> float:
+    """Displacement after a slow 1,000 kN push (ramped over 5 s), held to t = 30 s."""
+    exc = HarmonicExcitation((1e6,), (1e-9,), (np.pi / 2,), ramp_s=5.0)   # sin(0 t + pi/2) = 1: a ramped constant
+    p = plant(exc)
+    for _ in range(300):
+        p.step(0.1, [diameter_m, diameter_m])
+    return p.position_m
+
+
+def test_closed_valves_make_the_clamp_stiff():
+    x_closed, x_open = static_push(0.0), static_push(0.05)
+    assert 0 < x_closed < 2e-3                     # of order F / (5 x 1e9 N/m) plus the contact
+    assert x_open > 20 * x_closed                  # the open valve lets the piston creep in
+
+
+def test_devices_only_push():
+    p = plant(HarmonicExcitation((25e6,), (0.63,), ramp_s=10.0))
+    forces, gaps = [], []
+    for _ in range(600):
+        p.step(0.05, [0.05, 0.05])
+        for i in (0, 1):
+            forces.append(p.side_state(i).contact_force_n)
+    forces = np.array(forces)
+    assert (forces >= 0.0).all()
+    assert (forces == 0.0).any()                   # the cargo comes free of a side at times (open valves)
+
+
+def test_valve_schedule():
+    assert valve_schedule_m(50.0) == 0.05
+    assert valve_schedule_m(400.0) == pytest.approx(0.025)
+    assert valve_schedule_m(700.0) == 0.0 and valve_schedule_m(900.0) == 0.0
