@@ -22,6 +22,7 @@ setup(
             'allocator = control_nodes.allocator_node:main',
             'actuator = control_nodes.actuator_node:main',
             'valve = control_nodes.valve_node:main',
+            'clamp_valve = control_nodes.clamp_valve_node:main',
         ],
     },
 )

@@ -19,8 +19,14 @@ MEAS_POSITION = ("/sensors/relative_position", "hmr_msgs/msg/PositionMeasurement
 MEAS_TENSIONS = ("/sensors/line_tensions", "hmr_msgs/msg/LineStateArray")
 ESTIMATE = ("/estimator/relative_motion", "nav_msgs/msg/Odometry")
 SETPOINTS = ("/allocator/tension_setpoints", "hmr_msgs/msg/TensionSetpoints")
+DAMPER_STATES = ("/sim/damper_states", "hmr_msgs/msg/DamperStateArray")
 RECORDER_PROGRESS = ("/recorder/progress", "rosgraph_msgs/msg/Clock")
+CLAMP_SIDES = ("pos", "neg")  # the + side and the - side of the cargo
 READY = ("/hmr/ready", "diagnostic_msgs/msg/DiagnosticStatus")
+
+
+def clamp_command_topic(side_id: str) -> tuple[str, str]:
+    return (f"/clamp_valves/{side_id}/command", "hmr_msgs/msg/ClampCommand")
 
 
 def valve_command_topic(actuator_id: str) -> tuple[str, str]:
@@ -54,7 +60,8 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
     else:
         amps = [v["excitation.amplitude_kn"] * 1e3]
         freqs = [v["excitation.frequency_rad_s"]]
-    plant_pub = [CLOCK, RELATIVE_MOTION, EXCITATION, LINE_STATES] + ([ACTUATOR_STATES] if act else [])
+    clamping = v["system"] == "clamping"
+    plant_pub = [CLOCK, RELATIVE_MOTION, EXCITATION, LINE_STATES] + ([ACTUATOR_STATES] if act else []) + ([DAMPER_STATES] if clamping else [])
     plant_params = {
         **common,
         "axis": v["axis"], "n_steps": sc.n_steps, "mode": v["mode"], "seed": v["seed"],
@@ -70,9 +77,14 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "actuator_max_tension_rate_n_s": v["actuators.max_tension_rate_kn_s"] * 1e3,
         "actuator_initial_tension_n": v["allocator.min_tension_kn"] * 1e3,
         "lockstep_timeout_s": v["lockstep.timeout_s"], "startup_timeout_s": v["lockstep.startup_timeout_s"],
+        "clamping": clamping, "clamp_devices_per_side": v["clamping.devices_per_side"],
+        "clamp_relief_pa": v["clamping.relief_bar"] * 1e5, "clamp_fender_precompression_m": v["clamping.fender_precompression_m"],
+        "clamp_accumulator_precharge_pa": v["clamping.accumulator_precharge_bar"] * 1e5,
+        "clamp_piston_mass_kg": v["clamping.piston_mass_t"] * 1e3,
+        "clamp_stale_timeout_s": v["valves.stale_timeout_s"],
     }
     specs = [NodeSpec("plant", "sim_nodes.plant_node", plant_params, plant_pub,
-                      [valve_state_topic(a) for a in act])]
+                      [valve_state_topic(a) for a in act] + ([clamp_command_topic(s) for s in CLAMP_SIDES] if clamping else []))]
     specs.append(NodeSpec("sensors", "sim_nodes.sensors_node", {
         **common, "seed": v["seed"], "position_noise_m": v["sensors.position_noise_m"],
         "position_decimation": int(round(v["exchange_rate_hz"] / v["sensors.position_rate_hz"])),
@@ -83,6 +95,12 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
     specs.append(NodeSpec("estimator", "control_nodes.estimator_node", {
         **common, "measurement_sigma_m": v["estimator.measurement_sigma_m"], "jerk_psd_m2_s5": v["estimator.jerk_psd_m2_s5"]},
         [ESTIMATE], [MEAS_POSITION], answer=ESTIMATE))
+    if clamping:
+        for side in CLAMP_SIDES:
+            specs.append(NodeSpec(f"clamp_valve_{side}", "control_nodes.clamp_valve_node", {
+                "side_id": side, "open_diameter_m": v["clamping.open_diameter_m"],
+                "close_start_s": v["clamping.close_start_s"], "close_end_s": v["clamping.close_end_s"]},
+                [clamp_command_topic(side)], [CLOCK], answer=clamp_command_topic(side)))
     if act:
         specs.append(NodeSpec("allocator", "control_nodes.allocator_node", {
             **common, "axis": v["axis"], "kp_n_m": v["controller.kp_kn_m"] * 1e3, "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from control_nodes.core.build import allocator_from_params, estimator_from_params, force_controller_from_params, valve_from_params
+from control_nodes.core.clamp_valve import ClampValveController
 from sim_nodes.models.build import plant_from_params, sensors_from_params
 
 from .graph import node_specs
@@ -35,6 +36,8 @@ def run(sc: Scenario) -> InProcessResult:
         pid, allocator = allocator_from_params(specs["allocator"].params)
         ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
         valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
+    clamps = [ClampValveController(**{k: float(specs[f"clamp_valve_{side}"].params[k]) for k in ("open_diameter_m", "close_start_s", "close_end_s")})
+              for side in ("pos", "neg")] if sc["system"] == "clamping" else []
     n, dt = sc.n_steps, sc.dt_s
     sway = sc["axis"] == "sway"
     out = {k: np.zeros(n + 1) for k in ("t", "x", "v", "xe", "ve", "fd")}
@@ -44,7 +47,8 @@ def run(sc: Scenario) -> InProcessResult:
     for k in range(n + 1):
         x, v = plant.position_m, plant.velocity_m_s
         out["t"][k], out["x"][k], out["v"][k] = plant.t, x, v
-        tens[k] = plant.actuator_tensions_n
+        if act:
+            tens[k] = plant.actuator_tensions_n
         s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
         est = estimator.step((s.x_m, s.y_m) if s.valid else None)
         xe, ve = (est.y_m, est.vy_m_s) if sway else (est.x_m, est.vx_m_s)
@@ -59,11 +63,16 @@ def run(sc: Scenario) -> InProcessResult:
             out["fd"][k] = fd
             # The sensors node measures every line of /sim/line_states: standard lines first, then
             # the actuators' (the noise draw depends on the position in that list).
-            all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)
+            all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)  # type: ignore[union-attr]
             measured = tension_sensor.sample(k, all_lines)[len(plant.lines):]
             for i in range(len(act)):
                 valves[i].set_command(ctrls[i].command(float(alloc.tensions_n[i]), float(measured[i])))
                 openings.append(valves[i].advance(dt))
             opens[k] = openings
-        plant.step(dt, openings)
+        if clamps:
+            # the clamp valve nodes answer /clock: the stamp is the plant's k * dt_ns
+            t_s = k * int(round(dt * 1e9)) / 1e9
+            plant.step(dt, [c.diameter_m(t_s) for c in clamps])
+        else:
+            plant.step(dt, openings)
     return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens)

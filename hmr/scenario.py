@@ -12,7 +12,7 @@ from typing import Any, Callable
 
 import yaml
 
-SYSTEMS = ("standard", "line_tension_ideal")
+SYSTEMS = ("standard", "line_tension_ideal", "clamping")
 AXES = ("surge", "sway")
 EXCITATIONS = ("regular", "bichromatic", "jonswap")
 MODES = ("lockstep", "realtime")
@@ -144,6 +144,14 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "valves.time_constant_s": (non_negative(), 0.05, "spool first-order lag (5-22)"),
     "valves.rate_limit_per_s": (non_negative(), 0.0, "spool rate limit, fraction of full opening per s (0: none)"),
     "valves.stale_timeout_s": (positive(), 0.5, "realtime mode: a valve closes when its command is older than this"),
+    "clamping.devices_per_side": (integer(1), 5, "damping devices on each side of the cargo"),
+    "clamping.open_diameter_m": (positive(), 0.05, "control-valve diameter while open (Table D-1)"),
+    "clamping.close_start_s": (non_negative(), 100.0, "the control valves start closing (Figure 4-19)"),
+    "clamping.close_end_s": (positive(), 700.0, "the control valves are closed (linear in diameter)"),
+    "clamping.relief_bar": (positive(), 300.0, "relief valve chamber 1 -> 2 opens at (fully open 50 bar above)"),
+    "clamping.fender_precompression_m": (non_negative(), 0.1, "fender pre-compression at installation (4.5)"),
+    "clamping.accumulator_precharge_bar": (positive(), 4.0, "accumulator gas pre-charge (not in the thesis)"),
+    "clamping.piston_mass_t": (positive(), 5.0, "piston, rod and pad mass (not in the thesis)"),
     "summary.settle_after_s": (non_negative(), None, "start of the settled window (default: ramp + 100 s, at most half the run)"),
     "lockstep.timeout_s": (positive(), 20.0, "wall time a node may take to answer one step before it is named as faulty"),
     "lockstep.startup_timeout_s": (positive(), 60.0, "wall time for every node to start and match its peers"),
@@ -213,7 +221,7 @@ class Scenario:
 
     @property
     def actuator_ids(self) -> list[str]:
-        if self["system"] == "standard":
+        if not self["system"].startswith("line_tension"):
             return []
         return [f"front_{i + 1}" for i in range(self["actuators.front"])] + [f"aft_{i + 1}" for i in range(self["actuators.aft"])]
 
@@ -275,6 +283,8 @@ def _check_consistency(v: dict[str, Any]) -> None:
         raise ScenarioError(f"summary.settle_after_s = {v['summary.settle_after_s']!r}: must be < duration_s = {v['duration_s']!r}")
     if v["system"] != "standard" and v["allocator.min_tension_kn"] >= v["actuators.max_tension_kn"]:
         raise ScenarioError(f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be < actuators.max_tension_kn = {v['actuators.max_tension_kn']!r}")
+    if v["clamping.close_end_s"] <= v["clamping.close_start_s"]:
+        raise ScenarioError(f"clamping.close_end_s = {v['clamping.close_end_s']!r}: must be > clamping.close_start_s = {v['clamping.close_start_s']!r}")
     if v["duration_s"] * v["exchange_rate_hz"] < 2:
         raise ScenarioError(f"duration_s = {v['duration_s']!r}: shorter than two exchange steps")
 

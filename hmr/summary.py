@@ -79,6 +79,29 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         out["controller"] = {"settled_max_force_demand_kn": float(np.abs(sp["fd"][ws]).max() / 1e3) if ws.any() else None,
                              "settled_max_force_allocated_kn": float(np.abs(sp["fa"][ws]).max() / 1e3) if ws.any() else None,
                              "settled_saturated_fraction": float(sp["sat"][ws].mean()) if ws.any() else None}
+    if sc["system"] == "clamping":
+        dm = series(bag_dir, "/sim/damper_states", {
+            "f_pos": lambda m: m.dampers[0].contact_force_n, "f_neg": lambda m: m.dampers[1].contact_force_n,
+            "p1": lambda m: max(d.p1_pa for d in m.dampers), "relief": lambda m: max(d.relief_opening for d in m.dampers),
+            "diam": lambda m: m.dampers[0].control_valve_diameter_m})
+        f1 = np.maximum(dm["f_pos"], dm["f_neg"])
+        before = (t >= sc["excitation.ramp_s"]) & (t <= sc["clamping.close_end_s"])
+        out["clamping"] = {
+            "devices_per_side": sc["clamping.devices_per_side"],
+            "max_abs_while_closing_m": float(np.max(np.abs(x[before]))) if before.any() else None,
+            "peak_device_force_kn": float(f1.max() / 1e3),
+            "settled_peak_device_force_kn": float(f1[dm["t_s"] >= settle].max() / 1e3) if (dm["t_s"] >= settle).any() else None,
+            "peak_chamber1_pressure_bar": float(dm["p1"].max() / 1e5),
+            "relief_valve_opened": bool(dm["relief"].max() > 0.0),
+            "final_valve_diameter_m": float(dm["diam"][-1]),
+        }
+        from sim_nodes.models.plant import steady_amplitude_m
+        if sc["excitation.type"] == "regular":
+            ref = steady_amplitude_m(sc["excitation.amplitude_kn"] * 1e3, sc["excitation.frequency_rad_s"], sc.total_mass_kg,
+                                     sc.damping_n_s_m, sc.line_stiffness_n_m)
+            out["clamping"]["standard_system_amplitude_m"] = ref
+            if out["clamping"]["max_abs_while_closing_m"] is not None:
+                out["clamping"]["change_while_closing_pct"] = 100.0 * (out["clamping"]["max_abs_while_closing_m"] / ref - 1.0)
     if wall_s is not None:
         out["wall_s"] = round(wall_s, 2)
         out["real_time_factor"] = round(out["duration_s"] / wall_s, 2) if wall_s > 0 else None
@@ -120,6 +143,13 @@ def format_summary(s: dict[str, Any]) -> str:
         rows.append(f"controller          max force demand {f(c['settled_max_force_demand_kn'], ' kN')}, allocated {f(c['settled_max_force_allocated_kn'], ' kN')}, saturated {100 * (c['settled_saturated_fraction'] or 0):.0f} % of steps")
         for a, v in s["actuators"].items():
             rows.append(f"  actuator {a:<8s} tension {v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN")
+    if "clamping" in s:
+        c = s["clamping"]
+        rows.append(f"clamping            {c['devices_per_side']} devices per side: max |x| while closing {f(c['max_abs_while_closing_m'], ' m')}"
+                    + (f" ({c['change_while_closing_pct']:+.0f} % vs the standard system's {c['standard_system_amplitude_m']:.3f} m)" if "change_while_closing_pct" in c else ""))
+        rows.append(f"  device force      peak {c['peak_device_force_kn']:.0f} kN per device, settled {f(c['settled_peak_device_force_kn'], ' kN')}; "
+                    f"P1 peak {c['peak_chamber1_pressure_bar']:.0f} bar, relief valve {'opened' if c['relief_valve_opened'] else 'shut'}; "
+                    f"valves at {c['final_valve_diameter_m'] * 1e3:.0f} mm at the end")
     r = s["recording"]
     rows.append(f"recording           {r['messages']} messages on {r['topics']} topics; "
                 + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}"))

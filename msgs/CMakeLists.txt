@@ -14,6 +14,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ValveState.msg"
   "msg/ActuatorState.msg"
   "msg/ActuatorStateArray.msg"
+  "msg/DamperState.msg"
+  "msg/DamperStateArray.msg"
+  "msg/ClampCommand.msg"
   DEPENDENCIES std_msgs
 )
 

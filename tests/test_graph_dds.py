@@ -250,3 +250,21 @@ def inet_sockets(pid: int) -> list[tuple[str, str]]:
                     ip = str(ipaddress.IPv6Address(b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))))
                 out.append((proto, ip))
     return out
+
+
+def test_clamping_scenario_end_to_end_over_dds(runs):
+    """Issue 3 groundwork: the clamping plant and the two clamp valve nodes in lockstep, valves
+    closing fast (10 -> 40 s) so the run is short."""
+    rc, out, err, bag = runs.run("clamping_base_5.yaml", "duration_s=60", "clamping.close_start_s=10", "clamping.close_end_s=40",
+                                 "summary.settle_after_s=45", "excitation.ramp_s=10", name="clamp")
+    assert rc == 0, err
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["recording"]["complete"], s["recording"]
+    assert s["clamping"]["final_valve_diameter_m"] == 0.0
+    assert s["settled_max_abs_m"] < 0.15
+    sc = scenario.load(bag / "scenario.yaml")
+    ref = inprocess.run(sc)
+    y = summary.series(bag, "/sim/relative_motion", {"y": lambda m: m.pose.pose.position.y})["y"]
+    assert np.array_equal(y, ref.x_m)
+    f = summary.series(bag, "/sim/damper_states", {"f": lambda m: min(d.contact_force_n for d in m.dampers)})["f"]
+    assert (f >= 0).all()

@@ -10,7 +10,8 @@ import time
 from pathlib import Path
 
 from geometry_msgs.msg import WrenchStamped
-from hmr_msgs.msg import ActuatorState, ActuatorStateArray, LineState, LineStateArray, ValveState
+from hmr_msgs.msg import (ActuatorState, ActuatorStateArray, ClampCommand, DamperState, DamperStateArray, LineState,
+                          LineStateArray, ValveState)
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
@@ -19,6 +20,9 @@ from hmr.ros.node import LATCHED_QOS, READY_TOPIC, STOP, GraphNode, main_for, ma
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from .models.build import ids, plant_from_params
+from .models.clamping import SIDES
+
+CLAMP_SIDE_IDS = ("pos", "neg")  # order of ClampingPlant.SIDES (+1, -1)
 
 DEFAULTS = {
     "dt_s": 0.02, "n_steps": 1, "mode": "lockstep", "axis": "sway", "seed": 1,
@@ -30,6 +34,9 @@ DEFAULTS = {
     "actuator_ids": "", "actuator_directions": [0], "actuator_max_tension_n": 0.0,
     "actuator_max_tension_rate_n_s": 0.0, "actuator_initial_tension_n": 0.0,
     "lockstep_timeout_s": 20.0, "startup_timeout_s": 60.0,
+    # Clamping system (system: clamping)
+    "clamping": False, "clamp_devices_per_side": 1, "clamp_relief_pa": 30e6, "clamp_fender_precompression_m": 0.1,
+    "clamp_accumulator_precharge_pa": 4e5, "clamp_piston_mass_kg": 5000.0, "clamp_stale_timeout_s": 0.5,
     # [[node, topic, type], ...] in chain order: the answers to wait for each step.
     "barrier_json": "[]",
     # Nodes whose /hmr/ready must arrive before the first step.
@@ -51,6 +58,11 @@ class PlantNode(GraphNode):
         self.publisher("/sim/line_states", LineStateArray)
         if self.actuator_ids:
             self.publisher("/sim/actuator_states", ActuatorStateArray)
+        self.clamping = bool(p["clamping"])
+        if self.clamping:
+            self.publisher("/sim/damper_states", DamperStateArray)
+        # side id -> (stamp ns, diameter m) of the last clamp command
+        self.clamp_commands: dict[str, tuple[int, float]] = {}
         self.barrier = [tuple(b) for b in json.loads(p["barrier_json"])]
         self.answers: dict[str, int] = {}
         self.openings: dict[str, tuple[int, float]] = {}
@@ -58,6 +70,8 @@ class PlantNode(GraphNode):
             cls = message_type(tname)
             if cls is ValveState:
                 self.subscription(topic, cls, self._on_valve_state)
+            elif cls is ClampCommand:
+                self.subscription(topic, cls, self._on_clamp_command)
             else:
                 self.subscription(topic, cls, self._answer_cb(topic, cls))
         self.ready_from: set[str] = set()
@@ -78,6 +92,11 @@ class PlantNode(GraphNode):
         ns = stamp_ns(msg.header.stamp)
         self.answers[f"/valves/{msg.valve_id}/state"] = ns
         self.openings[msg.valve_id] = (ns, msg.opening)
+
+    def _on_clamp_command(self, msg: ClampCommand) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        self.answers[f"/clamp_valves/{msg.side_id}/command"] = ns
+        self.clamp_commands[msg.side_id] = (ns, msg.control_valve_diameter_m)
 
     def _on_ready_msg(self, msg: DiagnosticStatus) -> None:
         self.ready_from.add(msg.name)
@@ -113,11 +132,22 @@ class PlantNode(GraphNode):
             t = line.tension_n(x)
             lines.lines.append(LineState(name=line.name, direction=line.direction, tension_n=t,
                                          stiffness_n_per_m=line.stiffness_n_per_m, slack=t <= 0.0))
-        tensions = core.actuator_tensions_n
-        for act, t in zip(core.actuators, tensions):
+        tensions = core.actuator_tensions_n if not self.clamping else []
+        for act, t in zip(getattr(core, "actuators", ()), tensions):
             lines.lines.append(LineState(name=act.actuator_id, direction=act.direction, tension_n=float(t),
                                          stiffness_n_per_m=0.0, slack=bool(t <= 0.0)))
         self.publish("/sim/line_states", lines)
+        if self.clamping:
+            arr = DamperStateArray()
+            arr.header.stamp = stamp
+            for i, (side, sid) in enumerate(zip(SIDES, CLAMP_SIDE_IDS)):
+                st = core.side_state(i)
+                arr.dampers.append(DamperState(
+                    device_id=sid, side=side, devices=int(self.p["clamp_devices_per_side"]), p1_pa=st.p1_pa, p2_pa=st.p2_pa,
+                    piston_position_m=st.u_m, piston_velocity_m_s=st.u_dot_m_s, contact_force_n=st.contact_force_n,
+                    device_force_n=st.device_force_n, contact=st.in_contact, relief_opening=st.relief_opening,
+                    control_valve_diameter_m=float(core.diameters[i])))
+            self.publish("/sim/damper_states", arr)
         if self.actuator_ids:
             arr = ActuatorStateArray()
             arr.header.stamp = stamp
@@ -172,7 +202,17 @@ class PlantNode(GraphNode):
                                   + (f"; also waiting for {', '.join(m[0] for m in missing[1:])}" if len(missing) > 1 else ""),
                                   node, step=k, t_s=t_ns / 1e9, topic=topic, waiting_for=[m[0] for m in missing])
 
-    def _openings(self) -> list[float]:
+    def _inputs(self, t_ns: int) -> list[float]:
+        """What the plant holds over the next step: valve openings, or clamp-valve diameters. A clamp
+        command older than clamp_stale_timeout_s (a lost command stream; real-time mode) closes that
+        side's valves - the device-side fail-safe that leaves the clamp stiff."""
+        if self.clamping:
+            stale_ns = int(self.p["clamp_stale_timeout_s"] * 1e9)
+            out = []
+            for sid in CLAMP_SIDE_IDS:
+                ns, d = self.clamp_commands.get(sid, (-(1 << 62), 0.0))
+                out.append(d if t_ns - ns <= stale_ns else 0.0)
+            return out
         return [self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
 
     def _progress(self, k: int, n: int, wall0: float, last: list[float], final: bool = False) -> None:
@@ -194,7 +234,7 @@ class PlantNode(GraphNode):
                 return code
             if k == n:
                 break
-            self.core.step(self.p["dt_s"], self._openings())
+            self.core.step(self.p["dt_s"], self._inputs(t_ns))
             if not all(math.isfinite(v) for v in self.core.y):
                 return self.fault(f"plant state not finite at step {k}", "plant")
             self._progress(k + 1, n, wall0, last)
@@ -220,8 +260,9 @@ class PlantNode(GraphNode):
                 print(f"STOPPED at step {k} (signal)", flush=True)
                 return 130
             late = [a for a in self.actuator_ids if self.openings.get(a, (-1, 0.0))[0] < t_ns]
+            late += [c for c in CLAMP_SIDE_IDS if self.clamping and self.clamp_commands.get(c, (-1, 0.0))[0] < t_ns]
             self.deadline_misses += len(late)
-            self.core.step(dt, self._openings())
+            self.core.step(dt, self._inputs(t_ns))
             self._progress(k + 1, n, wall0, last)
         # Let the last answers arrive before declaring the run done.
         end = time.monotonic() + 0.5

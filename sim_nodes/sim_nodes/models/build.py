@@ -7,6 +7,8 @@ from typing import Any, Mapping
 from .excitation import HarmonicExcitation, bichromatic, jonswap, regular
 from .ideal_actuator import IdealTensionActuator
 from .lines import standard_lines
+from .clamping import ClampingPlant
+from .damper import DamperParameters
 from .plant import BodyParameters, Plant1Dof
 from .sensors import PositionSensor, TensionSensor
 
@@ -31,7 +33,9 @@ def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
     raise ValueError(f"excitation_type {kind!r}: must be regular, bichromatic or jonswap")
 
 
-def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof:
+def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant:
+    if p.get("clamping"):
+        return clamping_plant_from_params(p)
     body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
     lines = standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"]))
     act_ids = ids(p["actuator_ids"])
@@ -45,3 +49,14 @@ def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof:
 def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:
     return (PositionSensor(float(p["position_noise_m"]), int(p["position_decimation"]), float(p["dropout_probability"]), int(p["seed"])),
             TensionSensor(float(p["tension_noise_n"]), int(p["seed"])))
+
+
+def clamping_plant_from_params(p: Mapping[str, Any]) -> ClampingPlant:
+    body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
+    relief = float(p["clamp_relief_pa"])
+    damper = DamperParameters(relief_crack_pa=relief, relief_full_pa=relief + 5e6,
+                              fender_precompression_m=float(p["clamp_fender_precompression_m"]),
+                              accumulator_precharge_pa=float(p["clamp_accumulator_precharge_pa"]),
+                              piston_mass_kg=float(p["clamp_piston_mass_kg"]))
+    return ClampingPlant(body, excitation_from_params(p), standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
+                         int(p["clamp_devices_per_side"]), damper)

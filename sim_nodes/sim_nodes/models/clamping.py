@@ -114,6 +114,17 @@ class ClampingPlant:
 
     # --- outputs ------------------------------------------------------------------------------
     @property
+    def diameters(self) -> np.ndarray:
+        return self._diameters.copy()
+
+    @property
+    def lines_force_n(self) -> float:
+        return sum(l.force_n(self.position_m) for l in self.lines)
+
+    def external_force_n(self) -> float:
+        return self.excitation.force_n(self.t)
+
+    @property
     def position_m(self) -> float:
         return float(self.y[0])
 
