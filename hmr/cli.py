@@ -54,6 +54,66 @@ def cmd_play(args: argparse.Namespace) -> int:
                 domain_id=args.domain_id, publish_clock=not args.no_clock, wait_for=args.wait_for, delay_s=args.delay)
 
 
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def cmd_clamp_characteristic(args: argparse.Namespace) -> int:
+    from .studies.clamp import characteristic_table
+    rows = characteristic_table(args.diameter, args.amplitude, args.omega)
+    print(f"forced sinusoid on one damping device: {args.amplitude} m at {args.omega} rad/s (centred {args.amplitude} m in)")
+    print(f"{'valve D [m]':>12s}{'compression [kN]':>18s}{'extension [kN]':>16s}{'F at v=0 [kN]':>15s}{'P1 max [bar]':>14s}{'P2 [bar]':>16s}")
+    for r in rows:
+        print(f"{r['diameter_m']:>12.3f}{r['peak_compression_kn']:>18.0f}{r['peak_extension_kn']:>16.0f}{r['force_at_zero_velocity_kn']:>15.0f}"
+              f"{r['p1_max_bar']:>14.1f}{r['p2_range_bar'][0]:>8.2f}..{r['p2_range_bar'][1]:.2f}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for r in rows:
+        res = r["result"]
+        ax[0].plot(res.u_m, res.hydraulic_force_n / 1e3, lw=0.9, label=f"D {r['diameter_m']} m")
+        ax[1].plot(res.t_s, res.hydraulic_force_n / 1e3, lw=0.9)
+    ax[0].set_xlabel("piston displacement into the cylinder [m]"); ax[0].set_ylabel("damper force (4-9) [kN]")
+    ax[1].set_xlabel("t [s]"); ax[1].set_ylabel("damper force [kN]")
+    ax[0].legend(fontsize=8); ax[0].grid(alpha=0.3); ax[1].grid(alpha=0.3)
+    fig.suptitle("Damper characteristic (cf. thesis Figures 4-6, 4-7)")
+    fig.tight_layout()
+    png = out / "damper_characteristic.png"
+    fig.savefig(png, dpi=110)
+    print(f"plot: {png}")
+    return 0
+
+
+def cmd_clamp_free_decay(args: argparse.Namespace) -> int:
+    from .studies.clamp import THESIS_TABLE_4_1, free_decay
+    print(f"free decay, {args.devices} devices per side, 158,000 t, released from {args.x0} m (protocol: hmr/studies/clamp.py)")
+    print(f"{'D [m]':>6s}{'T [s]':>8s}{'c1 [kNs/m]':>13s}{'(thesis)':>10s}{'c2 [kNs2/m2]':>14s}{'(thesis)':>10s}{'k_eq [kN/m]':>13s}{'(thesis)':>10s}{'peaks':>7s}")
+    results = []
+    for d in args.diameter:
+        r = free_decay(d, devices_per_side=args.devices, x0_m=args.x0, record_s=args.record)
+        results.append(r)
+        th = THESIS_TABLE_4_1.get(d, (float("nan"),) * 3)
+        print(f"{d:>6.3f}{r.period_s:>8.2f}{r.c1_n_s_m / 1e3:>13.3g}{th[0]:>10.3g}{r.c2_n_s2_m2 / 1e3:>14.3g}{th[1]:>10.3g}"
+              f"{r.k_eq_n_m / 1e3:>13.3g}{th[2]:>10.3g}{len(r.peaks_m):>7d}", flush=True)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for r in results:
+        ax.plot(r.t_s, r.x_m, lw=0.9, label=f"D {r.diameter_m} m")
+    ax.set_xlabel("t after release [s]"); ax.set_ylabel("relative sway [m]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
+    ax.set_title("Free decay, different control valve diameters (cf. thesis Figure 4-18)")
+    fig.tight_layout()
+    png = out / "free_decay.png"
+    fig.savefig(png, dpi=110)
+    print(f"plot: {png}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="hmr", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -85,6 +145,21 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wait-for", action="append", metavar="TOPIC", help="wait until TOPIC has a subscriber before playing (repeatable)")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)")
     p.set_defaults(func=cmd_play)
+    cl = sub.add_parser("clamp", help="Clamping-system studies on the pure cores (in-process)")
+    csub = cl.add_subparsers(dest="study", required=True)
+    ch = csub.add_parser("characteristic", help="forced sinusoid on one device: force table and loop plot")
+    ch.add_argument("--diameter", type=float, nargs="+", default=[0.05, 0.04, 0.03, 0.025, 0.02])
+    ch.add_argument("--amplitude", type=float, default=0.15)
+    ch.add_argument("--omega", type=float, default=0.63)
+    ch.add_argument("--out", default=str(REPO / "bags" / "studies"))
+    ch.set_defaults(func=cmd_clamp_characteristic)
+    fd = csub.add_parser("free-decay", help="free decay per valve diameter, fitted c1, c2, k_eq (4-11 .. 4-14) vs Table 4-1")
+    fd.add_argument("--diameter", type=float, nargs="+", default=[0.05, 0.04, 0.03, 0.02, 0.01])
+    fd.add_argument("--devices", type=int, default=5)
+    fd.add_argument("--x0", type=float, default=0.05, help="release displacement [m] (below the fender pre-compression)")
+    fd.add_argument("--record", type=float, default=200.0, help="seconds recorded after release")
+    fd.add_argument("--out", default=str(REPO / "bags" / "studies"))
+    fd.set_defaults(func=cmd_clamp_free_decay)
     return ap
 
 

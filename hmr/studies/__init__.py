@@ -1,0 +1,1 @@
+"""Batch studies on the pure cores, in-process (no DDS): characteristics, free decays, sweeps."""

@@ -1,0 +1,119 @@
+"""Clamping-system studies (thesis 4.3-4.4): the damper characteristic and the free-decay fit.
+
+Free-decay protocol (ours; the thesis does not state one): the cargo (158,000 t) sits between the
+two device groups at the installed equilibrium with the control valves at the diameter under test;
+it is displaced by `x0_m` - less than the fender pre-compression, so both sides stay in contact -
+by a slowly ramped static force (ramp `hold_s`, then held until the pressures settle), and
+released at once. The peaks of the free motion give the decrement; following the thesis (4-11 ..
+4-14): the relative decrease of successive peak amplitudes, plotted against their mean, is fitted
+with a line y = a + b x; c1 = 2 a m / T, c2 = 3/8 b m, and k_eq = m (2 pi / T)^2 with T the mean
+period of the free motion."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_nodes.models.clamping import ClampingPlant
+from sim_nodes.models.damper import DamperParameters
+from sim_nodes.models.excitation import HarmonicExcitation
+from sim_nodes.models.lines import standard_lines
+from sim_nodes.models.plant import BodyParameters
+
+THESIS_TABLE_4_1 = {  # D [m]: (c1 [kNs/m], c2 [kNs/m as printed], k_eq [kN/m])
+    0.05: (0.89e3, 44.3e3, 14.28e3), 0.04: (1.42e3, 99.7e3, 18.83e3), 0.03: (2.09e3, 314.2e3, 36.63e3),
+    0.02: (5.14e3, 1429.3e3, 128.29e3), 0.01: (18.54e3, 5296.1e3, 917.15e3)}
+
+
+@dataclass(frozen=True)
+class FreeDecayResult:
+    diameter_m: float
+    t_s: np.ndarray
+    x_m: np.ndarray
+    peaks_m: np.ndarray
+    period_s: float
+    c1_n_s_m: float
+    c2_n_s2_m2: float
+    k_eq_n_m: float
+
+
+def free_decay(diameter_m: float, *, devices_per_side: int = 5, mass_kg: float = 158e6, x0_m: float = 0.05,
+               line_stiffness_n_m: float = 1.15e6, hold_s: float = 60.0, record_s: float = 300.0, dt_s: float = 0.05,
+               damper: DamperParameters | None = None) -> FreeDecayResult:
+    body = BodyParameters(mass_kg, 0.0, 0.0)   # no hydrodynamic damping: the devices' own
+    plant = ClampingPlant(body, HarmonicExcitation((0.0,), (1.0,)), standard_lines(line_stiffness_n_m, 1e6), devices_per_side,
+                          damper or DamperParameters())
+    # Displace: a force that moves the cargo to x0 slowly (position-controlled by a stiff spring
+    # on the cargo, ramped), then release. The spring is applied through the excitation hook.
+    k_hold = 5e9
+    target = lambda t: x0_m * min(1.0, t / (0.5 * hold_s))
+    plant.excitation = _Spring(plant, k_hold, target)  # type: ignore[assignment]
+    d = [diameter_m, diameter_m]
+    while plant.t < hold_s - 1e-9:
+        plant.step(dt_s, d)
+    plant.excitation = HarmonicExcitation((0.0,), (1.0,))
+    t0 = plant.t
+    ts, xs = [], []
+    while plant.t < t0 + record_s - 1e-9:
+        plant.step(dt_s, d)
+        ts.append(plant.t - t0)
+        xs.append(plant.position_m)
+    t, x = np.array(ts), np.array(xs)
+    return _fit(diameter_m, t, x, mass_kg)
+
+
+class _Spring:
+    """Stand-in excitation that pulls the cargo to a target position (for the hold phase only)."""
+
+    def __init__(self, plant: ClampingPlant, k: float, target) -> None:
+        self.plant, self.k, self.target = plant, k, target
+
+    def force_n(self, t: float) -> float:
+        # uses the plant's state at the start of the step: a stiff but explicit hold, enough for a slow ramp
+        return self.k * (self.target(t) - self.plant.position_m) - 2.0 * np.sqrt(self.k * self.plant.body.total_mass_kg) * self.plant.velocity_m_s
+
+
+def _fit(diameter_m: float, t: np.ndarray, x: np.ndarray, m: float) -> FreeDecayResult:
+    xc = x - np.mean(x[len(x) // 2:])          # about the final rest position
+    idx = [i for i in range(1, len(xc) - 1) if abs(xc[i]) >= abs(xc[i - 1]) and abs(xc[i]) > abs(xc[i + 1]) and abs(xc[i]) > 1e-5]
+    # keep one extreme per half cycle (alternating sign)
+    peaks_i: list[int] = []
+    for i in idx:
+        if peaks_i and np.sign(xc[i]) == np.sign(xc[peaks_i[-1]]):
+            if abs(xc[i]) > abs(xc[peaks_i[-1]]):
+                peaks_i[-1] = i
+            continue
+        peaks_i.append(i)
+    amps = np.abs(xc[peaks_i])
+    tp = t[peaks_i]
+    nan = float("nan")
+    if len(amps) < 4:
+        return FreeDecayResult(diameter_m, t, x, amps, nan, nan, nan, nan)
+    period = 2.0 * float(np.mean(np.diff(tp)))
+    # successive half-cycle peaks: decrease per half cycle over the mean amplitude vs the mean
+    a1, a2 = amps[:-1], amps[1:]
+    mean = 0.5 * (a1 + a2)
+    y = 2.0 * (a1 - a2) / mean               # per full cycle (two half cycles)
+    b, a = np.polyfit(mean, y, 1)
+    c1 = 2.0 * a * m / period                          # (4-12), y per full cycle
+    c2 = 3.0 / 8.0 * b * m                             # (4-13)
+    k_eq = m * (2.0 * np.pi / period) ** 2             # (4-14)
+    return FreeDecayResult(diameter_m, t, x, amps, period, float(c1), float(c2), float(k_eq))
+
+
+def characteristic_table(diameters_m: list[float], amplitude_m: float = 0.15, omega_rad_s: float = 0.63) -> list[dict]:
+    """Forced sinusoid on one device (thesis Figures 4-6 .. 4-9): peak compression and extension force,
+    the force at zero velocity (the accumulator's offset), peak chamber pressures, per valve diameter."""
+    from sim_nodes.models.damper import DampingDevice, forced_motion
+    dev = DampingDevice()
+    rows = []
+    for d in diameters_m:
+        r = forced_motion(dev, amplitude_m=amplitude_m, omega_rad_s=omega_rad_s, control_diameter_m=d)
+        last = r.t_s > r.t_s[-1] / 3
+        turning = last & (np.abs(r.u_dot_m_s) < 0.02 * amplitude_m * omega_rad_s)
+        rows.append({"diameter_m": d, "result": r,
+                     "peak_compression_kn": float(r.hydraulic_force_n[last & (r.u_dot_m_s > 0)].max() / 1e3),
+                     "peak_extension_kn": float(r.hydraulic_force_n[last & (r.u_dot_m_s < 0)].min() / 1e3),
+                     "force_at_zero_velocity_kn": float(np.mean(r.hydraulic_force_n[turning]) / 1e3) if turning.any() else float("nan"),
+                     "p1_max_bar": float(r.p1_pa[last].max() / 1e5), "p2_range_bar": (float(r.p2_pa[last].min() / 1e5), float(r.p2_pa[last].max() / 1e5))})
+    return rows
