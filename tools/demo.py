@@ -3,6 +3,7 @@
 1. sway base case, standard cargo handling system (expect ~0.405 m, the closed form (B-3));
 2. surge base case, standard system (expect ~0.266 m);
 3. surge base case with Lee's active tension control through the whole loop (idealised actuators);
+4. sway base case with the Clamping system, 5 devices per side, control valves closing 100 -> 700 s;
 then a table of the three beside the thesis's numbers and a plot, bags/demo_surge_sway.png."""
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ RUNS = [
     ("standard_sway", "sway, standard lines", "0.405 m closed form (B-3); 0.4 m in AQWA (6.1)"),
     ("standard_surge", "surge, standard lines", "0.266 m closed form (B-3); 0.3 m in AQWA (6.1)"),
     ("line_tension_ideal_surge", "surge, active tension control", "Lee (2012): reduced, at very high line tensions"),
+    ("clamping_base_5", "sway, clamping 5/side, closed", "+18 % at start, then < 0.15 m; ~10,000 kN per device (4.5)"),
 ]
 
 
@@ -39,7 +41,7 @@ def plot(results: dict[str, dict]) -> Path | None:
         return None
     from hmr.summary import series
     fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=False)
-    for ax, names, field in ((axes[0], ["standard_sway"], "y"), (axes[1], ["standard_surge", "line_tension_ideal_surge"], "x")):
+    for ax, names, field in ((axes[0], ["standard_sway", "clamping_base_5"], "y"), (axes[1], ["standard_surge", "line_tension_ideal_surge"], "x")):
         for n in names:
             s = series(BAGS / n, "/sim/relative_motion", {"v": (lambda m, f=field: getattr(m.pose.pose.position, f))})
             ax.plot(s["t_s"], s["v"], lw=0.8, label=f"{n}: settled max {results[n]['settled_max_abs_m']:.3f} m")
@@ -74,6 +76,10 @@ def main() -> None:
           f"{b['settled_amplitude_at_excitation_m']:.3f} m (-{red:.0f} %), peak actuator tension {peak:.0f} kN "
           f"(limit {4000} kN = 2 lines x 2,000 kN), saturated {100 * b['controller']['settled_saturated_fraction']:.0f} % of steps")
     print("(the actuators in that run are the idealised stand-in, not the thesis's cylinders)")
+    c = results["clamping_base_5"]["clamping"]
+    print(f"clamping system: max sway while the valves close {c['max_abs_while_closing_m']:.3f} m ({c['change_while_closing_pct']:+.0f} % "
+          f"vs the standard system's {c['standard_system_amplitude_m']:.3f} m), {results['clamping_base_5']['settled_max_abs_m']:.3f} m once closed; "
+          f"peak force {c['peak_device_force_kn']:.0f} kN per device")
     png = plot(results)
     print(f"\nbags: {', '.join(f'bags/{n}' for n, _, _ in RUNS)}" + (f"\nplot: {png.relative_to(REPO)}" if png else ""))
 
