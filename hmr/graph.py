@@ -46,6 +46,9 @@ class NodeSpec:
     subscribes: list[tuple[str, str]] = field(default_factory=list)
     # (topic, type) this node's answer for a step is recognised by, in the plant's barrier.
     answer: tuple[str, str] | None = None
+    # True for a node whose loss is a designed fail-safe (a clamp valve driver: its valves close).
+    # The run goes on without it; the plant drops it from the barrier once DDS reports it gone.
+    fail_safe_on_loss: bool = False
 
 
 def node_specs(sc: Scenario) -> list[NodeSpec]:
@@ -100,7 +103,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
             specs.append(NodeSpec(f"clamp_valve_{side}", "control_nodes.clamp_valve_node", {
                 "side_id": side, "open_diameter_m": v["clamping.open_diameter_m"],
                 "close_start_s": v["clamping.close_start_s"], "close_end_s": v["clamping.close_end_s"]},
-                [clamp_command_topic(side)], [CLOCK], answer=clamp_command_topic(side)))
+                [clamp_command_topic(side)], [CLOCK], answer=clamp_command_topic(side), fail_safe_on_loss=True))
     if act:
         specs.append(NodeSpec("allocator", "control_nodes.allocator_node", {
             **common, "axis": v["axis"], "kp_n_m": v["controller.kp_kn_m"] * 1e3, "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,

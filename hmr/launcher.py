@@ -73,6 +73,7 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
     specs = node_specs(sc)
     plant = specs[0]
     barrier = [[s.name, s.answer[0], s.answer[1]] for s in specs if s.answer is not None]
+    plant.params["fail_safe_nodes"] = ",".join(s.name for s in specs if s.fail_safe_on_loss)
     barrier.append(["recorder", *RECORDER_PROGRESS])
     for _, topic, tname in barrier:
         if (topic, tname) not in plant.subscribes:
@@ -113,6 +114,8 @@ class Launcher:
         self.python = python
         self.lease = DomainLease(domain_id)
         self.procs: list[NodeProcess] = []
+        self.fail_safe_nodes: set[str] = set()
+        self.lost: set[str] = set()
         self.plant_lines: queue.Queue[str] = queue.Queue()
         self.interrupted = False
         self._decile = -1
@@ -199,6 +202,7 @@ class Launcher:
             (self.bag_dir / sub).mkdir(parents=True, exist_ok=True)
         (self.bag_dir / "scenario.yaml").write_text(self.sc.to_yaml())
         specs, peers = graph_with_recorder(self.sc, self.bag_dir)
+        self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
         env = ros_environment(self.lease.domain_id)
         env["HMR_RUN_DIR"] = str(self.bag_dir)
         if not self.quiet:
@@ -246,7 +250,13 @@ class Launcher:
             if self.interrupted:
                 return RunResult(130, self.bag_dir, reason="interrupted (Ctrl-C): graph stopped, bag finalised")
             for p in self.procs:
-                if p is plant or p.alive():
+                if p is plant or p.alive() or p.name in self.lost:
+                    continue
+                if p.name in self.fail_safe_nodes:
+                    self.lost.add(p.name)
+                    if not self.quiet:
+                        self.out.write(f"\n  node {p.name} died (exit code {p.popen.returncode}): its valves go to their fail-safe "
+                                       f"(closed) and the run goes on\n")
                     continue
                 return RunResult(1, self.bag_dir, fault={"node": p.name, "exit_code": p.popen.returncode},
                                  reason=f"node {p.name} died (exit code {p.popen.returncode}); last lines of {p.log}:\n{p.tail()}")

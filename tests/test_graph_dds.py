@@ -268,3 +268,23 @@ def test_clamping_scenario_end_to_end_over_dds(runs):
     assert np.array_equal(y, ref.x_m)
     f = summary.series(bag, "/sim/damper_states", {"f": lambda m: min(d.contact_force_n for d in m.dampers)})["f"]
     assert (f >= 0).all()
+
+
+def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
+    p, bag = runs.start("clamping_base_5.yaml", "duration_s=60", "clamping.close_start_s=40", "clamping.close_end_s=55",
+                        "summary.settle_after_s=56", "excitation.ramp_s=10", name="clampkill")
+    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    pid = json.loads((bag / "pids.json").read_text())["clamp_valve_pos"]
+    os.kill(pid, signal.SIGKILL)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert "clamp_valve_pos died" in err
+    log = (bag / "logs" / "plant.log").read_text()
+    assert "FAILSAFE node=clamp_valve_pos" in log
+    lost_step = int(log.split("FAILSAFE node=clamp_valve_pos lost at step ")[1].split(":")[0])
+    d = summary.series(bag, "/sim/damper_states", {"pos": lambda m: m.dampers[0].control_valve_diameter_m,
+                                                   "neg": lambda m: m.dampers[1].control_valve_diameter_m})
+    after = d["t_s"] > (lost_step + 1) / 20.0
+    assert (d["pos"][after] == 0.0).all()               # the lost side's valves closed and stayed closed
+    during = after & (d["t_s"] < 40.0)
+    assert during.any() and (d["neg"][during] == 0.05).all()   # the other side still follows its schedule

@@ -28,6 +28,16 @@
           <transport_id>hmr_udp_loopback</transport_id>
         </userTransports>
         <builtin>
+          <!-- A participant that dies is dropped after 5 s (default 20 s): the plant learns that a
+               fail-safe node (a clamp valve driver) is gone well within lockstep.timeout_s. -->
+          <discovery_config>
+            <leaseDuration>
+              <sec>5</sec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>1</sec>
+            </leaseAnnouncement>
+          </discovery_config>
           <initialPeersList>
             <locator>
               <udpv4>

@@ -35,6 +35,14 @@
           <transport_id>hmr_udp_loopback</transport_id>
         </userTransports>
         <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>5</sec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>1</sec>
+            </leaseAnnouncement>
+          </discovery_config>
           <initialPeersList>
             <locator>
               <udpv4>

@@ -41,6 +41,9 @@ DEFAULTS = {
     "barrier_json": "[]",
     # Nodes whose /hmr/ready must arrive before the first step.
     "ready_nodes": "",
+    # Nodes whose loss is a designed fail-safe: once DDS reports their publisher gone, they leave
+    # the barrier and their input takes its fail-safe value (clamp valves: closed).
+    "fail_safe_nodes": "",
 }
 
 
@@ -77,6 +80,8 @@ class PlantNode(GraphNode):
         self.ready_from: set[str] = set()
         self.create_subscription(DiagnosticStatus, READY_TOPIC, self._on_ready_msg, LATCHED_QOS)
         self.deadline_misses = 0
+        self.fail_safe_nodes = set(ids(p["fail_safe_nodes"]))
+        self.lost: set[str] = set()
 
     # --- inputs ----------------------------------------------------------------------------
     def _answer_cb(self, topic: str, cls: type):
@@ -190,6 +195,10 @@ class PlantNode(GraphNode):
         t_start = time.monotonic()
         while True:
             missing = [b for b in self.barrier if self.answers.get(b[1], -1) < t_ns]
+            for b in missing:
+                if b[0] in self.fail_safe_nodes and self._subs[b[1]].get_publisher_count() == 0:
+                    self._lose(b, k)
+            missing = [b for b in self.barrier if self.answers.get(b[1], -1) < t_ns]
             if not missing:
                 return None
             if STOP.is_set():
@@ -202,6 +211,15 @@ class PlantNode(GraphNode):
                                   + (f"; also waiting for {', '.join(m[0] for m in missing[1:])}" if len(missing) > 1 else ""),
                                   node, step=k, t_s=t_ns / 1e9, topic=topic, waiting_for=[m[0] for m in missing])
 
+    def _lose(self, entry: tuple, k: int) -> None:
+        """A fail-safe node is gone: drop it from the barrier; its side's valves close (_inputs)."""
+        node, topic, _ = entry
+        self.barrier = [b for b in self.barrier if b[0] != node]
+        self.lost.add(node)
+        side = node.rsplit("_", 1)[-1]
+        self.clamp_commands[side] = (-(1 << 62), 0.0)
+        print(f"FAILSAFE node={node} lost at step {k}: publisher on {topic} gone; its valves are closed from now on", flush=True)
+
     def _inputs(self, t_ns: int) -> list[float]:
         """What the plant holds over the next step: valve openings, or clamp-valve diameters. A clamp
         command older than clamp_stale_timeout_s (a lost command stream; real-time mode) closes that
@@ -211,7 +229,7 @@ class PlantNode(GraphNode):
             out = []
             for sid in CLAMP_SIDE_IDS:
                 ns, d = self.clamp_commands.get(sid, (-(1 << 62), 0.0))
-                out.append(d if t_ns - ns <= stale_ns else 0.0)
+                out.append(d if t_ns - ns <= stale_ns and f"clamp_valve_{sid}" not in self.lost else 0.0)
             return out
         return [self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
 
