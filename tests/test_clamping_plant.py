@@ -58,3 +58,17 @@ def test_valve_schedule():
     assert valve_schedule_m(50.0) == 0.05
     assert valve_schedule_m(400.0) == pytest.approx(0.025)
     assert valve_schedule_m(700.0) == 0.0 and valve_schedule_m(900.0) == 0.0
+
+
+@pytest.mark.parametrize("mass_kg", [2500.0, 10000.0])
+def test_sensitivity_to_the_piston_mass_is_small(mass_kg):
+    """Piston + rod + pad mass is our choice (5 t): a 1,000 kN push ends within 2 % of the same place."""
+    from sim_nodes.models.damper import DamperParameters
+    exc = HarmonicExcitation((1e6,), (1e-9,), (np.pi / 2,), ramp_s=5.0)
+
+    def push(m):
+        p = ClampingPlant(BODY, exc, standard_lines(1.15e6, 1e6), 5, DamperParameters(piston_mass_kg=m))
+        for _ in range(200):
+            p.step(0.1, [0.02, 0.02])
+        return p.position_m
+    assert push(mass_kg) == pytest.approx(push(5000.0), rel=0.02)

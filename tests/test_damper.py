@@ -104,3 +104,12 @@ def test_relief_valve_caps_chamber_pressure():
     r = forced_motion(DEV, amplitude_m=0.15, omega_rad_s=0.63, control_diameter_m=0.005)
     assert r.p1_pa.max() - r.p2_pa.max() < P.relief_full_pa
     assert r.p1_pa.max() > P.relief_crack_pa
+
+
+@pytest.mark.parametrize("precharge_bar", [2.0, 6.0])
+def test_sensitivity_to_the_accumulator_precharge_is_small(precharge_bar):
+    """The pre-charge is our choice (4 bar): the characteristic's peak force moves little with it."""
+    base = forced_motion(DEV, amplitude_m=0.15, omega_rad_s=0.63, control_diameter_m=0.025).hydraulic_force_n.max()
+    other = DampingDevice(DamperParameters(accumulator_precharge_pa=precharge_bar * 1e5))
+    peak = forced_motion(other, amplitude_m=0.15, omega_rad_s=0.63, control_diameter_m=0.025).hydraulic_force_n.max()
+    assert peak == pytest.approx(base, rel=0.05)
