@@ -74,31 +74,24 @@ class _Spring:
 
 
 def _fit(diameter_m: float, t: np.ndarray, x: np.ndarray, m: float) -> FreeDecayResult:
-    xc = x - np.mean(x[len(x) // 2:])          # about the final rest position
-    idx = [i for i in range(1, len(xc) - 1) if abs(xc[i]) >= abs(xc[i - 1]) and abs(xc[i]) > abs(xc[i + 1]) and abs(xc[i]) > 1e-5]
-    # keep one extreme per half cycle (alternating sign)
-    peaks_i: list[int] = []
-    for i in idx:
-        if peaks_i and np.sign(xc[i]) == np.sign(xc[peaks_i[-1]]):
-            if abs(xc[i]) > abs(xc[peaks_i[-1]]):
-                peaks_i[-1] = i
-            continue
-        peaks_i.append(i)
-    amps = np.abs(xc[peaks_i])
-    tp = t[peaks_i]
+    """Extremes of the free motion -> half peak-to-peak amplitudes h_i = |x_e,i - x_e,i+1| / 2
+    (free of where the cargo finally rests), successive ones half a cycle apart; the decrease per
+    full cycle 2 (h_i - h_i+1) over their mean, against the mean, fitted with y = a + b x."""
+    ext = [i for i in range(1, len(x) - 1) if (x[i] - x[i - 1]) * (x[i + 1] - x[i]) < 0]
+    h = np.abs(np.diff(x[ext])) / 2.0 if len(ext) > 1 else np.array([])
+    keep = h > 1e-5
+    h, te = h[keep], t[ext][1:][keep]
     nan = float("nan")
-    if len(amps) < 4:
-        return FreeDecayResult(diameter_m, t, x, amps, nan, nan, nan, nan)
-    period = 2.0 * float(np.mean(np.diff(tp)))
-    # successive half-cycle peaks: decrease per half cycle over the mean amplitude vs the mean
-    a1, a2 = amps[:-1], amps[1:]
-    mean = 0.5 * (a1 + a2)
-    y = 2.0 * (a1 - a2) / mean               # per full cycle (two half cycles)
+    if len(h) < 4:
+        return FreeDecayResult(diameter_m, t, x, h, nan, nan, nan, nan)
+    period = 2.0 * float(np.mean(np.diff(te)))
+    mean = 0.5 * (h[:-1] + h[1:])
+    y = 2.0 * (h[:-1] - h[1:]) / mean        # per full cycle (two half cycles)
     b, a = np.polyfit(mean, y, 1)
-    c1 = 2.0 * a * m / period                          # (4-12), y per full cycle
-    c2 = 3.0 / 8.0 * b * m                             # (4-13)
-    k_eq = m * (2.0 * np.pi / period) ** 2             # (4-14)
-    return FreeDecayResult(diameter_m, t, x, amps, period, float(c1), float(c2), float(k_eq))
+    c1 = 2.0 * a * m / period                # (4-12)
+    c2 = 3.0 / 8.0 * b * m                   # (4-13)
+    k_eq = m * (2.0 * np.pi / period) ** 2   # (4-14)
+    return FreeDecayResult(diameter_m, t, x, h, period, float(c1), float(c2), float(k_eq))
 
 
 def characteristic_table(diameters_m: list[float], amplitude_m: float = 0.15, omega_rad_s: float = 0.63) -> list[dict]:
