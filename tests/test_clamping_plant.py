@@ -3,7 +3,8 @@ stiffening as the control valves close."""
 import numpy as np
 import pytest
 
-from sim_nodes.models.clamping import ClampingPlant, valve_schedule_m
+from control_nodes.core.clamp_valve import ClampValveController
+from sim_nodes.models.clamping import ClampingPlant
 from sim_nodes.models.excitation import HarmonicExcitation
 from sim_nodes.models.lines import standard_lines
 from sim_nodes.models.plant import BodyParameters
@@ -54,10 +55,15 @@ def test_devices_only_push():
     assert (forces == 0.0).any()                   # the cargo comes free of a side at times (open valves)
 
 
-def test_valve_schedule():
-    assert valve_schedule_m(50.0) == 0.05
-    assert valve_schedule_m(400.0) == pytest.approx(0.025)
-    assert valve_schedule_m(700.0) == 0.0 and valve_schedule_m(900.0) == 0.0
+def test_clamp_valve_schedule_and_fail_safe():
+    c = ClampValveController(0.05, 100.0, 700.0)
+    assert c.diameter_m(50.0) == 0.05
+    assert c.diameter_m(400.0) == pytest.approx(0.025)
+    assert c.diameter_m(700.0) == 0.0 and c.diameter_m(900.0) == 0.0
+    c.trip()
+    assert c.diameter_m(50.0) == 0.0 and c.fail_safe
+    with pytest.raises(ValueError, match="close_end_s"):
+        ClampValveController(0.05, 700.0, 100.0)
 
 
 @pytest.mark.parametrize("mass_kg", [2500.0, 10000.0])

@@ -140,11 +140,3 @@ class ClampingPlant:
         f = self.device.flows(p1, p2, float(self._diameters[i]))
         return SideState(u, ud, p1, p2, fc, self.device.outward_force_n(u, ud, p1, p2), f.relief_opening, fc > 0.0)
 
-
-def valve_schedule_m(t_s: float, open_diameter_m: float = 0.05, close_start_s: float = 100.0, close_end_s: float = 700.0) -> float:
-    """Control-valve diameter over time (Figure 4-19): open until close_start, linearly closed at close_end."""
-    if t_s <= close_start_s:
-        return open_diameter_m
-    if t_s >= close_end_s:
-        return 0.0
-    return open_diameter_m * (close_end_s - t_s) / (close_end_s - close_start_s)
