@@ -114,6 +114,21 @@ def cmd_clamp_free_decay(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_clamp_sweep(args: argparse.Namespace) -> int:
+    from .studies.clamp import frequency_response
+    print(f"frequency response, control valve held, {args.force_kn:.0f} kN, {args.devices} devices per side, 158,000 t")
+    print(f"{'w [rad/s]':>10s}" + "".join(f"{'D ' + str(d) + ' m':>14s}" for d in args.diameter))
+    table = {}
+    for w in args.omega:
+        row = [frequency_response(d, w, force_n=args.force_kn * 1e3, devices_per_side=args.devices) for d in args.diameter]
+        table[w] = row
+        print(f"{w:>10.2f}" + "".join(f"{a:>12.4f} m" for a in row), flush=True)
+    for j, d in enumerate(args.diameter):
+        w_peak = max(table, key=lambda w: table[w][j])
+        print(f"D {d} m: peak {table[w_peak][j]:.4f} m at {w_peak} rad/s (of the frequencies run)")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="hmr", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -160,6 +175,12 @@ def parser() -> argparse.ArgumentParser:
     fd.add_argument("--record", type=float, default=200.0, help="seconds recorded after release")
     fd.add_argument("--out", default=str(REPO / "bags" / "studies"))
     fd.set_defaults(func=cmd_clamp_free_decay)
+    sw = csub.add_parser("sweep", help="steady amplitude vs frequency with the control valve held (cf. Figure 4-15)")
+    sw.add_argument("--diameter", type=float, nargs="+", default=[0.05, 0.02])
+    sw.add_argument("--omega", type=float, nargs="+", default=[0.1, 0.2, 0.3, 0.4, 0.5, 0.63, 0.8, 1.0])
+    sw.add_argument("--force-kn", type=float, default=1000.0)
+    sw.add_argument("--devices", type=int, default=5)
+    sw.set_defaults(func=cmd_clamp_sweep)
     return ap
 
 

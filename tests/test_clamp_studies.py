@@ -27,3 +27,14 @@ def test_free_decay_of_the_open_clamp_rings_on_fenders_and_lines(decays):
     r = decays[0.05]
     assert r.k_eq_n_m == pytest.approx(10 * 1.75e6 + 1.15e6, rel=0.05)
     assert len(r.peaks_m) > 8 and np.all(np.diff(r.peaks_m) < 0)
+
+
+def test_frequency_sweep_peak_falls_as_the_valve_closes():
+    """Figure 4-15's working principle: with the control valve held more closed, the resonance peak
+    of the cargo between the clamps is lower (1,000 kN, 5 devices per side; `hmr clamp sweep` runs
+    the whole curve)."""
+    from hmr.studies.clamp import frequency_response
+    omegas = (0.2, 0.3, 0.4)
+    open_valve = [frequency_response(0.05, w) for w in omegas]
+    closed_more = [frequency_response(0.02, w) for w in omegas]
+    assert max(closed_more) < 0.5 * max(open_valve)

@@ -110,3 +110,21 @@ def characteristic_table(diameters_m: list[float], amplitude_m: float = 0.15, om
                      "force_at_zero_velocity_kn": float(np.mean(r.hydraulic_force_n[turning]) / 1e3) if turning.any() else float("nan"),
                      "p1_max_bar": float(r.p1_pa[last].max() / 1e5), "p2_range_bar": (float(r.p2_pa[last].min() / 1e5), float(r.p2_pa[last].max() / 1e5))})
     return rows
+
+
+def frequency_response(diameter_m: float, omega_rad_s: float, *, force_n: float = 1e6, devices_per_side: int = 5,
+                       mass_kg: float = 158e6, ramp_s: float = 60.0, run_s: float = 300.0, fit_s: float = 100.0,
+                       dt_s: float = 0.05) -> float:
+    """Steady amplitude at the excitation frequency with the control valve held at `diameter_m`
+    (thesis 4.4, Figure 4-15: the numerical method, one long run per frequency)."""
+    from hmr.summary import harmonic_amplitude
+    from sim_nodes.models.excitation import regular
+    plant = ClampingPlant(BodyParameters(mass_kg, 0.0, 131.4e3), regular(force_n, omega_rad_s, ramp_s),
+                          standard_lines(1.15e6, 1e6), devices_per_side)
+    ts, xs = [], []
+    while plant.t < run_s - 1e-9:
+        plant.step(dt_s, [diameter_m, diameter_m])
+        if plant.t >= run_s - fit_s:
+            ts.append(plant.t)
+            xs.append(plant.position_m)
+    return harmonic_amplitude(np.array(ts), np.array(xs), omega_rad_s)
