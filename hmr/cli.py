@@ -61,6 +61,14 @@ def _plt():
     return plt
 
 
+def _save(fig, out_dir: str, name: str) -> None:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(out / name, dpi=110)
+    print(f"plot: {out / name}")
+
+
 def cmd_clamp_characteristic(args: argparse.Namespace) -> int:
     from .studies.clamp import characteristic_table
     rows = characteristic_table(args.diameter, args.amplitude, args.omega)
@@ -69,8 +77,6 @@ def cmd_clamp_characteristic(args: argparse.Namespace) -> int:
     for r in rows:
         print(f"{r['diameter_m']:>12.3f}{r['peak_compression_kn']:>18.0f}{r['peak_extension_kn']:>16.0f}{r['force_at_zero_velocity_kn']:>15.0f}"
               f"{r['p1_max_bar']:>14.1f}{r['p2_range_bar'][0]:>8.2f}..{r['p2_range_bar'][1]:.2f}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     for r in rows:
@@ -81,10 +87,7 @@ def cmd_clamp_characteristic(args: argparse.Namespace) -> int:
     ax[1].set_xlabel("t [s]"); ax[1].set_ylabel("damper force [kN]")
     ax[0].legend(fontsize=8); ax[0].grid(alpha=0.3); ax[1].grid(alpha=0.3)
     fig.suptitle("Damper characteristic (cf. thesis Figures 4-6, 4-7)")
-    fig.tight_layout()
-    png = out / "damper_characteristic.png"
-    fig.savefig(png, dpi=110)
-    print(f"plot: {png}")
+    _save(fig, args.out, "damper_characteristic.png")
     return 0
 
 
@@ -99,18 +102,13 @@ def cmd_clamp_free_decay(args: argparse.Namespace) -> int:
         th = THESIS_TABLE_4_1.get(d, (float("nan"),) * 3)
         print(f"{d:>6.3f}{r.period_s:>8.2f}{r.c1_n_s_m / 1e3:>13.3g}{th[0]:>10.3g}{r.c2_n_s2_m2 / 1e3:>14.3g}{th[1]:>10.3g}"
               f"{r.k_eq_n_m / 1e3:>13.3g}{th[2]:>10.3g}{len(r.peaks_m):>7d}", flush=True)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     fig, ax = plt.subplots(figsize=(9, 4))
     for r in results:
         ax.plot(r.t_s, r.x_m, lw=0.9, label=f"D {r.diameter_m} m")
     ax.set_xlabel("t after release [s]"); ax.set_ylabel("relative sway [m]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
     ax.set_title("Free decay, different control valve diameters (cf. thesis Figure 4-18)")
-    fig.tight_layout()
-    png = out / "free_decay.png"
-    fig.savefig(png, dpi=110)
-    print(f"plot: {png}")
+    _save(fig, args.out, "free_decay.png")
     return 0
 
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 ATMOSPHERE_PA = 1.0e5
 
 
@@ -199,13 +201,13 @@ class DampingDevice:
 
 @dataclass(frozen=True)
 class ForcedMotionResult:
-    t_s: "object"
-    u_m: "object"
-    u_dot_m_s: "object"
-    p1_pa: "object"
-    p2_pa: "object"
-    force_n: "object"          # outward force of the device on whatever pushes it (hydraulic + fender + stops)
-    hydraulic_force_n: "object"
+    t_s: np.ndarray
+    u_m: np.ndarray
+    u_dot_m_s: np.ndarray
+    p1_pa: np.ndarray
+    p2_pa: np.ndarray
+    force_n: np.ndarray          # outward force of the device on whatever pushes it (hydraulic + fender + stops)
+    hydraulic_force_n: np.ndarray
 
 
 def forced_motion(device: DampingDevice, *, amplitude_m: float, omega_rad_s: float, control_diameter_m: float,
@@ -213,7 +215,6 @@ def forced_motion(device: DampingDevice, *, amplitude_m: float, omega_rad_s: flo
     """The thesis's damper characteristic test (Figures 4-6 .. 4-9): the piston is driven along
     u(t) = centre + A sin(w t) - here centred at u = A, so the rod is pushed in from its installed
     position and back, as the cargo does - and the chamber pressures follow (stiff: Radau)."""
-    import numpy as np
     from scipy.integrate import solve_ivp
 
     centre = amplitude_m if centre_m is None else centre_m
