@@ -23,6 +23,7 @@ DAMPER_STATES = ("/sim/damper_states", "hmr_msgs/msg/DamperStateArray")
 RECORDER_PROGRESS = ("/recorder/progress", "rosgraph_msgs/msg/Clock")
 CLAMP_SIDES = ("pos", "neg")  # the + side and the - side of the cargo
 READY = ("/hmr/ready", "diagnostic_msgs/msg/DiagnosticStatus")
+SUPERVISOR_STATUS = ("/supervisor/status", "diagnostic_msgs/msg/DiagnosticArray")
 
 
 def clamp_command_topic(side_id: str) -> tuple[str, str]:
@@ -46,7 +47,8 @@ class NodeSpec:
     subscribes: list[tuple[str, str]] = field(default_factory=list)
     # (topic, type) this node's answer for a step is recognised by, in the plant's barrier.
     answer: tuple[str, str] | None = None
-    # True for a node whose loss is a designed fail-safe (a clamp valve driver: its valves close).
+    # True for a node whose loss is a designed fail-safe (a clamp valve driver: its valves close;
+    # the clamp supervisor: the clamp valves close).
     # The run goes on without it; the plant drops it from the barrier once DDS reports it gone.
     fail_safe_on_loss: bool = False
 
@@ -99,11 +101,13 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         **common, "measurement_sigma_m": v["estimator.measurement_sigma_m"], "jerk_psd_m2_s5": v["estimator.jerk_psd_m2_s5"]},
         [ESTIMATE], [MEAS_POSITION], answer=ESTIMATE))
     if clamping:
+        specs.append(NodeSpec("supervisor", "control_nodes.supervisor_node", {"fault_at_s": v["supervisor.fault_at_s"]},
+                              [SUPERVISOR_STATUS], [DAMPER_STATES], answer=SUPERVISOR_STATUS, fail_safe_on_loss=True))
         for side in CLAMP_SIDES:
             specs.append(NodeSpec(f"clamp_valve_{side}", "control_nodes.clamp_valve_node", {
                 "side_id": side, "open_diameter_m": v["clamping.open_diameter_m"],
                 "close_start_s": v["clamping.close_start_s"], "close_end_s": v["clamping.close_end_s"]},
-                [clamp_command_topic(side)], [CLOCK], answer=clamp_command_topic(side), fail_safe_on_loss=True))
+                [clamp_command_topic(side)], [CLOCK, SUPERVISOR_STATUS], answer=clamp_command_topic(side), fail_safe_on_loss=True))
     if act:
         specs.append(NodeSpec("allocator", "control_nodes.allocator_node", {
             **common, "axis": v["axis"], "kp_n_m": v["controller.kp_kn_m"] * 1e3, "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,

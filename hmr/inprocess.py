@@ -8,6 +8,7 @@ import numpy as np
 
 from control_nodes.core.build import allocator_from_params, estimator_from_params, force_controller_from_params, valve_from_params
 from control_nodes.core.clamp_valve import ClampValveController
+from control_nodes.core.supervisor import ClampSupervisor
 from sim_nodes.models.build import plant_from_params, sensors_from_params
 
 from .graph import node_specs
@@ -24,6 +25,7 @@ class InProcessResult:
     force_demand_n: np.ndarray
     tensions_n: np.ndarray     # (steps, actuators)
     openings: np.ndarray       # (steps, actuators)
+    clamp_diameters_m: np.ndarray  # (steps, 2): the commanded control-valve diameter per side (clamping)
 
 
 def run(sc: Scenario) -> InProcessResult:
@@ -38,11 +40,13 @@ def run(sc: Scenario) -> InProcessResult:
         valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
     clamps = [ClampValveController(**{k: float(specs[f"clamp_valve_{side}"].params[k]) for k in ("open_diameter_m", "close_start_s", "close_end_s")})
               for side in ("pos", "neg")] if sc["system"] == "clamping" else []
+    supervisor = ClampSupervisor(fault_at_s=float(specs["supervisor"].params["fault_at_s"])) if clamps else None
     n, dt = sc.n_steps, sc.dt_s
     sway = sc["axis"] == "sway"
     out = {k: np.zeros(n + 1) for k in ("t", "x", "v", "xe", "ve", "fd")}
     tens = np.zeros((n + 1, len(act)))
     opens = np.zeros((n + 1, len(act)))
+    diams = np.zeros((n + 1, 2))
     saturated = False
     for k in range(n + 1):
         x, v = plant.position_m, plant.velocity_m_s
@@ -70,9 +74,14 @@ def run(sc: Scenario) -> InProcessResult:
                 openings.append(valves[i].advance(dt))
             opens[k] = openings
         if clamps:
-            # the clamp valve nodes answer /clock: the stamp is the plant's k * dt_ns
+            # the supervisor and the clamp valve nodes answer step k: the stamp is the plant's k * dt_ns
             t_s = k * int(round(dt * 1e9)) / 1e9
-            plant.step(dt, [c.diameter_m(t_s) for c in clamps])
+            sides = [plant.side_state(i) for i in range(len(clamps))]
+            if supervisor.check(t_s, [(sid, st.p1_pa, st.p2_pa, st.u_m, st.device_force_n) for sid, st in zip(("pos", "neg"), sides)]):
+                for c in clamps:
+                    c.trip()
+            diams[k] = [c.diameter_m(t_s) for c in clamps]
+            plant.step(dt, list(diams[k]))
         else:
             plant.step(dt, openings)
-    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens)
+    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams)

@@ -255,8 +255,8 @@ class Launcher:
                 if p.name in self.fail_safe_nodes:
                     self.lost.add(p.name)
                     if not self.quiet:
-                        self.out.write(f"\n  node {p.name} died (exit code {p.popen.returncode}): its valves go to their fail-safe "
-                                       f"(closed) and the run goes on\n")
+                        self.out.write(f"\n  node {p.name} died (exit code {p.popen.returncode}): a designed fail-safe, "
+                                       f"{'its' if p.name.startswith('clamp_valve_') else 'the clamp'} valves close and the run goes on\n")
                     continue
                 return RunResult(1, self.bag_dir, fault={"node": p.name, "exit_code": p.popen.returncode},
                                  reason=f"node {p.name} died (exit code {p.popen.returncode}); last lines of {p.log}:\n{p.tail()}")

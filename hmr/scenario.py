@@ -152,6 +152,7 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "clamping.fender_precompression_m": (non_negative(), 0.1, "fender pre-compression at installation (4.5)"),
     "clamping.accumulator_precharge_bar": (positive(), 4.0, "accumulator gas pre-charge (not in the thesis)"),
     "clamping.piston_mass_t": (positive(), 5.0, "piston, rod and pad mass (not in the thesis)"),
+    "supervisor.fault_at_s": (number(-1.0), -1.0, "clamping: inject a supervisor fault at this sim time, the clamp valves close (-1: none)"),
     "summary.settle_after_s": (non_negative(), None, "start of the settled window (default: ramp + 100 s, at most half the run)"),
     "lockstep.timeout_s": (positive(), 20.0, "wall time a node may take to answer one step before it is named as faulty"),
     "lockstep.startup_timeout_s": (positive(), 60.0, "wall time for every node to start and match its peers"),

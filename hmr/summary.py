@@ -95,6 +95,7 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
             "relief_valve_opened": bool(dm["relief"].max() > 0.0),
             "final_valve_diameter_m": float(dm["diam"][-1]),
         }
+        out["clamping"]["supervisor_fault"] = supervisor_fault(bag_dir)
         from sim_nodes.models.plant import steady_amplitude_m
         if sc["excitation.type"] == "regular":
             ref = steady_amplitude_m(sc["excitation.amplitude_kn"] * 1e3, sc["excitation.frequency_rad_s"], sc.total_mass_kg,
@@ -107,6 +108,17 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         out["real_time_factor"] = round(out["duration_s"] / wall_s, 2) if wall_s > 0 else None
     out["recording"] = recording_check(bag_dir, stats_dir)
     return out
+
+
+def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
+    """The first faulted /supervisor/status of the bag: {t_s, reason}, or None."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    for m in read_raw(bag_dir, {"/supervisor/status"}):
+        msg = deserialize_message(m.data, DiagnosticArray)
+        bad = [st for st in msg.status if st.level >= DiagnosticStatus.ERROR]
+        if bad:
+            return {"t_s": stamp_ns(msg.header.stamp) / 1e9, "reason": "; ".join(st.message for st in bad)}
+    return None
 
 
 def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, Any]:
@@ -150,6 +162,8 @@ def format_summary(s: dict[str, Any]) -> str:
         rows.append(f"  device force      peak {c['peak_device_force_kn']:.0f} kN per device, settled {f(c['settled_peak_device_force_kn'], ' kN')}; "
                     f"P1 peak {c['peak_chamber1_pressure_bar']:.0f} bar, relief valve {'opened' if c['relief_valve_opened'] else 'shut'}; "
                     f"valves at {c['final_valve_diameter_m'] * 1e3:.0f} mm at the end")
+        sf = c.get("supervisor_fault")
+        rows.append("  supervisor        " + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault"))
     r = s["recording"]
     rows.append(f"recording           {r['messages']} messages on {r['topics']} topics; "
                 + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}"))

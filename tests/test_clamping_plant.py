@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from control_nodes.core.clamp_valve import ClampValveController
+from control_nodes.core.supervisor import ClampSupervisor
 from sim_nodes.models.clamping import ClampingPlant
 from sim_nodes.models.excitation import HarmonicExcitation
 from sim_nodes.models.lines import standard_lines
@@ -64,6 +65,34 @@ def test_clamp_valve_schedule_and_fail_safe():
     assert c.diameter_m(50.0) == 0.0 and c.fail_safe
     with pytest.raises(ValueError, match="close_end_s"):
         ClampValveController(0.05, 700.0, 100.0)
+
+
+def test_supervisor_faults_on_implausible_damper_state_or_injected_fault_and_latches():
+    ok = [("pos", 6.4e5, 6.4e5, 0.1, 2e6), ("neg", 6.4e5, 6.4e5, 0.1, 2e6)]
+    s = ClampSupervisor()
+    assert not any(s.check(t, ok) for t in np.arange(0.0, 1000.0, 10.0))   # no fault of its own
+    s = ClampSupervisor()
+    assert s.check(5.0, [ok[0], ("neg", float("nan"), 6.4e5, 0.1, 2e6)])
+    assert "side neg" in s.reason and "not finite" in s.reason and s.fault_time_s == 5.0
+    assert s.check(6.0, ok)                                                  # latched
+    s = ClampSupervisor()
+    assert s.check(1.0, [("pos", -1.0, 6.4e5, 0.1, 2e6)]) and "negative absolute pressure" in s.reason
+    s = ClampSupervisor(fault_at_s=300.0)
+    assert not s.check(299.95, ok) and s.check(300.0, ok) and "injected" in s.reason
+
+
+def test_supervisor_fault_closes_every_clamp_valve_in_process():
+    """The whole clamping loop in one process: the injected fault at 30 s closes both sides' valves
+    at once (the schedule alone would still have them 0.05 m open until 40 s), and they stay closed."""
+    from hmr import inprocess, scenario
+    sc = scenario.load("ros_ws/scenarios/clamping_base_5.yaml", ["duration_s=50", "clamping.close_start_s=40",
+                                                                 "clamping.close_end_s=45", "supervisor.fault_at_s=30",
+                                                                 "summary.settle_after_s=46", "excitation.ramp_s=10"])
+    r = inprocess.run(sc)
+    t = r.t_s[:-1]
+    d = r.clamp_diameters_m[:-1]
+    assert (d[t < 30.0] == 0.05).all()
+    assert (d[t >= 30.0] == 0.0).all()
 
 
 @pytest.mark.parametrize("mass_kg", [2500.0, 10000.0])

@@ -252,22 +252,31 @@ def inet_sockets(pid: int) -> list[tuple[str, str]]:
     return out
 
 
-def test_clamping_scenario_end_to_end_over_dds(runs):
-    """Issue 3 groundwork: the clamping plant and the two clamp valve nodes in lockstep, valves
-    closing fast (10 -> 40 s) so the run is short."""
+def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the_valves(runs):
+    """The clamping plant, the supervisor and the two clamp valve nodes in lockstep, valves closing
+    fast (10 -> 40 s) so the run is short; a supervisor fault injected at 25 s closes both sides at
+    once. Bit-identical to the same cores in one process."""
     rc, out, err, bag = runs.run("clamping_base_5.yaml", "duration_s=60", "clamping.close_start_s=10", "clamping.close_end_s=40",
-                                 "summary.settle_after_s=45", "excitation.ramp_s=10", name="clamp")
+                                 "supervisor.fault_at_s=25", "summary.settle_after_s=45", "excitation.ramp_s=10", name="clamp")
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["recording"]["complete"], s["recording"]
     assert s["clamping"]["final_valve_diameter_m"] == 0.0
+    assert s["clamping"]["supervisor_fault"]["t_s"] == 25.0 and "injected" in s["clamping"]["supervisor_fault"]["reason"]
     assert s["settled_max_abs_m"] < 0.15
     sc = scenario.load(bag / "scenario.yaml")
     ref = inprocess.run(sc)
     y = summary.series(bag, "/sim/relative_motion", {"y": lambda m: m.pose.pose.position.y})["y"]
     assert np.array_equal(y, ref.x_m)
-    f = summary.series(bag, "/sim/damper_states", {"f": lambda m: min(d.contact_force_n for d in m.dampers)})["f"]
-    assert (f >= 0).all()
+    dm = summary.series(bag, "/sim/damper_states", {"f": lambda m: min(d.contact_force_n for d in m.dampers),
+                                                    "d": lambda m: max(d.control_valve_diameter_m for d in m.dampers)})
+    assert (dm["f"] >= 0).all()
+    # the diameter a damper state reports is the one held over the step before it
+    closing = (dm["t_s"] > 20.0) & (dm["t_s"] <= 25.0)
+    assert closing.any() and (dm["d"][closing] > 0.02).all()       # still closing on schedule (0.025 m at 25 s)
+    assert (dm["d"][dm["t_s"] > 25.0] == 0.0).all()                 # closed from the fault on
+    cmds = summary.series(bag, "/clamp_valves/pos/command", {"fs": lambda m: float(m.fail_safe)})
+    assert (cmds["fs"][cmds["t_s"] >= 25.0] == 1.0).all() and (cmds["fs"][cmds["t_s"] < 25.0] == 0.0).all()
 
 
 def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
@@ -288,3 +297,21 @@ def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(ru
     assert (d["pos"][after] == 0.0).all()               # the lost side's valves closed and stayed closed
     during = after & (d["t_s"] < 40.0)
     assert during.any() and (d["neg"][during] == 0.05).all()   # the other side still follows its schedule
+
+
+def test_killed_supervisor_closes_every_clamp_valve_and_the_run_goes_on(runs):
+    p, bag = runs.start("clamping_base_5.yaml", "duration_s=60", "clamping.close_start_s=40", "clamping.close_end_s=55",
+                        "summary.settle_after_s=56", "excitation.ramp_s=10", name="supkill")
+    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    pid = json.loads((bag / "pids.json").read_text())["supervisor"]
+    os.kill(pid, signal.SIGKILL)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert "supervisor died" in err
+    assert "FAILSAFE node=supervisor" in (bag / "logs" / "plant.log").read_text()
+    for side in ("pos", "neg"):
+        assert "supervisor gone" in (bag / "logs" / f"clamp_valve_{side}.log").read_text()
+    d = summary.series(bag, "/sim/damper_states", {"d": lambda m: max(x.control_valve_diameter_m for x in m.dampers)})
+    closed = d["t_s"][(d["d"] == 0.0) & (d["t_s"] > 0.0)]   # (at t = 0 no command has been held yet)
+    assert len(closed) and closed[0] < 40.0                         # closed before the schedule would start closing
+    assert (d["d"][d["t_s"] >= closed[0]] == 0.0).all()             # and stayed closed

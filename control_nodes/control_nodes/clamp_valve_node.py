@@ -1,10 +1,15 @@
 """Clamp valve node (one per side of the cargo): commands the control-valve diameter of that side's
-damping devices, one command per step of sim time (it answers each /clock)."""
+damping devices, one command per step of sim time. It answers step k once both the /clock of k
+and the supervisor's status of k have arrived (whatever their order, so lockstep runs repeat
+exactly). Fail-safe, closed and latched: on a faulted supervisor status, and when the supervisor's
+publisher is gone (then it answers /clock alone)."""
 from __future__ import annotations
 
 import sys
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hmr_msgs.msg import ClampCommand
+from rclpy.clock import Clock as RosClock, ClockType
 from rosgraph_msgs.msg import Clock
 
 from hmr.ros.node import GraphNode, main_for, stamp_ns
@@ -12,6 +17,7 @@ from hmr.ros.node import GraphNode, main_for, stamp_ns
 from .core.clamp_valve import ClampValveController
 
 DEFAULTS = {"side_id": "", "open_diameter_m": 0.05, "close_start_s": 100.0, "close_end_s": 700.0}
+STATUS_TOPIC = "/supervisor/status"
 
 
 class ClampValveNode(GraphNode):
@@ -23,13 +29,43 @@ class ClampValveNode(GraphNode):
         self.core = ClampValveController(float(self.p["open_diameter_m"]), float(self.p["close_start_s"]), float(self.p["close_end_s"]))
         self.topic = f"/clamp_valves/{self.side}/command"
         self.publisher(self.topic, ClampCommand)
+        self.clocks: dict[int, object] = {}      # stamp ns -> stamp, waiting for the status of that step
+        self.statuses: dict[int, bool] = {}      # stamp ns -> faulted
+        self.supervisor_lost = False
         self.subscription("/clock", Clock, self.on_clock)
+        self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
+        self.create_timer(0.2, self._watch_supervisor, clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
     def on_clock(self, msg: Clock) -> None:
-        out = ClampCommand(side_id=self.side, control_valve_diameter_m=self.core.diameter_m(stamp_ns(msg.clock) / 1e9),
-                           fail_safe=self.core.fail_safe)
-        out.header.stamp = msg.clock
-        self.publish(self.topic, out)
+        self.clocks[stamp_ns(msg.clock)] = msg.clock
+        self._fire()
+
+    def on_status(self, msg: DiagnosticArray) -> None:
+        faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)
+        if faulted and not self.core.fail_safe:
+            self.get_logger().error(f"supervisor fault ({'; '.join(s.message for s in msg.status)}): valves closed")
+        self.statuses[stamp_ns(msg.header.stamp)] = faulted
+        self._fire()
+
+    def _watch_supervisor(self) -> None:
+        if self.ready and not self.supervisor_lost and self._subs[STATUS_TOPIC].get_publisher_count() == 0:
+            self.supervisor_lost = True
+            self.core.trip()
+            self.get_logger().error("supervisor gone (its publisher left the graph): valves closed; answering /clock alone")
+            self._fire()
+
+    def _fire(self) -> None:
+        for ns in sorted(self.clocks):
+            if ns not in self.statuses and not self.supervisor_lost:
+                return
+            stamp = self.clocks.pop(ns)
+            if self.statuses.pop(ns, False):
+                self.core.trip()
+            for old in [s for s in self.statuses if s < ns]:
+                del self.statuses[old]
+            out = ClampCommand(side_id=self.side, control_valve_diameter_m=self.core.diameter_m(ns / 1e9), fail_safe=self.core.fail_safe)
+            out.header.stamp = stamp
+            self.publish(self.topic, out)
 
 
 def main(args: list[str] | None = None) -> None:

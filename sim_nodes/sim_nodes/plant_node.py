@@ -212,13 +212,17 @@ class PlantNode(GraphNode):
                                   node, step=k, t_s=t_ns / 1e9, topic=topic, waiting_for=[m[0] for m in missing])
 
     def _lose(self, entry: tuple, k: int) -> None:
-        """A fail-safe node is gone: drop it from the barrier; its side's valves close (_inputs)."""
+        """A fail-safe node is gone: drop it from the barrier. A clamp valve node: its side's valves
+        close here (_inputs). The supervisor: the clamp valve nodes close their valves themselves."""
         node, topic, _ = entry
         self.barrier = [b for b in self.barrier if b[0] != node]
         self.lost.add(node)
-        side = node.rsplit("_", 1)[-1]
-        self.clamp_commands[side] = (-(1 << 62), 0.0)
-        print(f"FAILSAFE node={node} lost at step {k}: publisher on {topic} gone; its valves are closed from now on", flush=True)
+        if node.startswith("clamp_valve_"):
+            self.clamp_commands[node[len("clamp_valve_"):]] = (-(1 << 62), 0.0)
+            what = "its valves are closed from now on"
+        else:
+            what = "the clamp valve nodes close their valves"
+        print(f"FAILSAFE node={node} lost at step {k}: publisher on {topic} gone; {what}", flush=True)
 
     def _inputs(self, t_ns: int) -> list[float]:
         """What the plant holds over the next step: valve openings, or clamp-valve diameters. A clamp
