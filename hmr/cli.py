@@ -54,6 +54,24 @@ def cmd_play(args: argparse.Namespace) -> int:
                 domain_id=args.domain_id, publish_clock=not args.no_clock, wait_for=args.wait_for, delay_s=args.delay)
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import format_rows, report
+    bag = Path(args.bag)
+    if not (bag / "scenario.yaml").is_file():
+        print(f"hmr report: {bag}: not an hmr bag directory (no scenario.yaml)", file=sys.stderr)
+        return 2
+    if args.against and not (Path(args.against) / "scenario.yaml").is_file():
+        print(f"hmr report: --against {args.against}: not an hmr bag directory (no scenario.yaml)", file=sys.stderr)
+        return 2
+    if not args.against and not args.no_reference:
+        print("running the standard system on the same scenario in-process for the reference envelope ...", flush=True)
+    r = report(bag, args.out, args.against, with_reference=not args.no_reference)
+    print(format_rows(r["rows"]))
+    for f in r["figures"]:
+        print(f"plot: {f}")
+    return 0
+
+
 def _plt():
     import matplotlib
     matplotlib.use("Agg")
@@ -158,6 +176,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wait-for", action="append", metavar="TOPIC", help="wait until TOPIC has a subscriber before playing (repeatable)")
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)")
     p.set_defaults(func=cmd_play)
+    rp = sub.add_parser("report", help="thesis-style figures (PNG) and a summary table from a bag")
+    rp.add_argument("bag")
+    rp.add_argument("--against", help="a standard-system bag of the same scenario (default: run it in-process)")
+    rp.add_argument("--no-reference", action="store_true", help="no standard-system envelope")
+    rp.add_argument("--out", help="directory for the PNGs (default: BAG/report)")
+    rp.set_defaults(func=cmd_report)
     cl = sub.add_parser("clamp", help="Clamping-system studies on the pure cores (in-process)")
     csub = cl.add_subparsers(dest="study", required=True)
     ch = csub.add_parser("characteristic", help="forced sinusoid on one device: force table and loop plot")

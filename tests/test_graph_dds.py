@@ -277,6 +277,13 @@ def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the
     assert (dm["d"][dm["t_s"] > 25.0] == 0.0).all()                 # closed from the fault on
     cmds = summary.series(bag, "/clamp_valves/pos/command", {"fs": lambda m: float(m.fail_safe)})
     assert (cmds["fs"][cmds["t_s"] >= 25.0] == 1.0).all() and (cmds["fs"][cmds["t_s"] < 25.0] == 0.0).all()
+    # hmr report on this bag: every figure written, the table says what the summary says
+    rc = subprocess.run([*HMR, "report", str(bag)], capture_output=True, text=True, timeout=300)
+    assert rc.returncode == 0, rc.stderr
+    for name in ("envelope", "damper_characteristic", "damper_force", "pressures", "summary"):
+        png = bag / "report" / f"report_{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
+    assert "FAULT at 25.00 s" in rc.stdout and f"{s['clamping']['peak_device_force_kn']:.0f} kN" in rc.stdout
 
 
 def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):

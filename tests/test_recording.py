@@ -73,3 +73,4 @@ def test_finish_is_idempotent(tmp_path):
     b.finish()
     b.finish()
     assert (tmp_path / "x" / "metadata.yaml").is_file()
+

@@ -1,0 +1,222 @@
+"""`hmr report BAG_DIR`: thesis-style figures (PNG) and a summary table from a recorded bag.
+
+- report_envelope.png: the maximum-response envelope (max |x| over the last excitation period)
+  against the standard system's (thesis Figures 4-19 .. 4-24), with the +-0.15 m limit and, for the
+  clamping system, the control-valve diameter;
+- clamping: report_damper_characteristic.png (force vs piston displacement, by valve phase),
+  report_damper_force.png (force vs time), report_pressures.png (P1, P2 vs time);
+- line tension systems: report_tensions.png (actuator tensions vs time);
+- report_summary.png: the summary table (also printed).
+
+The standard-system reference is another bag (`--against`, e.g. the same scenario run with
+`--set system=standard`) or, by default, the bag's own scenario run with `system=standard` by the
+in-process loop (hmr/inprocess.py: the same cores as the graph, so the same figures)."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scenario import Scenario, load
+from .summary import LIMIT_M, compute, series
+
+
+def envelope_window_s(sc: Scenario) -> float:
+    """One period of the slowest excitation component: the window the envelope takes its max over."""
+    if sc["excitation.type"] == "bichromatic":
+        return max(2 * math.pi / c["frequency_rad_s"] for c in sc["excitation.components"])
+    if sc["excitation.type"] == "jonswap":
+        return float(sc["excitation.tp_s"])
+    return 2 * math.pi / sc["excitation.frequency_rad_s"]
+
+
+def envelope(t: np.ndarray, x: np.ndarray, window_s: float) -> np.ndarray:
+    """max |x| over the trailing window ending at each sample (the 'maximum response' of the thesis)."""
+    if len(t) < 2:
+        return np.abs(x)
+    n = max(1, int(round(window_s / float(t[1] - t[0]))))
+    a = np.abs(np.asarray(x, dtype=float))
+    padded = np.concatenate([np.zeros(n - 1), a])
+    return np.lib.stride_tricks.sliding_window_view(padded, n).max(axis=1)
+
+
+def _position(sc: Scenario):
+    return (lambda m: m.pose.pose.position.y) if sc["axis"] == "sway" else (lambda m: m.pose.pose.position.x)
+
+
+def reference(bag_dir: Path, sc: Scenario, against: Path | None) -> tuple[np.ndarray, np.ndarray, str]:
+    """(t, x) of the standard system for the same scenario, and where it came from."""
+    if against is not None:
+        ref_sc = load(against / "scenario.yaml")
+        rm = series(against, "/sim/relative_motion", {"x": _position(ref_sc)})
+        return rm["t_s"], rm["x"], f"standard system (bag {against.name})"
+    from . import inprocess
+    std = load(bag_dir / "scenario.yaml", ["system=standard"])
+    r = inprocess.run(std)
+    return r.t_s, r.x_m, "standard system (same scenario, in-process)"
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, out: Path, name: str, written: list[Path]) -> None:
+    fig.tight_layout()
+    fig.savefig(out / name, dpi=110)
+    _plt().close(fig)
+    written.append(out / name)
+
+
+def table_rows(s: dict[str, Any], ref_settled_max_m: float | None) -> list[tuple[str, str]]:
+    def m(v: Any) -> str:
+        return "n/a" if v is None else f"{v:.3f} m"
+    rows = [("scenario", f"{s['scenario']} ({s['system']}, {s['axis']}, {s['mode']})"),
+            ("simulated", f"{s['duration_s']:.0f} s, {s['steps']} steps"),
+            ("settled window", f"{s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s"),
+            ("max |x| settled", m(s["settled_max_abs_m"]) + f"  (limit {LIMIT_M} m: {'within' if s['within_limit'] else 'EXCEEDED'})"),
+            ("RMS x settled", m(s["settled_rms_m"])),
+            ("standard system, max |x| settled", m(ref_settled_max_m))]
+    if ref_settled_max_m and s["settled_max_abs_m"] is not None:
+        rows.append(("change vs standard (settled)", f"{100 * (s['settled_max_abs_m'] / ref_settled_max_m - 1):+.0f} %"))
+    c = s.get("clamping")
+    if c:
+        rows += [("devices per side", str(c["devices_per_side"])),
+                 ("max |x| while closing", m(c["max_abs_while_closing_m"])
+                  + (f" ({c['change_while_closing_pct']:+.0f} % vs closed form)" if "change_while_closing_pct" in c else "")),
+                 ("peak force per device", f"{c['peak_device_force_kn']:.0f} kN"),
+                 ("settled peak force per device", "n/a" if c["settled_peak_device_force_kn"] is None else f"{c['settled_peak_device_force_kn']:.0f} kN"),
+                 ("P1 peak", f"{c['peak_chamber1_pressure_bar']:.0f} bar"),
+                 ("relief valve", "opened" if c["relief_valve_opened"] else "shut"),
+                 ("supervisor", f"FAULT at {c['supervisor_fault']['t_s']:.2f} s" if c.get("supervisor_fault") else "no fault")]
+    if "controller" in s:
+        ctl = s["controller"]
+        rows.append(("saturated (settled)", f"{100 * (ctl['settled_saturated_fraction'] or 0):.0f} % of steps"))
+        for a, v in s["actuators"].items():
+            rows.append((f"actuator {a} tension", f"{v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN"))
+    rows.append(("recording", "complete" if s["recording"]["complete"] else "INCOMPLETE"))
+    return rows
+
+
+def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str | Path | None = None,
+           with_reference: bool = True) -> dict[str, Any]:
+    """Writes the figures; returns {'figures': [paths], 'rows': [(label, value)], 'summary': {...},
+    'reference_settled_max_m': float | None}."""
+    bag = Path(bag_dir)
+    if not (bag / "scenario.yaml").is_file():
+        raise FileNotFoundError(f"{bag}: not an hmr bag directory (no scenario.yaml)")
+    sc = load(bag / "scenario.yaml")
+    out = Path(out_dir) if out_dir else bag / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    s = json.loads((bag / "summary.json").read_text()) if (bag / "summary.json").is_file() else \
+        compute(bag, sc, stats_dir=bag / "stats")
+    rm = series(bag, "/sim/relative_motion", {"x": _position(sc)})
+    t, x = rm["t_s"], rm["x"]
+    win = envelope_window_s(sc)
+    plt = _plt()
+    written: list[Path] = []
+    ref_max = None
+
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.plot(t, x, color="0.8", lw=0.5, label="relative motion x")
+    if with_reference and sc["system"] != "standard":
+        tr, xr, label = reference(bag, sc, Path(against) if against else None)
+        settled = tr >= sc["summary.settle_after_s"]
+        ref_max = float(np.max(np.abs(xr[settled]))) if settled.any() else None
+        ax.plot(tr, envelope(tr, xr, win), color="tab:gray", lw=1.4, ls="--", label=f"envelope, {label}")
+    ax.plot(t, envelope(t, x, win), color="tab:blue", lw=1.6, label=f"envelope, {sc['system']}")
+    for sgn in (1, -1):
+        ax.axhline(sgn * LIMIT_M, color="tab:red", lw=0.8, ls=":")
+    ax.text(t[-1], LIMIT_M, f" {LIMIT_M} m", color="tab:red", va="bottom", ha="right", fontsize=8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"relative {sc['axis']} [m]")
+    ax.grid(alpha=0.3)
+    if sc["system"] == "clamping":
+        dm = series(bag, "/sim/damper_states", {"d": lambda m: m.dampers[0].control_valve_diameter_m})
+        ax2 = ax.twinx()
+        ax2.plot(dm["t_s"], dm["d"] * 1e3, color="tab:green", lw=1.0, label="control valve diameter")
+        ax2.set_ylabel("control valve diameter [mm]", color="tab:green")
+        ax2.set_ylim(0, max(60.0, float(dm["d"].max()) * 1e3 * 1.2))
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{sc.name}: maximum response over one excitation period ({win:.1f} s)")
+    _save(fig, out, "report_envelope.png", written)
+
+    if sc["system"] == "clamping":
+        _clamping_figures(bag, sc, out, written)
+    if sc.actuator_ids:
+        ids = sc.actuator_ids
+        ast = series(bag, "/sim/actuator_states", {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)})
+        fig, ax = plt.subplots(figsize=(10, 4))
+        for a in ids:
+            ax.plot(ast["t_s"], ast[a] / 1e3, lw=0.8, label=a)
+        ax.set_xlabel("t [s]"); ax.set_ylabel("actuator line tension [kN]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
+        ax.set_title(f"{sc.name}: actuator tensions")
+        _save(fig, out, "report_tensions.png", written)
+
+    rows = table_rows(s, ref_max)
+    fig, ax = plt.subplots(figsize=(8.5, 0.32 * len(rows) + 0.8))
+    ax.axis("off")
+    tab = ax.table(cellText=[[a, b] for a, b in rows], colLabels=["", "figure"], loc="center", cellLoc="left", colWidths=[0.38, 0.62])
+    tab.auto_set_font_size(False)
+    tab.set_fontsize(9)
+    tab.scale(1.0, 1.25)
+    ax.set_title(f"{sc.name}: summary", fontsize=10)
+    _save(fig, out, "report_summary.png", written)
+    return {"figures": written, "rows": rows, "summary": s, "reference_settled_max_m": ref_max}
+
+
+def _clamping_figures(bag: Path, sc: Scenario, out: Path, written: list[Path]) -> None:
+    plt = _plt()
+    f = {}
+    for i, side in enumerate(("pos", "neg")):
+        f[f"u_{side}"] = lambda m, i=i: m.dampers[i].piston_position_m
+        f[f"F_{side}"] = lambda m, i=i: m.dampers[i].contact_force_n
+        f[f"p1_{side}"] = lambda m, i=i: m.dampers[i].p1_pa
+        f[f"p2_{side}"] = lambda m, i=i: m.dampers[i].p2_pa
+    d = series(bag, "/sim/damper_states", f)
+    t = d["t_s"]
+    t0, t1 = sc["clamping.close_start_s"], sc["clamping.close_end_s"]
+    phases = [("valves open", t < t0, "tab:orange"), ("closing", (t >= t0) & (t < t1), "tab:blue"), ("closed", t >= t1, "tab:green")]
+
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.3), sharey=True)
+    for ax, side in zip(axs, ("pos", "neg")):
+        for label, sel, col in phases:
+            if sel.any():
+                ax.plot(d[f"u_{side}"][sel], d[f"F_{side}"][sel] / 1e3, lw=0.4, color=col, label=label)
+        ax.set_xlabel("piston displacement into the cylinder from installed [m]")
+        ax.set_title(f"{side} side")
+        ax.grid(alpha=0.3)
+    axs[0].set_ylabel("force on the cargo per device [kN]")
+    axs[0].legend(fontsize=8)
+    fig.suptitle(f"{sc.name}: damper characteristic (cf. thesis Figures 4-6, 4-21)")
+    _save(fig, out, "report_damper_characteristic.png", written)
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for side, col in (("pos", "tab:blue"), ("neg", "tab:orange")):
+        ax.plot(t, d[f"F_{side}"] / 1e3, lw=0.6, color=col, label=f"{side} side, per device")
+    for tt in (t0, t1):
+        ax.axvline(tt, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("t [s]"); ax.set_ylabel("force on the cargo per device [kN]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
+    ax.set_title(f"{sc.name}: damper force (valves close {t0:.0f} -> {t1:.0f} s)")
+    _save(fig, out, "report_damper_force.png", written)
+
+    fig, axs = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for side, col in (("pos", "tab:blue"), ("neg", "tab:orange")):
+        axs[0].plot(t, d[f"p1_{side}"] / 1e5, lw=0.6, color=col, label=f"{side} side")
+        axs[1].plot(t, d[f"p2_{side}"] / 1e5, lw=0.6, color=col, label=f"{side} side")
+    axs[0].axhline(sc["clamping.relief_bar"], color="tab:red", lw=0.8, ls="--", label="relief valve opens")
+    axs[0].set_ylabel("P1, chamber 1 [bar]"); axs[1].set_ylabel("P2, chamber 2 [bar]"); axs[1].set_xlabel("t [s]")
+    for ax in axs:
+        ax.grid(alpha=0.3); ax.legend(fontsize=8)
+    axs[0].set_title(f"{sc.name}: chamber pressures")
+    _save(fig, out, "report_pressures.png", written)
+
+
+def format_rows(rows: list[tuple[str, str]]) -> str:
+    w = max(len(a) for a, _ in rows)
+    return "\n".join(f"{a:<{w}s}  {b}" for a, b in rows)
