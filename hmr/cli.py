@@ -130,18 +130,44 @@ def cmd_clamp_free_decay(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_clamp_sweep(args: argparse.Namespace) -> int:
+def _sweep_point(job: tuple[float, float, float, int]) -> float:
     from .studies.clamp import frequency_response
-    print(f"frequency response, control valve held, {args.force_kn:.0f} kN, {args.devices} devices per side, 158,000 t")
-    print(f"{'w [rad/s]':>10s}" + "".join(f"{'D ' + str(d) + ' m':>14s}" for d in args.diameter))
-    table = {}
-    for w in args.omega:
-        row = [frequency_response(d, w, force_n=args.force_kn * 1e3, devices_per_side=args.devices) for d in args.diameter]
-        table[w] = row
-        print(f"{w:>10.2f}" + "".join(f"{a:>12.4f} m" for a in row), flush=True)
+    d, w, force_n, devices = job
+    return frequency_response(d, w, force_n=force_n, devices_per_side=devices)
+
+
+def cmd_clamp_sweep(args: argparse.Namespace) -> int:
+    import multiprocessing
+    import os
+
+    import numpy as np
+    print(f"frequency response, control valve held, {args.force_kn:.0f} kN, {args.devices} devices per side, 158,000 t "
+          f"({len(args.omega)} frequencies x {len(args.diameter)} diameters, {args.jobs} worker(s))")
+    print(f"{'w [rad/s]':>10s}" + "".join(f"{'D ' + str(d) + ' m':>14s}" for d in args.diameter), flush=True)
+    jobs = [(d, w, args.force_kn * 1e3, args.devices) for w in args.omega for d in args.diameter]
+    table: dict[float, list[float]] = {}
+    with multiprocessing.get_context("fork").Pool(max(1, min(args.jobs, os.cpu_count() or 1))) as pool:
+        amps = pool.imap(_sweep_point, jobs)   # in order: one row per frequency as it completes
+        for w in args.omega:
+            table[w] = [next(amps) for _ in args.diameter]
+            print(f"{w:>10.3f}" + "".join(f"{a:>12.4f} m" for a in table[w]), flush=True)
     for j, d in enumerate(args.diameter):
         w_peak = max(table, key=lambda w: table[w][j])
         print(f"D {d} m: peak {table[w_peak][j]:.4f} m at {w_peak} rad/s (of the frequencies run)")
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ws = sorted(table)
+    for j, d in enumerate(args.diameter):
+        ax.plot(ws, [table[w][j] for w in ws], marker="o", ms=3, lw=1.2, label=f"D {d} m")
+    from sim_nodes.models.plant import steady_amplitude_m
+    wf = np.linspace(min(ws), max(ws), 400)
+    ax.plot(wf, [steady_amplitude_m(args.force_kn * 1e3, w, 158e6, 131.4e3, 1.15e6) for w in wf], color="0.6", ls="--", lw=1.0,
+            label="standard lines only (B-3)")
+    ax.set_xlabel("excitation frequency [rad/s]"); ax.set_ylabel("steady amplitude at w [m]")
+    ax.set_ylim(0, 1.15 * max(max(r) for r in table.values()))
+    ax.grid(alpha=0.3); ax.legend(fontsize=8)
+    ax.set_title(f"Response, control valve held, {args.force_kn:.0f} kN (cf. thesis Figure 4-15)")
+    _save(fig, args.out, "frequency_sweep.png")
     return 0
 
 
@@ -198,10 +224,13 @@ def parser() -> argparse.ArgumentParser:
     fd.add_argument("--out", default=str(REPO / "bags" / "studies"))
     fd.set_defaults(func=cmd_clamp_free_decay)
     sw = csub.add_parser("sweep", help="steady amplitude vs frequency with the control valve held (cf. Figure 4-15)")
-    sw.add_argument("--diameter", type=float, nargs="+", default=[0.05, 0.02])
-    sw.add_argument("--omega", type=float, nargs="+", default=[0.1, 0.2, 0.3, 0.4, 0.5, 0.63, 0.8, 1.0])
+    sw.add_argument("--diameter", type=float, nargs="+", default=[0.05, 0.035, 0.02])
+    sw.add_argument("--omega", type=float, nargs="+",
+                    default=[0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.8, 1.0])
     sw.add_argument("--force-kn", type=float, default=1000.0)
     sw.add_argument("--devices", type=int, default=5)
+    sw.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    sw.add_argument("--out", default=str(REPO / "bags" / "studies"))
     sw.set_defaults(func=cmd_clamp_sweep)
     return ap
 

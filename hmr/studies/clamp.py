@@ -116,8 +116,12 @@ def frequency_response(diameter_m: float, omega_rad_s: float, *, force_n: float 
                        mass_kg: float = 158e6, ramp_s: float = 60.0, run_s: float = 300.0, fit_s: float = 100.0,
                        dt_s: float = 0.05) -> float:
     """Steady amplitude at the excitation frequency with the control valve held at `diameter_m`
-    (thesis 4.4, Figure 4-15: the numerical method, one long run per frequency)."""
+    (thesis 4.4, Figure 4-15: the numerical method, one long run per frequency). At low frequencies
+    the run and the fit window are stretched to at least 6 and 3 excitation periods."""
     from hmr.summary import harmonic_amplitude
+    period = 2 * np.pi / omega_rad_s
+    run_s = max(run_s, ramp_s + 6 * period)
+    fit_s = max(fit_s, 3 * period)
     from sim_nodes.models.excitation import regular
     plant = ClampingPlant(BodyParameters(mass_kg, 0.0, 131.4e3), regular(force_n, omega_rad_s, ramp_s),
                           standard_lines(1.15e6, 1e6), devices_per_side)
