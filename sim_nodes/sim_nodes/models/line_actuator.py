@@ -1,0 +1,375 @@
+"""Line tension actuator (thesis ch. 5, App. E; SPEC 4): a cylinder fixed on the HTV whose rod is
+pulled by the Dyneema lines to the cargo (first configuration, Figure 5-3). Chamber 2 (the rod-side
+annulus) is filled from the supply or vented to the return through a signed 3-way valve; chamber 1
+is vented to atmosphere (5-9, 5-16). Pressure in chamber 2 draws the rod in and so tensions the
+lines; the line tension pulls the rod out against it.
+
+The piston and rod are massless against the lines and the fluid (their oil-column mode is near
+200 Hz, far above the 0.1 Hz physics): the piston moves at the speed at which seal friction
+balances chamber force, line tension and end stops, r' = ((P2 - P_atm) A2 - T - F_stop) / c - a
+stiff, decaying first-order system for the implicit solver.
+
+Coordinates (SI): r is the rod's retraction into the cylinder from full extension (0 .. stroke);
+chamber 2 is (dead length + r) long. Line stretch = F_min / k + (r - r0) - direction x_c: the
+lines tighten as the rod retracts and as the cargo moves away from the actuator (an actuator of
+direction +1 pulls the cargo toward +axis). Tension = k max(0, stretch) (tension-only, 5-6).
+
+Chamber 2 is written for mass (as the clamping damper): the flows carry their upstream density,
+so the fluid balance is exact.
+- hydraulic (5-7, 5-8, 5-10): state [r, m2, V_sup, E_sup]; P2 from the oil's density law
+  rho = rho0 exp((P - P0) / beta); orifice Q = kd A sqrt(2 dP / rho) with a laminar region.
+- pneumatic, nitrogen (5-11 .. 5-21): state [r, m2, P2, V_sup, E_sup]; adiabatic chamber
+  dP/dt = gamma R / V (m_in T_in - m_out T) - gamma P / V dV/dt (T_in: the supply gas, 293 K; it
+  is (5-15) when T_in = T); the standard choked / unchoked orifice mass flow (critical ratio
+  (5-17) 0.528; the thesis's inequality conditions are garbled, SPEC 4), laminar near dP = 0.
+V_sup and E_sup integrate the volume delivered by the supply (at supply conditions) and its
+energy, the thesis's power being supply pressure x supply flow (5.5)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .damper import ATMOSPHERE_PA, orifice_flow_m3_s
+
+MEDIA = ("hydraulic", "pneumatic")
+
+
+@dataclass(frozen=True)
+class ActuatorParameters:
+    """Table E-1 and 5.5, plus the choices the thesis does not make (marked)."""
+
+    medium: str = "hydraulic"
+    bore_m: float = 0.5
+    rod_m: float = 0.1
+    stroke_m: float = 2.0
+    valve_kd: float = 0.7
+    valve_max_diameter_m: float = 0.1      # full opening = a 0.1 m orifice
+    # The valve opening (the spool's signed travel, SPEC 4: u_c in metres, the orifice diameter)
+    # sets the orifice diameter: area = pi/4 (opening x D_max)^2 ("diameter"); or the area is
+    # proportional to the travel ("linear", a rectangular-port spool).
+    valve_area_law: str = "diameter"
+    supply_pa: float = 300e5
+    return_pa: float = ATMOSPHERE_PA
+    # hydraulic fluid as the clamping system (Shell Tellus S2 V32)
+    density_kg_m3: float = 872.0
+    bulk_modulus_pa: float = 2.2e9
+    # nitrogen (Table E-2)
+    gas_constant_j_kg_k: float = 296.8
+    gamma: float = 1.4
+    supply_temperature_k: float = 293.0
+    # --- not given by the thesis: chosen, documented ----------------------------------------
+    dead_length_m: float = 0.05            # chamber 2 length at full rod extension (ports, pipework)
+    initial_retraction_m: float = 0.1      # where the piston starts (room to give 0.1 m)
+    friction_n_s_m: float = 2e4            # seals, viscous: 10 kN at 0.5 m/s (the piston is massless, see below)
+    laminar_dp_pa: float = 1e4             # orifice laminar region (numerics)
+    vapour_pressure_pa: float = 2e3        # pressure floor (cavitation)
+    end_stop_stiffness_n_m: float = 5e9
+    end_stop_damping_n_s_m: float = 5e6
+
+    def __post_init__(self) -> None:
+        if self.medium not in MEDIA:
+            raise ValueError(f"actuator medium {self.medium!r}: must be one of {', '.join(MEDIA)}")
+        if self.valve_area_law not in ("diameter", "linear"):
+            raise ValueError(f"valve_area_law {self.valve_area_law!r}: must be diameter or linear")
+        if not 0.0 <= self.initial_retraction_m < self.stroke_m:
+            raise ValueError(f"initial_retraction_m {self.initial_retraction_m}: must be in [0, stroke {self.stroke_m})")
+
+    @property
+    def annulus_area_m2(self) -> float:
+        return math.pi * (self.bore_m**2 - self.rod_m**2) / 4.0
+
+    @property
+    def valve_max_area_m2(self) -> float:
+        return math.pi * self.valve_max_diameter_m**2 / 4.0
+
+    def valve_area_m2(self, opening: float) -> float:
+        o = min(abs(opening), 1.0)
+        return self.valve_max_area_m2 * (o * o if self.valve_area_law == "diameter" else o)
+
+    @property
+    def max_tension_n(self) -> float:
+        """What the supply pressure can hold on the lines."""
+        return (self.supply_pa - ATMOSPHERE_PA) * self.annulus_area_m2
+
+
+def gas_mass_flow_kg_s(p_up: float, t_up: float, p_down: float, area_m2: float, kd: float, r_gas: float, gamma: float,
+                       laminar_dp_pa: float = 0.0) -> float:
+    """Standard compressible orifice mass flow from p_up to p_down (>= 0 when p_up >= p_down; the
+    sign follows p_up - p_down). Choked when p_down / p_up <= (2 / (gamma + 1))^(gamma / (gamma - 1))
+    (5-17, 5-18, 5-20), else (5-19, 5-21). Below laminar_dp_pa of pressure difference it is made
+    linear in dP (finite slope at dP = 0 for the stiff solver)."""
+    if area_m2 <= 0.0 or p_up == p_down:
+        return 0.0
+    if p_up < p_down:
+        return -gas_mass_flow_kg_s(p_down, t_up, p_up, area_m2, kd, r_gas, gamma, laminar_dp_pa)
+    dp = p_up - p_down
+    if dp < laminar_dp_pa:
+        return gas_mass_flow_kg_s(p_down + laminar_dp_pa, t_up, p_down, area_m2, kd, r_gas, gamma, 0.0) * dp / laminar_dp_pa
+    ratio = p_down / p_up
+    critical = (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
+    if ratio <= critical:
+        psi = math.sqrt(gamma / r_gas * (2.0 / (gamma + 1.0)) ** ((gamma + 1.0) / (gamma - 1.0)))
+    else:
+        psi = ratio ** (1.0 / gamma) * math.sqrt(2.0 * gamma / (r_gas * (gamma - 1.0)) * (1.0 - ratio ** ((gamma - 1.0) / gamma)))
+    return kd * area_m2 * p_up / math.sqrt(t_up) * psi
+
+
+@dataclass(frozen=True)
+class ActuatorOutputs:
+    tension_n: float
+    p2_pa: float
+    retraction_m: float
+    velocity_m_s: float
+    supply_flow_m3_s: float    # volumetric, at supply conditions; > 0 into the actuator
+    return_flow_m3_s: float    # volumetric, chamber conditions; > 0 out to the return
+    power_w: float             # supply pressure x supply flow (thesis 5.5), >= 0
+
+
+class LineTensionActuator:
+    """Pure physics of one actuator with its lines; a rig or the plant integrates its state."""
+
+    def __init__(self, p: ActuatorParameters, line_stiffness_n_m: float, min_tension_n: float, direction: int) -> None:
+        if line_stiffness_n_m <= 0.0:
+            raise ValueError(f"line_stiffness_n_m {line_stiffness_n_m}: must be > 0")
+        if min_tension_n < 0.0:
+            raise ValueError(f"min_tension_n {min_tension_n}: must be >= 0")
+        if direction not in (1, -1):
+            raise ValueError(f"direction {direction}: must be +1 or -1")
+        self.p = p
+        self.k = line_stiffness_n_m
+        self.f_min = min_tension_n
+        self.direction = direction
+        self.a2 = p.annulus_area_m2
+        self.pneumatic = p.medium == "pneumatic"
+        self.n_states = 5 if self.pneumatic else 4
+        self.rho_supply = self.density(p.supply_pa) if not self.pneumatic else p.supply_pa / (p.gas_constant_j_kg_k * p.supply_temperature_k)
+
+    # --- fluid -------------------------------------------------------------------------------
+    def density(self, p_pa: float) -> float:
+        """Hydraulic oil: rho0 exp((P - P_atm) / beta)."""
+        return self.p.density_kg_m3 * math.exp((p_pa - ATMOSPHERE_PA) / self.p.bulk_modulus_pa)
+
+    def volume_m3(self, r: float) -> float:
+        return self.a2 * (self.p.dead_length_m + max(r, -0.5 * self.p.dead_length_m))
+
+    def pressure_pa(self, y: np.ndarray) -> float:
+        if self.pneumatic:
+            return max(float(y[2]), self.p.vapour_pressure_pa)
+        rho = y[1] / self.volume_m3(y[0])
+        return max(ATMOSPHERE_PA + self.p.bulk_modulus_pa * math.log(rho / self.p.density_kg_m3), self.p.vapour_pressure_pa)
+
+    # --- state -------------------------------------------------------------------------------
+    def stretch_m(self, r: float, x_c: float) -> float:
+        return self.f_min / self.k + (r - self.p.initial_retraction_m) - self.direction * x_c
+
+    def tension_n(self, r: float, x_c: float) -> float:
+        return self.k * max(0.0, self.stretch_m(r, x_c))
+
+    def initial_state(self, x_c: float = 0.0) -> np.ndarray:
+        """At rest at r0, chamber 2 holding the initial line tension."""
+        r0 = self.p.initial_retraction_m
+        p2 = ATMOSPHERE_PA + self.tension_n(r0, x_c) / self.a2
+        v = self.volume_m3(r0)
+        if self.pneumatic:
+            m = p2 * v / (self.p.gas_constant_j_kg_k * self.p.supply_temperature_k)
+            return np.array([r0, m, p2, 0.0, 0.0])
+        return np.array([r0, self.density(p2) * v, 0.0, 0.0])
+
+    # --- flows ---------------------------------------------------------------------------------
+    def mass_flows(self, y: np.ndarray, opening: float, supply_pa: float) -> tuple[float, float, float]:
+        """(from supply, to return) mass flows [kg/s] and the chamber pressure, for a valve opening
+        in [-1, 1] (> 0: supply -> chamber 2; < 0: chamber 2 -> return; 0: closed, holds)."""
+        p = self.p
+        p2 = self.pressure_pa(y)
+        area = p.valve_area_m2(opening)
+        if area <= 0.0:
+            return 0.0, 0.0, p2
+        if self.pneumatic:
+            t2 = self.gas_temperature_k(y, p2)
+            if opening > 0.0:
+                t_up = p.supply_temperature_k if supply_pa >= p2 else t2
+                return gas_mass_flow_kg_s(supply_pa, t_up, p2, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa), 0.0, p2
+            return 0.0, gas_mass_flow_kg_s(p2, t2, p.return_pa, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa), p2
+        if opening > 0.0:
+            rho_up = self.density(supply_pa) if supply_pa >= p2 else self.density(p2)
+            return rho_up * orifice_flow_m3_s(supply_pa - p2, area, p.valve_kd, rho_up, p.laminar_dp_pa), 0.0, p2
+        rho_up = self.density(p2) if p2 >= p.return_pa else self.density(p.return_pa)
+        return 0.0, rho_up * orifice_flow_m3_s(p2 - p.return_pa, area, p.valve_kd, rho_up, p.laminar_dp_pa), p2
+
+    def gas_temperature_k(self, y: np.ndarray, p2: float) -> float:
+        return p2 * self.volume_m3(y[0]) / (y[1] * self.p.gas_constant_j_kg_k) if y[1] > 0 else self.p.supply_temperature_k
+
+    def supply_density(self, supply_pa: float) -> float:
+        if self.pneumatic:
+            return supply_pa / (self.p.gas_constant_j_kg_k * self.p.supply_temperature_k)
+        return self.density(supply_pa)
+
+    # --- dynamics ------------------------------------------------------------------------------
+    def velocity_m_s(self, y: np.ndarray, p2: float, tension_n: float) -> float:
+        """r' of the massless piston: seal friction balances the chamber force, the lines and the stops."""
+        p = self.p
+        r = float(y[0])
+        f = (p2 - ATMOSPHERE_PA) * self.a2 - tension_n
+        if r < 0.0:
+            f -= p.end_stop_stiffness_n_m * r
+        elif r > p.stroke_m:
+            f -= p.end_stop_stiffness_n_m * (r - p.stroke_m)
+        return f / p.friction_n_s_m
+
+    def derivatives(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float) -> tuple[np.ndarray, float]:
+        """dy/dt, and the tension on the lines (which the cargo feels, pulled toward `direction`)."""
+        p = self.p
+        m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa)
+        tension = self.tension_n(float(y[0]), x_c)
+        rd = self.velocity_m_s(y, p2, tension)
+        dy = np.zeros(self.n_states)
+        dy[0] = rd
+        dy[1] = m_in - m_out
+        q_sup = m_in / self.supply_density(supply_pa)
+        if self.pneumatic:
+            v = self.volume_m3(float(y[0]))
+            t2 = self.gas_temperature_k(y, p2)
+            t_in = p.supply_temperature_k if m_in >= 0.0 else t2
+            dy[2] = p.gamma * p.gas_constant_j_kg_k / v * (m_in * t_in - m_out * t2) - p.gamma * p2 / v * self.a2 * rd
+        dy[-2], dy[-1] = q_sup, supply_pa * max(q_sup, 0.0)
+        return dy, tension
+
+    def outputs(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float) -> ActuatorOutputs:
+        m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa)
+        q_sup = m_in / self.supply_density(supply_pa)
+        rho2 = y[1] / self.volume_m3(float(y[0]))
+        tension = self.tension_n(float(y[0]), x_c)
+        return ActuatorOutputs(tension, p2, float(y[0]), self.velocity_m_s(y, p2, tension), q_sup,
+                               m_out / rho2 if rho2 > 0 else 0.0, supply_pa * max(q_sup, 0.0))
+
+    def supplied_volume_m3(self, y: np.ndarray) -> float:
+        return float(y[self.n_states - 2])
+
+    def supplied_energy_j(self, y: np.ndarray) -> float:
+        return float(y[self.n_states - 1])
+
+
+@dataclass
+class SupplyBank:
+    """Pressure bank (the thesis recommends it, 5.6; not simulated there): a finite supply whose
+    pressure falls as the actuators draw from it and recovers as the pump refills it.
+
+    hydraulic: a gas-charged accumulator bank of total volume V (gas pre-charge p0 at V), oil
+    volume V_oil, gas polytropic p V_gas^n = p0 V^n; pneumatic: a nitrogen tank of volume V at the
+    supply temperature (isothermal), p = m R T / V. The pump delivers up to `pump_power_w / p` (the
+    thesis's power = pressure x flow), at most `pump_max_flow_m3_s`, while p is below the set
+    pressure (a 1 % band above it, no overshoot). The return side is the atmosphere."""
+
+    medium: str
+    volume_m3: float
+    set_pressure_pa: float = 300e5
+    precharge_pa: float = 150e5            # hydraulic: gas pre-charge
+    polytropic_n: float = 1.4
+    pump_power_w: float = 5e6
+    pump_max_flow_m3_s: float = 1.0
+    gas_constant_j_kg_k: float = 296.8
+    temperature_k: float = 293.0
+
+    def __post_init__(self) -> None:
+        if self.medium not in MEDIA:
+            raise ValueError(f"pressure bank medium {self.medium!r}: must be one of {', '.join(MEDIA)}")
+        for name in ("volume_m3", "set_pressure_pa", "precharge_pa", "pump_power_w", "pump_max_flow_m3_s"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"pressure bank {name} = {getattr(self, name)}: must be > 0")
+        if self.medium == "hydraulic" and self.precharge_pa >= self.set_pressure_pa:
+            raise ValueError(f"pressure bank precharge_pa {self.precharge_pa}: must be below set_pressure_pa {self.set_pressure_pa}")
+
+    def initial_state(self) -> float:
+        """The stored quantity at the set pressure: oil volume [m3] or gas mass [kg]."""
+        if self.medium == "hydraulic":
+            v_gas = self.volume_m3 * (self.precharge_pa / self.set_pressure_pa) ** (1.0 / self.polytropic_n)
+            return self.volume_m3 - v_gas
+        return self.set_pressure_pa * self.volume_m3 / (self.gas_constant_j_kg_k * self.temperature_k)
+
+    def pressure_pa(self, stored: float) -> float:
+        if self.medium == "hydraulic":
+            v_gas = max(self.volume_m3 - stored, 1e-6 * self.volume_m3)
+            return self.precharge_pa * (self.volume_m3 / v_gas) ** self.polytropic_n if stored > 0 else self.precharge_pa * max(0.0, 1.0 + stored / self.volume_m3)
+        return max(stored, 0.0) * self.gas_constant_j_kg_k * self.temperature_k / self.volume_m3
+
+    def pump_flow_m3_s(self, p_pa: float) -> float:
+        """Volumetric pump delivery at the bank pressure."""
+        band = 0.01 * self.set_pressure_pa
+        throttle = min(1.0, max(0.0, (self.set_pressure_pa + band - p_pa) / band))
+        return throttle * min(self.pump_max_flow_m3_s, self.pump_power_w / max(p_pa, 1e5))
+
+    def derivative(self, stored: float, drawn_mass_kg_s: float, density_kg_m3: float) -> tuple[float, float]:
+        """d(stored)/dt and the pump's volumetric flow, for the actuators drawing drawn_mass_kg_s."""
+        p = self.pressure_pa(stored)
+        q_pump = self.pump_flow_m3_s(p)
+        if self.medium == "hydraulic":
+            return q_pump - drawn_mass_kg_s / density_kg_m3, q_pump
+        return q_pump * density_kg_m3 - drawn_mass_kg_s, q_pump
+
+
+@dataclass
+class TensionRig:
+    """One actuator on its lines, the cargo moved along a given motion x_c(t) (the thesis's 5.4 and
+    5.5 experiments, open loop in tension), optionally on a pressure bank. Steps with the valve
+    opening held (zero-order hold), integrated by a stiff solver."""
+
+    actuator: LineTensionActuator
+    cargo_motion: Callable[[float], float] = lambda t: 0.0
+    bank: SupplyBank | None = None
+    method: str = "LSODA"
+    rtol: float = 1e-6
+    t: float = 0.0
+    y: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    opening: float = 0.0
+
+    def __post_init__(self) -> None:
+        a = self.actuator
+        y = a.initial_state(self.cargo_motion(0.0))
+        self.y = np.concatenate([y, [self.bank.initial_state(), 0.0]]) if self.bank is not None else y
+        n = a.n_states
+        self.atol = np.full(len(self.y), 1e-9)
+        self.atol[1] = 1e-9 * max(abs(self.y[1]), 1e-3)
+        if a.pneumatic:
+            self.atol[2] = 1.0
+        self.atol[n - 1] = 1.0
+        if self.bank is not None:
+            self.atol[n] = 1e-9 * max(abs(self.y[n]), 1.0)
+            self.atol[n + 1] = 1e-9
+
+    def supply_pa(self, y: np.ndarray | None = None) -> float:
+        y = self.y if y is None else y
+        if self.bank is None:
+            return self.actuator.p.supply_pa
+        return self.bank.pressure_pa(float(y[self.actuator.n_states]))
+
+    def rhs(self, t: float, y: np.ndarray, opening: float) -> np.ndarray:
+        a = self.actuator
+        n = a.n_states
+        ps = self.supply_pa(y)
+        dy_a, _ = a.derivatives(y[:n], opening, self.cargo_motion(t), ps)
+        if self.bank is None:
+            return dy_a
+        m_in, _, _ = a.mass_flows(y[:n], opening, ps)
+        d_stored, q_pump = self.bank.derivative(float(y[n]), m_in, a.supply_density(ps))
+        return np.concatenate([dy_a, [d_stored, q_pump]])
+
+    def step(self, dt_s: float, opening: float) -> None:
+        self.opening = max(-1.0, min(1.0, float(opening)))
+        sol = solve_ivp(self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(self.opening,),
+                        rtol=self.rtol, atol=self.atol)
+        if not sol.success:
+            raise RuntimeError(f"actuator integration failed at t = {self.t:.3f} s: {sol.message}")
+        self.y = sol.y[:, -1]
+        self.t += dt_s
+
+    def outputs(self) -> ActuatorOutputs:
+        a = self.actuator
+        return a.outputs(self.y[: a.n_states], self.opening, self.cargo_motion(self.t), self.supply_pa())
+
+    @property
+    def tension_n(self) -> float:
+        return self.actuator.tension_n(float(self.y[0]), self.cargo_motion(self.t))
