@@ -63,7 +63,7 @@ class ActuatorParameters:
     supply_temperature_k: float = 293.0
     # --- not given by the thesis: chosen, documented ----------------------------------------
     dead_length_m: float = 0.05            # chamber 2 length at full rod extension (ports, pipework)
-    initial_retraction_m: float = 0.1      # where the piston starts (room to give 0.1 m)
+    initial_retraction_m: float = 0.5      # where the piston starts: 0.5 m to give to an approaching cargo, 1.5 m to take
     friction_n_s_m: float = 2e4            # seals, viscous: 10 kN at 0.5 m/s (the piston is massless, see below)
     laminar_dp_pa: float = 1e4             # orifice laminar region (numerics)
     vapour_pressure_pa: float = 2e3        # pressure floor (cavitation)
