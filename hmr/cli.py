@@ -171,6 +171,71 @@ def cmd_clamp_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tension_point(kw: dict) -> dict:
+    from dataclasses import replace
+    from .studies.tension import TrackingCase, run
+    base = kw.pop("_base")
+    return run(replace(base, **kw)).metrics
+
+
+def cmd_study_tension(args: argparse.Namespace) -> int:
+    """Sweeps of the tension-tracking study: Kp per medium, valve time constant, line stiffness;
+    then the thesis-like actuator-1 demand per medium, line count and controller."""
+    import multiprocessing
+    import os
+    from dataclasses import replace
+
+    from .studies.tension import THESIS_CASE_1, THESIS_CASE_2, TrackingCase
+    base = TrackingCase(duration_s=args.duration, settle_s=min(20.0, args.duration / 2), rate_hz=args.rate_hz,
+                        f_amp_n=args.f_amp_kn * 1e3, f_min_n=args.f_min_kn * 1e3)
+    jobs: list[tuple[str, dict]] = []
+    for medium in args.medium:
+        for kp in args.kp:
+            jobs.append((f"kp {medium}", {"medium": medium, "kp_m_per_n": kp}))
+    for tau in args.time_constant:
+        for kp in args.kp:
+            jobs.append((f"kp T={tau}", {"valve_time_constant_s": tau, "kp_m_per_n": kp}))
+    for length in args.line_length:
+        for kp in args.kp:
+            jobs.append((f"kp L={length}", {"line_length_m": length, "kp_m_per_n": kp}))
+    thesis = replace(base, demand="thesis", cargo_amplitude_m=0.3, duration_s=max(args.duration, 30.0), settle_s=10.0)
+    cases = [("hydraulic, 2 x 58 m, P", {"medium": "hydraulic"}), ("pneumatic, 2 x 58 m, P", {"medium": "pneumatic"}),
+             ("hydraulic, 4 x 58 m, P", {"medium": "hydraulic", "lines": 4}),
+             ("pneumatic, 2 x 35 m, P (actuator 2)", {"medium": "pneumatic", "line_length_m": 35.0, "f_peak_n": 3500e3}),
+             ("hydraulic, 2 x 58 m, FF+PI", {"medium": "hydraulic", "controller": "ff_pi"}),
+             ("pneumatic, 2 x 58 m, FF+PI", {"medium": "pneumatic", "controller": "ff_pi"}),
+             (f"hydraulic, 2 x 58 m, P, bank {args.bank_volume} m3 / {args.bank_power_mw} MW pump",
+              {"medium": "hydraulic", "bank_volume_m3": args.bank_volume, "bank_pump_power_w": args.bank_power_mw * 1e6})]
+    work = [{"_base": base, **kw} for _, kw in jobs] + [{"_base": thesis, **kw} for _, kw in cases]
+    print(f"tension tracking: sinusoid F_min {args.f_min_kn:g} + {args.f_amp_kn:g} (1 + sin 0.63 t) kN, {args.duration:g} s at "
+          f"{args.rate_hz:g} Hz; {len(work)} runs on {args.jobs} worker(s)", flush=True)
+    with multiprocessing.get_context("fork").Pool(max(1, min(args.jobs, os.cpu_count() or 1))) as pool:
+        results = pool.map(_tension_point, work)
+    sweeps: dict[str, list[tuple[float, dict]]] = {}
+    for (label, kw), m in zip(jobs, results[:len(jobs)]):
+        sweeps.setdefault(label, []).append((kw["kp_m_per_n"], m))
+    print(f"\nRMS tension error [kN] vs Kp [m/N] (thesis Figures 5-9 .. 5-13: flat minimum near 1e-5)")
+    print(f"{'sweep':<18s}" + "".join(f"{kp:>10.0e}" for kp in args.kp))
+    for label, rows in sweeps.items():
+        print(f"{label:<18s}" + "".join(f"{m['tension_error_rms_kn']:>10.1f}" for _, m in rows))
+    print("\nthesis-like demand, actuator 1: F_min + max(0, F_peak sin 0.63 t), cargo surging 0.3 m")
+    keys = ("tension_error_rms_kn", "tension_error_max_kn", "piston_stroke_m", "peak_flow_m3_s", "mean_flow_m3_s",
+            "peak_power_mw", "mean_power_mw", "min_supply_pressure_bar")
+    heads = ("err RMS kN", "err max kN", "stroke m", "peak Q m3/s", "mean Q m3/s", "peak P MW", "mean P MW", "min Ps bar")
+    print(f"{'case':<56s}" + "".join(f"{h:>12s}" for h in heads))
+    for (label, _), m in zip(cases, results[len(jobs):]):
+        print(f"{label:<56s}" + "".join(f"{m[k]:>12.3f}" for k in keys))
+    print(f"thesis case 1 (hydraulic): {THESIS_CASE_1}; case 2 (pneumatic): {THESIS_CASE_2}")
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for label, rows in sweeps.items():
+        ax.loglog([kp for kp, _ in rows], [m["tension_error_rms_kn"] for _, m in rows], marker="o", ms=3, label=label)
+    ax.set_xlabel("Kp [m of valve opening per N]"); ax.set_ylabel("RMS tension error [kN]"); ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8); ax.set_title(f"Force loop error vs gain at {args.rate_hz:g} Hz (cf. thesis Figures 5-9 .. 5-13)")
+    _save(fig, args.out, "tension_kp_sweep.png")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="hmr", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -232,6 +297,22 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     sw.add_argument("--out", default=str(REPO / "bags" / "studies"))
     sw.set_defaults(func=cmd_clamp_sweep)
+    st = sub.add_parser("study", help="Line tension actuator studies on the pure cores (in-process)")
+    ssub = st.add_subparsers(dest="study", required=True)
+    tt = ssub.add_parser("tension-tracking", help="force loop error vs Kp, valve T, line stiffness, medium; thesis-like demand")
+    tt.add_argument("--kp", type=float, nargs="+", default=[1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 1e-3])
+    tt.add_argument("--medium", nargs="+", default=["hydraulic", "pneumatic"], choices=["hydraulic", "pneumatic"])
+    tt.add_argument("--time-constant", type=float, nargs="*", default=[0.1, 1.0], help="valve T [s] swept besides 0.5 s")
+    tt.add_argument("--line-length", type=float, nargs="*", default=[35.0, 116.0], help="line lengths [m] swept besides 58 m")
+    tt.add_argument("--f-amp-kn", type=float, default=1500.0)
+    tt.add_argument("--f-min-kn", type=float, default=10.0)
+    tt.add_argument("--duration", type=float, default=40.0)
+    tt.add_argument("--rate-hz", type=float, default=100.0, help="force-loop (exchange) rate")
+    tt.add_argument("--bank-volume", type=float, default=2.0, help="pressure bank volume for its case [m3]")
+    tt.add_argument("--bank-power-mw", type=float, default=1.0, help="pressure bank pump power for its case [MW]")
+    tt.add_argument("--jobs", type=int, default=2)
+    tt.add_argument("--out", default=str(REPO / "bags" / "studies"))
+    tt.set_defaults(func=cmd_study_tension)
     return ap
 
 
