@@ -7,7 +7,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from sim_nodes.models.line_actuator import ActuatorParameters
+
 from .scenario import Scenario
+
+EA_DYNEEMA_N = 100e6   # Table 5-1
 
 # Topic names and types (the interface contract; see README "Topics").
 CLOCK = ("/clock", "rosgraph_msgs/msg/Clock")
@@ -66,6 +70,11 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         amps = [v["excitation.amplitude_kn"] * 1e3]
         freqs = [v["excitation.frequency_rad_s"]]
     clamping = v["system"] == "clamping"
+    physical = v["system"] == "line_tension"   # the thesis's cylinders (issue 4); line_tension_ideal: the stand-in
+
+    def line_stiffness(a: str) -> float:
+        length = v["actuators.front_line_length_m"] if a.startswith("front") else v["actuators.aft_line_length_m"]
+        return v["actuators.lines_per_actuator"] * EA_DYNEEMA_N / length
     plant_pub = [CLOCK, RELATIVE_MOTION, EXCITATION, LINE_STATES] + ([ACTUATOR_STATES] if act else []) + ([DAMPER_STATES] if clamping else [])
     plant_params = {
         **common,
@@ -82,6 +91,10 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "actuator_max_tension_rate_n_s": v["actuators.max_tension_rate_kn_s"] * 1e3,
         "actuator_initial_tension_n": v["allocator.min_tension_kn"] * 1e3,
         "lockstep_timeout_s": v["lockstep.timeout_s"], "startup_timeout_s": v["lockstep.startup_timeout_s"],
+        "actuator_model": v["actuators.medium"] if physical else "ideal",
+        "actuator_line_stiffnesses_n_m": [line_stiffness(a) for a in act] or [0.0],
+        "bank_volume_m3": v["bank.volume_m3"], "bank_precharge_pa": v["bank.precharge_bar"] * 1e5,
+        "bank_pump_power_w": v["bank.pump_power_mw"] * 1e6,
         "clamping": clamping, "clamp_devices_per_side": v["clamping.devices_per_side"],
         "clamp_relief_pa": v["clamping.relief_bar"] * 1e5, "clamp_fender_precompression_m": v["clamping.fender_precompression_m"],
         "clamp_accumulator_precharge_pa": v["clamping.accumulator_precharge_bar"] * 1e5,
@@ -116,15 +129,22 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
             "actuator_ids": ",".join(act), "actuator_directions": dirs,
             "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3},
             [SETPOINTS], [ESTIMATE], answer=SETPOINTS))
+        ap = ActuatorParameters(medium=v["actuators.medium"])
         for a in act:
             specs.append(NodeSpec(f"actuator_{a}", "control_nodes.actuator_node", {
-                "actuator_id": a, "kp_per_n": v["actuators.force_kp_per_kn"] / 1e3},
+                **common, "actuator_id": a,
+                "controller": v["actuators.controller"] if physical else "p",
+                "kp_per_n": v["actuators.force_kp_m_per_n"] / ap.valve_max_diameter_m if physical else v["actuators.force_kp_per_kn"] / 1e3,
+                # the controller's own model of its valve and cylinder (ff_pi), from the data sheet (Table E-1)
+                "medium": v["actuators.medium"], "annulus_area_m2": ap.annulus_area_m2, "line_stiffness_n_m": line_stiffness(a),
+                "supply_pa": ap.supply_pa, "valve_max_area_m2": ap.valve_max_area_m2, "valve_area_law": ap.valve_area_law,
+                "valve_time_constant_s": v["valves.time_constant_s"]},
                 [valve_command_topic(a)], [SETPOINTS, MEAS_TENSIONS], answer=valve_command_topic(a)))
         for a in act:
             specs.append(NodeSpec(f"valve_{a}", "control_nodes.valve_node", {
                 **common, "valve_id": a, "mode": v["mode"], "time_constant_s": v["valves.time_constant_s"],
                 "rate_limit_per_s": v["valves.rate_limit_per_s"], "stale_timeout_s": v["valves.stale_timeout_s"]},
-                [valve_state_topic(a)], [valve_command_topic(a)], answer=valve_state_topic(a)))
+                [valve_state_topic(a)], [valve_command_topic(a)], answer=valve_state_topic(a), fail_safe_on_loss=physical))
     return specs
 
 

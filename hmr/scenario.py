@@ -12,7 +12,9 @@ from typing import Any, Callable
 
 import yaml
 
-SYSTEMS = ("standard", "line_tension_ideal", "clamping")
+SYSTEMS = ("standard", "line_tension_ideal", "line_tension", "clamping")
+MEDIA = ("hydraulic", "pneumatic")
+FORCE_CONTROLLERS = ("p", "ff_pi")
 AXES = ("surge", "sway")
 EXCITATIONS = ("regular", "bichromatic", "jonswap")
 MODES = ("lockstep", "realtime")
@@ -141,6 +143,15 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "actuators.max_tension_kn": (positive(), 4000.0, "per actuator (2 lines x 2,000 kN safe working load)"),
     "actuators.max_tension_rate_kn_s": (positive(), 20000.0, "ideal stand-in: tension rate at full valve opening"),
     "actuators.force_kp_per_kn": (positive(), 2.5e-4, "force loop P gain: valve fraction per kN of tension error"),
+    "actuators.medium": (choice(MEDIA), "hydraulic", "line_tension: cylinder medium (hydraulic: Tellus S2 V32; pneumatic: nitrogen)"),
+    "actuators.lines_per_actuator": (integer(1), 2, "line_tension: Dyneema lines per actuator (EA 100,000 kN each)"),
+    "actuators.front_line_length_m": (positive(), 58.0, "line_tension: line length of the front actuators (Table 5-2)"),
+    "actuators.aft_line_length_m": (positive(), 35.0, "line_tension: line length of the aft actuators (Table 5-2)"),
+    "actuators.controller": (choice(FORCE_CONTROLLERS), "p", "line_tension force loop: p (thesis 5-4) or ff_pi (feedforward + PI + spool lead)"),
+    "actuators.force_kp_m_per_n": (positive(), 1e-5, "line_tension P gain, thesis units: valve opening [m of the 0.1 m orifice] per N"),
+    "bank.volume_m3": (non_negative(), 0.0, "line_tension pressure bank volume (0: an ideal 300 bar supply)"),
+    "bank.precharge_bar": (positive(), 150.0, "hydraulic pressure bank: gas pre-charge"),
+    "bank.pump_power_mw": (positive(), 5.0, "pressure bank pump power (delivers power / pressure)"),
     "valves.time_constant_s": (non_negative(), 0.05, "spool first-order lag (5-22)"),
     "valves.rate_limit_per_s": (non_negative(), 0.0, "spool rate limit, fraction of full opening per s (0: none)"),
     "valves.stale_timeout_s": (positive(), 0.5, "realtime mode: a valve closes when its command is older than this"),
@@ -282,6 +293,8 @@ def _check_consistency(v: dict[str, Any]) -> None:
         raise ScenarioError("excitation.components = []: a bichromatic excitation needs at least one component")
     if v["summary.settle_after_s"] >= v["duration_s"]:
         raise ScenarioError(f"summary.settle_after_s = {v['summary.settle_after_s']!r}: must be < duration_s = {v['duration_s']!r}")
+    if v["bank.volume_m3"] > 0 and v["actuators.medium"] == "hydraulic" and v["bank.precharge_bar"] >= 300.0:
+        raise ScenarioError(f"bank.precharge_bar = {v['bank.precharge_bar']!r}: must be below the 300 bar set pressure")
     if v["system"] != "standard" and v["allocator.min_tension_kn"] >= v["actuators.max_tension_kn"]:
         raise ScenarioError(f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be < actuators.max_tension_kn = {v['actuators.max_tension_kn']!r}")
     if v["clamping.close_end_s"] <= v["clamping.close_start_s"]:

@@ -11,7 +11,9 @@ from hmr.ros.node import GraphNode, main_for, stamp_ns
 
 from .core.build import force_controller_from_params
 
-DEFAULTS = {"actuator_id": "", "kp_per_n": 0.0}
+DEFAULTS = {"actuator_id": "", "dt_s": 0.02, "controller": "p", "kp_per_n": 0.0, "medium": "hydraulic", "annulus_area_m2": 0.0,
+            "line_stiffness_n_m": 0.0, "supply_pa": 0.0, "valve_max_area_m2": 0.0, "valve_area_law": "diameter",
+            "valve_time_constant_s": 0.0}
 
 
 class ActuatorNode(GraphNode):

@@ -59,6 +59,9 @@ class TrackingCase:
     def cargo_m(self, t: float) -> float:
         return -self.cargo_amplitude_m * math.sin(self.omega_rad_s * t)
 
+    def cargo_m_s(self, t: float) -> float:
+        return -self.cargo_amplitude_m * self.omega_rad_s * math.cos(self.omega_rad_s * t)
+
 
 @dataclass
 class TrackingResult:
@@ -79,7 +82,7 @@ def build(case: TrackingCase) -> tuple[TensionRig, Any, ValveDriver]:
     p = ActuatorParameters(medium=case.medium)
     act = LineTensionActuator(p, case.line_stiffness_n_m, case.f_min_n, 1)
     bank = SupplyBank(case.medium, case.bank_volume_m3, pump_power_w=case.bank_pump_power_w) if case.bank_volume_m3 > 0 else None
-    rig = TensionRig(act, case.cargo_m, bank)
+    rig = TensionRig(act, case.cargo_m, bank, case.cargo_m_s)
     dt = 1.0 / case.rate_hz
     if case.controller == "p":
         ctrl: Any = ProportionalForceController(case.kp_m_per_n / p.valve_max_diameter_m)

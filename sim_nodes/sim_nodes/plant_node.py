@@ -33,6 +33,9 @@ DEFAULTS = {
     "jonswap_force_per_wave_amplitude_n_m": 0.0,
     "actuator_ids": "", "actuator_directions": [0], "actuator_max_tension_n": 0.0,
     "actuator_max_tension_rate_n_s": 0.0, "actuator_initial_tension_n": 0.0,
+    # the thesis's cylinders (system line_tension): medium, each actuator's line stiffness, the bank
+    "actuator_model": "ideal", "actuator_line_stiffnesses_n_m": [0.0],
+    "bank_volume_m3": 0.0, "bank_precharge_pa": 150e5, "bank_pump_power_w": 5e6,
     "lockstep_timeout_s": 20.0, "startup_timeout_s": 60.0,
     # Clamping system (system: clamping)
     "clamping": False, "clamp_devices_per_side": 1, "clamp_relief_pa": 30e6, "clamp_fender_precompression_m": 0.1,
@@ -138,9 +141,9 @@ class PlantNode(GraphNode):
             lines.lines.append(LineState(name=line.name, direction=line.direction, tension_n=t,
                                          stiffness_n_per_m=line.stiffness_n_per_m, slack=t <= 0.0))
         tensions = core.actuator_tensions_n if not self.clamping else []
-        for act, t in zip(getattr(core, "actuators", ()), tensions):
-            lines.lines.append(LineState(name=act.actuator_id, direction=act.direction, tension_n=float(t),
-                                         stiffness_n_per_m=0.0, slack=bool(t <= 0.0)))
+        for aid, act, t in zip(self.actuator_ids, getattr(core, "actuators", ()), tensions):
+            lines.lines.append(LineState(name=aid, direction=act.direction, tension_n=float(t),
+                                         stiffness_n_per_m=float(getattr(act, "k", 0.0)), slack=bool(t <= 0.0)))
         self.publish("/sim/line_states", lines)
         if self.clamping:
             arr = DamperStateArray()
@@ -156,9 +159,17 @@ class PlantNode(GraphNode):
         if self.actuator_ids:
             arr = ActuatorStateArray()
             arr.header.stamp = stamp
-            for act, t, o in zip(core.actuators, tensions, core.openings):
-                arr.actuators.append(ActuatorState(actuator_id=act.actuator_id, model="ideal", tension_n=float(t),
-                                                   valve_opening=float(o)))
+            if self.p["actuator_model"] == "ideal":
+                for act, t, o in zip(core.actuators, tensions, core.openings):
+                    arr.actuators.append(ActuatorState(actuator_id=act.actuator_id, model="ideal", tension_n=float(t),
+                                                       valve_opening=float(o)))
+            else:
+                ps = core.supply_pa()
+                for aid, out, o in zip(self.actuator_ids, core.actuator_outputs(), core.openings):
+                    arr.actuators.append(ActuatorState(actuator_id=aid, model=self.p["actuator_model"], tension_n=out.tension_n,
+                                                       valve_opening=float(o), stroke_m=out.retraction_m,
+                                                       flow_m3_s=out.supply_flow_m3_s, power_w=out.power_w,
+                                                       chamber_pressure_pa=out.p2_pa, supply_pressure_pa=ps))
             self.publish("/sim/actuator_states", arr)
 
     # --- the loop ---------------------------------------------------------------------------
@@ -220,6 +231,9 @@ class PlantNode(GraphNode):
         if node.startswith("clamp_valve_"):
             self.clamp_commands[node[len("clamp_valve_"):]] = (-(1 << 62), 0.0)
             what = "its valves are closed from now on"
+        elif node.startswith("valve_"):
+            self.openings[node[len("valve_"):]] = (1 << 62, 0.0)
+            what = "its valve is closed from now on (a closed 3-way valve holds the line tension)"
         else:
             what = "the clamp valve nodes close their valves"
         print(f"FAILSAFE node={node} lost at step {k}: publisher on {topic} gone; {what}", flush=True)
@@ -235,7 +249,7 @@ class PlantNode(GraphNode):
                 ns, d = self.clamp_commands.get(sid, (-(1 << 62), 0.0))
                 out.append(d if t_ns - ns <= stale_ns and f"clamp_valve_{sid}" not in self.lost else 0.0)
             return out
-        return [self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
+        return [0.0 if f"valve_{a}" in self.lost else self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
 
     def _progress(self, k: int, n: int, wall0: float, last: list[float], final: bool = False) -> None:
         now = time.monotonic()

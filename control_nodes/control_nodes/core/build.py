@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from .actuator_controller import ProportionalForceController
+from .actuator_controller import FeedforwardPIForceController, ProportionalForceController, ValveFlowModel
 from .allocator import ActuatorSlot, PidController, TensionAllocator
 from .estimator import RelativeMotionEstimator
 from .valve import ValveDriver
@@ -26,8 +26,15 @@ def allocator_from_params(p: Mapping[str, Any]) -> tuple[PidController, TensionA
     return pid, TensionAllocator(slots, float(p["min_tension_n"]))
 
 
-def force_controller_from_params(p: Mapping[str, Any]) -> ProportionalForceController:
-    return ProportionalForceController(float(p["kp_per_n"]))
+def force_controller_from_params(p: Mapping[str, Any]) -> ProportionalForceController | FeedforwardPIForceController:
+    kind = p.get("controller", "p")
+    if kind == "p":
+        return ProportionalForceController(float(p["kp_per_n"]))
+    if kind == "ff_pi":
+        model = ValveFlowModel(str(p["medium"]), float(p["annulus_area_m2"]), float(p["line_stiffness_n_m"]), float(p["supply_pa"]),
+                               valve_max_area_m2=float(p["valve_max_area_m2"]), area_law=str(p["valve_area_law"]))
+        return FeedforwardPIForceController(model, float(p["dt_s"]), valve_time_constant_s=float(p["valve_time_constant_s"]))
+    raise ValueError(f"controller {kind!r}: must be p or ff_pi")
 
 
 def valve_from_params(p: Mapping[str, Any]) -> ValveDriver:

@@ -9,6 +9,8 @@ from .ideal_actuator import IdealTensionActuator
 from .lines import standard_lines
 from .clamping import ClampingPlant
 from .damper import DamperParameters
+from .line_actuator import ActuatorParameters, LineTensionActuator, SupplyBank
+from .line_tension_plant import LineTensionPlant
 from .plant import BodyParameters, Plant1Dof
 from .sensors import PositionSensor, TensionSensor
 
@@ -33,9 +35,11 @@ def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
     raise ValueError(f"excitation_type {kind!r}: must be regular, bichromatic or jonswap")
 
 
-def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant:
+def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant | LineTensionPlant:
     if p.get("clamping"):
         return clamping_plant_from_params(p)
+    if p.get("actuator_model", "ideal") != "ideal":
+        return line_tension_plant_from_params(p)
     body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
     lines = standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"]))
     act_ids = ids(p["actuator_ids"])
@@ -44,6 +48,21 @@ def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant:
                                       float(p["actuator_initial_tension_n"]))
                  for a, d in zip(act_ids, directions)]
     return Plant1Dof(body, excitation_from_params(p), lines, actuators, method=str(p["integrator"]))
+
+
+def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
+    """The thesis's cylinders (ch. 5): one per actuator id, on its own lines, F_min = the
+    allocator's minimum tension; an optional pressure bank shared by all."""
+    body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
+    medium = str(p["actuator_model"])
+    ap = ActuatorParameters(medium=medium)
+    act_ids = ids(p["actuator_ids"])
+    acts = [LineTensionActuator(ap, float(k), float(p["actuator_initial_tension_n"]), int(d))
+            for k, d in zip(p["actuator_line_stiffnesses_n_m"], p["actuator_directions"])]
+    bank = (SupplyBank(medium, float(p["bank_volume_m3"]), precharge_pa=float(p["bank_precharge_pa"]),
+                       pump_power_w=float(p["bank_pump_power_w"])) if float(p["bank_volume_m3"]) > 0 else None)
+    return LineTensionPlant(body, excitation_from_params(p), standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
+                            acts, act_ids, bank)
 
 
 def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:

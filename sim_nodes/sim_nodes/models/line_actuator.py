@@ -5,9 +5,13 @@ is vented to atmosphere (5-9, 5-16). Pressure in chamber 2 draws the rod in and 
 lines; the line tension pulls the rod out against it.
 
 The piston and rod are massless against the lines and the fluid (their oil-column mode is near
-200 Hz, far above the 0.1 Hz physics): the piston moves at the speed at which seal friction
-balances chamber force, line tension and end stops, r' = ((P2 - P_atm) A2 - T - F_stop) / c - a
-stiff, decaying first-order system for the implicit solver.
+200 Hz, far above the 0.1 Hz physics):
+- hydraulic: the chamber force balances line tension and end stops at every instant,
+  h(r, m2, x_c) = (P2 - P_atm) A2 - T - F_stop = 0; r follows from differentiating it,
+  r' = -(h_m m2' + h_x x_c' + h / tau) / h_r, with a slow pull-back (tau = 0.05 s) of the
+  integration drift - no oil-column stiffness left for the solver;
+- pneumatic: the piston moves at the speed at which seal friction balances them,
+  r' = ((P2 - P_atm) A2 - T - F_stop) / c (the gas spring is soft: mildly stiff).
 
 Coordinates (SI): r is the rod's retraction into the cylinder from full extension (0 .. stroke);
 chamber 2 is (dead length + r) long. Line stretch = F_min / k + (r - r0) - direction x_c: the
@@ -64,7 +68,8 @@ class ActuatorParameters:
     # --- not given by the thesis: chosen, documented ----------------------------------------
     dead_length_m: float = 0.05            # chamber 2 length at full rod extension (ports, pipework)
     initial_retraction_m: float = 0.5      # where the piston starts: 0.5 m to give to an approaching cargo, 1.5 m to take
-    friction_n_s_m: float = 2e4            # seals, viscous: 10 kN at 0.5 m/s (the piston is massless, see below)
+    friction_n_s_m: float = 2e4            # pneumatic: seals, viscous, 10 kN at 0.5 m/s (massless piston, see above)
+    constraint_tau_s: float = 0.05         # hydraulic: pull-back time of the force balance's integration drift
     laminar_dp_pa: float = 1e4             # orifice laminar region (numerics)
     vapour_pressure_pa: float = 2e3        # pressure floor (cavitation)
     end_stop_stiffness_n_m: float = 5e9
@@ -209,23 +214,39 @@ class LineTensionActuator:
         return self.density(supply_pa)
 
     # --- dynamics ------------------------------------------------------------------------------
-    def velocity_m_s(self, y: np.ndarray, p2: float, tension_n: float) -> float:
-        """r' of the massless piston: seal friction balances the chamber force, the lines and the stops."""
+    def _stop_force(self, r: float) -> tuple[float, float]:
+        """End-stop force pushing r back into [0, stroke], and its slope d/dr (<= 0)."""
+        p = self.p
+        if r < 0.0:
+            return -p.end_stop_stiffness_n_m * r, -p.end_stop_stiffness_n_m
+        if r > p.stroke_m:
+            return -p.end_stop_stiffness_n_m * (r - p.stroke_m), -p.end_stop_stiffness_n_m
+        return 0.0, 0.0
+
+    def velocity_m_s(self, y: np.ndarray, p2: float, tension_n: float, x_c: float = 0.0, v_c: float = 0.0,
+                     mass_rate_kg_s: float = 0.0) -> float:
+        """r' of the massless piston (see the module docstring)."""
         p = self.p
         r = float(y[0])
-        f = (p2 - ATMOSPHERE_PA) * self.a2 - tension_n
-        if r < 0.0:
-            f -= p.end_stop_stiffness_n_m * r
-        elif r > p.stroke_m:
-            f -= p.end_stop_stiffness_n_m * (r - p.stroke_m)
-        return f / p.friction_n_s_m
+        stop, stop_slope = self._stop_force(r)
+        if self.pneumatic:
+            return ((p2 - ATMOSPHERE_PA) * self.a2 - tension_n + stop) / p.friction_n_s_m
+        m = float(y[1])
+        length = p.dead_length_m + r
+        p_raw = ATMOSPHERE_PA + p.bulk_modulus_pa * math.log(m / (p.density_kg_m3 * self.a2 * length))
+        h = (p_raw - ATMOSPHERE_PA) * self.a2 - tension_n + stop
+        taut = self.stretch_m(r, x_c) > 0.0
+        h_m = p.bulk_modulus_pa * self.a2 / m
+        h_r = -p.bulk_modulus_pa * self.a2 / length - (self.k if taut else 0.0) + stop_slope
+        h_x = self.direction * self.k if taut else 0.0
+        return -(h_m * mass_rate_kg_s + h_x * v_c + h / p.constraint_tau_s) / h_r
 
-    def derivatives(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float) -> tuple[np.ndarray, float]:
+    def derivatives(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0) -> tuple[np.ndarray, float]:
         """dy/dt, and the tension on the lines (which the cargo feels, pulled toward `direction`)."""
         p = self.p
         m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa)
         tension = self.tension_n(float(y[0]), x_c)
-        rd = self.velocity_m_s(y, p2, tension)
+        rd = self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out)
         dy = np.zeros(self.n_states)
         dy[0] = rd
         dy[1] = m_in - m_out
@@ -238,12 +259,12 @@ class LineTensionActuator:
         dy[-2], dy[-1] = q_sup, supply_pa * max(q_sup, 0.0)
         return dy, tension
 
-    def outputs(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float) -> ActuatorOutputs:
+    def outputs(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0) -> ActuatorOutputs:
         m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa)
         q_sup = m_in / self.supply_density(supply_pa)
         rho2 = y[1] / self.volume_m3(float(y[0]))
         tension = self.tension_n(float(y[0]), x_c)
-        return ActuatorOutputs(tension, p2, float(y[0]), self.velocity_m_s(y, p2, tension), q_sup,
+        return ActuatorOutputs(tension, p2, float(y[0]), self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out), q_sup,
                                m_out / rho2 if rho2 > 0 else 0.0, supply_pa * max(q_sup, 0.0))
 
     def supplied_volume_m3(self, y: np.ndarray) -> float:
@@ -320,6 +341,7 @@ class TensionRig:
     actuator: LineTensionActuator
     cargo_motion: Callable[[float], float] = lambda t: 0.0
     bank: SupplyBank | None = None
+    cargo_velocity: Callable[[float], float] | None = None   # default: central difference of cargo_motion
     method: str = "LSODA"
     rtol: float = 1e-6
     t: float = 0.0
@@ -346,11 +368,16 @@ class TensionRig:
             return self.actuator.p.supply_pa
         return self.bank.pressure_pa(float(y[self.actuator.n_states]))
 
+    def v_c(self, t: float) -> float:
+        if self.cargo_velocity is not None:
+            return self.cargo_velocity(t)
+        return (self.cargo_motion(t + 1e-4) - self.cargo_motion(t - 1e-4)) / 2e-4
+
     def rhs(self, t: float, y: np.ndarray, opening: float) -> np.ndarray:
         a = self.actuator
         n = a.n_states
         ps = self.supply_pa(y)
-        dy_a, _ = a.derivatives(y[:n], opening, self.cargo_motion(t), ps)
+        dy_a, _ = a.derivatives(y[:n], opening, self.cargo_motion(t), ps, self.v_c(t))
         if self.bank is None:
             return dy_a
         m_in, _, _ = a.mass_flows(y[:n], opening, ps)
@@ -368,7 +395,7 @@ class TensionRig:
 
     def outputs(self) -> ActuatorOutputs:
         a = self.actuator
-        return a.outputs(self.y[: a.n_states], self.opening, self.cargo_motion(self.t), self.supply_pa())
+        return a.outputs(self.y[: a.n_states], self.opening, self.cargo_motion(self.t), self.supply_pa(), self.v_c(self.t))
 
     @property
     def tension_n(self) -> float:

@@ -1,0 +1,122 @@
+"""The HTV-cargo plant with the physical Line tension actuators (thesis ch. 5, Figure 5-1): the
+1-DOF cargo (surge) on the standard lines, pulled by N actuators - each a cylinder on its own
+lines (line_actuator.py) - optionally all fed from one pressure bank.
+
+State: [x, v, actuator 1 .. N states, (bank stored quantity, bank pumped volume)]. Inputs held
+over one exchange step: the signed valve opening of each actuator."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .excitation import HarmonicExcitation
+from .line_actuator import ActuatorOutputs, LineTensionActuator, SupplyBank
+from .lines import TensionOnlyLine
+from .plant import BodyParameters
+
+
+@dataclass
+class LineTensionPlant:
+    body: BodyParameters
+    excitation: HarmonicExcitation
+    lines: Sequence[TensionOnlyLine]
+    actuators: Sequence[LineTensionActuator]
+    actuator_ids: Sequence[str]
+    bank: SupplyBank | None = None
+    method: str = "LSODA"
+    rtol: float = 1e-6
+    t: float = 0.0
+    y: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        if len(self.actuator_ids) != len(self.actuators):
+            raise ValueError(f"{len(self.actuator_ids)} actuator ids for {len(self.actuators)} actuators")
+        parts = [np.zeros(2)] + [a.initial_state(0.0) for a in self.actuators]
+        self._slices = []
+        i = 2
+        for a in self.actuators:
+            self._slices.append(slice(i, i + a.n_states))
+            i += a.n_states
+        self._bank_index = i
+        if self.bank is not None:
+            parts.append(np.array([self.bank.initial_state(), 0.0]))
+        self.y = np.concatenate(parts)
+        self.atol = np.full(len(self.y), 1e-9)
+        for a, s in zip(self.actuators, self._slices):
+            ya = self.y[s]
+            self.atol[s.start + 1] = 1e-9 * max(abs(ya[1]), 1e-3)
+            if a.pneumatic:
+                self.atol[s.start + 2] = 1.0
+            self.atol[s.stop - 1] = 1.0
+        if self.bank is not None:
+            self.atol[self._bank_index] = 1e-9 * max(abs(self.y[self._bank_index]), 1.0)
+        self._openings = np.zeros(len(self.actuators))
+
+    # --- physics -----------------------------------------------------------------------------
+    def supply_pa(self, y: np.ndarray | None = None) -> float:
+        y = self.y if y is None else y
+        if self.bank is None:
+            return self.actuators[0].p.supply_pa if self.actuators else 0.0
+        return self.bank.pressure_pa(float(y[self._bank_index]))
+
+    def rhs(self, t: float, y: np.ndarray, openings: np.ndarray) -> np.ndarray:
+        x, v = float(y[0]), float(y[1])
+        dy = np.zeros_like(y)
+        ps = self.supply_pa(y)
+        f_act = 0.0
+        drawn = 0.0
+        for a, s, o in zip(self.actuators, self._slices, openings):
+            dya, tension = a.derivatives(y[s], float(o), x, ps, v)
+            dy[s] = dya
+            f_act += a.direction * tension
+            if self.bank is not None:
+                drawn += a.mass_flows(y[s], float(o), ps)[0]
+        force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + sum(line.force_n(x) for line in self.lines) + f_act
+        dy[0] = v
+        dy[1] = force / self.body.total_mass_kg
+        if self.bank is not None:
+            rho = self.actuators[0].supply_density(ps)
+            dy[self._bank_index], dy[self._bank_index + 1] = self.bank.derivative(float(y[self._bank_index]), drawn, rho)
+        return dy
+
+    def step(self, dt_s: float, openings: Sequence[float] | None = None) -> None:
+        op = np.zeros(len(self.actuators)) if openings is None else np.clip(np.asarray(openings, dtype=float), -1.0, 1.0)
+        if op.shape != (len(self.actuators),):
+            raise ValueError(f"expected {len(self.actuators)} valve openings, got {op.shape}")
+        self._openings = op
+        sol = solve_ivp(self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(op,), rtol=self.rtol, atol=self.atol)
+        if not sol.success:
+            raise RuntimeError(f"plant integration failed at t={self.t:.3f} s: {sol.message}")
+        self.t = float(sol.t[-1])
+        self.y = sol.y[:, -1].copy()
+
+    # --- outputs -----------------------------------------------------------------------------
+    @property
+    def position_m(self) -> float:
+        return float(self.y[0])
+
+    @property
+    def velocity_m_s(self) -> float:
+        return float(self.y[1])
+
+    @property
+    def openings(self) -> np.ndarray:
+        return self._openings.copy()
+
+    @property
+    def actuator_tensions_n(self) -> np.ndarray:
+        x = self.position_m
+        return np.array([a.tension_n(float(self.y[s][0]), x) for a, s in zip(self.actuators, self._slices)])
+
+    def actuator_outputs(self) -> list[ActuatorOutputs]:
+        ps = self.supply_pa()
+        return [a.outputs(self.y[s], float(o), self.position_m, ps, self.velocity_m_s) for a, s, o in zip(self.actuators, self._slices, self._openings)]
+
+    def actuator_state(self, i: int) -> np.ndarray:
+        return self.y[self._slices[i]].copy()
+
+    def external_force_n(self) -> float:
+        return self.excitation.force_n(self.t)
