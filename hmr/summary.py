@@ -75,6 +75,8 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         for a in ids:
             act[a] = {"max_tension_kn": float(ast[a].max() / 1e3), "min_tension_kn": float(ast[a].min() / 1e3),
                       "settled_max_tension_kn": float(ast[a][wa].max() / 1e3) if wa.any() else None}
+        if sc["system"] == "line_tension":
+            act, out["actuator_system"] = _physical_actuators(bag_dir, sc, act, settle)
         out["actuators"] = act
         out["controller"] = {"settled_max_force_demand_kn": float(np.abs(sp["fd"][ws]).max() / 1e3) if ws.any() else None,
                              "settled_max_force_allocated_kn": float(np.abs(sp["fa"][ws]).max() / 1e3) if ws.any() else None,
@@ -108,6 +110,43 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         out["real_time_factor"] = round(out["duration_s"] / wall_s, 2) if wall_s > 0 else None
     out["recording"] = recording_check(bag_dir, stats_dir)
     return out
+
+
+def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The summary-key contract of the thesis's cylinders (issue 4), per actuator and for the
+    system: tension error against the allocator's setpoint (settled window), stroke, flow, power
+    (supply pressure x supply flow, over the whole run) and the lowest supply pressure."""
+    ids = sc.actuator_ids
+    fields: dict[str, Any] = {}
+    for i, a in enumerate(ids):
+        fields[f"T_{a}"] = lambda m, i=i: m.actuators[i].tension_n
+        fields[f"r_{a}"] = lambda m, i=i: m.actuators[i].stroke_m
+        fields[f"q_{a}"] = lambda m, i=i: m.actuators[i].flow_m3_s
+        fields[f"p_{a}"] = lambda m, i=i: m.actuators[i].power_w
+    fields["ps"] = lambda m: min(x.supply_pressure_pa for x in m.actuators)
+    st = series(bag_dir, "/sim/actuator_states", fields)
+    sp = series(bag_dir, "/allocator/tension_setpoints", {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids})
+    n = min(len(st["t_s"]), len(sp["t_s"]))
+    w = st["t_s"][:n] >= settle
+    for a in ids:
+        e = sp[a][:n] - st[f"T_{a}"][:n]
+        act[a].update({
+            "tension_error_rms_kn": float(np.sqrt(np.mean(e[w] ** 2)) / 1e3) if w.any() else None,
+            "tension_error_max_kn": float(np.abs(e[w]).max() / 1e3) if w.any() else None,
+            "piston_stroke_m": float(st[f"r_{a}"].max() - st[f"r_{a}"].min()),
+            "peak_flow_m3_s": float(st[f"q_{a}"].max()), "mean_flow_m3_s": float(np.maximum(st[f"q_{a}"], 0.0).mean()),
+            "peak_power_mw": float(st[f"p_{a}"].max() / 1e6), "mean_power_mw": float(st[f"p_{a}"].mean() / 1e6),
+            "min_supply_pressure_bar": float(st["ps"].min() / 1e5)})
+    q_total = sum(np.maximum(st[f"q_{a}"], 0.0) for a in ids)
+    p_total = sum(st[f"p_{a}"] for a in ids)
+    system = {"medium": sc["actuators.medium"], "controller": sc["actuators.controller"],
+              "tension_error_rms_kn": float(np.sqrt(np.mean([act[a]["tension_error_rms_kn"] ** 2 for a in ids]))) if w.any() else None,
+              "tension_error_max_kn": max(act[a]["tension_error_max_kn"] for a in ids) if w.any() else None,
+              "piston_stroke_m": max(act[a]["piston_stroke_m"] for a in ids),
+              "peak_flow_m3_s": float(q_total.max()), "mean_flow_m3_s": float(q_total.mean()),
+              "peak_power_mw": float(p_total.max() / 1e6), "mean_power_mw": float(p_total.mean() / 1e6),
+              "min_supply_pressure_bar": float(st["ps"].min() / 1e5)}
+    return act, system
 
 
 def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
@@ -154,7 +193,14 @@ def format_summary(s: dict[str, Any]) -> str:
         c = s["controller"]
         rows.append(f"controller          max force demand {f(c['settled_max_force_demand_kn'], ' kN')}, allocated {f(c['settled_max_force_allocated_kn'], ' kN')}, saturated {100 * (c['settled_saturated_fraction'] or 0):.0f} % of steps")
         for a, v in s["actuators"].items():
-            rows.append(f"  actuator {a:<8s} tension {v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN")
+            rows.append(f"  actuator {a:<8s} tension {v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN"
+                        + (f", error RMS {f(v['tension_error_rms_kn'], ' kN')} (max {f(v['tension_error_max_kn'], ' kN')}), stroke {v['piston_stroke_m']:.2f} m, "
+                           f"flow peak {v['peak_flow_m3_s']:.3f} / mean {v['mean_flow_m3_s']:.4f} m3/s, power peak {v['peak_power_mw']:.2f} / mean {v['mean_power_mw']:.2f} MW"
+                           if "piston_stroke_m" in v else ""))
+        if "actuator_system" in s:
+            y = s["actuator_system"]
+            rows.append(f"  system ({y['medium']}, {y['controller']})  flow peak {y['peak_flow_m3_s']:.3f} / mean {y['mean_flow_m3_s']:.4f} m3/s, "
+                        f"power peak {y['peak_power_mw']:.2f} / mean {y['mean_power_mw']:.2f} MW, min supply {y['min_supply_pressure_bar']:.0f} bar")
     if "clamping" in s:
         c = s["clamping"]
         rows.append(f"clamping            {c['devices_per_side']} devices per side: max |x| while closing {f(c['max_abs_while_closing_m'], ' m')}"
