@@ -303,7 +303,7 @@ def parser() -> argparse.ArgumentParser:
     tt.add_argument("--kp", type=float, nargs="+", default=[1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 1e-3])
     tt.add_argument("--medium", nargs="+", default=["hydraulic", "pneumatic"], choices=["hydraulic", "pneumatic"])
     tt.add_argument("--time-constant", type=float, nargs="*", default=[0.1, 1.0], help="valve T [s] swept besides 0.5 s")
-    tt.add_argument("--line-length", type=float, nargs="*", default=[35.0, 116.0], help="line lengths [m] swept besides 58 m")
+    tt.add_argument("--line-length", type=float, nargs="*", default=[35.0, 80.0], help="line lengths [m] swept besides 58 m")
     tt.add_argument("--f-amp-kn", type=float, default=1500.0)
     tt.add_argument("--f-min-kn", type=float, default=10.0)
     tt.add_argument("--duration", type=float, default=40.0)

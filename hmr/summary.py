@@ -96,6 +96,7 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
             "peak_chamber1_pressure_bar": float(dm["p1"].max() / 1e5),
             "relief_valve_opened": bool(dm["relief"].max() > 0.0),
             "final_valve_diameter_m": float(dm["diam"][-1]),
+            "within_limit_from_s": within_limit_from_s(t, x),
         }
         out["clamping"]["supervisor_fault"] = supervisor_fault(bag_dir)
         from sim_nodes.models.plant import steady_amplitude_m
@@ -147,6 +148,16 @@ def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], 
               "peak_power_mw": float(p_total.max() / 1e6), "mean_power_mw": float(p_total.mean() / 1e6),
               "min_supply_pressure_bar": float(st["ps"].min() / 1e5)}
     return act, system
+
+
+def within_limit_from_s(t: np.ndarray, x: np.ndarray, limit_m: float = LIMIT_M) -> float | None:
+    """The time from which |x| stays within the limit to the end of the run (None: never)."""
+    out = np.nonzero(np.abs(x) > limit_m)[0]
+    if len(out) == 0:
+        return float(t[0]) if len(t) else None
+    if out[-1] == len(x) - 1:
+        return None
+    return float(t[out[-1] + 1])
 
 
 def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
@@ -208,6 +219,8 @@ def format_summary(s: dict[str, Any]) -> str:
         rows.append(f"  device force      peak {c['peak_device_force_kn']:.0f} kN per device, settled {f(c['settled_peak_device_force_kn'], ' kN')}; "
                     f"P1 peak {c['peak_chamber1_pressure_bar']:.0f} bar, relief valve {'opened' if c['relief_valve_opened'] else 'shut'}; "
                     f"valves at {c['final_valve_diameter_m'] * 1e3:.0f} mm at the end")
+        wl = c.get("within_limit_from_s")
+        rows.append("  within 0.15 m     " + (f"from t = {wl:.0f} s on" if wl is not None else "never (to the end of the run)"))
         sf = c.get("supervisor_fault")
         rows.append("  supervisor        " + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault"))
     r = s["recording"]

@@ -38,7 +38,9 @@ class TrackingCase:
     f_min_n: float = 10e3
     f_peak_n: float = 4000e3
     omega_rad_s: float = 0.63
-    cargo_amplitude_m: float = 0.0        # cargo surging x_c = -A sin(w t) (away from the actuator as the demand rises)
+    # cargo surging x_c = -A sin(w t): farthest from the actuator when the demand peaks, as in Lee's
+    # required tension = pretension + the stiffness part k x + the control part (SPEC 5)
+    cargo_amplitude_m: float = 0.0
     duration_s: float = 60.0
     settle_s: float = 20.0
     rate_hz: float = 100.0
