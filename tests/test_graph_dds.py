@@ -322,3 +322,26 @@ def test_killed_supervisor_closes_every_clamp_valve_and_the_run_goes_on(runs):
     closed = d["t_s"][(d["d"] == 0.0) & (d["t_s"] > 0.0)]   # (at t = 0 no command has been held yet)
     assert len(closed) and closed[0] < 40.0                         # closed before the schedule would start closing
     assert (d["d"][d["t_s"] >= closed[0]] == 0.0).all()             # and stayed closed
+
+
+def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop(runs):
+    """Issue 4: the thesis's hydraulic cylinders in the plant, Lee's loop, four actuator and four
+    valve nodes, in lockstep at 100 Hz: the bag's motion and tensions are bit-identical to the
+    same cores run in one process; the summary carries the issue's key contract."""
+    rc, out, err, bag = runs.run("line_tension_surge_hydraulic.yaml", "duration_s=8", "excitation.ramp_s=4",
+                                 "summary.settle_after_s=5", name="ltphys")
+    assert rc == 0, err
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["recording"]["complete"], s["recording"]
+    sc = scenario.load(bag / "scenario.yaml")
+    ref = inprocess.run(sc)
+    x = summary.series(bag, "/sim/relative_motion", {"x": lambda m: m.pose.pose.position.x})["x"]
+    assert np.array_equal(x, ref.x_m)
+    t = summary.series(bag, "/sim/actuator_states", {"t": lambda m: m.actuators[0].tension_n})["t"]
+    assert np.array_equal(t, ref.tensions_n[:, 0])
+    keys = ("tension_error_rms_kn", "tension_error_max_kn", "piston_stroke_m", "peak_flow_m3_s", "mean_flow_m3_s",
+            "peak_power_mw", "mean_power_mw", "min_supply_pressure_bar")
+    for a in sc.actuator_ids:
+        assert all(k in s["actuators"][a] for k in keys)
+    assert all(k in s["actuator_system"] for k in keys)
+    assert s["actuator_system"]["peak_flow_m3_s"] > 0.0 and s["actuator_system"]["min_supply_pressure_bar"] == 300.0
