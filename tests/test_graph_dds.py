@@ -345,3 +345,20 @@ def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop
         assert all(k in s["actuators"][a] for k in keys)
     assert all(k in s["actuator_system"] for k in keys)
     assert s["actuator_system"]["peak_flow_m3_s"] > 0.0 and s["actuator_system"]["min_supply_pressure_bar"] == 300.0
+
+
+def test_killed_valve_node_of_a_physical_actuator_leaves_its_valve_closed_and_the_run_goes_on(runs):
+    p, bag = runs.start("line_tension_surge_hydraulic.yaml", "duration_s=20", "excitation.ramp_s=4",
+                        "summary.settle_after_s=15", name="valvekill")
+    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    os.kill(json.loads((bag / "pids.json").read_text())["valve_front_1"], signal.SIGKILL)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert "valve_front_1 died" in err
+    log = (bag / "logs" / "plant.log").read_text()
+    lost_step = int(log.split("FAILSAFE node=valve_front_1 lost at step ")[1].split(":")[0])
+    st = summary.series(bag, "/sim/actuator_states", {"o1": lambda m: m.actuators[0].valve_opening,
+                                                      "o2": lambda m: m.actuators[1].valve_opening})
+    after = st["t_s"] > (lost_step + 1) / 100.0
+    assert after.any() and (st["o1"][after] == 0.0).all()      # closed and stayed closed
+    assert (st["o2"][after] != 0.0).any()                       # the others still work
