@@ -40,17 +40,24 @@ def main() -> None:
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--skip-standard", action="store_true")
     args = ap.parse_args()
-    rows = ["| case | thesis | standard system: max \\|x\\| settled | clamping: max \\|x\\| while closing | clamping: max \\|x\\| settled | peak force per device | P1 peak | relief |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| case | thesis | standard system | clamping: max \\|x\\| while closing | clamping: once closed | within 0.15 m from | peak force per device, P1 peak |",
+            "|---|---|---|---|---|---|---|"]
     for name, label, thesis in CASES:
         if args.only and name not in args.only:
             continue
         c = run(name, False)
         s = None if args.skip_standard else run(name, True)
         cl = c["clamping"]
-        rows.append(f"| {label} | {thesis} | {s['settled_max_abs_m']:.3f} m |" if s else f"| {label} | {thesis} | - |")
-        rows[-1] += (f" {cl['max_abs_while_closing_m']:.3f} m | {c['settled_max_abs_m']:.3f} m | {cl['peak_device_force_kn']:.0f} kN |"
-                     f" {cl['peak_chamber1_pressure_bar']:.0f} bar | {'opened' if cl['relief_valve_opened'] else 'shut'} |")
+        if s is None:
+            std = "-"
+        elif "settled_amplitude_at_excitation_m" in s:
+            std = f"{s['settled_amplitude_at_excitation_m']:.3f} m at w (max {s['settled_max_abs_m']:.3f} m)"
+        else:
+            std = f"{s['settled_max_abs_m']:.3f} m max"
+        wl = cl.get("within_limit_from_s")
+        rows.append(f"| {label} | {thesis} | {std} | {cl['max_abs_while_closing_m']:.3f} m | {c['settled_max_abs_m']:.3f} m |"
+                    f" {'never' if wl is None else f'{wl:.0f} s'} | {cl['peak_device_force_kn']:.0f} kN, {cl['peak_chamber1_pressure_bar']:.0f} bar"
+                    f" (relief {'opened' if cl['relief_valve_opened'] else 'shut'}) |")
         print(rows[-1], flush=True)
     table = "\n".join(rows)
     (REPO / "bags" / "clamping_table.md").write_text(table + "\n")
