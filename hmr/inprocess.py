@@ -26,6 +26,7 @@ class InProcessResult:
     tensions_n: np.ndarray     # (steps, actuators)
     openings: np.ndarray       # (steps, actuators)
     clamp_diameters_m: np.ndarray  # (steps, 2): the commanded control-valve diameter per side (clamping)
+    contact_force_n: np.ndarray    # (steps, 2): force of one device's pad on the hull per side (clamping)
 
 
 def run(sc: Scenario) -> InProcessResult:
@@ -47,12 +48,15 @@ def run(sc: Scenario) -> InProcessResult:
     tens = np.zeros((n + 1, len(act)))
     opens = np.zeros((n + 1, len(act)))
     diams = np.zeros((n + 1, 2))
+    contact = np.zeros((n + 1, 2))
     saturated = False
     for k in range(n + 1):
         x, v = plant.position_m, plant.velocity_m_s
         out["t"][k], out["x"][k], out["v"][k] = plant.t, x, v
         if act:
             tens[k] = plant.actuator_tensions_n
+        if clamps:
+            contact[k] = [plant.side_state(i).contact_force_n for i in range(len(clamps))]
         s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
         est = estimator.step((s.x_m, s.y_m) if s.valid else None)
         xe, ve = (est.y_m, est.vy_m_s) if sway else (est.x_m, est.vx_m_s)
@@ -76,7 +80,7 @@ def run(sc: Scenario) -> InProcessResult:
         if clamps:
             # the supervisor and the clamp valve nodes answer step k: the stamp is the plant's k * dt_ns
             t_s = k * int(round(dt * 1e9)) / 1e9
-            sides = [plant.side_state(i) for i in range(len(clamps))]
+            sides = [plant.side_state(i) for i in range(len(clamps))]   # (as the plant node publishes them)
             if supervisor.check(t_s, [(sid, st.p1_pa, st.p2_pa, st.u_m, st.device_force_n) for sid, st in zip(("pos", "neg"), sides)]):
                 for c in clamps:
                     c.trip()
@@ -84,4 +88,4 @@ def run(sc: Scenario) -> InProcessResult:
             plant.step(dt, list(diams[k]))
         else:
             plant.step(dt, openings)
-    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams)
+    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams, contact)
