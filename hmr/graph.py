@@ -89,7 +89,10 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "actuator_ids": ",".join(act), "actuator_directions": dirs or [0],
         "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3,
         "actuator_max_tension_rate_n_s": v["actuators.max_tension_rate_kn_s"] * 1e3,
-        "actuator_initial_tension_n": v["allocator.min_tension_kn"] * 1e3,
+        "actuator_initial_tension_n": (v["tracking.f_min_kn"] if sc.tracking else v["allocator.min_tension_kn"]) * 1e3,
+        # tracking: the cargo is moved along x = -A sin(w t) instead of integrated (A = 0: held)
+        "tracking": sc.tracking, "tracking_cargo_amplitude_m": v["tracking.cargo_amplitude_m"],
+        "tracking_frequency_rad_s": v["tracking.frequency_rad_s"],
         "lockstep_timeout_s": v["lockstep.timeout_s"], "startup_timeout_s": v["lockstep.startup_timeout_s"],
         "actuator_model": v["actuators.medium"] if physical else "ideal",
         "actuator_line_stiffnesses_n_m": [line_stiffness(a) for a in act] or [0.0],
@@ -110,9 +113,10 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "actuated": bool(act)},
         [MEAS_POSITION] + ([MEAS_TENSIONS] if act else []), [RELATIVE_MOTION] + ([LINE_STATES] if act else []),
         answer=MEAS_POSITION))
-    specs.append(NodeSpec("estimator", "control_nodes.estimator_node", {
-        **common, "measurement_sigma_m": v["estimator.measurement_sigma_m"], "jerk_psd_m2_s5": v["estimator.jerk_psd_m2_s5"]},
-        [ESTIMATE], [MEAS_POSITION], answer=ESTIMATE))
+    if not sc.tracking:   # tracking: the tension is demanded, no Lee loop (no estimator, no allocator)
+        specs.append(NodeSpec("estimator", "control_nodes.estimator_node", {
+            **common, "measurement_sigma_m": v["estimator.measurement_sigma_m"], "jerk_psd_m2_s5": v["estimator.jerk_psd_m2_s5"]},
+            [ESTIMATE], [MEAS_POSITION], answer=ESTIMATE))
     if clamping:
         specs.append(NodeSpec("supervisor", "control_nodes.supervisor_node", {"fault_at_s": v["supervisor.fault_at_s"]},
                               [SUPERVISOR_STATUS], [DAMPER_STATES], answer=SUPERVISOR_STATUS, fail_safe_on_loss=True))
@@ -121,7 +125,13 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
                 "side_id": side, "open_diameter_m": v["clamping.open_diameter_m"],
                 "close_start_s": v["clamping.close_start_s"], "close_end_s": v["clamping.close_end_s"]},
                 [clamp_command_topic(side)], [CLOCK, SUPERVISOR_STATUS], answer=clamp_command_topic(side), fail_safe_on_loss=True))
-    if act:
+    if sc.tracking:
+        specs.append(NodeSpec("tension_demand", "control_nodes.demand_node", {
+            "axis": v["axis"], "actuator_ids": ",".join(act), "demand": v["tracking.demand"],
+            "f_min_n": v["tracking.f_min_kn"] * 1e3, "f_amp_n": v["tracking.f_amp_kn"] * 1e3, "f_peak_n": v["tracking.f_peak_kn"] * 1e3,
+            "omega_rad_s": v["tracking.frequency_rad_s"]},
+            [SETPOINTS], [CLOCK], answer=SETPOINTS))
+    elif act:
         specs.append(NodeSpec("allocator", "control_nodes.allocator_node", {
             **common, "axis": v["axis"], "kp_n_m": v["controller.kp_kn_m"] * 1e3, "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,
             "kd_n_s_m": v["controller.kd_kn_s_m"] * 1e3, "integral_limit_n": v["controller.integral_limit_kn"] * 1e3,
@@ -129,6 +139,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
             "actuator_ids": ",".join(act), "actuator_directions": dirs,
             "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3},
             [SETPOINTS], [ESTIMATE], answer=SETPOINTS))
+    if act:
         ap = ActuatorParameters(medium=v["actuators.medium"])
         for a in act:
             specs.append(NodeSpec(f"actuator_{a}", "control_nodes.actuator_node", {

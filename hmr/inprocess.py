@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from control_nodes.core.build import allocator_from_params, estimator_from_params, force_controller_from_params, valve_from_params
+from control_nodes.core.build import (allocator_from_params, demand_from_params, estimator_from_params, force_controller_from_params,
+                                      valve_from_params)
 from control_nodes.core.clamp_valve import ClampValveController
 from control_nodes.core.supervisor import ClampSupervisor
 from sim_nodes.models.build import plant_from_params, sensors_from_params
@@ -22,7 +23,7 @@ class InProcessResult:
     v_m_s: np.ndarray
     x_est_m: np.ndarray
     v_est_m_s: np.ndarray
-    force_demand_n: np.ndarray
+    force_demand_n: np.ndarray  # Lee's PID force demand; tracking: the demanded tension
     tensions_n: np.ndarray     # (steps, actuators)
     openings: np.ndarray       # (steps, actuators)
     clamp_diameters_m: np.ndarray  # (steps, 2): the commanded control-valve diameter per side (clamping)
@@ -33,10 +34,12 @@ def run(sc: Scenario) -> InProcessResult:
     specs = {s.name: s for s in node_specs(sc)}
     plant = plant_from_params(specs["plant"].params)
     pos_sensor, tension_sensor = sensors_from_params(specs["sensors"].params)
-    estimator = estimator_from_params(specs["estimator"].params)
+    estimator = estimator_from_params(specs["estimator"].params) if "estimator" in specs else None
     act = sc.actuator_ids
-    if act:
+    demand = demand_from_params(specs["tension_demand"].params) if sc.tracking else None
+    if act and demand is None:
         pid, allocator = allocator_from_params(specs["allocator"].params)
+    if act:
         ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
         valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
     clamps = [ClampValveController(**{k: float(specs[f"clamp_valve_{side}"].params[k]) for k in ("open_diameter_m", "close_start_s", "close_end_s")})
@@ -58,23 +61,29 @@ def run(sc: Scenario) -> InProcessResult:
         if clamps:
             contact[k] = [plant.side_state(i).contact_force_n for i in range(len(clamps))]
         s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
-        est = estimator.step((s.x_m, s.y_m) if s.valid else None)
-        xe, ve = (est.y_m, est.vy_m_s) if sway else (est.x_m, est.vx_m_s)
-        out["xe"][k], out["ve"][k] = xe, ve
+        if estimator is not None:
+            est = estimator.step((s.x_m, s.y_m) if s.valid else None)
+            xe, ve = (est.y_m, est.vy_m_s) if sway else (est.x_m, est.vx_m_s)
+            out["xe"][k], out["ve"][k] = xe, ve
         if k == n:
             break
         openings = []
         if act:
-            fd = pid.force_n(xe, ve, dt, saturated)
-            alloc = allocator.allocate(fd)
-            saturated = alloc.saturated
+            if demand is not None:   # the demand node answers /clock: the stamp is the plant's k * dt_ns
+                fd = demand.tension_n(k * int(round(dt * 1e9)) / 1e9)
+                setpoints = [fd] * len(act)
+            else:
+                fd = pid.force_n(xe, ve, dt, saturated)
+                alloc = allocator.allocate(fd)
+                saturated = alloc.saturated
+                setpoints = [float(t) for t in alloc.tensions_n]
             out["fd"][k] = fd
             # The sensors node measures every line of /sim/line_states: standard lines first, then
             # the actuators' (the noise draw depends on the position in that list).
             all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)  # type: ignore[union-attr]
             measured = tension_sensor.sample(k, all_lines)[len(plant.lines):]
             for i in range(len(act)):
-                valves[i].set_command(ctrls[i].command(float(alloc.tensions_n[i]), float(measured[i])))
+                valves[i].set_command(ctrls[i].command(setpoints[i], float(measured[i])))
                 openings.append(valves[i].advance(dt))
             opens[k] = openings
         if clamps:

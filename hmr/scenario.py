@@ -149,6 +149,12 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "actuators.aft_line_length_m": (positive(), 35.0, "line_tension: line length of the aft actuators (Table 5-2)"),
     "actuators.controller": (choice(FORCE_CONTROLLERS), "p", "line_tension force loop: p (thesis 5-4) or ff_pi (feedforward + PI + spool lead)"),
     "actuators.force_kp_m_per_n": (positive(), 1e-5, "line_tension P gain, thesis units: valve opening [m of the 0.1 m orifice] per N"),
+    "tracking.demand": (choice(("none", "sinusoid", "thesis")), "none", "line_tension: none (Lee's loop) or a demanded tension for actuator front_1, cargo moved along tracking.cargo_amplitude_m (5.4, 5.5)"),
+    "tracking.f_min_kn": (non_negative(), 10.0, "tracking: minimum demanded tension"),
+    "tracking.f_amp_kn": (non_negative(), 1500.0, "tracking sinusoid: F_min + F_amp (1 + sin w t)"),
+    "tracking.f_peak_kn": (non_negative(), 4000.0, "tracking thesis-like: F_min + max(0, F_peak sin w t)"),
+    "tracking.frequency_rad_s": (positive(), 0.63, "tracking: frequency of the demand and of the cargo motion"),
+    "tracking.cargo_amplitude_m": (non_negative(), 0.0, "tracking: cargo surges -A sin(w t) (0: held)"),
     "bank.volume_m3": (non_negative(), 0.0, "line_tension pressure bank volume (0: an ideal 300 bar supply)"),
     "bank.precharge_bar": (positive(), 150.0, "hydraulic pressure bank: gas pre-charge"),
     "bank.pump_power_mw": (positive(), 5.0, "pressure bank pump power (delivers power / pressure)"),
@@ -232,9 +238,15 @@ class Scenario:
         return int(round(self["duration_s"] * self["exchange_rate_hz"]))
 
     @property
+    def tracking(self) -> bool:
+        return self["system"] == "line_tension" and self["tracking.demand"] != "none"
+
+    @property
     def actuator_ids(self) -> list[str]:
         if not self["system"].startswith("line_tension"):
             return []
+        if self.tracking:
+            return ["front_1"]
         return [f"front_{i + 1}" for i in range(self["actuators.front"])] + [f"aft_{i + 1}" for i in range(self["actuators.aft"])]
 
     def actuator_direction(self, actuator_id: str) -> int:
@@ -293,6 +305,10 @@ def _check_consistency(v: dict[str, Any]) -> None:
         raise ScenarioError("excitation.components = []: a bichromatic excitation needs at least one component")
     if v["summary.settle_after_s"] >= v["duration_s"]:
         raise ScenarioError(f"summary.settle_after_s = {v['summary.settle_after_s']!r}: must be < duration_s = {v['duration_s']!r}")
+    if v["tracking.demand"] != "none" and v["system"] != "line_tension":
+        raise ScenarioError(f"tracking.demand = {v['tracking.demand']!r}: a tension-tracking run needs system = line_tension, not {v['system']!r}")
+    if v["tracking.demand"] != "none" and v["axis"] != "surge":
+        raise ScenarioError(f"tracking.demand = {v['tracking.demand']!r}: the line tension actuators act in surge, not {v['axis']!r}")
     if v["bank.volume_m3"] > 0 and v["actuators.medium"] == "hydraulic" and v["bank.precharge_bar"] >= 300.0:
         raise ScenarioError(f"bank.precharge_bar = {v['bank.precharge_bar']!r}: must be below the 300 bar set pressure")
     if v["system"] != "standard" and v["allocator.min_tension_kn"] >= v["actuators.max_tension_kn"]:

@@ -44,6 +44,11 @@ def test_defaults_follow_the_axis():
     ({"sensors": {"position_rate_hz": 7}}, ["sensors.position_rate_hz", "divide"]),
     ({"sensors": {"dropout_probability": 1.5}}, ["sensors.dropout_probability", "1.5", "<= 1"]),
     ({"system": True}, ["system", "True"]),
+    ({"tracking": {"demand": "thesis"}}, ["tracking.demand", "line_tension", "standard"]),
+    ({"system": "line_tension", "axis": "sway", "tracking": {"demand": "sinusoid"}}, ["tracking.demand", "surge", "sway"]),
+    ({"actuators": {"medium": "steam"}}, ["actuators.medium", "hydraulic", "pneumatic"]),
+    ({"actuators": {"controller": "pid"}}, ["actuators.controller", "ff_pi"]),
+    ({"system": "line_tension", "bank": {"volume_m3": 2, "precharge_bar": 300}}, ["bank.precharge_bar", "300"]),
 ])
 def test_bad_input_is_named(raw, words):
     with pytest.raises(ScenarioError) as e:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from control_nodes.core.actuator_controller import FeedforwardPIForceController, ProportionalForceController, ValveFlowModel
+from control_nodes.core.demand import TensionDemand
 from control_nodes.core.valve import ValveDriver
 from sim_nodes.models.line_actuator import ActuatorParameters, LineTensionActuator, SupplyBank, TensionRig
 
@@ -52,11 +53,7 @@ class TrackingCase:
         return self.lines * EA_N / self.line_length_m
 
     def demand_n(self, t: float) -> float:
-        if self.demand == "sinusoid":
-            return self.f_min_n + self.f_amp_n * (1.0 + math.sin(self.omega_rad_s * t))
-        if self.demand == "thesis":
-            return self.f_min_n + max(0.0, self.f_peak_n * math.sin(self.omega_rad_s * t))
-        raise ValueError(f"demand {self.demand!r}: must be sinusoid or thesis")
+        return TensionDemand(self.demand, self.f_min_n, self.f_amp_n, self.f_peak_n, self.omega_rad_s).tension_n(t)
 
     def cargo_m(self, t: float) -> float:
         return -self.cargo_amplitude_m * math.sin(self.omega_rad_s * t)

@@ -36,6 +36,7 @@ DEFAULTS = {
     # the thesis's cylinders (system line_tension): medium, each actuator's line stiffness, the bank
     "actuator_model": "ideal", "actuator_line_stiffnesses_n_m": [0.0],
     "bank_volume_m3": 0.0, "bank_precharge_pa": 150e5, "bank_pump_power_w": 5e6,
+    "tracking": False, "tracking_cargo_amplitude_m": 0.0, "tracking_frequency_rad_s": 0.63,
     "lockstep_timeout_s": 20.0, "startup_timeout_s": 60.0,
     # Clamping system (system: clamping)
     "clamping": False, "clamp_devices_per_side": 1, "clamp_relief_pa": 30e6, "clamp_fender_precompression_m": 0.1,

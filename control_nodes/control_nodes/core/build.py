@@ -5,6 +5,7 @@ from typing import Any, Mapping
 
 from .actuator_controller import FeedforwardPIForceController, ProportionalForceController, ValveFlowModel
 from .allocator import ActuatorSlot, PidController, TensionAllocator
+from .demand import TensionDemand
 from .estimator import RelativeMotionEstimator
 from .valve import ValveDriver
 
@@ -39,3 +40,7 @@ def force_controller_from_params(p: Mapping[str, Any]) -> ProportionalForceContr
 
 def valve_from_params(p: Mapping[str, Any]) -> ValveDriver:
     return ValveDriver(float(p["time_constant_s"]), 1.0, float(p["rate_limit_per_s"]))
+
+
+def demand_from_params(p: Mapping[str, Any]) -> TensionDemand:
+    return TensionDemand(str(p["demand"]), float(p["f_min_n"]), float(p["f_amp_n"]), float(p["f_peak_n"]), float(p["omega_rad_s"]))

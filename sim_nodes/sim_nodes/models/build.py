@@ -2,6 +2,7 @@
 parameters; the in-process runner passes the same maps)."""
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 from .excitation import HarmonicExcitation, bichromatic, jonswap, regular
@@ -61,8 +62,12 @@ def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
             for k, d in zip(p["actuator_line_stiffnesses_n_m"], p["actuator_directions"])]
     bank = (SupplyBank(medium, float(p["bank_volume_m3"]), precharge_pa=float(p["bank_precharge_pa"]),
                        pump_power_w=float(p["bank_pump_power_w"])) if float(p["bank_volume_m3"]) > 0 else None)
+    motion = velocity = None
+    if p.get("tracking"):
+        amp, w = float(p["tracking_cargo_amplitude_m"]), float(p["tracking_frequency_rad_s"])
+        motion, velocity = (lambda t: -amp * math.sin(w * t)), (lambda t: -amp * w * math.cos(w * t))
     return LineTensionPlant(body, excitation_from_params(p), standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
-                            acts, act_ids, bank)
+                            acts, act_ids, bank, cargo_motion=motion, cargo_velocity=velocity)
 
 
 def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:

@@ -7,7 +7,7 @@ over one exchange step: the signed valve opening of each actuator."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -26,6 +26,9 @@ class LineTensionPlant:
     actuators: Sequence[LineTensionActuator]
     actuator_ids: Sequence[str]
     bank: SupplyBank | None = None
+    # Tension-tracking experiments: the cargo moved along a given motion instead of integrated.
+    cargo_motion: Callable[[float], float] | None = None
+    cargo_velocity: Callable[[float], float] | None = None
     method: str = "LSODA"
     rtol: float = 1e-6
     t: float = 0.0
@@ -34,7 +37,9 @@ class LineTensionPlant:
     def __post_init__(self) -> None:
         if len(self.actuator_ids) != len(self.actuators):
             raise ValueError(f"{len(self.actuator_ids)} actuator ids for {len(self.actuators)} actuators")
-        parts = [np.zeros(2)] + [a.initial_state(0.0) for a in self.actuators]
+        x0 = self.cargo_motion(0.0) if self.cargo_motion is not None else 0.0
+        v0 = self.cargo_velocity(0.0) if self.cargo_velocity is not None else 0.0
+        parts = [np.array([x0, v0])] + [a.initial_state(x0) for a in self.actuators]
         self._slices = []
         i = 2
         for a in self.actuators:
@@ -63,7 +68,10 @@ class LineTensionPlant:
         return self.bank.pressure_pa(float(y[self._bank_index]))
 
     def rhs(self, t: float, y: np.ndarray, openings: np.ndarray) -> np.ndarray:
-        x, v = float(y[0]), float(y[1])
+        if self.cargo_motion is not None:
+            x, v = self.cargo_motion(t), self.cargo_velocity(t) if self.cargo_velocity is not None else 0.0
+        else:
+            x, v = float(y[0]), float(y[1])
         dy = np.zeros_like(y)
         ps = self.supply_pa(y)
         f_act = 0.0
@@ -76,7 +84,7 @@ class LineTensionPlant:
                 drawn += a.mass_flows(y[s], float(o), ps)[0]
         force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + sum(line.force_n(x) for line in self.lines) + f_act
         dy[0] = v
-        dy[1] = force / self.body.total_mass_kg
+        dy[1] = force / self.body.total_mass_kg if self.cargo_motion is None else 0.0
         if self.bank is not None:
             rho = self.actuators[0].supply_density(ps)
             dy[self._bank_index], dy[self._bank_index + 1] = self.bank.derivative(float(y[self._bank_index]), drawn, rho)
@@ -92,6 +100,9 @@ class LineTensionPlant:
             raise RuntimeError(f"plant integration failed at t={self.t:.3f} s: {sol.message}")
         self.t = float(sol.t[-1])
         self.y = sol.y[:, -1].copy()
+        if self.cargo_motion is not None:   # exactly on the prescribed motion
+            self.y[0] = self.cargo_motion(self.t)
+            self.y[1] = self.cargo_velocity(self.t) if self.cargo_velocity is not None else 0.0
 
     # --- outputs -----------------------------------------------------------------------------
     @property
