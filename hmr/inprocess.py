@@ -28,6 +28,13 @@ class InProcessResult:
     openings: np.ndarray       # (steps, actuators)
     clamp_diameters_m: np.ndarray  # (steps, 2): the commanded control-valve diameter per side (clamping)
     contact_force_n: np.ndarray    # (steps, 2): force of one device's pad on the hull per side (clamping)
+    # The thesis's cylinders (system line_tension), per step and actuator: the allocator's (or the
+    # demand's) setpoint, rod retraction, supply flow, power; and the supply pressure.
+    setpoints_n: np.ndarray
+    stroke_m: np.ndarray
+    flow_m3_s: np.ndarray
+    power_w: np.ndarray
+    supply_pa: np.ndarray
 
 
 def run(sc: Scenario) -> InProcessResult:
@@ -46,18 +53,29 @@ def run(sc: Scenario) -> InProcessResult:
               for side in ("pos", "neg")] if sc["system"] == "clamping" else []
     supervisor = ClampSupervisor(fault_at_s=float(specs["supervisor"].params["fault_at_s"])) if clamps else None
     n, dt = sc.n_steps, sc.dt_s
+    dt_ns = int(round(dt * 1e9))
     sway = sc["axis"] == "sway"
     out = {k: np.zeros(n + 1) for k in ("t", "x", "v", "xe", "ve", "fd")}
     tens = np.zeros((n + 1, len(act)))
     opens = np.zeros((n + 1, len(act)))
     diams = np.zeros((n + 1, 2))
     contact = np.zeros((n + 1, 2))
+    phys = {k: np.zeros((n + 1, len(act))) for k in ("sp", "r", "q", "pw")}
+    supply = np.zeros(n + 1)
+    physical = hasattr(plant, "actuator_outputs")
     saturated = False
     for k in range(n + 1):
         x, v = plant.position_m, plant.velocity_m_s
-        out["t"][k], out["x"][k], out["v"][k] = plant.t, x, v
+        # t: the step's stamp, as the plant node publishes it (k * dt in integer ns)
+        out["t"][k], out["x"][k], out["v"][k] = k * dt_ns / 1e9, x, v
         if act:
             tens[k] = plant.actuator_tensions_n
+        if physical:
+            outs = plant.actuator_outputs()
+            phys["r"][k] = [o.retraction_m for o in outs]
+            phys["q"][k] = [o.supply_flow_m3_s for o in outs]
+            phys["pw"][k] = [o.power_w for o in outs]
+            supply[k] = plant.supply_pa()
         if clamps:
             contact[k] = [plant.side_state(i).contact_force_n for i in range(len(clamps))]
         s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
@@ -65,8 +83,6 @@ def run(sc: Scenario) -> InProcessResult:
             est = estimator.step((s.x_m, s.y_m) if s.valid else None)
             xe, ve = (est.y_m, est.vy_m_s) if sway else (est.x_m, est.vx_m_s)
             out["xe"][k], out["ve"][k] = xe, ve
-        if k == n:
-            break
         openings = []
         if act:
             if demand is not None:   # the demand node answers /clock: the stamp is the plant's k * dt_ns
@@ -78,6 +94,9 @@ def run(sc: Scenario) -> InProcessResult:
                 saturated = alloc.saturated
                 setpoints = [float(t) for t in alloc.tensions_n]
             out["fd"][k] = fd
+            phys["sp"][k] = setpoints
+            if k == n:
+                break
             # The sensors node measures every line of /sim/line_states: standard lines first, then
             # the actuators' (the noise draw depends on the position in that list).
             all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)  # type: ignore[union-attr]
@@ -86,6 +105,8 @@ def run(sc: Scenario) -> InProcessResult:
                 valves[i].set_command(ctrls[i].command(setpoints[i], float(measured[i])))
                 openings.append(valves[i].advance(dt))
             opens[k] = openings
+        if k == n:
+            break
         if clamps:
             # the supervisor and the clamp valve nodes answer step k: the stamp is the plant's k * dt_ns
             t_s = k * int(round(dt * 1e9)) / 1e9
@@ -97,4 +118,5 @@ def run(sc: Scenario) -> InProcessResult:
             plant.step(dt, list(diams[k]))
         else:
             plant.step(dt, openings)
-    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams, contact)
+    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams, contact,
+                          phys["sp"], phys["r"], phys["q"], phys["pw"], supply)

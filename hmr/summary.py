@@ -113,10 +113,29 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
     return out
 
 
+def actuator_metrics(t: np.ndarray, setpoint_n: np.ndarray, tension_n: np.ndarray, stroke_m: np.ndarray, flow_m3_s: np.ndarray,
+                     power_w: np.ndarray, supply_pa: np.ndarray, settle_s: float) -> dict[str, Any]:
+    """The summary-key contract of one of the thesis's cylinders (issue 4): tension error against
+    the setpoint (settled window; also on the falling and rising halves of the setpoint), stroke,
+    flow, power (supply pressure x supply flow) over the whole run, the lowest supply pressure.
+    The bag's summary and the in-process tension-tracking study both use it."""
+    w = t >= settle_s
+    e = setpoint_n - tension_n
+    slope = np.gradient(setpoint_n) if len(setpoint_n) > 1 else np.zeros_like(setpoint_n)
+    falling, rising = w & (slope < 0), w & (slope > 0)
+
+    def rms(sel: np.ndarray) -> float | None:
+        return float(np.sqrt(np.mean(e[sel] ** 2)) / 1e3) if sel.any() else None
+    return {"tension_error_rms_kn": rms(w), "tension_error_max_kn": float(np.abs(e[w]).max() / 1e3) if w.any() else None,
+            "tension_error_rms_falling_kn": rms(falling), "tension_error_rms_rising_kn": rms(rising),
+            "piston_stroke_m": float(stroke_m.max() - stroke_m.min()),
+            "peak_flow_m3_s": float(flow_m3_s.max()), "mean_flow_m3_s": float(np.maximum(flow_m3_s, 0.0).mean()),
+            "peak_power_mw": float(power_w.max() / 1e6), "mean_power_mw": float(power_w.mean() / 1e6),
+            "min_supply_pressure_bar": float(supply_pa.min() / 1e5)}
+
+
 def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The summary-key contract of the thesis's cylinders (issue 4), per actuator and for the
-    system: tension error against the allocator's setpoint (settled window), stroke, flow, power
-    (supply pressure x supply flow, over the whole run) and the lowest supply pressure."""
+    """actuator_metrics per actuator from the bag, and for the system (flows and powers summed)."""
     ids = sc.actuator_ids
     fields: dict[str, Any] = {}
     for i, a in enumerate(ids):
@@ -128,21 +147,16 @@ def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], 
     st = series(bag_dir, "/sim/actuator_states", fields)
     sp = series(bag_dir, "/allocator/tension_setpoints", {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids})
     n = min(len(st["t_s"]), len(sp["t_s"]))
-    w = st["t_s"][:n] >= settle
+    t = st["t_s"][:n]
     for a in ids:
-        e = sp[a][:n] - st[f"T_{a}"][:n]
-        act[a].update({
-            "tension_error_rms_kn": float(np.sqrt(np.mean(e[w] ** 2)) / 1e3) if w.any() else None,
-            "tension_error_max_kn": float(np.abs(e[w]).max() / 1e3) if w.any() else None,
-            "piston_stroke_m": float(st[f"r_{a}"].max() - st[f"r_{a}"].min()),
-            "peak_flow_m3_s": float(st[f"q_{a}"].max()), "mean_flow_m3_s": float(np.maximum(st[f"q_{a}"], 0.0).mean()),
-            "peak_power_mw": float(st[f"p_{a}"].max() / 1e6), "mean_power_mw": float(st[f"p_{a}"].mean() / 1e6),
-            "min_supply_pressure_bar": float(st["ps"].min() / 1e5)})
+        act[a].update(actuator_metrics(t, sp[a][:n], st[f"T_{a}"][:n], st[f"r_{a}"][:n], st[f"q_{a}"][:n], st[f"p_{a}"][:n],
+                                       st["ps"][:n], settle))
     q_total = sum(np.maximum(st[f"q_{a}"], 0.0) for a in ids)
     p_total = sum(st[f"p_{a}"] for a in ids)
+    errs = [act[a]["tension_error_rms_kn"] for a in ids]
     system = {"medium": sc["actuators.medium"], "controller": sc["actuators.controller"],
-              "tension_error_rms_kn": float(np.sqrt(np.mean([act[a]["tension_error_rms_kn"] ** 2 for a in ids]))) if w.any() else None,
-              "tension_error_max_kn": max(act[a]["tension_error_max_kn"] for a in ids) if w.any() else None,
+              "tension_error_rms_kn": float(np.sqrt(np.mean(np.square(errs)))) if None not in errs else None,
+              "tension_error_max_kn": max(act[a]["tension_error_max_kn"] or 0.0 for a in ids),
               "piston_stroke_m": max(act[a]["piston_stroke_m"] for a in ids),
               "peak_flow_m3_s": float(q_total.max()), "mean_flow_m3_s": float(q_total.mean()),
               "peak_power_mw": float(p_total.max() / 1e6), "mean_power_mw": float(p_total.mean() / 1e6),

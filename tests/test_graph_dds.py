@@ -368,9 +368,7 @@ def test_killed_valve_node_of_a_physical_actuator_leaves_its_valve_closed_and_th
 def test_tension_tracking_through_the_graph_gives_the_study_s_answer(runs, medium):
     """Issue 4: the thesis-like actuator-1 demand through the DDS graph (tension demand node,
     actuator node, valve node, plant with the cargo moved) is bit-identical to the same cores in
-    one process, and its summary's tension error is the tension-tracking study's to 1 %."""
-    from dataclasses import replace
-
+    one process, and its summary gives exactly the tension-tracking study's numbers."""
     from hmr.studies.tension import TrackingCase, run
     rc, out, err, bag = runs.run(f"line_tension_tracking_{medium}.yaml", "duration_s=20", "summary.settle_after_s=10",
                                  name=f"track_{medium}")
@@ -380,7 +378,7 @@ def test_tension_tracking_through_the_graph_gives_the_study_s_answer(runs, mediu
     ref = inprocess.run(scenario.load(bag / "scenario.yaml"))
     t = summary.series(bag, "/sim/actuator_states", {"t": lambda m: m.actuators[0].tension_n})["t"]
     assert np.array_equal(t, ref.tensions_n[:, 0])
-    study = run(replace(TrackingCase(), medium=medium, demand="thesis", cargo_amplitude_m=0.3, duration_s=20.0, settle_s=10.0)).metrics
+    study = run(TrackingCase(medium=medium, demand="thesis", cargo_amplitude_m=0.3, duration_s=20.0, settle_s=10.0)).metrics
     ours = s["actuators"]["front_1"]
-    assert ours["tension_error_rms_kn"] == pytest.approx(study["tension_error_rms_kn"], rel=0.01)
-    assert ours["peak_flow_m3_s"] == pytest.approx(study["peak_flow_m3_s"], rel=0.02)
+    for key, value in study.items():
+        assert ours[key] == value, key
