@@ -34,6 +34,7 @@ class InProcessResult:
     stroke_m: np.ndarray
     flow_m3_s: np.ndarray
     power_w: np.ndarray
+    energy_j: np.ndarray
     supply_pa: np.ndarray
 
 
@@ -60,7 +61,7 @@ def run(sc: Scenario) -> InProcessResult:
     opens = np.zeros((n + 1, len(act)))
     diams = np.zeros((n + 1, 2))
     contact = np.zeros((n + 1, 2))
-    phys = {k: np.zeros((n + 1, len(act))) for k in ("sp", "r", "q", "pw")}
+    phys = {k: np.zeros((n + 1, len(act))) for k in ("sp", "r", "q", "pw", "e")}
     supply = np.zeros(n + 1)
     physical = hasattr(plant, "actuator_outputs")
     saturated = False
@@ -75,6 +76,7 @@ def run(sc: Scenario) -> InProcessResult:
             phys["r"][k] = [o.retraction_m for o in outs]
             phys["q"][k] = [o.supply_flow_m3_s for o in outs]
             phys["pw"][k] = [o.power_w for o in outs]
+            phys["e"][k] = [o.energy_j for o in outs]
             supply[k] = plant.supply_pa()
         if clamps:
             contact[k] = [plant.side_state(i).contact_force_n for i in range(len(clamps))]
@@ -119,4 +121,4 @@ def run(sc: Scenario) -> InProcessResult:
         else:
             plant.step(dt, openings)
     return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams, contact,
-                          phys["sp"], phys["r"], phys["q"], phys["pw"], supply)
+                          phys["sp"], phys["r"], phys["q"], phys["pw"], phys["e"], supply)

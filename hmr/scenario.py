@@ -158,6 +158,8 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "bank.volume_m3": (non_negative(), 0.0, "line_tension pressure bank volume (0: an ideal 300 bar supply)"),
     "bank.precharge_bar": (positive(), 150.0, "hydraulic pressure bank: gas pre-charge"),
     "bank.pump_power_mw": (positive(), 5.0, "pressure bank pump power (delivers power / pressure)"),
+    "bank.return_volume_m3": (non_negative(), 0.0, "pneumatic closed loop: low-pressure return tank the compressor draws from (0: vent to atmosphere)"),
+    "bank.return_precharge_bar": (positive(), 2.0, "pneumatic closed loop: return tank starting pressure"),
     "valves.time_constant_s": (non_negative(), 0.05, "spool first-order lag (5-22)"),
     "valves.rate_limit_per_s": (non_negative(), 0.0, "spool rate limit, fraction of full opening per s (0: none)"),
     "valves.stale_timeout_s": (positive(), 0.5, "realtime mode: a valve closes when its command is older than this"),
@@ -305,6 +307,9 @@ def _check_consistency(v: dict[str, Any]) -> None:
         raise ScenarioError("excitation.components = []: a bichromatic excitation needs at least one component")
     if v["summary.settle_after_s"] >= v["duration_s"]:
         raise ScenarioError(f"summary.settle_after_s = {v['summary.settle_after_s']!r}: must be < duration_s = {v['duration_s']!r}")
+    if v["bank.return_volume_m3"] > 0 and (v["actuators.medium"] != "pneumatic" or v["bank.volume_m3"] <= 0):
+        raise ScenarioError(f"bank.return_volume_m3 = {v['bank.return_volume_m3']!r}: a closed return tank needs actuators.medium = pneumatic "
+                            f"and a pressure bank (bank.volume_m3 > 0); oil returns to a vented reservoir")
     if v["tracking.demand"] != "none" and v["system"] != "line_tension":
         raise ScenarioError(f"tracking.demand = {v['tracking.demand']!r}: a tension-tracking run needs system = line_tension, not {v['system']!r}")
     if v["tracking.demand"] != "none" and v["axis"] != "surge":

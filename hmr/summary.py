@@ -113,12 +113,19 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
     return out
 
 
+SWL_PER_LINE_KN = 2000.0   # safe working load of one Dyneema line (thesis 5.5)
+
+
 def actuator_metrics(t: np.ndarray, setpoint_n: np.ndarray, tension_n: np.ndarray, stroke_m: np.ndarray, flow_m3_s: np.ndarray,
-                     power_w: np.ndarray, supply_pa: np.ndarray, settle_s: float) -> dict[str, Any]:
+                     power_w: np.ndarray, supply_pa: np.ndarray, settle_s: float, *, energy_j: np.ndarray | None = None,
+                     lines: int = 2, annulus_area_m2: float = 0.0, stroke_limit_m: float = 0.0) -> dict[str, Any]:
     """The summary-key contract of one of the thesis's cylinders (issue 4): tension error against
     the setpoint (settled window; also on the falling and rising halves of the setpoint), stroke,
-    flow, power (supply pressure x supply flow) over the whole run, the lowest supply pressure.
-    The bag's summary and the in-process tension-tracking study both use it."""
+    flow, power (supply pressure x supply flow) and energy over the whole run, the lowest supply
+    pressure; and whether the demand could be met: the supply never fell below the pressure the
+    largest setpoint needs ((T / A2) + 1 bar), and the rod never reached an end of its stroke. The
+    line load is checked against the safe working load. The bag's summary and the in-process
+    tension-tracking study both use it."""
     w = t >= settle_s
     e = setpoint_n - tension_n
     slope = np.gradient(setpoint_n) if len(setpoint_n) > 1 else np.zeros_like(setpoint_n)
@@ -126,12 +133,23 @@ def actuator_metrics(t: np.ndarray, setpoint_n: np.ndarray, tension_n: np.ndarra
 
     def rms(sel: np.ndarray) -> float | None:
         return float(np.sqrt(np.mean(e[sel] ** 2)) / 1e3) if sel.any() else None
-    return {"tension_error_rms_kn": rms(w), "tension_error_max_kn": float(np.abs(e[w]).max() / 1e3) if w.any() else None,
-            "tension_error_rms_falling_kn": rms(falling), "tension_error_rms_rising_kn": rms(rising),
-            "piston_stroke_m": float(stroke_m.max() - stroke_m.min()),
-            "peak_flow_m3_s": float(flow_m3_s.max()), "mean_flow_m3_s": float(np.maximum(flow_m3_s, 0.0).mean()),
-            "peak_power_mw": float(power_w.max() / 1e6), "mean_power_mw": float(power_w.mean() / 1e6),
-            "min_supply_pressure_bar": float(supply_pa.min() / 1e5)}
+    out: dict[str, Any] = {
+        "tension_error_rms_kn": rms(w), "tension_error_max_kn": float(np.abs(e[w]).max() / 1e3) if w.any() else None,
+        "tension_error_rms_falling_kn": rms(falling), "tension_error_rms_rising_kn": rms(rising),
+        "piston_stroke_m": float(stroke_m.max() - stroke_m.min()),
+        "peak_flow_m3_s": float(flow_m3_s.max()), "mean_flow_m3_s": float(np.maximum(flow_m3_s, 0.0).mean()),
+        "peak_power_mw": float(power_w.max() / 1e6), "mean_power_mw": float(power_w.mean() / 1e6),
+        "min_supply_pressure_bar": float(supply_pa.min() / 1e5),
+        "max_line_tension_kn": float(tension_n.max() / 1e3 / lines), "line_swl_exceeded": bool(tension_n.max() / 1e3 / lines > SWL_PER_LINE_KN)}
+    if energy_j is not None and len(energy_j):
+        out["energy_mj"] = float(energy_j[-1] / 1e6)
+    if annulus_area_m2 > 0:
+        needed = 1e5 + float(setpoint_n.max()) / annulus_area_m2
+        out["needed_supply_pressure_bar"] = needed / 1e5
+        out["supply_sufficient"] = bool(supply_pa.min() >= needed)
+        out["stroke_limited"] = bool(stroke_limit_m > 0 and (stroke_m.min() <= 0.0 or stroke_m.max() >= stroke_limit_m))
+        out["demand_met"] = out["supply_sufficient"] and not out["stroke_limited"]
+    return out
 
 
 def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -143,14 +161,18 @@ def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], 
         fields[f"r_{a}"] = lambda m, i=i: m.actuators[i].stroke_m
         fields[f"q_{a}"] = lambda m, i=i: m.actuators[i].flow_m3_s
         fields[f"p_{a}"] = lambda m, i=i: m.actuators[i].power_w
+        fields[f"e_{a}"] = lambda m, i=i: m.actuators[i].energy_j
     fields["ps"] = lambda m: min(x.supply_pressure_pa for x in m.actuators)
     st = series(bag_dir, "/sim/actuator_states", fields)
     sp = series(bag_dir, "/allocator/tension_setpoints", {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids})
     n = min(len(st["t_s"]), len(sp["t_s"]))
     t = st["t_s"][:n]
+    from sim_nodes.models.line_actuator import ActuatorParameters
+    ap = ActuatorParameters(medium=sc["actuators.medium"])
     for a in ids:
         act[a].update(actuator_metrics(t, sp[a][:n], st[f"T_{a}"][:n], st[f"r_{a}"][:n], st[f"q_{a}"][:n], st[f"p_{a}"][:n],
-                                       st["ps"][:n], settle))
+                                       st["ps"][:n], settle, energy_j=st[f"e_{a}"][:n], lines=sc["actuators.lines_per_actuator"],
+                                       annulus_area_m2=ap.annulus_area_m2, stroke_limit_m=ap.stroke_m))
     q_total = sum(np.maximum(st[f"q_{a}"], 0.0) for a in ids)
     p_total = sum(st[f"p_{a}"] for a in ids)
     errs = [act[a]["tension_error_rms_kn"] for a in ids]
@@ -160,7 +182,10 @@ def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], 
               "piston_stroke_m": max(act[a]["piston_stroke_m"] for a in ids),
               "peak_flow_m3_s": float(q_total.max()), "mean_flow_m3_s": float(q_total.mean()),
               "peak_power_mw": float(p_total.max() / 1e6), "mean_power_mw": float(p_total.mean() / 1e6),
-              "min_supply_pressure_bar": float(st["ps"].min() / 1e5)}
+              "min_supply_pressure_bar": float(st["ps"].min() / 1e5),
+              "energy_mj": float(sum(act[a]["energy_mj"] for a in ids)),
+              "line_swl_exceeded": any(act[a]["line_swl_exceeded"] for a in ids),
+              "demand_met": all(act[a]["demand_met"] for a in ids)}
     return act, system
 
 
@@ -225,7 +250,9 @@ def format_summary(s: dict[str, Any]) -> str:
         if "actuator_system" in s:
             y = s["actuator_system"]
             rows.append(f"  system ({y['medium']}, {y['controller']})  flow peak {y['peak_flow_m3_s']:.3f} / mean {y['mean_flow_m3_s']:.4f} m3/s, "
-                        f"power peak {y['peak_power_mw']:.2f} / mean {y['mean_power_mw']:.2f} MW, min supply {y['min_supply_pressure_bar']:.0f} bar")
+                        f"power peak {y['peak_power_mw']:.2f} / mean {y['mean_power_mw']:.2f} MW, energy {y['energy_mj']:.0f} MJ, "
+                        f"min supply {y['min_supply_pressure_bar']:.0f} bar; demand {'met' if y['demand_met'] else 'NOT met (supply or stroke)'}; "
+                        f"line SWL {'EXCEEDED' if y['line_swl_exceeded'] else 'kept'}")
     if "clamping" in s:
         c = s["clamping"]
         rows.append(f"clamping            {c['devices_per_side']} devices per side: max |x| while closing {f(c['max_abs_while_closing_m'], ' m')}"

@@ -115,3 +115,27 @@ def test_bad_parameters_are_named():
         LineTensionActuator(ActuatorParameters(), 0.0, 10e3, 1)
     with pytest.raises(ValueError, match="precharge"):
         SupplyBank("hydraulic", volume_m3=1.0, precharge_pa=400e5)
+
+
+def test_closed_nitrogen_loop_conserves_gas_and_the_return_tank_fills():
+    """Pneumatic, bank with a closed return tank (the thesis's E.3 proposal): the actuator draws
+    from the supply tank and vents into the return tank, the compressor moves gas back - the gas in
+    supply tank + return tank + chamber stays what it was, and the return pressure rises with venting."""
+    from sim_nodes.models.excitation import regular
+    from sim_nodes.models.line_tension_plant import LineTensionPlant
+    from sim_nodes.models.plant import BodyParameters
+    bank = SupplyBank("pneumatic", volume_m3=5.0, pump_power_w=0.5e6, return_volume_m3=5.0, return_precharge_pa=2e5)
+    act = LineTensionActuator(ActuatorParameters(medium="pneumatic"), K_2X58, 10e3, 1)
+    plant = LineTensionPlant(BodyParameters(1e8, 0.0, 0.0), regular(0.0, 1.0, 0.0), [], [act], ["front_1"], bank,
+                             cargo_motion=lambda t: 0.0, cargo_velocity=lambda t: 0.0)
+    i = plant._bank_index
+
+    def gas():
+        return plant.y[i] + plant.y[i + 2] + plant.actuator_state(0)[1]
+    m0, p_ret0 = gas(), plant.return_pa()
+    for k in range(400):                      # fill to ~2,000 kN, then vent, 8 s each
+        plant.step(0.02, [0.4 if k < 200 else -0.4])
+    assert gas() == pytest.approx(m0, rel=1e-6)
+    assert plant.return_pa() > p_ret0 + 0.2e5
+    with pytest.raises(ValueError, match="return_volume_m3"):
+        SupplyBank("hydraulic", volume_m3=2.0, return_volume_m3=1.0)

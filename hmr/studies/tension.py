@@ -51,6 +51,7 @@ class TrackingCase:
     rate_hz: float = 100.0
     bank_volume_m3: float = 0.0           # 0: ideal supply at 300 bar
     bank_pump_power_w: float = 5e6
+    bank_return_volume_m3: float = 0.0    # pneumatic closed loop (0: vent to atmosphere)
 
     @property
     def line_stiffness_n_m(self) -> float:
@@ -67,7 +68,8 @@ class TrackingCase:
                 "tracking.f_amp_kn": self.f_amp_n / 1e3, "tracking.f_min_kn": self.f_min_n / 1e3, "tracking.f_peak_kn": self.f_peak_n / 1e3,
                 "tracking.frequency_rad_s": self.omega_rad_s, "tracking.cargo_amplitude_m": self.cargo_amplitude_m,
                 "duration_s": self.duration_s, "summary.settle_after_s": self.settle_s, "exchange_rate_hz": self.rate_hz,
-                "bank.volume_m3": self.bank_volume_m3, "bank.pump_power_mw": self.bank_pump_power_w / 1e6}
+                "bank.volume_m3": self.bank_volume_m3, "bank.pump_power_mw": self.bank_pump_power_w / 1e6,
+                "bank.return_volume_m3": self.bank_return_volume_m3}
         path = SCENARIOS / f"line_tension_tracking_{self.medium}.yaml"
         flat = _flatten(yaml.safe_load(path.read_text()))
         flat.update(sets)
@@ -84,8 +86,11 @@ class TrackingResult:
 def run(case: TrackingCase) -> TrackingResult:
     sc = case.scenario()
     r = inprocess.run(sc)
+    from sim_nodes.models.line_actuator import ActuatorParameters
+    ap = ActuatorParameters(medium=case.medium)
     m = actuator_metrics(r.t_s, r.setpoints_n[:, 0], r.tensions_n[:, 0], r.stroke_m[:, 0], r.flow_m3_s[:, 0], r.power_w[:, 0],
-                         r.supply_pa, sc["summary.settle_after_s"])
+                         r.supply_pa, sc["summary.settle_after_s"], energy_j=r.energy_j[:, 0], lines=case.lines,
+                         annulus_area_m2=ap.annulus_area_m2, stroke_limit_m=ap.stroke_m)
     return TrackingResult(case, r, m)
 
 

@@ -11,6 +11,8 @@ float64 stroke_m
 # Volumetric flow from supply [m^3/s] and the power supply pressure x flow [W] (0 for the stand-in).
 float64 flow_m3_s
 float64 power_w
+# Energy the supply has delivered to this actuator since the start [J] (0 for the stand-in).
+float64 energy_j
 # Chamber 2 and supply absolute pressures [Pa] (0 for the stand-in).
 float64 chamber_pressure_pa
 float64 supply_pressure_pa

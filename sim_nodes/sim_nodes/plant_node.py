@@ -36,6 +36,7 @@ DEFAULTS = {
     # the thesis's cylinders (system line_tension): medium, each actuator's line stiffness, the bank
     "actuator_model": "ideal", "actuator_line_stiffnesses_n_m": [0.0],
     "bank_volume_m3": 0.0, "bank_precharge_pa": 150e5, "bank_pump_power_w": 5e6,
+    "bank_return_volume_m3": 0.0, "bank_return_precharge_pa": 2e5,
     "tracking": False, "tracking_cargo_amplitude_m": 0.0, "tracking_frequency_rad_s": 0.63,
     "lockstep_timeout_s": 20.0, "startup_timeout_s": 60.0,
     # Clamping system (system: clamping)
@@ -169,7 +170,7 @@ class PlantNode(GraphNode):
                 for aid, out, o in zip(self.actuator_ids, core.actuator_outputs(), core.openings):
                     arr.actuators.append(ActuatorState(actuator_id=aid, model=self.p["actuator_model"], tension_n=out.tension_n,
                                                        valve_opening=float(o), stroke_m=out.retraction_m,
-                                                       flow_m3_s=out.supply_flow_m3_s, power_w=out.power_w,
+                                                       flow_m3_s=out.supply_flow_m3_s, power_w=out.power_w, energy_j=out.energy_j,
                                                        chamber_pressure_pa=out.p2_pa, supply_pressure_pa=ps))
             self.publish("/sim/actuator_states", arr)
 

@@ -132,6 +132,7 @@ class ActuatorOutputs:
     supply_flow_m3_s: float    # volumetric, at supply conditions; > 0 into the actuator
     return_flow_m3_s: float    # volumetric, chamber conditions; > 0 out to the return
     power_w: float             # supply pressure x supply flow (thesis 5.5), >= 0
+    energy_j: float = 0.0      # the supply's energy delivered since the start (integral of power_w)
 
 
 class LineTensionActuator:
@@ -185,10 +186,11 @@ class LineTensionActuator:
         return np.array([r0, self.density(p2) * v, 0.0, 0.0])
 
     # --- flows ---------------------------------------------------------------------------------
-    def mass_flows(self, y: np.ndarray, opening: float, supply_pa: float) -> tuple[float, float, float]:
+    def mass_flows(self, y: np.ndarray, opening: float, supply_pa: float, return_pa: float | None = None) -> tuple[float, float, float]:
         """(from supply, to return) mass flows [kg/s] and the chamber pressure, for a valve opening
         in [-1, 1] (> 0: supply -> chamber 2; < 0: chamber 2 -> return; 0: closed, holds)."""
         p = self.p
+        p_ret = p.return_pa if return_pa is None else return_pa
         p2 = self.pressure_pa(y)
         area = p.valve_area_m2(opening)
         if area <= 0.0:
@@ -198,12 +200,12 @@ class LineTensionActuator:
             if opening > 0.0:
                 t_up = p.supply_temperature_k if supply_pa >= p2 else t2
                 return gas_mass_flow_kg_s(supply_pa, t_up, p2, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa), 0.0, p2
-            return 0.0, gas_mass_flow_kg_s(p2, t2, p.return_pa, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa), p2
+            return 0.0, gas_mass_flow_kg_s(p2, t2, p_ret, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa), p2
         if opening > 0.0:
             rho_up = self.density(supply_pa) if supply_pa >= p2 else self.density(p2)
             return rho_up * orifice_flow_m3_s(supply_pa - p2, area, p.valve_kd, rho_up, p.laminar_dp_pa), 0.0, p2
-        rho_up = self.density(p2) if p2 >= p.return_pa else self.density(p.return_pa)
-        return 0.0, rho_up * orifice_flow_m3_s(p2 - p.return_pa, area, p.valve_kd, rho_up, p.laminar_dp_pa), p2
+        rho_up = self.density(p2) if p2 >= p_ret else self.density(p_ret)
+        return 0.0, rho_up * orifice_flow_m3_s(p2 - p_ret, area, p.valve_kd, rho_up, p.laminar_dp_pa), p2
 
     def gas_temperature_k(self, y: np.ndarray, p2: float) -> float:
         return p2 * self.volume_m3(y[0]) / (y[1] * self.p.gas_constant_j_kg_k) if y[1] > 0 else self.p.supply_temperature_k
@@ -241,10 +243,11 @@ class LineTensionActuator:
         h_x = self.direction * self.k if taut else 0.0
         return -(h_m * mass_rate_kg_s + h_x * v_c + h / p.constraint_tau_s) / h_r
 
-    def derivatives(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0) -> tuple[np.ndarray, float]:
+    def derivatives(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
+                    return_pa: float | None = None) -> tuple[np.ndarray, float]:
         """dy/dt, and the tension on the lines (which the cargo feels, pulled toward `direction`)."""
         p = self.p
-        m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa)
+        m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa, return_pa)
         tension = self.tension_n(float(y[0]), x_c)
         rd = self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out)
         dy = np.zeros(self.n_states)
@@ -259,13 +262,14 @@ class LineTensionActuator:
         dy[-2], dy[-1] = q_sup, supply_pa * max(q_sup, 0.0)
         return dy, tension
 
-    def outputs(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0) -> ActuatorOutputs:
-        m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa)
+    def outputs(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
+                return_pa: float | None = None) -> ActuatorOutputs:
+        m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa, return_pa)
         q_sup = m_in / self.supply_density(supply_pa)
         rho2 = y[1] / self.volume_m3(float(y[0]))
         tension = self.tension_n(float(y[0]), x_c)
         return ActuatorOutputs(tension, p2, float(y[0]), self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out), q_sup,
-                               m_out / rho2 if rho2 > 0 else 0.0, supply_pa * max(q_sup, 0.0))
+                               m_out / rho2 if rho2 > 0 else 0.0, supply_pa * max(q_sup, 0.0), self.supplied_energy_j(y))
 
     def supplied_volume_m3(self, y: np.ndarray) -> float:
         return float(y[self.n_states - 2])
@@ -283,7 +287,10 @@ class SupplyBank:
     volume V_oil, gas polytropic p V_gas^n = p0 V^n; pneumatic: a nitrogen tank of volume V at the
     supply temperature (isothermal), p = m R T / V. The pump delivers up to `pump_power_w / p` (the
     thesis's power = pressure x flow), at most `pump_max_flow_m3_s`, while p is below the set
-    pressure (a 1 % band above it, no overshoot). The return side is the atmosphere."""
+    pressure (a 1 % band above it, no overshoot). The return side is the atmosphere - for oil a
+    vented reservoir; for nitrogen, with `return_volume_m3` > 0, the closed loop the thesis proposes
+    (E.3): a low-pressure tank the actuators vent into (isothermal, starting at
+    `return_precharge_pa`) and the compressor draws from, so its pressure rises as it fills."""
 
     medium: str
     volume_m3: float
@@ -294,10 +301,15 @@ class SupplyBank:
     pump_max_flow_m3_s: float = 1.0
     gas_constant_j_kg_k: float = 296.8
     temperature_k: float = 293.0
+    return_volume_m3: float = 0.0          # pneumatic closed loop: low-pressure tank (0: vent to atmosphere)
+    return_precharge_pa: float = 2e5
 
     def __post_init__(self) -> None:
         if self.medium not in MEDIA:
             raise ValueError(f"pressure bank medium {self.medium!r}: must be one of {', '.join(MEDIA)}")
+        if self.return_volume_m3 < 0 or (self.return_volume_m3 > 0 and self.medium != "pneumatic"):
+            raise ValueError(f"pressure bank return_volume_m3 = {self.return_volume_m3}: a closed return tank is for the "
+                             f"pneumatic medium (oil returns to a vented reservoir)")
         for name in ("volume_m3", "set_pressure_pa", "precharge_pa", "pump_power_w", "pump_max_flow_m3_s"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"pressure bank {name} = {getattr(self, name)}: must be > 0")
@@ -323,13 +335,31 @@ class SupplyBank:
         throttle = min(1.0, max(0.0, (self.set_pressure_pa + band - p_pa) / band))
         return throttle * min(self.pump_max_flow_m3_s, self.pump_power_w / max(p_pa, 1e5))
 
-    def derivative(self, stored: float, drawn_mass_kg_s: float, density_kg_m3: float) -> tuple[float, float]:
-        """d(stored)/dt and the pump's volumetric flow, for the actuators drawing drawn_mass_kg_s."""
+    @property
+    def closed_return(self) -> bool:
+        return self.return_volume_m3 > 0.0
+
+    def initial_return_state(self) -> float:
+        """Gas mass in the return tank [kg]."""
+        return self.return_precharge_pa * self.return_volume_m3 / (self.gas_constant_j_kg_k * self.temperature_k)
+
+    def return_pressure_pa(self, stored_return: float) -> float:
+        return max(stored_return, 0.0) * self.gas_constant_j_kg_k * self.temperature_k / self.return_volume_m3
+
+    def derivative(self, stored: float, drawn_mass_kg_s: float, density_kg_m3: float, stored_return: float | None = None,
+                   vented_mass_kg_s: float = 0.0) -> tuple[float, float, float]:
+        """d(stored)/dt, d(stored_return)/dt and the pump's volumetric flow, for the actuators
+        drawing drawn_mass_kg_s from the supply and venting vented_mass_kg_s to the return."""
         p = self.pressure_pa(stored)
         q_pump = self.pump_flow_m3_s(p)
         if self.medium == "hydraulic":
-            return q_pump - drawn_mass_kg_s / density_kg_m3, q_pump
-        return q_pump * density_kg_m3 - drawn_mass_kg_s, q_pump
+            return q_pump - drawn_mass_kg_s / density_kg_m3, 0.0, q_pump
+        if self.closed_return and stored_return is not None:
+            # the compressor can only draw what the return tank holds (throttled below 1 bar)
+            q_pump *= min(1.0, max(0.0, (self.return_pressure_pa(stored_return) - 0.5e5) / 0.5e5))
+            m_pump = q_pump * density_kg_m3
+            return m_pump - drawn_mass_kg_s, vented_mass_kg_s - m_pump, q_pump
+        return q_pump * density_kg_m3 - drawn_mass_kg_s, 0.0, q_pump
 
 
 @dataclass
@@ -381,7 +411,7 @@ class TensionRig:
         if self.bank is None:
             return dy_a
         m_in, _, _ = a.mass_flows(y[:n], opening, ps)
-        d_stored, q_pump = self.bank.derivative(float(y[n]), m_in, a.supply_density(ps))
+        d_stored, _, q_pump = self.bank.derivative(float(y[n]), m_in, a.supply_density(ps))
         return np.concatenate([dy_a, [d_stored, q_pump]])
 
     def step(self, dt_s: float, opening: float) -> None:

@@ -47,7 +47,8 @@ class LineTensionPlant:
             i += a.n_states
         self._bank_index = i
         if self.bank is not None:
-            parts.append(np.array([self.bank.initial_state(), 0.0]))
+            parts.append(np.array([self.bank.initial_state(), 0.0]
+                                  + ([self.bank.initial_return_state()] if self.bank.closed_return else [])))
         self.y = np.concatenate(parts)
         self.atol = np.full(len(self.y), 1e-9)
         for a, s in zip(self.actuators, self._slices):
@@ -58,6 +59,8 @@ class LineTensionPlant:
             self.atol[s.stop - 1] = 1.0
         if self.bank is not None:
             self.atol[self._bank_index] = 1e-9 * max(abs(self.y[self._bank_index]), 1.0)
+            if self.bank.closed_return:
+                self.atol[self._bank_index + 2] = 1e-9 * max(abs(self.y[self._bank_index + 2]), 1.0)
         self._openings = np.zeros(len(self.actuators))
 
     # --- physics -----------------------------------------------------------------------------
@@ -67,6 +70,13 @@ class LineTensionPlant:
             return self.actuators[0].p.supply_pa if self.actuators else 0.0
         return self.bank.pressure_pa(float(y[self._bank_index]))
 
+    def return_pa(self, y: np.ndarray | None = None) -> float | None:
+        """The return side's pressure: the closed nitrogen loop's tank, else None (the actuator's own)."""
+        y = self.y if y is None else y
+        if self.bank is None or not self.bank.closed_return:
+            return None
+        return self.bank.return_pressure_pa(float(y[self._bank_index + 2]))
+
     def rhs(self, t: float, y: np.ndarray, openings: np.ndarray) -> np.ndarray:
         if self.cargo_motion is not None:
             x, v = self.cargo_motion(t), self.cargo_velocity(t) if self.cargo_velocity is not None else 0.0
@@ -74,20 +84,27 @@ class LineTensionPlant:
             x, v = float(y[0]), float(y[1])
         dy = np.zeros_like(y)
         ps = self.supply_pa(y)
+        pr = self.return_pa(y)
         f_act = 0.0
-        drawn = 0.0
+        drawn = vented = 0.0
         for a, s, o in zip(self.actuators, self._slices, openings):
-            dya, tension = a.derivatives(y[s], float(o), x, ps, v)
+            dya, tension = a.derivatives(y[s], float(o), x, ps, v, pr)
             dy[s] = dya
             f_act += a.direction * tension
             if self.bank is not None:
-                drawn += a.mass_flows(y[s], float(o), ps)[0]
+                m_in, m_out, _ = a.mass_flows(y[s], float(o), ps, pr)
+                drawn += m_in
+                vented += m_out
         force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + sum(line.force_n(x) for line in self.lines) + f_act
         dy[0] = v
         dy[1] = force / self.body.total_mass_kg if self.cargo_motion is None else 0.0
         if self.bank is not None:
             rho = self.actuators[0].supply_density(ps)
-            dy[self._bank_index], dy[self._bank_index + 1] = self.bank.derivative(float(y[self._bank_index]), drawn, rho)
+            stored_return = float(y[self._bank_index + 2]) if self.bank.closed_return else None
+            d_stored, d_return, q_pump = self.bank.derivative(float(y[self._bank_index]), drawn, rho, stored_return, vented)
+            dy[self._bank_index], dy[self._bank_index + 1] = d_stored, q_pump
+            if self.bank.closed_return:
+                dy[self._bank_index + 2] = d_return
         return dy
 
     def step(self, dt_s: float, openings: Sequence[float] | None = None) -> None:
@@ -124,7 +141,8 @@ class LineTensionPlant:
 
     def actuator_outputs(self) -> list[ActuatorOutputs]:
         ps = self.supply_pa()
-        return [a.outputs(self.y[s], float(o), self.position_m, ps, self.velocity_m_s) for a, s, o in zip(self.actuators, self._slices, self._openings)]
+        pr = self.return_pa()
+        return [a.outputs(self.y[s], float(o), self.position_m, ps, self.velocity_m_s, pr) for a, s, o in zip(self.actuators, self._slices, self._openings)]
 
     def actuator_state(self, i: int) -> np.ndarray:
         return self.y[self._slices[i]].copy()
