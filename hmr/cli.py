@@ -205,7 +205,10 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
              ("hydraulic, 2 x 58 m, FF+PI", {"medium": "hydraulic", "controller": "ff_pi"}),
              ("pneumatic, 2 x 58 m, FF+PI", {"medium": "pneumatic", "controller": "ff_pi"}),
              (f"hydraulic, 2 x 58 m, P, bank {args.bank_volume} m3 / {args.bank_power_mw} MW pump",
-              {"medium": "hydraulic", "bank_volume_m3": args.bank_volume, "bank_pump_power_w": args.bank_power_mw * 1e6})]
+              {"medium": "hydraulic", "bank_volume_m3": args.bank_volume, "bank_pump_power_w": args.bank_power_mw * 1e6}),
+             (f"pneumatic, 2 x 58 m, P, closed N2 loop {args.bank_volume} + {args.bank_volume} m3 / {args.bank_power_mw} MW",
+              {"medium": "pneumatic", "bank_volume_m3": args.bank_volume, "bank_pump_power_w": args.bank_power_mw * 1e6,
+               "bank_return_volume_m3": args.bank_volume})]
     work = [{"_base": base, **kw} for _, kw in jobs] + [{"_base": thesis, **kw} for _, kw in cases]
     print(f"tension tracking: sinusoid F_min {args.f_min_kn:g} + {args.f_amp_kn:g} (1 + sin 0.63 t) kN, {args.duration:g} s at "
           f"{args.rate_hz:g} Hz; {len(work)} runs on {args.jobs} worker(s)", flush=True)
@@ -220,11 +223,12 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
         print(f"{label:<18s}" + "".join(f"{m['tension_error_rms_kn']:>10.1f}" for _, m in rows))
     print("\nthesis-like demand, actuator 1: F_min + max(0, F_peak sin 0.63 t), cargo surging 0.3 m")
     keys = ("tension_error_rms_kn", "tension_error_max_kn", "piston_stroke_m", "peak_flow_m3_s", "mean_flow_m3_s",
-            "peak_power_mw", "mean_power_mw", "min_supply_pressure_bar")
-    heads = ("err RMS kN", "err max kN", "stroke m", "peak Q m3/s", "mean Q m3/s", "peak P MW", "mean P MW", "min Ps bar")
+            "peak_power_mw", "mean_power_mw", "energy_mj", "min_supply_pressure_bar")
+    heads = ("err RMS kN", "err max kN", "stroke m", "peak Q m3/s", "mean Q m3/s", "peak P MW", "mean P MW", "energy MJ", "min Ps bar")
     print(f"{'case':<56s}" + "".join(f"{h:>12s}" for h in heads))
     for (label, _), m in zip(cases, results[len(jobs):]):
-        print(f"{label:<56s}" + "".join(f"{m[k]:>12.3f}" for k in keys))
+        print(f"{label:<56s}" + "".join(f"{m[k]:>12.3f}" for k in keys)
+              + f"  demand {'met' if m['demand_met'] else 'NOT met'}, line SWL {'EXCEEDED' if m['line_swl_exceeded'] else 'kept'}")
     print(f"thesis case 1 (hydraulic): {THESIS_CASE_1}; case 2 (pneumatic): {THESIS_CASE_2}")
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4.5))
