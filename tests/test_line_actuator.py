@@ -5,14 +5,39 @@ import math
 import numpy as np
 import pytest
 
-from sim_nodes.models.line_actuator import (ActuatorParameters, LineTensionActuator, SupplyBank, TensionRig,
-                                            gas_mass_flow_kg_s)
+from sim_nodes.models.excitation import regular
+from sim_nodes.models.line_actuator import ActuatorParameters, LineTensionActuator, SupplyBank, gas_mass_flow_kg_s
+from sim_nodes.models.line_tension_plant import LineTensionPlant
+from sim_nodes.models.plant import BodyParameters
 
 K_2X58 = 2 * 100e6 / 58.0     # two 58 m Dyneema lines, EA 100,000 kN (Table 5-2)
 
 
-def rig(medium: str, motion=lambda t: 0.0, bank=None) -> TensionRig:
-    return TensionRig(LineTensionActuator(ActuatorParameters(medium=medium), K_2X58, 10e3, 1), motion, bank)
+class Rig:
+    """One actuator on its lines in the plant, the cargo moved along `motion` (a tracking run)."""
+
+    def __init__(self, medium: str, motion=lambda t: 0.0, bank=None) -> None:
+        self.actuator = LineTensionActuator(ActuatorParameters(medium=medium), K_2X58, 10e3, 1)
+        self.plant = LineTensionPlant(BodyParameters(1e8, 0.0, 0.0), regular(0.0, 1.0, 0.0), [], [self.actuator], ["a"], bank,
+                                      cargo_motion=motion, cargo_velocity=lambda t: (motion(t + 1e-4) - motion(t - 1e-4)) / 2e-4)
+
+    @property
+    def y(self):
+        return self.plant.actuator_state(0)
+
+    @property
+    def tension_n(self) -> float:
+        return float(self.plant.actuator_tensions_n[0])
+
+    def step(self, dt_s: float, opening: float) -> None:
+        self.plant.step(dt_s, [opening])
+
+    def supply_pa(self) -> float:
+        return self.plant.supply_pa()
+
+
+def rig(medium: str, motion=lambda t: 0.0, bank=None) -> Rig:
+    return Rig(medium, motion, bank)
 
 
 def test_choked_gas_flow_against_hand_calculation():
@@ -87,7 +112,7 @@ def test_pneumatic_closed_chamber_is_isentropic():
         return a.pressure_pa(r.y) * a.volume_m3(r.y[0]) ** 1.4
     while r.tension_n < 1500e3:
         r.step(0.02, 0.5)
-    r.t = -1.0                                        # the cargo starts moving 1 s from now
+    r.plant.t = -1.0                                  # the cargo starts moving 1 s from now
     start, t0 = pv_gamma(), r.tension_n
     for _ in range(1000):
         r.step(0.02, 0.0)

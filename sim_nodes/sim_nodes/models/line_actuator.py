@@ -31,11 +31,9 @@ energy, the thesis's power being supply pressure x supply flow (5.5)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Callable
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .damper import ATMOSPHERE_PA, orifice_flow_m3_s
 
@@ -136,7 +134,7 @@ class ActuatorOutputs:
 
 
 class LineTensionActuator:
-    """Pure physics of one actuator with its lines; a rig or the plant integrates its state."""
+    """Pure physics of one actuator with its lines; the plant (line_tension_plant.py) integrates its state."""
 
     def __init__(self, p: ActuatorParameters, line_stiffness_n_m: float, min_tension_n: float, direction: int) -> None:
         if line_stiffness_n_m <= 0.0:
@@ -360,73 +358,3 @@ class SupplyBank:
             m_pump = q_pump * density_kg_m3
             return m_pump - drawn_mass_kg_s, vented_mass_kg_s - m_pump, q_pump
         return q_pump * density_kg_m3 - drawn_mass_kg_s, 0.0, q_pump
-
-
-@dataclass
-class TensionRig:
-    """One actuator on its lines, the cargo moved along a given motion x_c(t) (the thesis's 5.4 and
-    5.5 experiments, open loop in tension), optionally on a pressure bank. Steps with the valve
-    opening held (zero-order hold), integrated by a stiff solver."""
-
-    actuator: LineTensionActuator
-    cargo_motion: Callable[[float], float] = lambda t: 0.0
-    bank: SupplyBank | None = None
-    cargo_velocity: Callable[[float], float] | None = None   # default: central difference of cargo_motion
-    method: str = "LSODA"
-    rtol: float = 1e-6
-    t: float = 0.0
-    y: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    opening: float = 0.0
-
-    def __post_init__(self) -> None:
-        a = self.actuator
-        y = a.initial_state(self.cargo_motion(0.0))
-        self.y = np.concatenate([y, [self.bank.initial_state(), 0.0]]) if self.bank is not None else y
-        n = a.n_states
-        self.atol = np.full(len(self.y), 1e-9)
-        self.atol[1] = 1e-9 * max(abs(self.y[1]), 1e-3)
-        if a.pneumatic:
-            self.atol[2] = 1.0
-        self.atol[n - 1] = 1.0
-        if self.bank is not None:
-            self.atol[n] = 1e-9 * max(abs(self.y[n]), 1.0)
-            self.atol[n + 1] = 1e-9
-
-    def supply_pa(self, y: np.ndarray | None = None) -> float:
-        y = self.y if y is None else y
-        if self.bank is None:
-            return self.actuator.p.supply_pa
-        return self.bank.pressure_pa(float(y[self.actuator.n_states]))
-
-    def v_c(self, t: float) -> float:
-        if self.cargo_velocity is not None:
-            return self.cargo_velocity(t)
-        return (self.cargo_motion(t + 1e-4) - self.cargo_motion(t - 1e-4)) / 2e-4
-
-    def rhs(self, t: float, y: np.ndarray, opening: float) -> np.ndarray:
-        a = self.actuator
-        n = a.n_states
-        ps = self.supply_pa(y)
-        dy_a, _ = a.derivatives(y[:n], opening, self.cargo_motion(t), ps, self.v_c(t))
-        if self.bank is None:
-            return dy_a
-        m_in, _, _ = a.mass_flows(y[:n], opening, ps)
-        d_stored, _, q_pump = self.bank.derivative(float(y[n]), m_in, a.supply_density(ps))
-        return np.concatenate([dy_a, [d_stored, q_pump]])
-
-    def step(self, dt_s: float, opening: float) -> None:
-        self.opening = max(-1.0, min(1.0, float(opening)))
-        sol = solve_ivp(self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(self.opening,),
-                        rtol=self.rtol, atol=self.atol)
-        if not sol.success:
-            raise RuntimeError(f"actuator integration failed at t = {self.t:.3f} s: {sol.message}")
-        self.y = sol.y[:, -1]
-        self.t += dt_s
-
-    def outputs(self) -> ActuatorOutputs:
-        a = self.actuator
-        return a.outputs(self.y[: a.n_states], self.opening, self.cargo_motion(self.t), self.supply_pa(), self.v_c(self.t))
-
-    @property
-    def tension_n(self) -> float:
-        return self.actuator.tension_n(float(self.y[0]), self.cargo_motion(self.t))
