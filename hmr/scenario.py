@@ -160,7 +160,7 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "bank.pump_power_mw": (positive(), 5.0, "pressure bank pump power (delivers power / pressure)"),
     "bank.return_volume_m3": (non_negative(), 0.0, "pneumatic closed loop: low-pressure return tank the compressor draws from (0: vent to atmosphere)"),
     "bank.return_precharge_bar": (positive(), 2.0, "pneumatic closed loop: return tank starting pressure"),
-    "valves.time_constant_s": (non_negative(), 0.05, "spool first-order lag (5-22)"),
+    "valves.time_constant_s": (non_negative(), None, "spool first-order lag (5-22); default 0.5 s for line_tension (the thesis's), 0.05 s for the stand-in"),
     "valves.rate_limit_per_s": (non_negative(), 0.0, "spool rate limit, fraction of full opening per s (0: none)"),
     "valves.stale_timeout_s": (positive(), 0.5, "realtime mode: a valve closes when its command is older than this"),
     "clamping.devices_per_side": (integer(1), 5, "damping devices on each side of the cargo"),
@@ -293,6 +293,8 @@ def _derive(values: dict[str, Any], default_name: str) -> None:
             values[f"plant.{key}"] = v
     if values["estimator.measurement_sigma_m"] is None:
         values["estimator.measurement_sigma_m"] = max(values["sensors.position_noise_m"], 0.001)
+    if values["valves.time_constant_s"] is None:
+        values["valves.time_constant_s"] = 0.5 if values["system"] == "line_tension" else 0.05
     if values["summary.settle_after_s"] is None:
         values["summary.settle_after_s"] = min(values["excitation.ramp_s"] + 100.0, 0.5 * values["duration_s"])
 

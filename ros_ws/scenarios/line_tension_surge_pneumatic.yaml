@@ -19,7 +19,5 @@ actuators:
   medium: pneumatic
   controller: p
   force_kp_m_per_n: 1.0e-5
-valves:
-  time_constant_s: 0.5
 summary:
   settle_after_s: 160

@@ -13,8 +13,6 @@ actuators:
   medium: hydraulic
   controller: p
   force_kp_m_per_n: 1.0e-5
-valves:
-  time_constant_s: 0.5
 sensors:
   tension_noise_kn: 0.0
 tracking:
