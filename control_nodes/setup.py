@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='hmr developers',
     maintainer_email='hmr@example.invalid',
-    description='Control nodes: Kalman estimator, PID tension allocator after Lee, actuator controllers, valves',
+    description='Control nodes: Kalman estimator, PID tension allocator after Lee, actuator controllers, valves, clamp valves, clamp supervisor, tension demand',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -23,6 +23,8 @@ setup(
             'actuator = control_nodes.actuator_node:main',
             'valve = control_nodes.valve_node:main',
             'clamp_valve = control_nodes.clamp_valve_node:main',
+            'supervisor = control_nodes.supervisor_node:main',
+            'tension_demand = control_nodes.demand_node:main',
         ],
     },
 )
