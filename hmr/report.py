@@ -5,7 +5,8 @@
   clamping system, the control-valve diameter;
 - clamping: report_damper_characteristic.png (force vs piston displacement, by valve phase),
   report_damper_force.png (force vs time), report_pressures.png (P1, P2 vs time);
-- line tension systems: report_tensions.png (actuator tensions vs time);
+- line tension systems: report_tensions.png (actuator tensions against their setpoints), and for the
+  thesis's cylinders report_actuator_flow_power.png (stroke, supply flow, power);
 - report_summary.png: the summary table (also printed).
 
 The standard-system reference is another bag (`--against`, e.g. the same scenario run with
@@ -79,7 +80,8 @@ def table_rows(s: dict[str, Any], ref_settled_max_m: float | None) -> list[tuple
     rows = [("scenario", f"{s['scenario']} ({s['system']}, {s['axis']}, {s['mode']})"),
             ("simulated", f"{s['duration_s']:.0f} s, {s['steps']} steps"),
             ("settled window", f"{s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s"),
-            ("max |x| settled", m(s["settled_max_abs_m"]) + f"  (limit {LIMIT_M} m: {'within' if s['within_limit'] else 'EXCEEDED'})"),
+            ("max |x| settled", m(s["settled_max_abs_m"]) + ("  (prescribed cargo motion: tension tracking)" if s.get("tracking")
+                                                             else f"  (limit {LIMIT_M} m: {'within' if s['within_limit'] else 'EXCEEDED'})")),
             ("RMS x settled", m(s["settled_rms_m"])),
             ("standard system, max |x| settled", m(ref_settled_max_m))]
     if ref_settled_max_m and s["settled_max_abs_m"] is not None:
@@ -99,6 +101,9 @@ def table_rows(s: dict[str, Any], ref_settled_max_m: float | None) -> list[tuple
         rows.append(("saturated (settled)", f"{100 * (ctl['settled_saturated_fraction'] or 0):.0f} % of steps"))
         for a, v in s["actuators"].items():
             rows.append((f"actuator {a} tension", f"{v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN"))
+            if "tension_error_rms_kn" in v:
+                rows.append((f"actuator {a}", f"error RMS {v['tension_error_rms_kn']:.0f} kN, stroke {v['piston_stroke_m']:.2f} m, "
+                                              f"flow peak {v['peak_flow_m3_s']:.3f} m3/s, power peak {v['peak_power_mw']:.1f} MW"))
     rows.append(("recording", "complete" if s["recording"]["complete"] else "INCOMPLETE"))
     return rows
 
@@ -115,6 +120,8 @@ def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str 
     out.mkdir(parents=True, exist_ok=True)
     s = json.loads((bag / "summary.json").read_text()) if (bag / "summary.json").is_file() else \
         compute(bag, sc, stats_dir=bag / "stats")
+    if sc.tracking:
+        s.setdefault("tracking", sc["tracking.demand"])
     rm = series(bag, "/sim/relative_motion", {"x": _position(sc)})
     t, x = rm["t_s"], rm["x"]
     win = envelope_window_s(sc)
@@ -151,12 +158,32 @@ def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str 
     if sc.actuator_ids:
         ids = sc.actuator_ids
         ast = series(bag, "/sim/actuator_states", {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)})
+        sp = series(bag, "/allocator/tension_setpoints", {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids})
         fig, ax = plt.subplots(figsize=(10, 4))
         for a in ids:
-            ax.plot(ast["t_s"], ast[a] / 1e3, lw=0.8, label=a)
-        ax.set_xlabel("t [s]"); ax.set_ylabel("actuator line tension [kN]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
-        ax.set_title(f"{sc.name}: actuator tensions")
+            line, = ax.plot(ast["t_s"], ast[a] / 1e3, lw=0.8, label=f"{a} tension")
+            ax.plot(sp["t_s"], sp[a] / 1e3, lw=0.8, ls="--", color=line.get_color(), label=f"{a} setpoint")
+        ax.set_xlabel("t [s]"); ax.set_ylabel("actuator line tension [kN]"); ax.grid(alpha=0.3); ax.legend(fontsize=7, ncol=2)
+        ax.set_title(f"{sc.name}: actuator tensions against their setpoints (cf. thesis Figures 5-19, 5-26)")
         _save(fig, out, "report_tensions.png", written)
+        if sc["system"] == "line_tension":
+            f = {}
+            for i, a in enumerate(ids):
+                f[f"q_{a}"] = lambda m, i=i: m.actuators[i].flow_m3_s
+                f[f"p_{a}"] = lambda m, i=i: m.actuators[i].power_w
+                f[f"r_{a}"] = lambda m, i=i: m.actuators[i].stroke_m
+            st = series(bag, "/sim/actuator_states", f)
+            fig, axs = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
+            for a in ids:
+                axs[0].plot(st["t_s"], st[f"r_{a}"], lw=0.8, label=a)
+                axs[1].plot(st["t_s"], st[f"q_{a}"], lw=0.8, label=a)
+                axs[2].plot(st["t_s"], st[f"p_{a}"] / 1e6, lw=0.8, label=a)
+            axs[0].set_ylabel("rod retraction [m]"); axs[1].set_ylabel("supply flow [m3/s]"); axs[2].set_ylabel("power [MW]")
+            axs[2].set_xlabel("t [s]")
+            for ax in axs:
+                ax.grid(alpha=0.3); ax.legend(fontsize=7)
+            axs[0].set_title(f"{sc.name}: stroke, flow and power (supply pressure x flow; cf. thesis Figures 5-22 .. 5-24)")
+            _save(fig, out, "report_actuator_flow_power.png", written)
 
     rows = table_rows(s, ref_max)
     fig, ax = plt.subplots(figsize=(8.5, 0.32 * len(rows) + 0.8))

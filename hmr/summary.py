@@ -54,6 +54,9 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         "limit_m": LIMIT_M,
     }
     out["within_limit"] = out["settled_max_abs_m"] is not None and out["settled_max_abs_m"] <= LIMIT_M
+    if sc.tracking:   # the cargo was moved along a given motion: nothing to judge against the limit
+        out["tracking"] = sc["tracking.demand"]
+        out["within_limit"] = None
     if sc["excitation.type"] == "regular" and w.any():
         omega = sc["excitation.frequency_rad_s"]
         out["settled_amplitude_at_excitation_m"] = harmonic_amplitude(t[w], x[w], omega)
@@ -231,7 +234,9 @@ def format_summary(s: dict[str, Any]) -> str:
         f"simulated           {s['duration_s']:.1f} s in {s['steps']} steps" + (f", {s['wall_s']:.1f} s wall with start-up, real-time factor {s['real_time_factor']:.1f}" if "wall_s" in s else "")
         + (f" ({s['stepping_real_time_factor']:.1f} while stepping)" if s.get("stepping_real_time_factor") else ""),
         f"settled window      {s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s",
-        f"relative motion     max |x| {f(s['settled_max_abs_m'], ' m')}, RMS {f(s['settled_rms_m'], ' m')}  (limit {s['limit_m']} m: {'within' if s['within_limit'] else 'EXCEEDED'})",
+        f"relative motion     max |x| {f(s['settled_max_abs_m'], ' m')}, RMS {f(s['settled_rms_m'], ' m')}  "
+        + (f"(prescribed: tension tracking, demand {s['tracking']})" if s.get("tracking")
+           else f"(limit {s['limit_m']} m: {'within' if s['within_limit'] else 'EXCEEDED'})"),
     ]
     if "settled_amplitude_at_excitation_m" in s:
         line = f"amplitude at w      {f(s['settled_amplitude_at_excitation_m'], ' m')}"

@@ -4,7 +4,9 @@
 2. surge base case, standard system (expect ~0.266 m);
 3. surge base case with Lee's active tension control through the whole loop (idealised actuators);
 4. sway base case with the Clamping system, 5 devices per side, control valves closing 100 -> 700 s;
-then a table of the three beside the thesis's numbers and a plot, bags/demo_surge_sway.png."""
+5. one physical Line tension actuator (hydraulic cylinder, 2 x 58 m lines) tracking the thesis-like
+   actuator-1 demand through the tension demand, actuator and valve nodes (60 s at 100 Hz);
+then a table beside the thesis's numbers and a plot, bags/demo_surge_sway.png."""
 from __future__ import annotations
 
 import json
@@ -20,6 +22,7 @@ RUNS = [
     ("line_tension_ideal_surge", "surge, active tension control", "Lee (2012): reduced, at very high line tensions"),
     ("clamping_base_5", "sway, clamping 5/side, closed", "+18 % at start, then < 0.15 m; ~10,000 kN per device (4.5)"),
 ]
+TRACKING = "line_tension_tracking_hydraulic"
 
 
 def run(name: str) -> dict:
@@ -61,6 +64,7 @@ def plot(results: dict[str, dict]) -> Path | None:
 def main() -> None:
     BAGS.mkdir(exist_ok=True)
     results = {name: run(name) for name, _, _ in RUNS}
+    tracking = run(TRACKING)
     print("\n=== demo summary " + "=" * 62)
     print(f"{'case':<34s}{'amplitude at w':>15s}{'settled max':>13s}{'RTF':>7s}  {'recording':<10s} thesis")
     print(f"{'':<34s}{'':>15s}{'':>13s}{'(step)':>7s}")
@@ -80,8 +84,13 @@ def main() -> None:
     print(f"clamping system: max sway while the valves close {c['max_abs_while_closing_m']:.3f} m ({c['change_while_closing_pct']:+.0f} % "
           f"vs the standard system's {c['standard_system_amplitude_m']:.3f} m), {results['clamping_base_5']['settled_max_abs_m']:.3f} m once closed; "
           f"peak force {c['peak_device_force_kn']:.0f} kN per device")
+    t = tracking["actuators"]["front_1"]
+    print(f"line tension actuator (hydraulic cylinder, 2 x 58 m lines, P force loop, 0.5 s valve) tracking the thesis-like "
+          f"actuator-1 demand (peak 4,010 kN): error RMS {t['tension_error_rms_kn']:.0f} kN (max {t['tension_error_max_kn']:.0f}), "
+          f"stroke {t['piston_stroke_m']:.2f} m, peak flow {t['peak_flow_m3_s']:.2f} m3/s, peak power {t['peak_power_mw']:.1f} MW "
+          f"(thesis: +-10 kN, 1.3 m, 0.26 m3/s, 7.9 MW); recording {'complete' if tracking['recording']['complete'] else 'INCOMPLETE'}")
     png = plot(results)
-    print(f"\nbags: {', '.join(f'bags/{n}' for n, _, _ in RUNS)}" + (f"\nplot: {png.relative_to(REPO)}" if png else ""))
+    print(f"\nbags: {', '.join(f'bags/{n}' for n, _, _ in RUNS)}, bags/{TRACKING}" + (f"\nplot: {png.relative_to(REPO)}" if png else ""))
 
 
 if __name__ == "__main__":
