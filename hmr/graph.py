@@ -97,7 +97,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "actuator_model": v["actuators.medium"] if physical else "ideal",
         "actuator_line_stiffnesses_n_m": [line_stiffness(a) for a in act] or [0.0],
         "bank_volume_m3": v["bank.volume_m3"], "bank_precharge_pa": v["bank.precharge_bar"] * 1e5,
-        "bank_pump_power_w": v["bank.pump_power_mw"] * 1e6,
+        "bank_pump_power_w": v["bank.pump_power_mw"] * 1e6, "bank_pump_max_flow_m3_s": v["bank.pump_max_flow_m3_s"],
         "bank_return_volume_m3": v["bank.return_volume_m3"], "bank_return_precharge_pa": v["bank.return_precharge_bar"] * 1e5,
         "clamping": clamping, "clamp_devices_per_side": v["clamping.devices_per_side"],
         "clamp_relief_pa": v["clamping.relief_bar"] * 1e5, "clamp_fender_precompression_m": v["clamping.fender_precompression_m"],

@@ -158,6 +158,7 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "bank.volume_m3": (non_negative(), 0.0, "line_tension pressure bank volume (0: an ideal 300 bar supply)"),
     "bank.precharge_bar": (positive(), 150.0, "hydraulic pressure bank: gas pre-charge"),
     "bank.pump_power_mw": (positive(), 5.0, "pressure bank pump power (delivers power / pressure)"),
+    "bank.pump_max_flow_m3_s": (positive(), 1.0, "pressure bank pump: the most it delivers, whatever the power"),
     "bank.return_volume_m3": (non_negative(), 0.0, "pneumatic closed loop: low-pressure return tank the compressor draws from (0: vent to atmosphere)"),
     "bank.return_precharge_bar": (positive(), 2.0, "pneumatic closed loop: return tank starting pressure"),
     "valves.time_constant_s": (non_negative(), None, "spool first-order lag (5-22); default 0.5 s for line_tension (the thesis's), 0.05 s for the stand-in"),

@@ -36,7 +36,7 @@ DEFAULTS = {
     # the thesis's cylinders (system line_tension): medium, each actuator's line stiffness, the bank
     "actuator_model": "ideal", "actuator_line_stiffnesses_n_m": [0.0],
     "bank_volume_m3": 0.0, "bank_precharge_pa": 150e5, "bank_pump_power_w": 5e6,
-    "bank_return_volume_m3": 0.0, "bank_return_precharge_pa": 2e5,
+    "bank_return_volume_m3": 0.0, "bank_return_precharge_pa": 2e5, "bank_pump_max_flow_m3_s": 1.0,
     "tracking": False, "tracking_cargo_amplitude_m": 0.0, "tracking_frequency_rad_s": 0.63,
     "lockstep_timeout_s": 20.0, "startup_timeout_s": 60.0,
     # Clamping system (system: clamping)

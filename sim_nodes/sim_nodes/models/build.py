@@ -61,7 +61,8 @@ def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
     acts = [LineTensionActuator(ap, float(k), float(p["actuator_initial_tension_n"]), int(d))
             for k, d in zip(p["actuator_line_stiffnesses_n_m"], p["actuator_directions"])]
     bank = (SupplyBank(medium, float(p["bank_volume_m3"]), precharge_pa=float(p["bank_precharge_pa"]),
-                       pump_power_w=float(p["bank_pump_power_w"]), return_volume_m3=float(p["bank_return_volume_m3"]),
+                       pump_power_w=float(p["bank_pump_power_w"]), pump_max_flow_m3_s=float(p["bank_pump_max_flow_m3_s"]),
+                       return_volume_m3=float(p["bank_return_volume_m3"]),
                        return_precharge_pa=float(p["bank_return_precharge_pa"])) if float(p["bank_volume_m3"]) > 0 else None)
     motion = velocity = None
     if p.get("tracking"):
