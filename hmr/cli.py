@@ -199,6 +199,9 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
         for kp in args.kp:
             jobs.append((f"kp L={length}", {"line_length_m": length, "kp_m_per_n": kp}))
     thesis = replace(base, demand="thesis", cargo_amplitude_m=0.3, duration_s=max(args.duration, 30.0), settle_s=10.0)
+    # Figure 5-17: the same Kp sweep on the thesis-like actuator-1 demand
+    for kp in args.kp:
+        jobs.append(("kp actuator 1", {"_base": thesis, "kp_m_per_n": kp}))
     cases = [("hydraulic, 2 x 58 m, P", {"medium": "hydraulic"}), ("pneumatic, 2 x 58 m, P", {"medium": "pneumatic"}),
              ("hydraulic, 4 x 58 m, P", {"medium": "hydraulic", "lines": 4}),
              ("pneumatic, 2 x 35 m, P (actuator 2)", {"medium": "pneumatic", "line_length_m": 35.0, "f_peak_n": 3500e3}),
@@ -217,7 +220,7 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
     sweeps: dict[str, list[tuple[float, dict]]] = {}
     for (label, kw), m in zip(jobs, results[:len(jobs)]):
         sweeps.setdefault(label, []).append((kw["kp_m_per_n"], m))
-    print(f"\nRMS tension error [kN] vs Kp [m/N] (thesis Figures 5-9 .. 5-13: flat minimum near 1e-5)")
+    print(f"\nRMS tension error [kN] vs Kp [m/N] (thesis Figures 5-9 .. 5-13 and, for actuator 1's demand, 5-17: best near 1e-5)")
     print(f"{'sweep':<18s}" + "".join(f"{kp:>10.0e}" for kp in args.kp))
     for label, rows in sweeps.items():
         print(f"{label:<18s}" + "".join(f"{m['tension_error_rms_kn']:>10.1f}" for _, m in rows))
