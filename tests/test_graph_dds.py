@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -286,17 +287,23 @@ def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the
     assert "FAULT at 25.00 s" in rc.stdout and f"{s['clamping']['peak_device_force_kn']:.0f} kN" in rc.stdout
 
 
-def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
-    p, bag = runs.start("clamping_base_5.yaml", "duration_s=60", "clamping.close_start_s=40", "clamping.close_end_s=55",
-                        "summary.settle_after_s=56", "excitation.ramp_s=10", name="clampkill")
+def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> tuple[Path, str]:
+    """Start a run, SIGKILL `node` once the plant steps, and expect the run to go on to the end (a
+    designed fail-safe); returns the bag and the plant's log."""
+    p, bag = runs.start(scenario_file, *sets, name=name)
     wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
-    pid = json.loads((bag / "pids.json").read_text())["clamp_valve_pos"]
-    os.kill(pid, signal.SIGKILL)
+    os.kill(json.loads((bag / "pids.json").read_text())[node], signal.SIGKILL)
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
-    assert "clamp_valve_pos died" in err
+    assert f"{node} died" in err
     log = (bag / "logs" / "plant.log").read_text()
-    assert "FAILSAFE node=clamp_valve_pos" in log
+    assert f"FAILSAFE node={node}" in log
+    return bag, log
+
+
+def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
+    bag, log = kill_mid_run(runs, "clamping_base_5.yaml", "clamp_valve_pos", "duration_s=60", "clamping.close_start_s=40",
+                            "clamping.close_end_s=55", "summary.settle_after_s=56", "excitation.ramp_s=10", name="clampkill")
     lost_step = int(log.split("FAILSAFE node=clamp_valve_pos lost at step ")[1].split(":")[0])
     d = summary.series(bag, "/sim/damper_states", {"pos": lambda m: m.dampers[0].control_valve_diameter_m,
                                                    "neg": lambda m: m.dampers[1].control_valve_diameter_m})
@@ -307,15 +314,8 @@ def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(ru
 
 
 def test_killed_supervisor_closes_every_clamp_valve_and_the_run_goes_on(runs):
-    p, bag = runs.start("clamping_base_5.yaml", "duration_s=60", "clamping.close_start_s=40", "clamping.close_end_s=55",
-                        "summary.settle_after_s=56", "excitation.ramp_s=10", name="supkill")
-    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
-    pid = json.loads((bag / "pids.json").read_text())["supervisor"]
-    os.kill(pid, signal.SIGKILL)
-    out, err = p.communicate(timeout=300)
-    assert p.returncode == 0, err
-    assert "supervisor died" in err
-    assert "FAILSAFE node=supervisor" in (bag / "logs" / "plant.log").read_text()
+    bag, _ = kill_mid_run(runs, "clamping_base_5.yaml", "supervisor", "duration_s=60", "clamping.close_start_s=40",
+                          "clamping.close_end_s=55", "summary.settle_after_s=56", "excitation.ramp_s=10", name="supkill")
     for side in ("pos", "neg"):
         assert "supervisor gone" in (bag / "logs" / f"clamp_valve_{side}.log").read_text()
     d = summary.series(bag, "/sim/damper_states", {"d": lambda m: max(x.control_valve_diameter_m for x in m.dampers)})
@@ -348,14 +348,8 @@ def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop
 
 
 def test_killed_valve_node_of_a_physical_actuator_leaves_its_valve_closed_and_the_run_goes_on(runs):
-    p, bag = runs.start("line_tension_surge_hydraulic.yaml", "duration_s=20", "excitation.ramp_s=4",
-                        "summary.settle_after_s=15", name="valvekill")
-    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
-    os.kill(json.loads((bag / "pids.json").read_text())["valve_front_1"], signal.SIGKILL)
-    out, err = p.communicate(timeout=300)
-    assert p.returncode == 0, err
-    assert "valve_front_1 died" in err
-    log = (bag / "logs" / "plant.log").read_text()
+    bag, log = kill_mid_run(runs, "line_tension_surge_hydraulic.yaml", "valve_front_1", "duration_s=20", "excitation.ramp_s=4",
+                            "summary.settle_after_s=15", name="valvekill")
     lost_step = int(log.split("FAILSAFE node=valve_front_1 lost at step ")[1].split(":")[0])
     st = summary.series(bag, "/sim/actuator_states", {"o1": lambda m: m.actuators[0].valve_opening,
                                                       "o2": lambda m: m.actuators[1].valve_opening})

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from .damper import DamperParameters, DampingDevice
 from .excitation import HarmonicExcitation
 from .lines import TensionOnlyLine
-from .plant import BodyParameters
+from .plant import BodyParameters, CargoState
 
 SIDES = (+1, -1)  # + side device pushes the cargo toward -x, and the - side toward +x
 N_DEV_STATE = 4
@@ -46,7 +46,7 @@ class SideState:
 
 
 @dataclass
-class ClampingPlant:
+class ClampingPlant(CargoState):
     body: BodyParameters
     excitation: HarmonicExcitation
     lines: Sequence[TensionOnlyLine]
@@ -123,14 +123,6 @@ class ClampingPlant:
 
     def external_force_n(self) -> float:
         return self.excitation.force_n(self.t)
-
-    @property
-    def position_m(self) -> float:
-        return float(self.y[0])
-
-    @property
-    def velocity_m_s(self) -> float:
-        return float(self.y[1])
 
     def side_state(self, i: int) -> SideState:
         side = SIDES[i]

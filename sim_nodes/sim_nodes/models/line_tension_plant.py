@@ -15,11 +15,11 @@ from scipy.integrate import solve_ivp
 from .excitation import HarmonicExcitation
 from .line_actuator import ActuatorOutputs, LineTensionActuator, SupplyBank
 from .lines import TensionOnlyLine
-from .plant import BodyParameters
+from .plant import BodyParameters, CargoState
 
 
 @dataclass
-class LineTensionPlant:
+class LineTensionPlant(CargoState):
     body: BodyParameters
     excitation: HarmonicExcitation
     lines: Sequence[TensionOnlyLine]
@@ -122,14 +122,6 @@ class LineTensionPlant:
             self.y[1] = self.cargo_velocity(self.t) if self.cargo_velocity is not None else 0.0
 
     # --- outputs -----------------------------------------------------------------------------
-    @property
-    def position_m(self) -> float:
-        return float(self.y[0])
-
-    @property
-    def velocity_m_s(self) -> float:
-        return float(self.y[1])
-
     @property
     def openings(self) -> np.ndarray:
         return self._openings.copy()

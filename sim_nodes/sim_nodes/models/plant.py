@@ -33,8 +33,22 @@ def steady_amplitude_m(force_n: float, omega_rad_s: float, total_mass_kg: float,
     return force_n / float(np.hypot(stiffness_n_per_m - total_mass_kg * omega_rad_s**2, damping_n_s_m * omega_rad_s))
 
 
+class CargoState:
+    """The cargo's relative position and velocity along the axis: y[0] and y[1] of every plant."""
+
+    y: np.ndarray
+
+    @property
+    def position_m(self) -> float:
+        return float(self.y[0])
+
+    @property
+    def velocity_m_s(self) -> float:
+        return float(self.y[1])
+
+
 @dataclass
-class Plant1Dof:
+class Plant1Dof(CargoState):
     body: BodyParameters
     excitation: HarmonicExcitation
     lines: Sequence[TensionOnlyLine]
@@ -99,14 +113,6 @@ class Plant1Dof:
         return sol.t, sol.y
 
     # --- outputs -------------------------------------------------------------------------
-    @property
-    def position_m(self) -> float:
-        return float(self.y[0])
-
-    @property
-    def velocity_m_s(self) -> float:
-        return float(self.y[1])
-
     @property
     def actuator_tensions_n(self) -> np.ndarray:
         return self.y[2:].copy()
