@@ -4,9 +4,11 @@ One place knows the topology; the launcher starts it, the plant's lockstep barri
 every node's start gate counts its peers from it."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from sim_nodes.models.excitation import jonswap_force_per_wave_amplitude
 from sim_nodes.models.line_actuator import ActuatorParameters
 
 from .scenario import Scenario
@@ -22,6 +24,7 @@ ACTUATOR_STATES = ("/sim/actuator_states", "hmr_msgs/msg/ActuatorStateArray")
 MEAS_POSITION = ("/sensors/relative_position", "hmr_msgs/msg/PositionMeasurement")
 MEAS_TENSIONS = ("/sensors/line_tensions", "hmr_msgs/msg/LineStateArray")
 ESTIMATE = ("/estimator/relative_motion", "nav_msgs/msg/Odometry")
+ESTIMATOR_STATE = ("/estimator/state", "hmr_msgs/msg/MotionEstimate")
 SETPOINTS = ("/allocator/tension_setpoints", "hmr_msgs/msg/TensionSetpoints")
 DAMPER_STATES = ("/sim/damper_states", "hmr_msgs/msg/DamperStateArray")
 RECORDER_PROGRESS = ("/recorder/progress", "rosgraph_msgs/msg/Clock")
@@ -85,7 +88,9 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "excitation_type": v["excitation.type"], "excitation_amplitudes_n": amps, "excitation_frequencies_rad_s": freqs,
         "excitation_ramp_s": v["excitation.ramp_s"], "jonswap_hs_m": v["excitation.hs_m"], "jonswap_tp_s": v["excitation.tp_s"],
         "jonswap_gamma": v["excitation.gamma"],
-        "jonswap_force_per_wave_amplitude_n_m": v["excitation.amplitude_kn"] * 1e3 / (0.5 * v["excitation.hs_m"]),
+        "jonswap_force_per_wave_amplitude_n_m": jonswap_force_per_wave_amplitude(
+            v["excitation.amplitude_kn"] * 1e3, v["excitation.hs_m"], v["excitation.tp_s"], v["excitation.gamma"],
+            sc.total_mass_kg, sc.damping_n_s_m, sc.line_stiffness_n_m) if v["excitation.type"] == "jonswap" else 0.0,
         "actuator_ids": ",".join(act), "actuator_directions": dirs or [0],
         "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3,
         "actuator_max_tension_rate_n_s": v["actuators.max_tension_rate_kn_s"] * 1e3,
@@ -115,9 +120,21 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         [MEAS_POSITION] + ([MEAS_TENSIONS] if act else []), [RELATIVE_MOTION] + ([LINE_STATES] if act else []),
         answer=MEAS_POSITION))
     if not sc.tracking:   # tracking: the tension is demanded, no Lee loop (no estimator, no allocator)
-        specs.append(NodeSpec("estimator", "control_nodes.estimator_node", {
-            **common, "measurement_sigma_m": v["estimator.measurement_sigma_m"], "jerk_psd_m2_s5": v["estimator.jerk_psd_m2_s5"]},
-            [ESTIMATE], [MEAS_POSITION], answer=ESTIMATE))
+        wave = v["estimator.model"] == "wave_force"
+        est_params = {**common, "axis": v["axis"], "model": v["estimator.model"],
+                      "measurement_sigma_m": v["estimator.measurement_sigma_m"], "jerk_psd_m2_s5": v["estimator.jerk_psd_m2_s5"],
+                      "gate_nis": v["estimator.gate_nis"], "gate_max_consecutive": v["estimator.gate_max_consecutive"]}
+        if wave:   # the controller's own model of the cargo (mass with added mass, damping) and of its sea
+            est_params.update({
+                "mass_kg": sc.total_mass_kg, "damping_n_s_m": sc.damping_n_s_m,
+                "wave_frequency_rad_s": v["estimator.wave_frequency_rad_s"], "wave_damping_ratio": v["estimator.wave_damping_ratio"],
+                "wave_force_sigma_n": v["estimator.wave_force_sigma_kn"] * 1e3,
+                "bias_force_psd_n2_s": (v["estimator.bias_force_sigma_kn_sqrt_s"] * 1e3) ** 2,
+                # the net measured line force's noise: every line's load cell (standard lines + actuators)
+                "force_noise_n": v["sensors.tension_noise_kn"] * 1e3 * math.sqrt(2 + len(act)),
+                "prediction_horizon_s": v["estimator.prediction_horizon_s"]})
+        specs.append(NodeSpec("estimator", "control_nodes.estimator_node", est_params,
+                              [ESTIMATE, ESTIMATOR_STATE], [MEAS_POSITION] + ([MEAS_TENSIONS] if wave else []), answer=ESTIMATOR_STATE))
     if clamping:
         specs.append(NodeSpec("supervisor", "control_nodes.supervisor_node", {"fault_at_s": v["supervisor.fault_at_s"]},
                               [SUPERVISOR_STATUS], [DAMPER_STATES], answer=SUPERVISOR_STATUS, fail_safe_on_loss=True))
@@ -133,13 +150,21 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
             "omega_rad_s": v["tracking.frequency_rad_s"]},
             [SETPOINTS], [CLOCK], answer=SETPOINTS))
     elif act:
+        max_act_n = min(v["actuators.max_tension_kn"], v["actuators.lines_per_actuator"] * v["allocator.max_line_tension_kn"]) * 1e3
+        min_n = v["allocator.min_tension_kn"] * 1e3
+        n_side = min(v["actuators.front"], v["actuators.aft"])
+        force_limit_n = (v["controller.force_limit_kn"] * 1e3 if v["controller.force_limit_kn"] is not None
+                         else n_side * (max_act_n - min_n))
         specs.append(NodeSpec("allocator", "control_nodes.allocator_node", {
             **common, "axis": v["axis"], "kp_n_m": v["controller.kp_kn_m"] * 1e3, "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,
             "kd_n_s_m": v["controller.kd_kn_s_m"] * 1e3, "integral_limit_n": v["controller.integral_limit_kn"] * 1e3,
-            "setpoint_m": v["controller.setpoint_m"], "min_tension_n": v["allocator.min_tension_kn"] * 1e3,
+            "setpoint_m": v["controller.setpoint_m"], "virtual_mass_kg": v["controller.virtual_mass_t"] * 1e3,
+            "wave_feedforward_gain": v["controller.wave_feedforward_gain"], "force_limit_n": force_limit_n,
+            "min_tension_n": min_n, "bias_tension_n": v["allocator.bias_tension_kn"] * 1e3,
+            "max_tension_rate_n_s": v["allocator.max_tension_rate_kn_s"] * 1e3,
             "actuator_ids": ",".join(act), "actuator_directions": dirs,
-            "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3},
-            [SETPOINTS], [ESTIMATE], answer=SETPOINTS))
+            "actuator_max_tension_n": max_act_n},
+            [SETPOINTS], [ESTIMATOR_STATE], answer=SETPOINTS))
     if act:
         ap = ActuatorParameters(medium=v["actuators.medium"])
         for a in act:

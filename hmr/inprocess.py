@@ -36,6 +36,13 @@ class InProcessResult:
     power_w: np.ndarray
     energy_j: np.ndarray
     supply_pa: np.ndarray
+    # The estimator's controlled axis (NaN where there is none): acceleration, wave force and its
+    # prediction (wave_force model), NIS of the step's sample (NaN without one); the true wave force.
+    a_est_m_s2: np.ndarray
+    wave_force_est_n: np.ndarray
+    wave_force_pred_n: np.ndarray
+    nis: np.ndarray
+    wave_force_n: np.ndarray
 
 
 def run(sc: Scenario) -> InProcessResult:
@@ -63,12 +70,17 @@ def run(sc: Scenario) -> InProcessResult:
     contact = np.zeros((n + 1, 2))
     phys = {k: np.zeros((n + 1, len(act))) for k in ("sp", "r", "q", "pw", "e")}
     supply = np.zeros(n + 1)
+    excitation = np.zeros(n + 1)
     physical = hasattr(plant, "actuator_outputs")
+    wave_model = estimator is not None and estimator.model == "wave_force"
+    line_dirs = np.array([line.direction for line in plant.lines] + [sc.actuator_direction(a) for a in act], dtype=float)
+    est_cols = {k: np.full(n + 1, np.nan) for k in ("a", "fw", "fwp", "nis")}
     saturated = False
     for k in range(n + 1):
         x, v = plant.position_m, plant.velocity_m_s
         # t: the step's stamp, as the plant node publishes it (k * dt in integer ns)
         out["t"][k], out["x"][k], out["v"][k] = k * dt_ns / 1e9, x, v
+        excitation[k] = plant.external_force_n()
         if act:
             tens[k] = plant.actuator_tensions_n
         if physical:
@@ -81,28 +93,33 @@ def run(sc: Scenario) -> InProcessResult:
         if clamps:
             contact[k] = [plant.side_state(i).contact_force_n for i in range(len(clamps))]
         s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
+        if act:
+            # The sensors node measures every line of /sim/line_states: standard lines first, then
+            # the actuators' (the noise draw depends on the position in that list).
+            all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)  # type: ignore[union-attr]
+            measured_all = tension_sensor.sample(k, all_lines)
+            measured = measured_all[len(plant.lines):]
         if estimator is not None:
-            est = estimator.step((s.x_m, s.y_m) if s.valid else None)
-            xe, ve = (est.y_m, est.vy_m_s) if sway else (est.x_m, est.vx_m_s)
+            line_force = float(np.dot(line_dirs, measured_all)) if wave_model else 0.0
+            est = estimator.step((s.x_m, s.y_m) if s.valid else None, line_force)
+            ea = est.axis
+            xe, ve = ea.x_m, ea.v_m_s
             out["xe"][k], out["ve"][k] = xe, ve
+            est_cols["a"][k], est_cols["fw"][k], est_cols["fwp"][k], est_cols["nis"][k] = ea.a_m_s2, ea.wave_force_n, ea.wave_force_predicted_n, ea.nis
         openings = []
         if act:
             if demand is not None:   # the demand node answers /clock: the stamp is the plant's k * dt_ns
                 fd = demand.tension_n(k * int(round(dt * 1e9)) / 1e9)
                 setpoints = [fd] * len(act)
             else:
-                fd = pid.force_n(xe, ve, dt, saturated)
-                alloc = allocator.allocate(fd)
+                fd = pid.force_n(xe, ve, dt, saturated, ea.a_m_s2, ea.wave_force_predicted_n)
+                alloc = allocator.allocate(fd, dt)
                 saturated = alloc.saturated
                 setpoints = [float(t) for t in alloc.tensions_n]
             out["fd"][k] = fd
             phys["sp"][k] = setpoints
             if k == n:
                 break
-            # The sensors node measures every line of /sim/line_states: standard lines first, then
-            # the actuators' (the noise draw depends on the position in that list).
-            all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)  # type: ignore[union-attr]
-            measured = tension_sensor.sample(k, all_lines)[len(plant.lines):]
             for i in range(len(act)):
                 valves[i].set_command(ctrls[i].command(setpoints[i], float(measured[i])))
                 openings.append(valves[i].advance(dt))
@@ -121,4 +138,5 @@ def run(sc: Scenario) -> InProcessResult:
         else:
             plant.step(dt, openings)
     return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams, contact,
-                          phys["sp"], phys["r"], phys["q"], phys["pw"], phys["e"], supply)
+                          phys["sp"], phys["r"], phys["q"], phys["pw"], phys["e"], supply,
+                          est_cols["a"], est_cols["fw"], est_cols["fwp"], est_cols["nis"], excitation)

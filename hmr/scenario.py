@@ -15,6 +15,7 @@ import yaml
 SYSTEMS = ("standard", "line_tension_ideal", "line_tension", "clamping")
 MEDIA = ("hydraulic", "pneumatic")
 FORCE_CONTROLLERS = ("p", "ff_pi")
+ESTIMATOR_MODELS = ("constant_acceleration", "wave_force")
 AXES = ("surge", "sway")
 EXCITATIONS = ("regular", "bichromatic", "jonswap")
 MODES = ("lockstep", "realtime")
@@ -131,13 +132,27 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "sensors.dropout_probability": (number(0.0, 1.0), 0.0, "probability a position sample is lost"),
     "sensors.tension_noise_kn": (non_negative(), 1.0, "load-cell noise (1 sigma)"),
     "estimator.measurement_sigma_m": (positive(), None, "R of the filter (default: sensors.position_noise_m, at least 1 mm)"),
-    "estimator.jerk_psd_m2_s5": (positive(), 1e-5, "process noise: white jerk spectral density"),
+    "estimator.model": (choice(ESTIMATOR_MODELS), "constant_acceleration", "Kalman process model: constant_acceleration (white jerk) or wave_force (the cargo's equation of motion with the measured line forces, a wave-force oscillator and a slow bias; needs actuated lines)"),
+    "estimator.jerk_psd_m2_s5": (positive(), 1e-3, "constant_acceleration: white-jerk spectral density (continuous time, so independent of the exchange rate)"),
+    "estimator.wave_frequency_rad_s": (positive(), None, "wave_force: the oscillator's frequency (default: the regular excitation's, the largest bichromatic component's, or 2 pi / Tp)"),
+    "estimator.wave_damping_ratio": (number(0.0, 1.0, lo_open=True), 0.05, "wave_force: the oscillator's damping ratio (its bandwidth)"),
+    "estimator.wave_force_sigma_kn": (positive(), 2000.0, "wave_force: stationary std of the modelled wave force (sets its process noise)"),
+    "estimator.bias_force_sigma_kn_sqrt_s": (positive(), 10.0, "wave_force: random-walk intensity of the slow bias force [kN/sqrt(s)]"),
+    "estimator.prediction_horizon_s": (non_negative(), None, "wave_force: how far ahead the wave force is predicted (default: the valve time constant)"),
+    "estimator.gate_nis": (positive(), 25.0, "innovation gate: a sample whose NIS exceeds this is rejected as an outlier (25 = 5 sigma)"),
+    "estimator.gate_max_consecutive": (integer(1), 5, "after this many rejections in a row the next sample is taken (a real jump)"),
     "controller.kp_kn_m": (non_negative(), 2000.0, "PID proportional gain"),
     "controller.ki_kn_m_s": (non_negative(), 50.0, "PID integral gain"),
     "controller.kd_kn_s_m": (non_negative(), 100000.0, "PID derivative gain (on estimated velocity)"),
     "controller.integral_limit_kn": (non_negative(), 1000.0, "anti-windup clamp on the integral force"),
     "controller.setpoint_m": (number(-1.0, 1.0), 0.0, "relative position set point"),
-    "allocator.min_tension_kn": (non_negative(), 100.0, "tension every actuated line keeps (no slack)"),
+    "controller.virtual_mass_t": (non_negative(), 0.0, "beyond Lee: acceleration feedback F = -m_v a (a virtual added mass)"),
+    "controller.wave_feedforward_gain": (number(0.0, 1.0), 0.0, "beyond Lee: feedforward of this fraction of the estimated (predicted) wave force; needs estimator.model = wave_force"),
+    "controller.force_limit_kn": (positive(), None, "output limit of the force demand (default: what the allocator can deliver, front or aft)"),
+    "allocator.min_tension_kn": (non_negative(), 100.0, "tension every actuator keeps on its lines (no slack)"),
+    "allocator.bias_tension_kn": (non_negative(), 0.0, "per actuator at zero demand above the minimum: the smooth front/aft hand-over (0: switch one side on)"),
+    "allocator.max_line_tension_kn": (positive(), 1800.0, "setpoint ceiling per line (the 2,000 kN SWL less a margin for the force loop's overshoot)"),
+    "allocator.max_tension_rate_kn_s": (non_negative(), 0.0, "setpoint rate limit per actuator, what valve and cylinder can follow (0: none)"),
     "actuators.front": (integer(1), 2, "actuators pulling toward +axis"),
     "actuators.aft": (integer(1), 2, "actuators pulling toward -axis"),
     "actuators.max_tension_kn": (positive(), 4000.0, "per actuator (2 lines x 2,000 kN safe working load)"),
@@ -296,6 +311,15 @@ def _derive(values: dict[str, Any], default_name: str) -> None:
         values["estimator.measurement_sigma_m"] = max(values["sensors.position_noise_m"], 0.001)
     if values["valves.time_constant_s"] is None:
         values["valves.time_constant_s"] = 0.5 if values["system"] == "line_tension" else 0.05
+    if values["estimator.wave_frequency_rad_s"] is None:
+        if values["excitation.type"] == "jonswap":
+            values["estimator.wave_frequency_rad_s"] = 2.0 * math.pi / values["excitation.tp_s"]
+        elif values["excitation.type"] == "bichromatic" and values["excitation.components"]:
+            values["estimator.wave_frequency_rad_s"] = max(values["excitation.components"], key=lambda c: c["amplitude_kn"])["frequency_rad_s"]
+        else:
+            values["estimator.wave_frequency_rad_s"] = values["excitation.frequency_rad_s"]
+    if values["estimator.prediction_horizon_s"] is None:
+        values["estimator.prediction_horizon_s"] = values["valves.time_constant_s"]
     if values["summary.settle_after_s"] is None:
         values["summary.settle_after_s"] = min(values["excitation.ramp_s"] + 100.0, 0.5 * values["duration_s"])
 
@@ -321,6 +345,12 @@ def _check_consistency(v: dict[str, Any]) -> None:
         raise ScenarioError(f"bank.precharge_bar = {v['bank.precharge_bar']!r}: must be below the 300 bar set pressure")
     if v["system"] != "standard" and v["allocator.min_tension_kn"] >= v["actuators.max_tension_kn"]:
         raise ScenarioError(f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be < actuators.max_tension_kn = {v['actuators.max_tension_kn']!r}")
+    if v["estimator.model"] == "wave_force" and not v["system"].startswith("line_tension"):
+        raise ScenarioError(f"estimator.model = wave_force: needs the measured line forces of a line_tension system, not system = {v['system']!r}")
+    if v["controller.wave_feedforward_gain"] > 0 and v["estimator.model"] != "wave_force":
+        raise ScenarioError(f"controller.wave_feedforward_gain = {v['controller.wave_feedforward_gain']!r}: needs estimator.model = wave_force (the wave force is estimated there)")
+    if v["system"].startswith("line_tension") and v["allocator.min_tension_kn"] >= v["actuators.lines_per_actuator"] * v["allocator.max_line_tension_kn"]:
+        raise ScenarioError(f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be below actuators.lines_per_actuator x allocator.max_line_tension_kn")
     if v["clamping.close_end_s"] <= v["clamping.close_start_s"]:
         raise ScenarioError(f"clamping.close_end_s = {v['clamping.close_end_s']!r}: must be > clamping.close_start_s = {v['clamping.close_start_s']!r}")
     if v["duration_s"] * v["exchange_rate_hz"] < 2:

@@ -84,6 +84,9 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         out["controller"] = {"settled_max_force_demand_kn": float(np.abs(sp["fd"][ws]).max() / 1e3) if ws.any() else None,
                              "settled_max_force_allocated_kn": float(np.abs(sp["fa"][ws]).max() / 1e3) if ws.any() else None,
                              "settled_saturated_fraction": float(sp["sat"][ws].mean()) if ws.any() else None}
+    contract_keys(out, sc)
+    if sc["system"] != "standard" and not sc.tracking:
+        out["estimator"] = estimator_health(bag_dir, settle)
     if sc["system"] == "clamping":
         dm = series(bag_dir, "/sim/damper_states", {
             "f_pos": lambda m: m.dampers[0].contact_force_n, "f_neg": lambda m: m.dampers[1].contact_force_n,
@@ -117,6 +120,48 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
 
 
 SWL_PER_LINE_KN = 2000.0   # safe working load of one Dyneema line (thesis 5.5)
+INSTALLED_POWER_MW = 28.5  # the HTV's installed power (thesis 2.6)
+
+
+def contract_keys(out: dict[str, Any], sc: Scenario) -> None:
+    """The issue-8 summary-key contract at the top level: the settled surge, the actuated lines'
+    extremes per line over the whole run, the system's peak and mean power against the installed
+    28.5 MW (None where the system has no such thing)."""
+    out["settled_max_abs_surge_m"] = out["settled_max_abs_m"] if sc["axis"] == "surge" else None
+    acts = out.get("actuators") or {}
+    lines = sc["actuators.lines_per_actuator"] if sc["system"] == "line_tension" else 1
+    out["max_line_tension_kn"] = max((a["max_tension_kn"] for a in acts.values()), default=None)
+    out["min_line_tension_kn"] = min((a["min_tension_kn"] for a in acts.values()), default=None)
+    if acts:
+        out["max_line_tension_kn"] /= lines
+        out["min_line_tension_kn"] /= lines
+        out["line_swl_exceeded"] = out["max_line_tension_kn"] > SWL_PER_LINE_KN
+        out["line_went_slack"] = out["min_line_tension_kn"] <= 0.0
+    y = out.get("actuator_system")
+    out["system_peak_power_mw"] = y["peak_power_mw"] if y else None
+    out["system_mean_power_mw"] = y["mean_power_mw"] if y else None
+    out["installed_power_mw"] = INSTALLED_POWER_MW
+    out["installed_power_exceeded"] = bool(y and y["peak_power_mw"] > INSTALLED_POWER_MW)
+
+
+def estimator_health(bag_dir: str | Path, settle_s: float) -> dict[str, Any]:
+    """The Kalman filter's consistency from /estimator/state: mean NIS over the settled samples with
+    its chi-square 95 % band (a consistent filter's mean NIS of N samples lies in it 95 % of the
+    time), the samples used and the outliers rejected by the gate."""
+    from scipy.stats import chi2
+    st = series(bag_dir, "/estimator/state", {"nis": lambda m: m.nis, "used": lambda m: float(m.measurement_used),
+                                              "rej": lambda m: float(m.rejected_count)})
+    if not len(st["t_s"]):
+        return {"samples": 0}
+    w = (st["t_s"] >= settle_s) & (st["used"] > 0)
+    nis = st["nis"][w]
+    n = int(len(nis))
+    out: dict[str, Any] = {"samples": n, "rejected_outliers": int(st["rej"][-1]),
+                           "nis_mean": float(nis.mean()) if n else None}
+    if n:
+        out["nis_band_95"] = [float(chi2.ppf(0.025, n) / n), float(chi2.ppf(0.975, n) / n)]
+        out["nis_consistent"] = bool(out["nis_band_95"][0] <= out["nis_mean"] <= out["nis_band_95"][1])
+    return out
 
 
 def actuator_metrics(t: np.ndarray, setpoint_n: np.ndarray, tension_n: np.ndarray, stroke_m: np.ndarray, flow_m3_s: np.ndarray,
@@ -269,6 +314,16 @@ def format_summary(s: dict[str, Any]) -> str:
         rows.append("  within 0.15 m     " + (f"from t = {wl:.0f} s on" if wl is not None else "never (to the end of the run)"))
         sf = c.get("supervisor_fault")
         rows.append("  supervisor        " + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault"))
+    if s.get("max_line_tension_kn") is not None:
+        pk = s.get("system_peak_power_mw")
+        rows.append(f"lines (per line)    {s['min_line_tension_kn']:.0f} .. {s['max_line_tension_kn']:.0f} kN (SWL {SWL_PER_LINE_KN:.0f} kN: "
+                    f"{'EXCEEDED' if s['line_swl_exceeded'] else 'kept'}{', WENT SLACK' if s['line_went_slack'] else ''})"
+                    + (f"; system power peak {pk:.1f} / mean {s['system_mean_power_mw']:.2f} MW (installed {INSTALLED_POWER_MW} MW: "
+                       f"{'EXCEEDED' if s['installed_power_exceeded'] else 'within'})" if pk is not None else ""))
+    if s.get("estimator", {}).get("samples"):
+        e = s["estimator"]
+        rows.append(f"estimator           NIS mean {e['nis_mean']:.2f} over {e['samples']} samples (95 % band {e['nis_band_95'][0]:.2f} .. "
+                    f"{e['nis_band_95'][1]:.2f}: {'consistent' if e['nis_consistent'] else 'INCONSISTENT'}), {e['rejected_outliers']} outliers rejected")
     r = s["recording"]
     rows.append(f"recording           {r['messages']} messages on {r['topics']} topics; "
                 + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}"))

@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DamperState.msg"
   "msg/DamperStateArray.msg"
   "msg/ClampCommand.msg"
+  "msg/MotionEstimate.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -13,7 +13,7 @@ from control_nodes.core.valve import ValveDriver
 def test_estimator_tracks_wave_motion_with_small_velocity_error():
     rng = np.random.default_rng(0)
     dt, w, amp = 0.02, 0.63, 0.2
-    est = RelativeMotionEstimator(dt_s=dt, measurement_sigma_m=0.002, jerk_psd_m2_s5=1e-5)
+    est = RelativeMotionEstimator(dt_s=dt, measurement_sigma_m=0.002, jerk_psd_m2_s5=1e-3)   # the scenario default
     t = np.arange(0, 200, dt)
     xe, ve = [], []
     for k, tk in enumerate(t):
@@ -32,10 +32,10 @@ def test_estimator_covariance_grows_without_measurements():
     est = RelativeMotionEstimator(dt_s=0.02, measurement_sigma_m=0.01, jerk_psd_m2_s5=1e-3)
     for _ in range(200):
         e = est.step((0.0, 0.0))
-    p0 = e.covariance[0, 0]
+    p0 = e.axis.covariance[0, 0]
     for _ in range(50):
         e = est.step(None)
-    assert e.covariance[0, 0] > p0
+    assert e.axis.covariance[0, 0] > p0
 
 
 @pytest.mark.parametrize("bad", [{"dt_s": 0.0}, {"measurement_sigma_m": -1.0}, {"jerk_psd_m2_s5": 0.0}])

@@ -1,31 +1,80 @@
-"""Estimator node: Kalman-filtered relative motion from the position sensor, one estimate per step."""
+"""Estimator node: Kalman-filtered relative motion from the position sensor (and, for the
+wave_force model, the measured line tensions of the same step), one estimate per step."""
 from __future__ import annotations
 
 import sys
 
-from hmr_msgs.msg import PositionMeasurement
+from hmr_msgs.msg import LineStateArray, MotionEstimate, PositionMeasurement
 from nav_msgs.msg import Odometry
 
-from hmr.ros.node import GraphNode, main_for
+from hmr.ros.node import GraphNode, main_for, stamp_ns
 
 from .core.build import estimator_from_params
-from .core.estimator import IVX, IVY, IX, IY
+from .core.estimator import STATE_NAMES, Estimate
 
-DEFAULTS = {"dt_s": 0.02, "measurement_sigma_m": 0.01, "jerk_psd_m2_s5": 1e-5}
-# Odometry covariances are 6x6 row-major over (x, y, z, rot_x, rot_y, rot_z).
-_POSE = {(0, 0): (IX, IX), (0, 1): (IX, IY), (1, 0): (IY, IX), (1, 1): (IY, IY)}
-_TWIST = {(0, 0): (IVX, IVX), (0, 1): (IVX, IVY), (1, 0): (IVY, IVX), (1, 1): (IVY, IVY)}
+DEFAULTS = {"dt_s": 0.02, "axis": "surge", "model": "constant_acceleration", "measurement_sigma_m": 0.01,
+            "jerk_psd_m2_s5": 1e-3, "gate_nis": 25.0, "gate_max_consecutive": 5}
+WAVE_DEFAULTS = {"mass_kg": 0.0, "damping_n_s_m": 0.0, "wave_frequency_rad_s": 0.0, "wave_damping_ratio": 0.0,
+                 "wave_force_sigma_n": 0.0, "bias_force_psd_n2_s": 0.0, "force_noise_n": 0.0, "prediction_horizon_s": 0.0}
+ODOM_AXIS = {"surge": 0, "sway": 1}   # Odometry covariances: 6x6 row-major over (x, y, z, rot_x, rot_y, rot_z)
+
+
+def line_force_n(msg: LineStateArray) -> float:
+    """Net force of every measured line on the cargo along the axis [N]."""
+    return float(sum(int(line.direction) * line.tension_n for line in msg.lines))
 
 
 class EstimatorNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("estimator", DEFAULTS)
+        self.wave = self.p["model"] == "wave_force"
+        if self.wave:
+            for k, v in WAVE_DEFAULTS.items():
+                if k not in self._parameter_overrides:
+                    raise ValueError(f"node estimator: parameter {k} not given (model wave_force)")
+                self.declare_parameter(k, v)
+                self.p[k] = self.get_parameter(k).value
         self.core = estimator_from_params(self.p)
+        self.state_names = list(STATE_NAMES[self.p["model"]])
         self.publisher("/estimator/relative_motion", Odometry)
+        self.publisher("/estimator/state", MotionEstimate)
+        self._positions: dict[int, PositionMeasurement] = {}
+        self._forces: dict[int, float] = {}
         self.subscription("/sensors/relative_position", PositionMeasurement, self.on_measurement)
+        if self.wave:
+            self.subscription("/sensors/line_tensions", LineStateArray, self.on_tensions)
 
     def on_measurement(self, msg: PositionMeasurement) -> None:
-        est = self.core.step((msg.x_m, msg.y_m) if msg.valid else None)
+        if not self.wave:
+            self.process(msg, 0.0)
+            return
+        self._positions[stamp_ns(msg.header.stamp)] = msg
+        self._drain()
+
+    def on_tensions(self, msg: LineStateArray) -> None:
+        self._forces[stamp_ns(msg.header.stamp)] = line_force_n(msg)
+        self._drain()
+
+    def _drain(self) -> None:
+        """Steps in stamp order, each once both its position sample and its line tensions are in."""
+        for ns in sorted(set(self._positions) & set(self._forces)):
+            self.process(self._positions.pop(ns), self._forces.pop(ns))
+
+    def process(self, msg: PositionMeasurement, force_n: float) -> None:
+        est = self.core.step((msg.x_m, msg.y_m) if msg.valid else None, force_n)
+        self.publish("/estimator/relative_motion", self.odometry(msg, est))
+        a = est.axis
+        out = MotionEstimate(axis=self.p["axis"], model=self.p["model"], position_m=a.x_m, velocity_m_s=a.v_m_s,
+                             acceleration_m_s2=a.a_m_s2, wave_force_n=a.wave_force_n, wave_force_predicted_n=a.wave_force_predicted_n,
+                             prediction_horizon_s=float(self.p.get("prediction_horizon_s", 0.0)), bias_force_n=a.bias_force_n,
+                             state_names=self.state_names, covariance=[float(c) for c in a.covariance.ravel()],
+                             measurement_used=a.measurement_used, measurement_rejected=a.measurement_rejected,
+                             innovation_m=a.innovation_m, nis=a.nis, rejected_count=a.rejected_count)
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = "htv_deck"
+        self.publish("/estimator/state", out)
+
+    def odometry(self, msg: PositionMeasurement, est: Estimate) -> Odometry:
         out = Odometry()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = "htv_deck"
@@ -33,15 +82,15 @@ class EstimatorNode(GraphNode):
         out.pose.pose.position.x, out.pose.pose.position.y = est.x_m, est.y_m
         out.pose.pose.orientation.w = 1.0
         out.twist.twist.linear.x, out.twist.twist.linear.y = est.vx_m_s, est.vy_m_s
-        pc = [0.0] * 36
-        tc = [0.0] * 36
-        for (r, c), (i, j) in _POSE.items():
-            pc[6 * r + c] = float(est.covariance[i, j])
-        for (r, c), (i, j) in _TWIST.items():
-            tc[6 * r + c] = float(est.covariance[i, j])
+        pc: list[float] = [0.0] * 36
+        tc: list[float] = [0.0] * 36
+        for filt, name in ((est.axis, self.p["axis"]), (est.other, "sway" if self.p["axis"] == "surge" else "surge")):
+            i = ODOM_AXIS[name]
+            pc[7 * i] = float(filt.covariance[0, 0])
+            tc[7 * i] = float(filt.covariance[1, 1])
         out.pose.covariance = pc
         out.twist.covariance = tc
-        self.publish("/estimator/relative_motion", out)
+        return out
 
 
 def main(args: list[str] | None = None) -> None:
@@ -50,3 +99,4 @@ def main(args: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main(sys.argv)
+

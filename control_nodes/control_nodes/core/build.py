@@ -14,17 +14,29 @@ def ids(value: str) -> list[str]:
     return [s for s in (part.strip() for part in value.split(",")) if s]
 
 
+WAVE_KEYS = ("mass_kg", "damping_n_s_m", "wave_frequency_rad_s", "wave_damping_ratio", "wave_force_sigma_n",
+             "bias_force_psd_n2_s", "force_noise_n", "prediction_horizon_s")
+
+
 def estimator_from_params(p: Mapping[str, Any]) -> RelativeMotionEstimator:
+    model = str(p.get("model", "constant_acceleration"))
+    extra: dict[str, Any] = {k: float(p[k]) for k in WAVE_KEYS if model == "wave_force"}
+    for k, cast in (("gate_nis", float), ("gate_max_consecutive", int)):
+        if k in p:
+            extra[k] = cast(p[k])
     return RelativeMotionEstimator(dt_s=float(p["dt_s"]), measurement_sigma_m=float(p["measurement_sigma_m"]),
-                                   jerk_psd_m2_s5=float(p["jerk_psd_m2_s5"]))
+                                   jerk_psd_m2_s5=float(p["jerk_psd_m2_s5"]), model=model, axis=str(p.get("axis", "surge")), **extra)
 
 
 def allocator_from_params(p: Mapping[str, Any]) -> tuple[PidController, TensionAllocator]:
     pid = PidController(float(p["kp_n_m"]), float(p["ki_n_m_s"]), float(p["kd_n_s_m"]), float(p["integral_limit_n"]),
-                        float(p["setpoint_m"]))
+                        float(p["setpoint_m"]), virtual_mass_kg=float(p.get("virtual_mass_kg", 0.0)),
+                        wave_feedforward_gain=float(p.get("wave_feedforward_gain", 0.0)),
+                        force_limit_n=float(p.get("force_limit_n", float("inf"))))
     slots = [ActuatorSlot(a, int(d), float(p["actuator_max_tension_n"]))
              for a, d in zip(ids(p["actuator_ids"]), p["actuator_directions"])]
-    return pid, TensionAllocator(slots, float(p["min_tension_n"]))
+    return pid, TensionAllocator(slots, float(p["min_tension_n"]), bias_tension_n=float(p.get("bias_tension_n", 0.0)),
+                                 max_rate_n_s=float(p.get("max_tension_rate_n_s", 0.0)))
 
 
 def force_controller_from_params(p: Mapping[str, Any]) -> ProportionalForceController | FeedforwardPIForceController:

@@ -88,3 +88,29 @@ def jonswap(hs_m: float, tp_s: float, gamma: float, force_per_wave_amplitude_n_p
     wave_amp = np.sqrt(2.0 * s * dw)
     phases = rng.uniform(0.0, 2.0 * np.pi, n_components)
     return HarmonicExcitation(tuple(force_per_wave_amplitude_n_per_m * wave_amp), tuple(w), tuple(phases), ramp_s)
+
+
+DESIGN_DURATION_S = 3.0 * 3600.0   # the offshore convention for a design sea state's maximum
+
+
+def jonswap_force_per_wave_amplitude(design_force_n: float, hs_m: float, tp_s: float, gamma: float, mass_kg: float,
+                                     damping_n_s_m: float, stiffness_n_m: float, *, duration_s: float = DESIGN_DURATION_S,
+                                     w_min: float = 0.3, w_max: float = 2.0) -> float:
+    """The force per metre of wave amplitude [N/m] (frequency-independent) for which the irregular
+    sea gives the response the design force was taken from (thesis 2.4, B.3): the design force F0
+    was back-calculated with (B-3) from the maximum relative motion AQWA found in the JONSWAP sea,
+    X_d = F0 / |k - m w_p^2 + i c w_p|. So the transfer is scaled until the most probable maximum of
+    the standard system's linear response over `duration_s` (3 h), sigma_x sqrt(2 ln N) with
+    N = duration / Tz (Rayleigh peaks), equals X_d. (Scaling the significant force amplitude to F0
+    instead would make the irregular case ~1.9x harsher than the thesis's basis.) The band
+    [w_min, w_max] holds the spectrum's energy and keeps the lightly damped line resonance out of
+    the integral."""
+    w = np.linspace(w_min, w_max, 4000)
+    z = np.abs(stiffness_n_m - mass_kg * w**2 + 1j * damping_n_s_m * w)
+    s_x = jonswap_spectrum(w, hs_m, tp_s, gamma) / z**2        # response per (N/m of transfer)^2
+    m0, m2 = np.trapezoid(s_x, w), np.trapezoid(s_x * w**2, w)
+    tz = 2.0 * np.pi * np.sqrt(m0 / m2)
+    n_peaks = max(duration_s / tz, 2.0)
+    wp = 2.0 * np.pi / tp_s
+    x_design = design_force_n / abs(stiffness_n_m - mass_kg * wp**2 + 1j * damping_n_s_m * wp)
+    return float(x_design / (np.sqrt(m0) * np.sqrt(2.0 * np.log(n_peaks))))

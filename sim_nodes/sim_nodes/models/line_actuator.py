@@ -27,7 +27,8 @@ so the fluid balance is exact.
   is (5-15) when T_in = T); the standard choked / unchoked orifice mass flow (critical ratio
   (5-17) 0.528; the thesis's inequality conditions are garbled, SPEC 4), laminar near dP = 0.
 V_sup and E_sup integrate the volume delivered by the supply (at supply conditions) and its
-energy, the thesis's power being supply pressure x supply flow (5.5)."""
+energy: for oil the thesis's power, supply pressure x supply flow (5.5); for nitrogen the
+compressor's isothermal compression work from the return pressure (supply_power_w)."""
 from __future__ import annotations
 
 import math
@@ -129,7 +130,7 @@ class ActuatorOutputs:
     velocity_m_s: float
     supply_flow_m3_s: float    # volumetric, at supply conditions; > 0 into the actuator
     return_flow_m3_s: float    # volumetric, chamber conditions; > 0 out to the return
-    power_w: float             # supply pressure x supply flow (thesis 5.5), >= 0
+    power_w: float             # oil: supply pressure x supply flow (thesis 5.5); nitrogen: isothermal compression work; >= 0
     energy_j: float = 0.0      # the supply's energy delivered since the start (integral of power_w)
 
 
@@ -257,8 +258,22 @@ class LineTensionActuator:
             t2 = self.gas_temperature_k(y, p2)
             t_in = p.supply_temperature_k if m_in >= 0.0 else t2
             dy[2] = p.gamma * p.gas_constant_j_kg_k / v * (m_in * t_in - m_out * t2) - p.gamma * p2 / v * self.a2 * rd
-        dy[-2], dy[-1] = q_sup, supply_pa * max(q_sup, 0.0)
+        dy[-2], dy[-1] = q_sup, self.supply_power_w(m_in, q_sup, supply_pa, return_pa)
         return dy, tension
+
+    def supply_power_w(self, m_in: float, q_sup: float, supply_pa: float, return_pa: float | None = None) -> float:
+        """Power the supply spends on what the actuator draws [W], >= 0. Oil: supply pressure x
+        supply flow (the thesis's 5.5). Nitrogen: a compressor's work, at least the isothermal
+        compression of the drawn mass from the return side (the atmosphere, or the closed loop's
+        return tank) to the supply pressure, m R T ln(p_s / p_r) - p_s Q alone would be the
+        isothermal work's 1 / ln(p_s / p_r), 1/5.7 at 300 bar from the atmosphere (SPEC 5)."""
+        if m_in <= 0.0:
+            return 0.0
+        if not self.pneumatic:
+            return supply_pa * q_sup
+        p = self.p
+        p_ret = p.return_pa if return_pa is None else return_pa
+        return m_in * p.gas_constant_j_kg_k * p.supply_temperature_k * math.log(max(supply_pa / max(p_ret, 1.0), 1.0))
 
     def outputs(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
                 return_pa: float | None = None) -> ActuatorOutputs:
@@ -267,7 +282,8 @@ class LineTensionActuator:
         rho2 = y[1] / self.volume_m3(float(y[0]))
         tension = self.tension_n(float(y[0]), x_c)
         return ActuatorOutputs(tension, p2, float(y[0]), self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out), q_sup,
-                               m_out / rho2 if rho2 > 0 else 0.0, supply_pa * max(q_sup, 0.0), self.supplied_energy_j(y))
+                               m_out / rho2 if rho2 > 0 else 0.0, self.supply_power_w(m_in, q_sup, supply_pa, return_pa),
+                               self.supplied_energy_j(y))
 
     def supplied_volume_m3(self, y: np.ndarray) -> float:
         return float(y[self.n_states - 2])
