@@ -1,7 +1,8 @@
 """Lockstep performance, measured in one run on this machine (numbers, not assertions):
 
-1. real-time factor of the stepping phase for the standard graph (4 processes) and the full
-   line_tension_ideal graph (13 processes), from the plant's own progress line;
+1. real-time factor of the stepping phase for the standard graph (4 processes), the full
+   line_tension_ideal graph (13 processes) and the complete system with the physical actuators
+   (closed_loop_*, 13 processes, 20 Hz), from the plant's own progress line;
 2. DDS hop latency: median round trip / 2 between two processes (same QoS and executor);
 3. the ratio of the achieved step rate to the limit a step's chain of hops implies
    (1 / (hop latency x chain depth)): how close the graph runs to its latency bound.
@@ -24,7 +25,11 @@ sys.path.insert(0, str(REPO))
 from hmr.ros.dds import DomainLease, ros_environment  # noqa: E402
 
 # plant -> sensors -> estimator -> allocator -> actuator -> valve -> plant
-CHAIN_DEPTH = {"standard": 3, "line_tension_ideal": 6}  # standard: plant -> sensors -> estimator -> plant
+CHAIN_DEPTH = {"standard": 3, "line_tension_ideal": 6, "line_tension": 6}  # standard: plant -> sensors -> estimator -> plant
+# The complete system (issue 8: the four physical actuators with Lee's PID or the controller beyond
+# Lee, 20 Hz, 13 processes): target at least 3x faster than real time on 2 cores.
+COMPLETE_SYSTEM = ("closed_loop_lee_hydraulic.yaml", "closed_loop_beyond_lee_hydraulic.yaml",
+                   "closed_loop_lee_pneumatic.yaml", "closed_loop_beyond_lee_pneumatic.yaml")
 
 
 def hop_latency_us(n: int = 2000) -> dict:
@@ -51,7 +56,8 @@ def lockstep_run(scenario: str, duration_s: float) -> dict:
         bag = Path(d) / "bag"
         t0 = time.monotonic()
         subprocess.run([sys.executable, "-m", "hmr.cli", "run", str(REPO / "ros_ws" / "scenarios" / scenario), "--bag", str(bag),
-                        "--quiet", "--set", f"duration_s={duration_s}", "--set", f"summary.settle_after_s={duration_s / 2}"],
+                        "--quiet", "--set", f"duration_s={duration_s}", "--set", f"summary.settle_after_s={duration_s / 2}",
+                        "--set", f"excitation.ramp_s={min(60.0, duration_s / 4)}"],
                        cwd=REPO, check=True, capture_output=True, timeout=1800)
         wall = time.monotonic() - t0
         summary = json.loads((bag / "summary.json").read_text())
@@ -74,7 +80,11 @@ def main() -> None:
     hop = hop_latency_us()
     print(f"  round trip median {hop['rtt_median_us']:.0f} us (p90 {hop['rtt_p90_us']:.0f} us) -> hop {hop['hop_median_us']:.0f} us")
     runs = []
-    for scen, dur in (("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)):
+    cases = [("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)] + [(c, 120.0) for c in COMPLETE_SYSTEM]
+    only = sys.argv[1:]
+    for scen, dur in cases:
+        if only and not any(o in scen for o in only):
+            continue
         print(f"lockstep run {scen}, {dur:.0f} s sim ...", flush=True)
         r = lockstep_run(scen, dur)
         depth = CHAIN_DEPTH[r["system"]]

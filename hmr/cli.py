@@ -243,6 +243,18 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_study_tradeoff(args: argparse.Namespace) -> int:
+    from .studies.tradeoff import main as tradeoff_main
+    tradeoff_main(args.medium, list(args.set or []), args.jobs, Path(args.out))
+    return 0
+
+
+def cmd_campaign(args: argparse.Namespace) -> int:
+    """Monte Carlo campaign of irregular seas through the in-process loop, on Dask (hmr/campaign.py)."""
+    from .campaign import main as campaign_main
+    return campaign_main(args)
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="hmr", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -306,6 +318,13 @@ def parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=cmd_clamp_sweep)
     st = sub.add_parser("study", help="Line tension actuator studies on the pure cores (in-process)")
     ssub = st.add_subparsers(dest="study", required=True)
+    to = ssub.add_parser("trade-off", help="complete system: settled motion vs peak line tension and power over the gain, "
+                         "Lee's PID (Kd) and beyond Lee (feedforward g)")
+    to.add_argument("--medium", choices=("hydraulic", "pneumatic"), default="hydraulic")
+    to.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key in every run (repeatable)")
+    to.add_argument("--jobs", type=int, default=2)
+    to.add_argument("--out", default=str(REPO / "bags" / "studies"))
+    to.set_defaults(func=cmd_study_tradeoff)
     tt = ssub.add_parser("tension-tracking", help="force loop error vs Kp, valve T, line stiffness, medium; thesis-like demand")
     tt.add_argument("--kp", type=float, nargs="+", default=[1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 1e-3])
     tt.add_argument("--medium", nargs="+", default=["hydraulic", "pneumatic"], choices=["hydraulic", "pneumatic"])
@@ -320,6 +339,28 @@ def parser() -> argparse.ArgumentParser:
     tt.add_argument("--jobs", type=int, default=2)
     tt.add_argument("--out", default=str(REPO / "bags" / "studies"))
     tt.set_defaults(func=cmd_study_tension)
+    from . import campaign as cp
+    ca = sub.add_parser("campaign", help="Monte Carlo campaign of JONSWAP seas (scenario x Hs x Tp x gamma x seeds), "
+                        "in-process, on Dask")
+    ca.add_argument("scenario", nargs="*", help="scenario YAMLs (default: ros_ws/scenarios/standard_surge.yaml, "
+                    "closed_loop_lee_hydraulic_jonswap.yaml, closed_loop_beyond_lee_hydraulic_jonswap.yaml)")
+    ca.add_argument("--seeds", type=int, default=cp.DEFAULT_SEEDS, help="runs per case, seeds 1..N (default %(default)s)")
+    ca.add_argument("--hs", type=cp.parse_floats, default=cp.DEFAULT_HS_M, metavar="M,M,...",
+                    help="significant wave heights [m] (default 1.5,2,2.5)")
+    ca.add_argument("--tp", type=cp.parse_floats, default=cp.DEFAULT_TP_S, metavar="S,S,...",
+                    help="peak periods [s] (default 8,10,12)")
+    ca.add_argument("--gamma", type=cp.parse_floats, default=cp.DEFAULT_GAMMA, metavar="G,G,...",
+                    help="JONSWAP peak enhancement (default 3.3)")
+    ca.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a scenario key in every run (repeatable)")
+    ca.add_argument("--limit", type=float, default=cp.LIMIT_M, help="motion limit for P(exceed) [m] (default %(default)s)")
+    ca.add_argument("--workers", type=int, default=2,
+                    help="LocalCluster worker processes (default 2; 0: no Dask, run in this process)")
+    ca.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (e.g. tcp://10.0.0.5:8786) "
+                    "instead of a LocalCluster; its workers need this repository at the same path")
+    ca.add_argument("--out", default=str(cp.DEFAULT_OUT), help="output directory (default: bags/campaign)")
+    ca.add_argument("--quiet", action="store_true", help="no progress bar")
+    ca.set_defaults(func=cmd_campaign)
     return ap
 
 

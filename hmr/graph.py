@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from sim_nodes.models.excitation import jonswap_force_per_wave_amplitude
+from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 from sim_nodes.models.line_actuator import ActuatorParameters
 
 from .scenario import Scenario
@@ -89,8 +89,8 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "excitation_ramp_s": v["excitation.ramp_s"], "jonswap_hs_m": v["excitation.hs_m"], "jonswap_tp_s": v["excitation.tp_s"],
         "jonswap_gamma": v["excitation.gamma"],
         "jonswap_force_per_wave_amplitude_n_m": jonswap_force_per_wave_amplitude(
-            v["excitation.amplitude_kn"] * 1e3, v["excitation.hs_m"], v["excitation.tp_s"], v["excitation.gamma"],
-            sc.total_mass_kg, sc.damping_n_s_m, sc.line_stiffness_n_m) if v["excitation.type"] == "jonswap" else 0.0,
+            v["excitation.amplitude_kn"] * 1e3, *DESIGN_SEA, sc.total_mass_kg, sc.damping_n_s_m, sc.line_stiffness_n_m)
+        if v["excitation.type"] == "jonswap" else 0.0,
         "actuator_ids": ",".join(act), "actuator_directions": dirs or [0],
         "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3,
         "actuator_max_tension_rate_n_s": v["actuators.max_tension_rate_kn_s"] * 1e3,
@@ -152,9 +152,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
     elif act:
         max_act_n = min(v["actuators.max_tension_kn"], v["actuators.lines_per_actuator"] * v["allocator.max_line_tension_kn"]) * 1e3
         min_n = v["allocator.min_tension_kn"] * 1e3
-        n_side = min(v["actuators.front"], v["actuators.aft"])
-        force_limit_n = (v["controller.force_limit_kn"] * 1e3 if v["controller.force_limit_kn"] is not None
-                         else n_side * (max_act_n - min_n))
+        force_limit_n = v["controller.force_limit_kn"] * 1e3
         specs.append(NodeSpec("allocator", "control_nodes.allocator_node", {
             **common, "axis": v["axis"], "kp_n_m": v["controller.kp_kn_m"] * 1e3, "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,
             "kd_n_s_m": v["controller.kd_kn_s_m"] * 1e3, "integral_limit_n": v["controller.integral_limit_kn"] * 1e3,

@@ -114,7 +114,7 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "mode": (choice(MODES), "lockstep", "lockstep: deterministic, as fast as it goes; realtime: wall clock"),
     "exchange_rate_hz": (positive(), 50.0, "plant <-> graph exchange rate (internal steps are adaptive)"),
     "excitation.type": (choice(EXCITATIONS), "regular", "wave force model"),
-    "excitation.amplitude_kn": (positive(), 25000.0, "regular force amplitude F0; JONSWAP design force"),
+    "excitation.amplitude_kn": (positive(), 25000.0, "regular force amplitude F0; JONSWAP: the design force of the design sea state (Hs 2 m, Tp 10 s, gamma 3.3), which fixes the hull's force transfer for every sea state"),
     "excitation.frequency_rad_s": (positive(), 0.63, "regular force frequency"),
     "excitation.ramp_s": (non_negative(), 100.0, "half-cosine ramp-up of the force"),
     "excitation.components": (components(), [], "bichromatic: list of {amplitude_kn, frequency_rad_s}"),
@@ -320,6 +320,9 @@ def _derive(values: dict[str, Any], default_name: str) -> None:
             values["estimator.wave_frequency_rad_s"] = values["excitation.frequency_rad_s"]
     if values["estimator.prediction_horizon_s"] is None:
         values["estimator.prediction_horizon_s"] = values["valves.time_constant_s"]
+    if values["controller.force_limit_kn"] is None:   # what the allocator can deliver one way
+        max_act = min(values["actuators.max_tension_kn"], values["actuators.lines_per_actuator"] * values["allocator.max_line_tension_kn"])
+        values["controller.force_limit_kn"] = max(min(values["actuators.front"], values["actuators.aft"]) * (max_act - values["allocator.min_tension_kn"]), 1.0)
     if values["summary.settle_after_s"] is None:
         values["summary.settle_after_s"] = min(values["excitation.ramp_s"] + 100.0, 0.5 * values["duration_s"])
 

@@ -76,3 +76,13 @@ def test_missing_and_malformed_files(tmp_path):
     bad.write_text("- a list\n")
     with pytest.raises(ScenarioError, match="mapping"):
         load(bad)
+
+
+def test_every_shipped_scenario_round_trips_through_its_dump():
+    """A bag's scenario.yaml (the dump) loads back to the same values: no derived key left null
+    (regression: controller.force_limit_kn = null broke `hmr summary` of every bag)."""
+    import yaml
+    from hmr.scenario import load, validate
+    for f in sorted((Path(__file__).resolve().parents[1] / "ros_ws" / "scenarios").glob("*.yaml")):
+        sc = load(f)
+        assert validate(yaml.safe_load(sc.to_yaml()), default_name=sc.name).values == sc.values, f.name

@@ -4,7 +4,9 @@
 2. surge base case, standard system (expect ~0.266 m);
 3. surge base case with Lee's active tension control through the whole loop (idealised actuators);
 4. sway base case with the Clamping system, 5 devices per side, control valves closing 100 -> 700 s;
-5. one physical Line tension actuator (hydraulic cylinder, 2 x 58 m lines) tracking the thesis-like
+5. the complete system: the controller beyond Lee (wave-force feedforward from the model-based
+   Kalman filter) driving the four physical hydraulic line tension actuators (Figure 5-1);
+6. one physical Line tension actuator (hydraulic cylinder, 2 x 58 m lines) tracking the thesis-like
    actuator-1 demand through the tension demand, actuator and valve nodes (60 s at 100 Hz);
 then a table beside the thesis's numbers and a plot, bags/demo_surge_sway.png."""
 from __future__ import annotations
@@ -21,6 +23,7 @@ RUNS = [
     ("standard_surge", "surge, standard lines", "0.266 m closed form (B-3); 0.3 m in AQWA (6.1)"),
     ("line_tension_ideal_surge", "surge, active tension control", "Lee (2012): reduced, at very high line tensions"),
     ("clamping_base_5", "sway, clamping 5/side, closed", "+18 % at start, then < 0.15 m; ~10,000 kN per device (4.5)"),
+    ("closed_loop_beyond_lee_hydraulic", "surge, beyond Lee, 4 cylinders", "complete system ~17 MW peak, 0.55 MW mean (5.5)"),
 ]
 TRACKING = "line_tension_tracking_hydraulic"
 
@@ -44,7 +47,7 @@ def plot(results: dict[str, dict]) -> Path | None:
         return None
     from hmr.summary import series
     fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=False)
-    for ax, names, field in ((axes[0], ["standard_sway", "clamping_base_5"], "y"), (axes[1], ["standard_surge", "line_tension_ideal_surge"], "x")):
+    for ax, names, field in ((axes[0], ["standard_sway", "clamping_base_5"], "y"), (axes[1], ["standard_surge", "line_tension_ideal_surge", "closed_loop_beyond_lee_hydraulic"], "x")):
         for n in names:
             s = series(BAGS / n, "/sim/relative_motion", {"v": (lambda m, f=field: getattr(m.pose.pose.position, f))})
             ax.plot(s["t_s"], s["v"], lw=0.8, label=f"{n}: settled max {results[n]['settled_max_abs_m']:.3f} m")
@@ -80,6 +83,13 @@ def main() -> None:
           f"{b['settled_amplitude_at_excitation_m']:.3f} m (-{red:.0f} %), peak actuator tension {peak:.0f} kN "
           f"(limit {4000} kN = 2 lines x 2,000 kN), saturated {100 * b['controller']['settled_saturated_fraction']:.0f} % of steps")
     print("(the actuators in that run are the idealised stand-in, not the thesis's cylinders)")
+    d = results["closed_loop_beyond_lee_hydraulic"]
+    y = d["actuator_system"]
+    print(f"complete system, beyond Lee (4 hydraulic cylinders): settled max |surge| {d['settled_max_abs_surge_m']:.3f} m "
+          f"({'within' if d['within_limit'] else 'EXCEEDS'} 0.15 m), lines {d['min_line_tension_kn']:.0f} .. {d['max_line_tension_kn']:.0f} kN "
+          f"per line (SWL 2,000), tension error RMS {y['tension_error_rms_kn']:.0f} kN, power peak {d['system_peak_power_mw']:.1f} / "
+          f"mean {d['system_mean_power_mw']:.2f} MW (installed 28.5 MW {'EXCEEDED' if d['installed_power_exceeded'] else 'kept'}; "
+          f"thesis ~17 / 0.55 MW)")
     c = results["clamping_base_5"]["clamping"]
     print(f"clamping system: max sway while the valves close {c['max_abs_while_closing_m']:.3f} m ({c['change_while_closing_pct']:+.0f} % "
           f"vs the standard system's {c['standard_system_amplitude_m']:.3f} m), {results['clamping_base_5']['settled_max_abs_m']:.3f} m once closed; "

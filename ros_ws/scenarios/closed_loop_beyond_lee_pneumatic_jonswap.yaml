@@ -16,7 +16,9 @@ exchange_rate_hz: 20
 excitation: {type: jonswap, amplitude_kn: 8000, hs_m: 2.0, tp_s: 10.0, gamma: 3.3, ramp_s: 60}
 estimator:
   model: wave_force
-  wave_force_sigma_kn: 1000
+  # an irregular sea: a broader oscillator (zeta 0.2) whose stationary std is the JONSWAP force's (4,509 kN/m x Hs/4)
+  wave_force_sigma_kn: 2250
+  wave_damping_ratio: 0.2
   prediction_horizon_s: 0.1
 controller: {kp_kn_m: 0, ki_kn_m_s: 0, kd_kn_s_m: 8000, wave_feedforward_gain: 0.47}
 allocator: {min_tension_kn: 100, bias_tension_kn: 100}

@@ -91,6 +91,7 @@ def jonswap(hs_m: float, tp_s: float, gamma: float, force_per_wave_amplitude_n_p
 
 
 DESIGN_DURATION_S = 3.0 * 3600.0   # the offshore convention for a design sea state's maximum
+DESIGN_SEA = (2.0, 10.0, 3.3)      # Hs [m], Tp [s], gamma: the thesis's design sea state (2.1, 2.4)
 
 
 def jonswap_force_per_wave_amplitude(design_force_n: float, hs_m: float, tp_s: float, gamma: float, mass_kg: float,
@@ -104,7 +105,8 @@ def jonswap_force_per_wave_amplitude(design_force_n: float, hs_m: float, tp_s: f
     N = duration / Tz (Rayleigh peaks), equals X_d. (Scaling the significant force amplitude to F0
     instead would make the irregular case ~1.9x harsher than the thesis's basis.) The band
     [w_min, w_max] holds the spectrum's energy and keeps the lightly damped line resonance out of
-    the integral."""
+    the integral. The transfer is the hull's: calibrate it once, at the design sea state
+    (DESIGN_SEA), and other sea states then give their own forces through it."""
     w = np.linspace(w_min, w_max, 4000)
     z = np.abs(stiffness_n_m - mass_kg * w**2 + 1j * damping_n_s_m * w)
     s_x = jonswap_spectrum(w, hs_m, tp_s, gamma) / z**2        # response per (N/m of transfer)^2

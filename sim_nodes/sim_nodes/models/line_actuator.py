@@ -300,7 +300,8 @@ class SupplyBank:
     hydraulic: a gas-charged accumulator bank of total volume V (gas pre-charge p0 at V), oil
     volume V_oil, gas polytropic p V_gas^n = p0 V^n; pneumatic: a nitrogen tank of volume V at the
     supply temperature (isothermal), p = m R T / V. The pump delivers up to `pump_power_w / p` (the
-    thesis's power = pressure x flow), at most `pump_max_flow_m3_s`, while p is below the set
+    thesis's power = pressure x flow; for nitrogen the compression work, pump_flow_m3_s), at most
+    `pump_max_flow_m3_s`, while p is below the set
     pressure (a 1 % band above it, no overshoot). The return side is the atmosphere - for oil a
     vented reservoir; for nitrogen, with `return_volume_m3` > 0, the closed loop the thesis proposes
     (E.3): a low-pressure tank the actuators vent into (isothermal, starting at
@@ -343,11 +344,16 @@ class SupplyBank:
             return self.precharge_pa * (self.volume_m3 / v_gas) ** self.polytropic_n if stored > 0 else self.precharge_pa * max(0.0, 1.0 + stored / self.volume_m3)
         return max(stored, 0.0) * self.gas_constant_j_kg_k * self.temperature_k / self.volume_m3
 
-    def pump_flow_m3_s(self, p_pa: float) -> float:
-        """Volumetric pump delivery at the bank pressure."""
+    def pump_flow_m3_s(self, p_pa: float, inlet_pa: float = 1e5) -> float:
+        """Volumetric pump delivery at the bank pressure. Oil: power / p. Nitrogen: the compressor's
+        power is its (isothermal, at least) compression work from the inlet pressure (atmosphere or
+        the return tank), p Q ln(p / p_in), so it delivers power / (p ln(p / p_in))."""
         band = 0.01 * self.set_pressure_pa
         throttle = min(1.0, max(0.0, (self.set_pressure_pa + band - p_pa) / band))
-        return throttle * min(self.pump_max_flow_m3_s, self.pump_power_w / max(p_pa, 1e5))
+        work_per_volume = max(p_pa, 1e5)
+        if self.medium == "pneumatic":
+            work_per_volume *= max(math.log(max(p_pa, 1e5) / max(inlet_pa, 1e3)), 1e-3)
+        return throttle * min(self.pump_max_flow_m3_s, self.pump_power_w / work_per_volume)
 
     @property
     def closed_return(self) -> bool:
@@ -365,7 +371,8 @@ class SupplyBank:
         """d(stored)/dt, d(stored_return)/dt and the pump's volumetric flow, for the actuators
         drawing drawn_mass_kg_s from the supply and venting vented_mass_kg_s to the return."""
         p = self.pressure_pa(stored)
-        q_pump = self.pump_flow_m3_s(p)
+        inlet = self.return_pressure_pa(stored_return) if self.closed_return and stored_return is not None else 1e5
+        q_pump = self.pump_flow_m3_s(p, inlet)
         if self.medium == "hydraulic":
             return q_pump - drawn_mass_kg_s / density_kg_m3, 0.0, q_pump
         if self.closed_return and stored_return is not None:
