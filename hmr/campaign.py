@@ -69,7 +69,8 @@ def parse_floats(text: str) -> tuple[float, ...]:
 
 
 def default_scenarios() -> list[Path]:
-    """The default campaign's scenarios: standard lines and active tension control (idealised actuators), surge."""
+    """The default campaign's scenarios, surge: the standard lines, Lee's PID and beyond Lee on the four physical
+    hydraulic line tension actuators (the JONSWAP variants)."""
     return [SCENARIOS / s for s in DEFAULT_SCENARIOS]
 
 

@@ -121,12 +121,14 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
 
 SWL_PER_LINE_KN = 2000.0   # safe working load of one Dyneema line (thesis 5.5)
 INSTALLED_POWER_MW = 28.5  # the HTV's installed power (thesis 2.6)
+LINE_FLOOR_KN = 10.0       # the least tension a line keeps: the thesis's F_min "instantly kept at 10 kN" (5.5)
 
 
 def contract_keys(out: dict[str, Any], sc: Scenario) -> None:
     """The issue-8 summary-key contract at the top level: the settled surge, the actuated lines'
-    extremes per line over the whole run, the system's peak and mean power against the installed
-    28.5 MW (None where the system has no such thing)."""
+    extremes per line over the whole run (against the 2,000 kN SWL and the 10 kN floor), the
+    system's peak and mean power (whole run) against the installed 28.5 MW (None where the system
+    has no such thing)."""
     out["settled_max_abs_surge_m"] = out["settled_max_abs_m"] if sc["axis"] == "surge" else None
     acts = out.get("actuators") or {}
     lines = sc["actuators.lines_per_actuator"] if sc["system"] == "line_tension" else 1
@@ -137,11 +139,21 @@ def contract_keys(out: dict[str, Any], sc: Scenario) -> None:
         out["min_line_tension_kn"] /= lines
         out["line_swl_exceeded"] = out["max_line_tension_kn"] > SWL_PER_LINE_KN
         out["line_went_slack"] = out["min_line_tension_kn"] <= 0.0
+        out["line_below_floor"] = out["min_line_tension_kn"] < LINE_FLOOR_KN
     y = out.get("actuator_system")
     out["system_peak_power_mw"] = y["peak_power_mw"] if y else None
     out["system_mean_power_mw"] = y["mean_power_mw"] if y else None
     out["installed_power_mw"] = INSTALLED_POWER_MW
-    out["installed_power_exceeded"] = bool(y and y["peak_power_mw"] > INSTALLED_POWER_MW)
+    # What the HTV must supply: the actuators' draw, or with a pressure bank its pump (the bank
+    # buffers the peaks); None where the system has no power model.
+    if not y:
+        out["installed_power_basis"], out["installed_power_exceeded"] = None, None
+    elif sc["bank.volume_m3"] > 0:
+        out["installed_power_basis"] = "bank pump"
+        out["installed_power_exceeded"] = sc["bank.pump_power_mw"] > INSTALLED_POWER_MW
+    else:
+        out["installed_power_basis"] = "actuators' peak draw"
+        out["installed_power_exceeded"] = y["peak_power_mw"] > INSTALLED_POWER_MW
 
 
 def estimator_health(bag_dir: str | Path, settle_s: float) -> dict[str, Any]:
@@ -318,8 +330,9 @@ def format_summary(s: dict[str, Any]) -> str:
         pk = s.get("system_peak_power_mw")
         rows.append(f"lines (per line)    {s['min_line_tension_kn']:.0f} .. {s['max_line_tension_kn']:.0f} kN (SWL {SWL_PER_LINE_KN:.0f} kN: "
                     f"{'EXCEEDED' if s['line_swl_exceeded'] else 'kept'}{', WENT SLACK' if s['line_went_slack'] else ''})"
-                    + (f"; system power peak {pk:.1f} / mean {s['system_mean_power_mw']:.2f} MW (installed {INSTALLED_POWER_MW} MW: "
-                       f"{'EXCEEDED' if s['installed_power_exceeded'] else 'within'})" if pk is not None else ""))
+                    + (f", below the {LINE_FLOOR_KN:.0f} kN floor" if s.get("line_below_floor") else "")
+                    + (f"; system power peak {pk:.1f} / mean {s['system_mean_power_mw']:.2f} MW (installed {INSTALLED_POWER_MW} MW, "
+                       f"{s['installed_power_basis']}: {'EXCEEDED' if s['installed_power_exceeded'] else 'within'})" if pk is not None else ""))
     if s.get("estimator", {}).get("samples"):
         e = s["estimator"]
         rows.append(f"estimator           NIS mean {e['nis_mean']:.2f} over {e['samples']} samples (95 % band {e['nis_band_95'][0]:.2f} .. "

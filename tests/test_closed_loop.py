@@ -27,9 +27,9 @@ def beyond(request):
     return sc, inprocess.run(sc)
 
 
-@pytest.fixture(scope="module")
-def lee():
-    sc = scenario.load(SCENARIOS / "closed_loop_lee_hydraulic.yaml")
+@pytest.fixture(scope="module", params=["hydraulic", "pneumatic"])
+def lee(request):
+    sc = scenario.load(SCENARIOS / f"closed_loop_lee_{request.param}.yaml")
     return sc, inprocess.run(sc)
 
 
@@ -61,8 +61,8 @@ def test_beyond_lee_meets_its_targets(beyond):
 
 def test_beyond_lee_needs_far_less_tension_than_lee(beyond, lee):
     (scb, rb), (scl, rl) = beyond, lee
-    if scb["actuators.medium"] != "hydraulic":
-        pytest.skip("compared on the hydraulic pair")
+    if scb["actuators.medium"] != scl["actuators.medium"]:
+        pytest.skip("compared medium by medium")
     assert rb.tensions_n.max() < 0.65 * rl.tensions_n.max()
     assert rb.power_w.sum(axis=1).max() < 0.8 * rl.power_w.sum(axis=1).max()
 

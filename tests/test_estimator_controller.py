@@ -69,15 +69,20 @@ def test_estimate_and_its_noise_do_not_depend_on_the_exchange_rate(model, kw):
 
 
 def test_steady_state_gain_of_the_simple_model_is_the_riccati_solution():
+    """The filter's gain after it settles equals the discrete Riccati solution of the continuous
+    white-jerk model discretised here by hand (the integral of e^{A s} G q G^T e^{A^T s}), not by
+    the filter's own matrices - the old psd / dt noise fails this."""
     dt, q, r = 0.05, 1e-3, 0.002**2
     f = AxisFilter(model="constant_acceleration", dt_s=dt, measurement_sigma_m=math.sqrt(r), jerk_psd_m2_s5=q)
     rng = np.random.default_rng(1)
     for _ in range(3000):
         f.step(float(rng.normal(0.0, 0.002)))
-    kf = f.kf
-    p = solve_discrete_are(kf.F.T, kf.H.T, kf.Q, kf.R)          # a-priori covariance
-    k_riccati = p @ kf.H.T @ np.linalg.inv(kf.H @ p @ kf.H.T + kf.R)
-    assert np.allclose(kf.K, k_riccati, rtol=1e-6, atol=1e-12)
+    phi = np.array([[1.0, dt, dt**2 / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    qd = q * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6], [dt**4 / 8, dt**3 / 3, dt**2 / 2], [dt**3 / 6, dt**2 / 2, dt]])
+    h = np.array([[1.0, 0.0, 0.0]])
+    p = solve_discrete_are(phi.T, h.T, qd, np.array([[r]]))      # a-priori covariance
+    k_riccati = p @ h.T / (h @ p @ h.T + r)
+    assert np.allclose(f.kf.K, k_riccati, rtol=1e-6, atol=1e-12)
 
 
 def test_outliers_are_rejected_and_counted():
@@ -133,7 +138,6 @@ def test_closed_form_of_the_controllers():
     inertia about half (SPEC 5: F0 - |Z0| X = 3,480 kN); a positive Kp makes it worse."""
     x0, _ = closed_form_response(F0, W, M, C, K, PidController(0, 0, 0, 0))
     assert x0 == pytest.approx(0.2655, abs=5e-4)
-    kd = 1.0 / 0.15 * F0 / W / 1e0
     x_d, f_d = closed_form_response(F0, W, M, C, K, PidController(0, 0, 7.0e7, 0))
     x_ff, f_ff = closed_form_response(F0, W, M, C, K, PidController(0, 0, 0, 0, wave_feedforward_gain=1 - 0.15 / x0))
     x_vm, f_vm = closed_form_response(F0, W, M, C, K, PidController(0, 0, 0, 0, virtual_mass_kg=58.5e6))
@@ -141,7 +145,6 @@ def test_closed_form_of_the_controllers():
     assert x_vm == pytest.approx(0.15, rel=5e-3) and f_vm == pytest.approx(f_ff, rel=5e-3)
     assert x_d < 0.15 and f_d > 1.8 * f_ff
     assert closed_form_response(F0, W, M, C, K, PidController(2e6, 0, 0, 0))[0] > x0
-    assert kd > 0
 
 
 def test_controller_terms_and_output_limit():
@@ -172,8 +175,21 @@ def test_biased_allocation_gives_the_demand_within_limits_and_hands_over_smoothl
         prev = t
     r0 = a.allocate(0.0)
     assert list(r0.tensions_n) == pytest.approx([5e5] * 4)                   # minimum + bias at zero demand
-    r = a.allocate(15e6)
-    assert r.saturated and r.force_allocated_n < 15e6 and list(r.tensions_n[:2]) == pytest.approx([3.6e6] * 2)
+    r = a.allocate(15e6)                                                     # beyond what the lines can give:
+    assert r.saturated and list(r.tensions_n) == pytest.approx([3.6e6, 3.6e6, 1e5, 1e5])   # the aft side gives up its bias
+    assert r.force_allocated_n == pytest.approx(2 * (3.6e6 - 1e5))
+
+
+def test_allocation_with_unequal_counts_reaches_the_most_the_lines_can_give():
+    slots = [ActuatorSlot(f"front_{i}", 1, 3.6e6) for i in range(3)] + [ActuatorSlot("aft_1", -1, 3.6e6)]
+    a = TensionAllocator(slots, 1e5, bias_tension_n=4e5)
+    assert a.allocate(0.0).force_allocated_n == pytest.approx(0.0, abs=1e-3)
+    for d in np.linspace(-3.3e6, 10.5e6, 500):
+        r = a.allocate(float(d))
+        assert not r.saturated and r.force_allocated_n == pytest.approx(d, abs=1.0)
+        assert r.tensions_n.min() >= 1e5 - 1e-6 and r.tensions_n.max() <= 3.6e6 + 1e-6
+    r = a.allocate(-5e6)
+    assert r.saturated and r.force_allocated_n == pytest.approx(3 * 1e5 - 3.6e6)
 
 
 def test_allocation_rate_limit_holds_every_step():

@@ -70,7 +70,7 @@ def main() -> None:
         power = (f"{s['system_peak_power_mw']:.1f} / {s['system_mean_power_mw']:.2f}" if s.get("system_peak_power_mw") is not None else "-")
         rows.append(f"| {label} | {sea} | {fmt(s['settled_max_abs_surge_m'], '.3f')} | {fmt(s.get('settled_amplitude_at_excitation_m'), '.3f')} | "
                     f"{lines} | {fmt(y.get('tension_error_rms_kn'), '.0f')} | {power} | {fmt(y.get('min_supply_pressure_bar'), '.0f')} | "
-                    f"{'EXCEEDED' if s['installed_power_exceeded'] else 'within'} | {fmt(s.get('stepping_real_time_factor'), '.1f')} |")
+                    f"{ {None: '-', True: 'EXCEEDED', False: 'within'}[s['installed_power_exceeded']] } | {fmt(s.get('stepping_real_time_factor'), '.1f')} |")
         print(rows[-1], flush=True)
     rows.append("| thesis (5.5, Figures 5-15/5-16) | regular | motion not fed back | - | ~10 .. 4,000 kN per actuator | ~10 | ~17 / 0.55 | 300 (ideal) | - | - |")
     text = "\n".join(rows)

@@ -4,7 +4,7 @@
 # estimates the wave force (an oscillator at the wave frequency, with the measured line forces as
 # input); the controller feeds a fraction g of it forward (predicted 0.1 s ahead: the force loop's
 # lag) plus a small D that damps the lines' natural mode (0.22 rad/s). Closed form: X = (1 - g) F0 /
-# |k - M w^2 + i kd w| = 0.140 m for g = 0.47 with ~3,800 kN of force, about half of what damping needs.
+# |k - M w^2 + i kd w| = 0.139 m for g = 0.47 with ~3,900 kN of force, about half of what damping needs.
 # Allocation: minimum tension + a biased, smooth front/aft hand-over (Figure 5-36).
 description: surge base case, beyond Lee (wave-force feedforward), pneumatic (nitrogen) line tension actuators
 system: line_tension

@@ -17,6 +17,7 @@ estimator:
   model: wave_force
   wave_force_sigma_kn: 1000
   prediction_horizon_s: 0.1
-controller: {kp_kn_m: 1000, ki_kn_m_s: 20, kd_kn_s_m: 80000}
-allocator: {min_tension_kn: 100, bias_tension_kn: 400}
+controller: {kp_kn_m: 1000, ki_kn_m_s: 20, kd_kn_s_m: 85000}
+# 200 kN minimum per actuator: the force loop undershoots by up to ~150 kN where the demand drops fastest
+allocator: {min_tension_kn: 200, bias_tension_kn: 400}
 actuators: {medium: hydraulic, controller: ff_pi}

@@ -87,10 +87,14 @@ class TensionAllocator:
 
     (u: each actuator's tension above the minimum), so n_f u_f - n_a u_a = G exactly, both sides
     carry B / 2 at zero demand, neither ever goes below the minimum and the hand-over from front to
-    aft is continuous with a continuous slope. B = 0 is the plain switch (one side at the minimum,
-    the other side pulls). Then each setpoint is rate limited (what the valve and cylinder can
-    follow; 0: none) - limits and rate limit leave the net force short of the demand, reported
-    as saturated."""
+    aft is continuous with a continuous slope. B = bias_tension_n x the number of actuators: with as
+    many front as aft actuators each carries the bias at zero demand (with unequal counts the zero
+    net force splits it unequally). B = 0 is the plain switch (one side at the minimum, the other
+    side pulls). When the pulling side reaches its maximum, the other side gives up its bias (down
+    to the minimum) before the net force falls short of the demand, so the most the allocation can
+    give one way is n x (max - min). Then each setpoint is rate limited (what the valve and cylinder
+    can follow; 0: none; from the minimum tension at the first call). A net force short of the
+    demand is reported as saturated."""
 
     def __init__(self, slots: Sequence[ActuatorSlot], min_tension_n: float, *, bias_tension_n: float = 0.0,
                  max_rate_n_s: float = 0.0) -> None:
@@ -118,12 +122,17 @@ class TensionAllocator:
         g = force_demand_n - (self._n_f - self._n_a) * self.min_tension_n
         root = math.hypot(g, self._bias_total_n)
         u = np.where(self._front, 0.5 * (root + g) / self._n_f, 0.5 * (root - g) / self._n_a)
-        tensions = self.min_tension_n + u
-        out = np.minimum(tensions, self._max)
-        if self.max_rate_n_s > 0.0 and dt_s > 0.0 and self._last is not None:
+        out = np.clip(self.min_tension_n + u, self.min_tension_n, self._max)
+        front_sum, aft_sum = float(out[self._front].sum()), float(out[~self._front].sum())
+        if front_sum - aft_sum > force_demand_n + 1e-6:       # the aft side hit its maximum: front gives the rest
+            out[self._front] = np.clip((force_demand_n + aft_sum) / self._n_f, self.min_tension_n, self._max[self._front])
+        elif front_sum - aft_sum < force_demand_n - 1e-6:     # the front side hit its maximum: aft drops its bias
+            out[~self._front] = np.clip((front_sum - force_demand_n) / self._n_a, self.min_tension_n, self._max[~self._front])
+        if self.max_rate_n_s > 0.0 and dt_s > 0.0:
+            last = self._last if self._last is not None else np.full_like(out, self.min_tension_n)
             step = self.max_rate_n_s * dt_s
-            out = np.clip(out, self._last - step, self._last + step)
+            out = np.clip(out, last - step, last + step)
         self._last = out
         allocated = float(np.dot(self._dir, out))
-        saturated = bool(np.any(np.abs(out - tensions) > 1e-6 * np.maximum(tensions, 1.0)))
+        saturated = abs(allocated - force_demand_n) > 1e-6 * max(abs(force_demand_n), 1.0)
         return Allocation(out, force_demand_n, allocated, saturated)
