@@ -12,6 +12,8 @@ def smooth_ramp(t: float | np.ndarray, ramp_s: float) -> float | np.ndarray:
     the lightly damped natural mode far less than a linear or step start)."""
     if ramp_s <= 0.0:
         return np.ones_like(t) if isinstance(t, np.ndarray) else 1.0
+    if not isinstance(t, np.ndarray) and t >= ramp_s:   # after the ramp: exactly 1 (0.5 - 0.5 cos(pi)), without numpy's scalar cost
+        return 1.0
     s = np.clip(np.asarray(t, dtype=float) / ramp_s, 0.0, 1.0)
     r = 0.5 - 0.5 * np.cos(np.pi * s)
     return r if isinstance(t, np.ndarray) else float(r)
