@@ -109,3 +109,22 @@ def test_step_by_step_equals_batch():
     for _ in range(3000):
         b.step(0.02)
     assert b.position_m == pytest.approx(y[0, -1], abs=1e-6)
+
+
+def test_ideal_actuators_driven_into_their_bounds_integrate_without_a_stall():
+    """Regression (realtime mode, late commands held): openings driving several stand-in tensions
+    to 0 within one step made the rate jump at the bound and RK45 fail ("step size less than
+    spacing"; 83 of 200 such draws). Tensions end within [0, T_max]."""
+    from sim_nodes.models.excitation import regular
+    from sim_nodes.models.ideal_actuator import IdealTensionActuator
+    from sim_nodes.models.lines import standard_lines
+    from sim_nodes.models.plant import BodyParameters, Plant1Dof
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        t0 = rng.uniform(5e4, 3e5, 4)
+        acts = [IdealTensionActuator(f"a{i}", d, 4e6, 2e7, t) for i, (d, t) in enumerate(zip((1, 1, -1, -1), t0))]
+        p = Plant1Dof(BodyParameters(8.6e7, 0.0, 1e3), regular(8e6, 0.63, 2.0), standard_lines(4e6, 1e6), acts)
+        p.t = 5.55
+        for _ in range(6):
+            p.step(0.05, list(rng.uniform(-0.25, 0.1, 4)))
+        assert np.all(p.y[2:] >= 0.0) and np.all(p.y[2:] <= 4e6)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+BOUND_BAND_N = 10e3   # within 10 kN of a bound the rate goes to zero linearly (far from any setpoint: >= 100 kN)
+
 
 @dataclass(frozen=True)
 class IdealTensionActuator:
@@ -21,8 +23,13 @@ class IdealTensionActuator:
     initial_tension_n: float
 
     def tension_rate_n_s(self, tension_n: float, opening: float) -> float:
-        """dT/dt for a valve opening in [-1, 1], zero where it would leave [0, T_max]."""
+        """dT/dt for a valve opening in [-1, 1], zero where it would leave [0, T_max], and brought
+        to zero continuously within BOUND_BAND_N of a bound: a rate that jumps to 0 at the bound
+        made the integrator chatter there and fail ("step size less than spacing") when a held
+        opening drove two tensions to 0 in one step (realtime mode, late commands)."""
         rate = self.max_tension_rate_n_s * opening
-        if (tension_n <= 0.0 and rate < 0.0) or (tension_n >= self.max_tension_n and rate > 0.0):
-            return 0.0
+        if rate < 0.0:
+            return rate * min(1.0, max(0.0, tension_n / BOUND_BAND_N))
+        if rate > 0.0:
+            return rate * min(1.0, max(0.0, (self.max_tension_n - tension_n) / BOUND_BAND_N))
         return rate
