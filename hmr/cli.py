@@ -356,7 +356,7 @@ def parser() -> argparse.ArgumentParser:
     ca.add_argument("--limit", type=float, default=cp.LIMIT_M, help="motion limit for P(exceed) [m] (default %(default)s)")
     ca.add_argument("--workers", type=int, default=2,
                     help="LocalCluster worker processes (default 2; 0: no Dask, run in this process)")
-    ca.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (e.g. tcp://10.0.0.5:8786) "
+    ca.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (e.g. tcp://HOST:8786) "
                     "instead of a LocalCluster; its workers need this repository at the same path")
     ca.add_argument("--out", default=str(cp.DEFAULT_OUT), help="output directory (default: bags/campaign)")
     ca.add_argument("--quiet", action="store_true", help="no progress bar")
