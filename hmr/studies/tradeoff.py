@@ -12,6 +12,7 @@ import numpy as np
 
 from ..inprocess import run
 from ..scenario import load
+from ..summary import harmonic_amplitude
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "ros_ws" / "scenarios"
@@ -26,13 +27,11 @@ def point(job: tuple[str, str, list[str]]) -> dict[str, Any]:
     sc = load(path, sets)
     r = run(sc)
     w = r.t_s >= sc["summary.settle_after_s"]
-    om = sc["excitation.frequency_rad_s"]
-    a = np.column_stack([np.sin(om * r.t_s[w]), np.cos(om * r.t_s[w]), np.ones(int(w.sum()))])
-    c, *_ = np.linalg.lstsq(a, r.x_m[w], rcond=None)
+    amplitude = harmonic_amplitude(r.t_s[w], r.x_m[w], sc["excitation.frequency_rad_s"])
     lines = r.tensions_n / sc["actuators.lines_per_actuator"]
     power = r.power_w.sum(axis=1)
     err = np.sqrt(np.mean((r.setpoints_n - r.tensions_n)[w] ** 2, axis=0))
-    return {"label": label, "sets": sets, "settled_max_abs_m": float(np.abs(r.x_m[w]).max()), "amplitude_m": float(np.hypot(c[0], c[1])),
+    return {"label": label, "sets": sets, "settled_max_abs_m": float(np.abs(r.x_m[w]).max()), "amplitude_m": amplitude,
             "max_line_tension_kn": float(lines.max() / 1e3), "min_line_tension_kn": float(lines.min() / 1e3),
             "tension_error_rms_kn": float(err.max() / 1e3), "peak_power_mw": float(power.max() / 1e6), "mean_power_mw": float(power.mean() / 1e6)}
 
