@@ -4,7 +4,9 @@
    line_tension_ideal graph (13 processes) and the complete system with the physical actuators
    (closed_loop_*, 13 processes, 20 Hz), from the plant's own progress line;
 2. DDS hop latency: median round trip / 2 between two processes (same QoS and executor);
-3. the ratio of the achieved step rate to the limit a step's chain of hops implies
+3. each graph on the project's lean loop and on rclpy's SingleThreadedExecutor (HMR_EXECUTOR),
+   and the ratio of their step rates, measured one after the other in this run;
+4. the ratio of the achieved step rate to the limit a step's chain of hops implies
    (1 / (hop latency x chain depth)): how close the graph runs to its latency bound.
 
     make bench        (writes bench/out/bench.json)"""
@@ -23,6 +25,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 from hmr.ros.dds import DomainLease, ros_environment  # noqa: E402
+from hmr.ros.node import EXECUTORS  # noqa: E402
 
 # plant -> sensors -> estimator -> allocator -> actuator -> valve -> plant
 CHAIN_DEPTH = {"standard": 3, "line_tension_ideal": 6, "line_tension": 6}  # standard: plant -> sensors -> estimator -> plant
@@ -51,14 +54,15 @@ def hop_latency_us(n: int = 2000) -> dict:
             "rtt_p90_us": sorted(rtt)[int(0.9 * len(rtt))]}
 
 
-def lockstep_run(scenario: str, duration_s: float) -> dict:
+def lockstep_run(scenario: str, duration_s: float, executor: str = "lean") -> dict:
+    env = {**os.environ, "HMR_EXECUTOR": executor}
     with tempfile.TemporaryDirectory() as d:
         bag = Path(d) / "bag"
         t0 = time.monotonic()
         subprocess.run([sys.executable, "-m", "hmr.cli", "run", str(REPO / "ros_ws" / "scenarios" / scenario), "--bag", str(bag),
                         "--quiet", "--set", f"duration_s={duration_s}", "--set", f"summary.settle_after_s={duration_s / 2}",
                         "--set", f"excitation.ramp_s={min(60.0, duration_s / 4)}"],
-                       cwd=REPO, check=True, capture_output=True, timeout=1800)
+                       cwd=REPO, env=env, check=True, capture_output=True, timeout=1800)
         wall = time.monotonic() - t0
         summary = json.loads((bag / "summary.json").read_text())
         progress = [line for line in (bag / "logs" / "plant.log").read_text().splitlines() if line.startswith("PROGRESS")]
@@ -66,7 +70,7 @@ def lockstep_run(scenario: str, duration_s: float) -> dict:
         start = [line for line in (bag / "logs" / "plant.log").read_text().splitlines() if line.startswith("START")][0]
         stepping_rtf = float(kv["rtf"])
         rate = 1.0 / (duration_s / summary["steps"])
-        return {"scenario": scenario, "system": summary["system"], "processes": len(json.loads((bag / "pids.json").read_text())),
+        return {"scenario": scenario, "executor": executor, "system": summary["system"], "processes": len(json.loads((bag / "pids.json").read_text())),
                 "duration_s": duration_s, "steps": summary["steps"], "exchange_rate_hz": rate,
                 "stepping_real_time_factor": stepping_rtf, "steps_per_s": stepping_rtf * rate,
                 "startup_s": float(start.split("startup_s=")[1]), "total_wall_s": round(wall, 1),
@@ -85,17 +89,23 @@ def main() -> None:
     for scen, dur in cases:
         if only and not any(o in scen for o in only):
             continue
-        print(f"lockstep run {scen}, {dur:.0f} s sim ...", flush=True)
-        r = lockstep_run(scen, dur)
-        depth = CHAIN_DEPTH[r["system"]]
-        r["chain_depth_hops"] = depth
-        r["latency_bound_steps_per_s"] = 1e6 / (hop["hop_median_us"] * depth)
-        r["achieved_over_bound"] = r["steps_per_s"] / r["latency_bound_steps_per_s"]
-        runs.append(r)
-        print(f"  {r['processes']} processes, {r['exchange_rate_hz']:.0f} Hz exchange: {r['steps_per_s']:.0f} steps/s, "
-              f"real-time factor {r['stepping_real_time_factor']:.1f} (stepping), start-up {r['startup_s']:.1f} s; "
-              f"latency bound {r['latency_bound_steps_per_s']:.0f} steps/s ({depth} hops x {hop['hop_median_us']:.0f} us) -> "
-              f"achieved/bound {r['achieved_over_bound']:.2f}")
+        by_executor = {}
+        for executor in EXECUTORS:
+            print(f"lockstep run {scen}, {dur:.0f} s sim, executor {executor} ...", flush=True)
+            r = lockstep_run(scen, dur, executor)
+            depth = CHAIN_DEPTH[r["system"]]
+            r["chain_depth_hops"] = depth
+            r["latency_bound_steps_per_s"] = 1e6 / (hop["hop_median_us"] * depth)
+            r["achieved_over_bound"] = r["steps_per_s"] / r["latency_bound_steps_per_s"]
+            runs.append(r)
+            by_executor[executor] = r
+            print(f"  {r['processes']} processes, {r['exchange_rate_hz']:.0f} Hz exchange: {r['steps_per_s']:.0f} steps/s, "
+                  f"real-time factor {r['stepping_real_time_factor']:.1f} (stepping), start-up {r['startup_s']:.1f} s; "
+                  f"latency bound {r['latency_bound_steps_per_s']:.0f} steps/s ({depth} hops x {hop['hop_median_us']:.0f} us) -> "
+                  f"achieved/bound {r['achieved_over_bound']:.2f}")
+        ratio = by_executor["lean"]["steps_per_s"] / by_executor["rclpy"]["steps_per_s"]
+        by_executor["lean"]["lean_over_rclpy_executor"] = ratio
+        print(f"  lean loop / rclpy SingleThreadedExecutor: {ratio:.2f}x the step rate", flush=True)
     result = {"machine": {"cpus": os.cpu_count()}, "hop_latency": hop, "lockstep": runs}
     (out_dir / "bench.json").write_text(json.dumps(result, indent=1))
     print(f"written {out_dir / 'bench.json'}")

@@ -20,8 +20,11 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.exceptions import TimerCancelledError
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Every data topic: reliable, volatile, a deep queue (lockstep keeps at most a few steps in flight).
@@ -43,10 +46,90 @@ def install_stop_handlers() -> None:
     signal.signal(signal.SIGTERM, on_signal)
 
 
-def make_executor() -> SingleThreadedExecutor:
-    """The executor every hmr node spins. (rclpy's experimental EventsExecutor of these wheels was
-    tried: a reactive node on it spun one core at 100 % and its spin_once never returned.)"""
-    return SingleThreadedExecutor()
+class LeanExecutor:
+    """The loop every hmr node spins: one rcl wait set over the node's subscriptions and timers,
+    then take-and-call, nothing else. rclpy's SingleThreadedExecutor builds tasks, callback-group
+    checks and a generator per callback; in a lockstep graph that per-call cost, not DDS, bounds
+    the step rate (the bench shows it: hops of ~160 us, steps of ~15 ms). What it gives up is
+    nothing these nodes use: no services, clients, guard conditions, waitables (QoS event
+    handlers) or coroutines. (rclpy's experimental EventsExecutor of these wheels was tried: a
+    reactive node on it spun one core at 100 % and its spin_once never returned.)
+
+    Order within one wake-up: timers, then each subscription in creation order, every queued
+    message of it in arrival order - as the executor would, one callback per spin_once."""
+
+    def __init__(self) -> None:
+        self._nodes: list[Node] = []
+        self._key: tuple = ()
+        self._subs: list[Any] = []
+        self._timers: list[Any] = []
+        self._ws: Any = None
+
+    def add_node(self, node: Node) -> None:
+        if node not in self._nodes:
+            self._nodes.append(node)
+            self._key = ()
+
+    def _entities(self) -> None:
+        key = tuple((id(n), tuple(map(id, n.subscriptions)), tuple(map(id, n.timers))) for n in self._nodes)
+        if key == self._key:
+            return
+        self._key = key
+        self._subs = [s for n in self._nodes for s in n.subscriptions]
+        self._timers = [t for n in self._nodes for t in n.timers]
+        context = self._nodes[0].context.handle
+        self._ws = _rclpy.WaitSet(len(self._subs), 0, len(self._timers), 0, 0, 0, context)
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        """Wait up to timeout_sec (None: forever) for work, then do all of it."""
+        if not self._nodes:
+            time.sleep(timeout_sec or 0.0)
+            return
+        self._entities()
+        ws = self._ws
+        ws.clear_entities()
+        for s in self._subs:
+            ws.add_subscription(s.handle)
+        for t in self._timers:
+            ws.add_timer(t.handle)
+        ws.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
+        if self._timers:
+            ready_t = ws.get_ready_entities("timer")
+            for t in self._timers:
+                if t.handle.pointer in ready_t and t.handle.is_timer_ready():
+                    try:
+                        t.handle.call_timer_with_info()
+                    except TimerCancelledError:
+                        continue
+                    t.callback()
+        ready_s = ws.get_ready_entities("subscription")
+        for s in self._subs:
+            if s.handle.pointer in ready_s:
+                with_info = s._callback_type is Subscription.CallbackType.WithMessageInfo
+                while (taken := s.handle.take_message(s.msg_type, s.raw)) is not None:
+                    if with_info:
+                        s.callback(*taken)
+                    else:
+                        s.callback(taken[0])
+
+    def spin(self) -> None:
+        while rclpy.ok() and not STOP.is_set():
+            self.spin_once(timeout_sec=0.1)
+
+
+EXECUTORS = ("lean", "rclpy")
+
+
+def make_executor() -> Any:
+    """The executor every hmr node spins: LeanExecutor; HMR_EXECUTOR=rclpy gives rclpy's
+    SingleThreadedExecutor instead (the bench measures both in one run)."""
+    kind = os.environ.get("HMR_EXECUTOR", "lean")
+    if kind not in EXECUTORS:
+        raise ValueError(f"HMR_EXECUTOR={kind!r}: must be one of {', '.join(EXECUTORS)}")
+    if kind == "rclpy":
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+    return LeanExecutor()
 
 
 def message_type(name: str) -> type:

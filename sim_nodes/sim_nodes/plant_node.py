@@ -13,10 +13,9 @@ from geometry_msgs.msg import WrenchStamped
 from hmr_msgs.msg import (ActuatorState, ActuatorStateArray, ClampCommand, DamperState, DamperStateArray, LineState,
                           LineStateArray, ValveState)
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import LATCHED_QOS, READY_TOPIC, STOP, GraphNode, main_for, make_executor, message_type, stamp_ns, to_stamp
+from hmr.ros.node import LATCHED_QOS, READY_TOPIC, STOP, GraphNode, LeanExecutor, main_for, make_executor, message_type, stamp_ns, to_stamp
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from .models.build import ids, plant_from_params
@@ -203,7 +202,7 @@ class PlantNode(GraphNode):
             return self._run_realtime(ex, n)
         return self._run_lockstep(ex, n)
 
-    def _wait_barrier(self, ex: SingleThreadedExecutor, k: int, t_ns: int) -> int | None:
+    def _wait_barrier(self, ex: LeanExecutor, k: int, t_ns: int) -> int | None:
         timeout = self.p["lockstep_timeout_s"]
         t_start = time.monotonic()
         while True:
@@ -261,7 +260,7 @@ class PlantNode(GraphNode):
             rtf = sim / max(now - wall0, 1e-9)
             print(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}", flush=True)
 
-    def _run_lockstep(self, ex: SingleThreadedExecutor, n: int) -> int:
+    def _run_lockstep(self, ex: LeanExecutor, n: int) -> int:
         wall0 = time.monotonic()
         last = [wall0]
         for k in range(n + 1):
@@ -280,7 +279,7 @@ class PlantNode(GraphNode):
         print("DONE", flush=True)
         return 0
 
-    def _run_realtime(self, ex: SingleThreadedExecutor, n: int) -> int:
+    def _run_realtime(self, ex: LeanExecutor, n: int) -> int:
         """Steps on the wall clock; commands that are late are counted as deadline misses and the
         last value is held."""
         dt = self.p["dt_s"]

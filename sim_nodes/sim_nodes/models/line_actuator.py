@@ -245,21 +245,47 @@ class LineTensionActuator:
     def derivatives(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
                     return_pa: float | None = None) -> tuple[np.ndarray, float]:
         """dy/dt, and the tension on the lines (which the cargo feels, pulled toward `direction`)."""
-        p = self.p
-        m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa, return_pa)
-        tension = self.tension_n(float(y[0]), x_c)
-        rd = self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out)
-        dy = np.zeros(self.n_states)
-        dy[0] = rd
-        dy[1] = m_in - m_out
-        q_sup = m_in / self.supply_density(supply_pa)
+        dy, tension, _, _ = self.rates([float(v) for v in y], opening, x_c, supply_pa, v_c, return_pa)
+        return np.array(dy), tension
+
+    def rates(self, ya: list[float], opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
+              return_pa: float | None = None) -> tuple[list[float], float, float, float]:
+        """dy/dt as a list, the line tension, and the mass flows (from the supply, to the return) for
+        the state ya as plain floats: the plant's right-hand side calls this ~70 times a step."""
         if self.pneumatic:
-            v = self.volume_m3(float(y[0]))
-            t2 = self.gas_temperature_k(y, p2)
-            t_in = p.supply_temperature_k if m_in >= 0.0 else t2
-            dy[2] = p.gamma * p.gas_constant_j_kg_k / v * (m_in * t_in - m_out * t2) - p.gamma * p2 / v * self.a2 * rd
-        dy[-2], dy[-1] = q_sup, self.supply_power_w(m_in, q_sup, supply_pa, return_pa)
-        return dy, tension
+            return self._pneumatic_rates(ya[0], ya[1], ya[2], opening, x_c, supply_pa, return_pa)
+        m_in, m_out, p2 = self.mass_flows(ya, opening, supply_pa, return_pa)   # type: ignore[arg-type]
+        tension = self.tension_n(ya[0], x_c)
+        rd = self.velocity_m_s(ya, p2, tension, x_c, v_c, m_in - m_out)     # type: ignore[arg-type]
+        q_sup = m_in / self.supply_density(supply_pa)
+        return [rd, m_in - m_out, q_sup, self.supply_power_w(m_in, q_sup, supply_pa, return_pa)], tension, m_in, m_out
+
+    def _pneumatic_rates(self, r: float, m: float, p_state: float, opening: float, x_c: float, supply_pa: float,
+                         return_pa: float | None) -> tuple[list[float], float, float, float]:
+        """The nitrogen chamber (module docstring), fused: the same expressions as mass_flows,
+        gas_temperature_k, tension_n, velocity_m_s and supply_power_w, each evaluated once."""
+        p = self.p
+        r_gas, t_sup = p.gas_constant_j_kg_k, p.supply_temperature_k
+        p_ret = p.return_pa if return_pa is None else return_pa
+        p2 = max(p_state, p.vapour_pressure_pa)
+        v = self.a2 * (p.dead_length_m + max(r, -0.5 * p.dead_length_m))
+        t2 = p2 * v / (m * r_gas) if m > 0 else t_sup
+        area = p.valve_area_m2(opening)
+        m_in = m_out = 0.0
+        if area > 0.0:
+            if opening > 0.0:
+                m_in = gas_mass_flow_kg_s(supply_pa, t_sup if supply_pa >= p2 else t2, p2, area, p.valve_kd, r_gas, p.gamma,
+                                          p.laminar_dp_pa)
+            else:
+                m_out = gas_mass_flow_kg_s(p2, t2, p_ret, area, p.valve_kd, r_gas, p.gamma, p.laminar_dp_pa)
+        tension = self.k * max(0.0, self.f_min / self.k + (r - p.initial_retraction_m) - self.direction * x_c)
+        stop = -p.end_stop_stiffness_n_m * r if r < 0.0 else (-p.end_stop_stiffness_n_m * (r - p.stroke_m) if r > p.stroke_m else 0.0)
+        rd = ((p2 - ATMOSPHERE_PA) * self.a2 - tension + stop) / p.friction_n_s_m
+        q_sup = m_in / (supply_pa / (r_gas * t_sup))
+        t_in = t_sup if m_in >= 0.0 else t2
+        p_dot = p.gamma * r_gas / v * (m_in * t_in - m_out * t2) - p.gamma * p2 / v * self.a2 * rd
+        power = m_in * r_gas * t_sup * math.log(max(supply_pa / max(p_ret, 1.0), 1.0)) if m_in > 0.0 else 0.0
+        return [rd, m_in - m_out, p_dot, q_sup, power], tension, m_in, m_out
 
     def supply_power_w(self, m_in: float, q_sup: float, supply_pa: float, return_pa: float | None = None) -> float:
         """Power the supply spends on what the actuator draws [W], >= 0. Oil: supply pressure x

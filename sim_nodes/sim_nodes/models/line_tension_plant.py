@@ -64,13 +64,13 @@ class LineTensionPlant(CargoState):
         self._openings = np.zeros(len(self.actuators))
 
     # --- physics -----------------------------------------------------------------------------
-    def supply_pa(self, y: np.ndarray | None = None) -> float:
+    def supply_pa(self, y: np.ndarray | list[float] | None = None) -> float:
         y = self.y if y is None else y
         if self.bank is None:
             return self.actuators[0].p.supply_pa if self.actuators else 0.0
         return self.bank.pressure_pa(float(y[self._bank_index]))
 
-    def return_pa(self, y: np.ndarray | None = None) -> float | None:
+    def return_pa(self, y: np.ndarray | list[float] | None = None) -> float | None:
         """The return side's pressure: the closed nitrogen loop's tank, else None (the actuator's own)."""
         y = self.y if y is None else y
         if self.bank is None or not self.bank.closed_return:
@@ -78,34 +78,33 @@ class LineTensionPlant(CargoState):
         return self.bank.return_pressure_pa(float(y[self._bank_index + 2]))
 
     def rhs(self, t: float, y: np.ndarray, openings: np.ndarray) -> np.ndarray:
+        yl = y.tolist()   # plain floats: the actuators' arithmetic is scalar
         if self.cargo_motion is not None:
             x, v = self.cargo_motion(t), self.cargo_velocity(t) if self.cargo_velocity is not None else 0.0
         else:
-            x, v = float(y[0]), float(y[1])
-        dy = np.zeros_like(y)
-        ps = self.supply_pa(y)
-        pr = self.return_pa(y)
+            x, v = yl[0], yl[1]
+        dy = [0.0] * len(yl)
+        ps = self.supply_pa(yl)
+        pr = self.return_pa(yl)
         f_act = 0.0
         drawn = vented = 0.0
-        for a, s, o in zip(self.actuators, self._slices, openings):
-            dya, tension = a.derivatives(y[s], float(o), x, ps, v, pr)
+        for a, s, o in zip(self.actuators, self._slices, openings.tolist()):
+            dya, tension, m_in, m_out = a.rates(yl[s], o, x, ps, v, pr)
             dy[s] = dya
             f_act += a.direction * tension
-            if self.bank is not None:
-                m_in, m_out, _ = a.mass_flows(y[s], float(o), ps, pr)
-                drawn += m_in
-                vented += m_out
+            drawn += m_in
+            vented += m_out
         force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + sum(line.force_n(x) for line in self.lines) + f_act
         dy[0] = v
         dy[1] = force / self.body.total_mass_kg if self.cargo_motion is None else 0.0
         if self.bank is not None:
             rho = self.actuators[0].supply_density(ps)
-            stored_return = float(y[self._bank_index + 2]) if self.bank.closed_return else None
-            d_stored, d_return, q_pump = self.bank.derivative(float(y[self._bank_index]), drawn, rho, stored_return, vented)
+            stored_return = yl[self._bank_index + 2] if self.bank.closed_return else None
+            d_stored, d_return, q_pump = self.bank.derivative(yl[self._bank_index], drawn, rho, stored_return, vented)
             dy[self._bank_index], dy[self._bank_index + 1] = d_stored, q_pump
             if self.bank.closed_return:
                 dy[self._bank_index + 2] = d_return
-        return dy
+        return np.array(dy)
 
     def step(self, dt_s: float, openings: Sequence[float] | None = None) -> None:
         op = np.zeros(len(self.actuators)) if openings is None else np.clip(np.asarray(openings, dtype=float), -1.0, 1.0)
