@@ -143,6 +143,11 @@ def contract_keys(out: dict[str, Any], sc: Scenario) -> None:
     y = out.get("actuator_system")
     out["system_peak_power_mw"] = y["peak_power_mw"] if y else None
     out["system_mean_power_mw"] = y["mean_power_mw"] if y else None
+    # The thesis's power basis, supply pressure x supply flow, for either medium (for oil the same
+    # as the above; for nitrogen 1 / ln(p_s / p_r) of the compression work): its ~17 MW / 0.55 MW
+    # are of the pneumatic complete system on this basis.
+    out["system_peak_pq_power_mw"] = y["peak_pq_power_mw"] if y else None
+    out["system_mean_pq_power_mw"] = y["mean_pq_power_mw"] if y else None
     out["installed_power_mw"] = INSTALLED_POWER_MW
     # What the HTV must supply: the actuators' draw, or with a pressure bank its pump (the bank
     # buffers the peaks); None where the system has no power model.
@@ -235,6 +240,7 @@ def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], 
                                        annulus_area_m2=ap.annulus_area_m2, stroke_limit_m=ap.stroke_m))
     q_total = sum(np.maximum(st[f"q_{a}"], 0.0) for a in ids)
     p_total = sum(st[f"p_{a}"] for a in ids)
+    pq_total = st["ps"] * q_total   # the thesis's basis for either medium: supply pressure x supply flow (5.5)
     errs = [act[a]["tension_error_rms_kn"] for a in ids]
     system = {"medium": sc["actuators.medium"], "controller": sc["actuators.controller"],
               "tension_error_rms_kn": float(np.sqrt(np.mean(np.square(errs)))) if None not in errs else None,
@@ -242,6 +248,7 @@ def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], 
               "piston_stroke_m": max(act[a]["piston_stroke_m"] for a in ids),
               "peak_flow_m3_s": float(q_total.max()), "mean_flow_m3_s": float(q_total.mean()),
               "peak_power_mw": float(p_total.max() / 1e6), "mean_power_mw": float(p_total.mean() / 1e6),
+              "peak_pq_power_mw": float(pq_total.max() / 1e6), "mean_pq_power_mw": float(pq_total.mean() / 1e6),
               "min_supply_pressure_bar": float(st["ps"].min() / 1e5),
               "energy_mj": float(sum(act[a]["energy_mj"] for a in ids)),
               "line_swl_exceeded": any(act[a]["line_swl_exceeded"] for a in ids),

@@ -43,8 +43,10 @@ def test_lee_pid_meets_the_limit_with_every_line_within_its_load_at_every_step(l
 
 def test_beyond_lee_meets_its_targets(beyond):
     """<= 0.15 m with every line at most 1,100 kN (55 % of SWL), tension error RMS <= 50 kN per
-    actuator, peak power well under the thesis's ~17 MW for oil; for nitrogen, whose power is the
-    isothermal compression work, below the installed 28.5 MW."""
+    actuator, and a peak power well under (at most half) the thesis's ~17 MW on the thesis's own
+    basis, supply pressure x supply flow (its complete system is pneumatic, 5.5); counting
+    nitrogen's isothermal compression work (ln(300) = 5.7x its p x Q) the peak is above 17 MW but
+    below the installed 28.5 MW."""
     sc, r = beyond
     w = settled(sc, r)
     lines = r.tensions_n / sc["actuators.lines_per_actuator"]
@@ -52,10 +54,13 @@ def test_beyond_lee_meets_its_targets(beyond):
     assert lines.max() <= 1100e3 and lines.min() >= F_MIN_LINE_N
     err_rms = np.sqrt(np.mean((r.setpoints_n - r.tensions_n)[w] ** 2, axis=0))
     assert np.all(err_rms <= 50e3), err_rms
+    pq_peak = (r.supply_pa * np.maximum(r.flow_m3_s, 0.0).sum(axis=1)).max()
+    assert pq_peak < 0.5 * 17e6
     peak = r.power_w.sum(axis=1).max()
     if sc["actuators.medium"] == "hydraulic":
-        assert peak < 0.5 * 17e6
-    else:   # nitrogen's compression work is ln(300) = 5.7x its p x Q: the 17 MW target is missed (README), the installed power is not
+        assert peak == pytest.approx(pq_peak, rel=1e-9)
+    else:
+        assert peak == pytest.approx(pq_peak * np.log(300e5 / 1e5), rel=1e-6)
         assert peak < 28.5e6
 
 

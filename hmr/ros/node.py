@@ -56,7 +56,11 @@ class LeanExecutor:
     reactive node on it spun one core at 100 % and its spin_once never returned.)
 
     Order within one wake-up: timers, then each subscription in creation order, every queued
-    message of it in arrival order - as the executor would, one callback per spin_once."""
+    message of it in arrival order (rclpy's executor runs one callback per spin_once instead).
+    Lockstep results do not depend on it: every node with several inputs keys them by stamp. The
+    recorder may log a message of step k after step k+1's /clock (its log time one dt later;
+    header stamps are the truth). Every GraphNode has a timer (the start gate), so the wait set
+    is never empty."""
 
     def __init__(self) -> None:
         self._nodes: list[Node] = []

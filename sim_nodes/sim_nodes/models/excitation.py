@@ -75,9 +75,9 @@ def jonswap(hs_m: float, tp_s: float, gamma: float, force_per_wave_amplitude_n_p
     a_i = sqrt(2 S(w_i) dw), each giving force = force_per_wave_amplitude * a_i.
 
     The thesis gives no force transfer function for the irregular sea. We take a constant
-    (frequency-independent) force per metre of wave amplitude, scaled so that the regular design
-    wave (H = Hs, T = Tp, amplitude Hs/2, section 2.4) gives the design force amplitude:
-    force_per_wave_amplitude = F_design / (Hs/2). Frequencies are jittered within their bins
+    (frequency-independent) force per metre of wave amplitude, the hull's transfer calibrated once
+    at the design sea state (jonswap_force_per_wave_amplitude: the standard system's most probable
+    3-hour maximum equals the design response). Frequencies are jittered within their bins
     (seeded) so the record does not repeat within the run."""
     rng = np.random.default_rng(seed)
     edges = np.linspace(w_min, w_max, n_components + 1)
@@ -106,8 +106,9 @@ def jonswap_force_per_wave_amplitude(design_force_n: float, hs_m: float, tp_s: f
     the standard system's linear response over `duration_s` (3 h), sigma_x sqrt(2 ln N) with
     N = duration / Tz (Rayleigh peaks), equals X_d. (Scaling the significant force amplitude to F0
     instead would make the irregular case ~1.9x harsher than the thesis's basis.) The band
-    [w_min, w_max] holds the spectrum's energy and keeps the lightly damped line resonance out of
-    the integral. The transfer is the hull's: calibrate it once, at the design sea state
+    [w_min, w_max] holds the spectrum's energy; the simulated sea (jonswap) starts at 0.2 rad/s,
+    just below the lines' surge resonance (0.216 rad/s), where the design spectrum is ~e^-89 of
+    its peak: what the calibration leaves out is nil. The transfer is the hull's: calibrate it once, at the design sea state
     (DESIGN_SEA), and other sea states then give their own forces through it."""
     w = np.linspace(w_min, w_max, 4000)
     z = np.abs(stiffness_n_m - mass_kg * w**2 + 1j * damping_n_s_m * w)

@@ -1,0 +1,91 @@
+"""Digests of what the shipped scenarios compute, so a refactor can show it changed nothing.
+
+- in-process: every shipped scenario, shortened to SHORT (a few seconds of sim time), through the
+  in-process loop; a sha256 of each of its result arrays (positions, tensions, openings, ...);
+- bags: a sha256 per topic over the deterministic payloads of a bag, in publish order (what the
+  DDS tests record is checked against these too: tests/test_graph_dds.py).
+
+    python tools/digests.py            # check the in-process digests against tests/digests.json
+    python tools/digests.py --update   # rewrite them from the current code (say so in the commit)
+
+Exact equality, on purpose: the cores are deterministic, and "no figure changes" means bits."""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from hmr import inprocess, scenario  # noqa: E402
+
+SCENARIOS = REPO / "ros_ws" / "scenarios"
+DIGESTS = REPO / "tests" / "digests.json"
+# Long enough to leave the start (ramps, valves opening, the clamp valves closing start), short
+# enough for make test: every shipped scenario in a few seconds of CPU.
+SHORT = ("duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2")
+# Topics whose payloads carry wall-clock facts (pids, wall times): not digested.
+NON_DETERMINISTIC = {"/hmr/ready", "/rosout", "/parameter_events"}
+
+
+def sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
+def short_overrides(path: Path) -> list[str]:
+    """SHORT, plus what a shortened run of this scenario needs to stay valid."""
+    full = scenario.load(path)
+    sets = list(SHORT)
+    if full["system"] == "clamping":
+        sets += ["clamping.close_start_s=1", "clamping.close_end_s=4"]
+        if full["supervisor.fault_at_s"] >= 0:
+            sets.append("supervisor.fault_at_s=5")
+    return sets
+
+
+def inprocess_digest(path: Path) -> dict[str, str]:
+    res = inprocess.run(scenario.load(path, short_overrides(path)))
+    return {k: sha(np.ascontiguousarray(v, dtype=float).tobytes()) for k, v in sorted(res.__dict__.items())}
+
+
+def bag_digest(bag_dir: Path) -> dict[str, str]:
+    """topic -> sha256 over its payloads in the order they were written (one publisher per topic)."""
+    from hmr.recorder.bag import read_raw
+    h: dict[str, hashlib._Hash] = {}
+    for m in read_raw(bag_dir):
+        if m.topic not in NON_DETERMINISTIC:
+            h.setdefault(m.topic, hashlib.sha256()).update(len(m.data).to_bytes(4, "little") + m.data)
+    return {t: d.hexdigest()[:16] for t, d in sorted(h.items())}
+
+
+def all_inprocess() -> dict[str, dict[str, str]]:
+    return {p.name: inprocess_digest(p) for p in sorted(SCENARIOS.glob("*.yaml"))}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--update", action="store_true", help="rewrite the in-process digests in tests/digests.json")
+    a = ap.parse_args()
+    stored = json.loads(DIGESTS.read_text()) if DIGESTS.exists() else {}
+    now = all_inprocess()
+    if a.update:
+        stored["inprocess"] = now
+        stored["short"] = list(SHORT)
+        DIGESTS.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+        print(f"written {DIGESTS.relative_to(REPO)}: {len(now)} scenarios")
+        return 0
+    old = stored.get("inprocess", {})
+    bad = [(n, k) for n in sorted(set(now) | set(old)) for k in sorted(set(now.get(n, {})) | set(old.get(n, {})))
+           if now.get(n, {}).get(k) != old.get(n, {}).get(k)]
+    for n, k in bad:
+        print(f"differs: {n} {k}")
+    print(f"{len(now)} scenarios, {len(bad)} differing digests")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
