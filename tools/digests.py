@@ -49,7 +49,11 @@ def short_overrides(path: Path) -> list[str]:
 
 def inprocess_digest(path: Path) -> dict[str, str]:
     res = inprocess.run(scenario.load(path, short_overrides(path)))
-    return {k: sha(np.ascontiguousarray(v, dtype=float).tobytes()) for k, v in sorted(res.__dict__.items())}
+    out = {}
+    for k, v in sorted(res.__dict__.items()):
+        a = np.ascontiguousarray(v, dtype=float)
+        out[k] = sha(repr(a.shape).encode() + a.tobytes())
+    return out
 
 
 def bag_digest(bag_dir: Path) -> dict[str, str]:
