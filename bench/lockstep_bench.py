@@ -10,6 +10,7 @@
    (1 / (hop latency x chain depth)): how close the graph runs to its latency bound.
 
     make bench        (writes bench/out/bench.json)"""
+
 from __future__ import annotations
 
 import json
@@ -24,24 +25,40 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-from hmr.ros.dds import DomainLease, ros_environment  # noqa: E402
-from hmr.ros.node import EXECUTORS  # noqa: E402
+from hmr_runtime.dds import DomainLease, ros_environment  # noqa: E402
+from hmr_runtime.node import EXECUTORS  # noqa: E402
 
 # plant -> sensors -> estimator -> allocator -> actuator -> valve -> plant
-CHAIN_DEPTH = {"standard": 3, "line_tension_ideal": 6, "line_tension": 6}  # standard: plant -> sensors -> estimator -> plant
+CHAIN_DEPTH = {
+    "standard": 3,
+    "line_tension_ideal": 6,
+    "line_tension": 6,
+}  # standard: plant -> sensors -> estimator -> plant
 # The complete system (issue 8: the four physical actuators with Lee's PID or the controller beyond
 # Lee, 20 Hz, 13 processes): target at least 3x faster than real time on 2 cores.
-COMPLETE_SYSTEM = ("closed_loop_lee_hydraulic.yaml", "closed_loop_beyond_lee_hydraulic.yaml",
-                   "closed_loop_lee_pneumatic.yaml", "closed_loop_beyond_lee_pneumatic.yaml")
+COMPLETE_SYSTEM = (
+    "closed_loop_lee_hydraulic.yaml",
+    "closed_loop_beyond_lee_hydraulic.yaml",
+    "closed_loop_lee_pneumatic.yaml",
+    "closed_loop_beyond_lee_pneumatic.yaml",
+)
 
 
 def hop_latency_us(n: int = 2000) -> dict:
     lease = DomainLease()
     env = ros_environment(lease.domain_id)
-    echo = subprocess.Popen([sys.executable, str(REPO / "bench" / "pingpong.py"), "echo"], env=env, start_new_session=True)
+    echo = subprocess.Popen(
+        [sys.executable, str(REPO / "bench" / "pingpong.py"), "echo"], env=env, start_new_session=True
+    )
     try:
-        out = subprocess.run([sys.executable, str(REPO / "bench" / "pingpong.py"), "ping", str(n)], env=env,
-                             capture_output=True, text=True, timeout=300, check=True).stdout
+        out = subprocess.run(
+            [sys.executable, str(REPO / "bench" / "pingpong.py"), "ping", str(n)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=True,
+        ).stdout
     finally:
         os.killpg(echo.pid, signal.SIGINT)
         try:
@@ -50,8 +67,12 @@ def hop_latency_us(n: int = 2000) -> dict:
             os.killpg(echo.pid, signal.SIGKILL)
         lease.release()
     rtt = json.loads(out)["rtt_us"]
-    return {"round_trips": len(rtt), "rtt_median_us": statistics.median(rtt), "hop_median_us": statistics.median(rtt) / 2,
-            "rtt_p90_us": sorted(rtt)[int(0.9 * len(rtt))]}
+    return {
+        "round_trips": len(rtt),
+        "rtt_median_us": statistics.median(rtt),
+        "hop_median_us": statistics.median(rtt) / 2,
+        "rtt_p90_us": sorted(rtt)[int(0.9 * len(rtt))],
+    }
 
 
 def lockstep_run(scenario: str, duration_s: float, executor: str = "lean") -> dict:
@@ -59,22 +80,52 @@ def lockstep_run(scenario: str, duration_s: float, executor: str = "lean") -> di
     with tempfile.TemporaryDirectory() as d:
         bag = Path(d) / "bag"
         t0 = time.monotonic()
-        subprocess.run([sys.executable, "-m", "hmr.cli", "run", str(REPO / "ros_ws" / "scenarios" / scenario), "--bag", str(bag),
-                        "--quiet", "--set", f"duration_s={duration_s}", "--set", f"summary.settle_after_s={duration_s / 2}",
-                        "--set", f"excitation.ramp_s={min(60.0, duration_s / 4)}"],
-                       cwd=REPO, env=env, check=True, capture_output=True, timeout=1800)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "hmr.cli",
+                "run",
+                str(REPO / "ros_ws" / "scenarios" / scenario),
+                "--bag",
+                str(bag),
+                "--quiet",
+                "--set",
+                f"duration_s={duration_s}",
+                "--set",
+                f"summary.settle_after_s={duration_s / 2}",
+                "--set",
+                f"excitation.ramp_s={min(60.0, duration_s / 4)}",
+            ],
+            cwd=REPO,
+            env=env,
+            check=True,
+            capture_output=True,
+            timeout=1800,
+        )
         wall = time.monotonic() - t0
         summary = json.loads((bag / "summary.json").read_text())
-        progress = [line for line in (bag / "logs" / "plant.log").read_text().splitlines() if line.startswith("PROGRESS")]
+        progress = [
+            line for line in (bag / "logs" / "plant.log").read_text().splitlines() if line.startswith("PROGRESS")
+        ]
         kv = dict(item.split("=", 1) for item in progress[-1].split()[1:])
         start = [line for line in (bag / "logs" / "plant.log").read_text().splitlines() if line.startswith("START")][0]
         stepping_rtf = float(kv["rtf"])
         rate = 1.0 / (duration_s / summary["steps"])
-        return {"scenario": scenario, "executor": executor, "system": summary["system"], "processes": len(json.loads((bag / "pids.json").read_text())),
-                "duration_s": duration_s, "steps": summary["steps"], "exchange_rate_hz": rate,
-                "stepping_real_time_factor": stepping_rtf, "steps_per_s": stepping_rtf * rate,
-                "startup_s": float(start.split("startup_s=")[1]), "total_wall_s": round(wall, 1),
-                "recording_complete": summary["recording"]["complete"]}
+        return {
+            "scenario": scenario,
+            "executor": executor,
+            "system": summary["system"],
+            "processes": len(json.loads((bag / "pids.json").read_text())),
+            "duration_s": duration_s,
+            "steps": summary["steps"],
+            "exchange_rate_hz": rate,
+            "stepping_real_time_factor": stepping_rtf,
+            "steps_per_s": stepping_rtf * rate,
+            "startup_s": float(start.split("startup_s=")[1]),
+            "total_wall_s": round(wall, 1),
+            "recording_complete": summary["recording"]["complete"],
+        }
 
 
 def main() -> None:
@@ -82,9 +133,14 @@ def main() -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     print("measuring DDS hop latency (2,000 round trips) ...", flush=True)
     hop = hop_latency_us()
-    print(f"  round trip median {hop['rtt_median_us']:.0f} us (p90 {hop['rtt_p90_us']:.0f} us) -> hop {hop['hop_median_us']:.0f} us")
+    print(
+        f"  round trip median {hop['rtt_median_us']:.0f} us (p90 {hop['rtt_p90_us']:.0f} us) -> hop "
+        f"{hop['hop_median_us']:.0f} us"
+    )
     runs = []
-    cases = [("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)] + [(c, 120.0) for c in COMPLETE_SYSTEM]
+    cases = [("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)] + [
+        (c, 120.0) for c in COMPLETE_SYSTEM
+    ]
     only = sys.argv[1:]
     for scen, dur in cases:
         if only and not any(o in scen for o in only):
@@ -99,10 +155,14 @@ def main() -> None:
             r["achieved_over_bound"] = r["steps_per_s"] / r["latency_bound_steps_per_s"]
             runs.append(r)
             by_executor[executor] = r
-            print(f"  {r['processes']} processes, {r['exchange_rate_hz']:.0f} Hz exchange: {r['steps_per_s']:.0f} steps/s, "
-                  f"real-time factor {r['stepping_real_time_factor']:.1f} (stepping), start-up {r['startup_s']:.1f} s; "
-                  f"latency bound {r['latency_bound_steps_per_s']:.0f} steps/s ({depth} hops x {hop['hop_median_us']:.0f} us) -> "
-                  f"achieved/bound {r['achieved_over_bound']:.2f}")
+            print(
+                f"  {r['processes']} processes, {r['exchange_rate_hz']:.0f} Hz exchange: {r['steps_per_s']:.0f} "
+                "steps/s, "
+                f"real-time factor {r['stepping_real_time_factor']:.1f} (stepping), start-up {r['startup_s']:.1f} s; "
+                f"latency bound {r['latency_bound_steps_per_s']:.0f} steps/s ({depth} hops x "
+                f"{hop['hop_median_us']:.0f} us) -> "
+                f"achieved/bound {r['achieved_over_bound']:.2f}"
+            )
         ratio = by_executor["lean"]["steps_per_s"] / by_executor["rclpy"]["steps_per_s"]
         by_executor["lean"]["lean_over_rclpy_executor"] = ratio
         print(f"  lean loop / rclpy SingleThreadedExecutor: {ratio:.2f}x the step rate", flush=True)

@@ -1,7 +1,8 @@
 """DDS hop latency between two processes with the project's QoS and executor (used by the bench).
 
-    python bench/pingpong.py echo      # answers /bench/ping on /bench/pong
-    python bench/pingpong.py ping N    # N round trips, prints JSON {"rtt_us": [...]}"""
+python bench/pingpong.py echo      # answers /bench/ping on /bench/pong
+python bench/pingpong.py ping N    # N round trips, prints JSON {"rtt_us": [...]}"""
+
 from __future__ import annotations
 
 import json
@@ -11,7 +12,8 @@ import time
 import rclpy
 from std_msgs.msg import Header
 
-from hmr.ros.node import DATA_QOS, make_executor
+from hmr_runtime.node import make_executor
+from hmr_runtime.topics import DATA_QOS
 
 
 def main() -> None:

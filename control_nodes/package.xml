@@ -6,6 +6,7 @@
   <description>Control nodes: Kalman estimator, PID tension allocator after Lee, actuator controllers, valves</description>
   <maintainer email="hmr@example.invalid">hmr developers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>hmr_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hmr_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -15,6 +16,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-filterpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

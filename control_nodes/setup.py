@@ -14,17 +14,18 @@ setup(
     zip_safe=True,
     maintainer='hmr developers',
     maintainer_email='hmr@example.invalid',
-    description='Control nodes: Kalman estimator, PID tension allocator after Lee, actuator controllers, valves, clamp valves, clamp supervisor, tension demand',
+    description='Control nodes: Kalman estimator, PID tension allocator after Lee, actuator controllers, valves, clamp '
+    'valves, clamp supervisor, tension demand',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'estimator = control_nodes.estimator_node:main',
-            'allocator = control_nodes.allocator_node:main',
-            'actuator = control_nodes.actuator_node:main',
-            'valve = control_nodes.valve_node:main',
-            'clamp_valve = control_nodes.clamp_valve_node:main',
-            'supervisor = control_nodes.supervisor_node:main',
-            'tension_demand = control_nodes.demand_node:main',
+            'estimator_node = control_nodes.estimator_node:main',
+            'allocator_node = control_nodes.allocator_node:main',
+            'actuator_node = control_nodes.actuator_node:main',
+            'valve_node = control_nodes.valve_node:main',
+            'clamp_valve_node = control_nodes.clamp_valve_node:main',
+            'supervisor_node = control_nodes.supervisor_node:main',
+            'demand_node = control_nodes.demand_node:main',
         ],
     },
 )

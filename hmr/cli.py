@@ -1,4 +1,5 @@
 """The `hmr` command: run scenarios through the ROS 2 graph, check them, summarise and replay bags."""
+
 from __future__ import annotations
 
 import argparse
@@ -20,6 +21,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from .launcher import Launcher, prepare_bag_dir
     from .summary import format_summary
+
     overrides = list(args.set or [])
     if args.mode:
         overrides.append(f"mode={args.mode}")
@@ -41,6 +43,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_summary(args: argparse.Namespace) -> int:
     from .summary import compute, format_summary
+
     bag = Path(args.bag)
     sc = load(bag / "scenario.yaml")
     s = compute(bag, sc, stats_dir=bag / "stats")
@@ -50,12 +53,23 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     from .player import play
-    return play(Path(args.bag), rate=args.rate, loop=args.loop, start_s=args.start, topics=args.topics,
-                domain_id=args.domain_id, publish_clock=not args.no_clock, wait_for=args.wait_for, delay_s=args.delay)
+
+    return play(
+        Path(args.bag),
+        rate=args.rate,
+        loop=args.loop,
+        start_s=args.start,
+        topics=args.topics,
+        domain_id=args.domain_id,
+        publish_clock=not args.no_clock,
+        wait_for=args.wait_for,
+        delay_s=args.delay,
+    )
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     from .report import format_rows, report
+
     bag = Path(args.bag)
     if not (bag / "scenario.yaml").is_file():
         print(f"hmr report: {bag}: not an hmr bag directory (no scenario.yaml)", file=sys.stderr)
@@ -74,8 +88,10 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def _plt():
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     return plt
 
 
@@ -89,21 +105,34 @@ def _save(fig, out_dir: str, name: str) -> None:
 
 def cmd_clamp_characteristic(args: argparse.Namespace) -> int:
     from .studies.clamp import characteristic_table
+
     rows = characteristic_table(args.diameter, args.amplitude, args.omega)
-    print(f"forced sinusoid on one damping device: {args.amplitude} m at {args.omega} rad/s (centred {args.amplitude} m in)")
-    print(f"{'valve D [m]':>12s}{'compression [kN]':>18s}{'extension [kN]':>16s}{'F at v=0 [kN]':>15s}{'P1 max [bar]':>14s}{'P2 [bar]':>16s}")
+    print(
+        f"forced sinusoid on one damping device: {args.amplitude} m at {args.omega} rad/s (centred {args.amplitude} m "
+        "in)"
+    )
+    print(
+        f"{'valve D [m]':>12s}{'compression [kN]':>18s}{'extension [kN]':>16s}"
+        f"{'F at v=0 [kN]':>15s}{'P1 max [bar]':>14s}{'P2 [bar]':>16s}"
+    )
     for r in rows:
-        print(f"{r['diameter_m']:>12.3f}{r['peak_compression_kn']:>18.0f}{r['peak_extension_kn']:>16.0f}{r['force_at_zero_velocity_kn']:>15.0f}"
-              f"{r['p1_max_bar']:>14.1f}{r['p2_range_bar'][0]:>8.2f}..{r['p2_range_bar'][1]:.2f}")
+        print(
+            f"{r['diameter_m']:>12.3f}{r['peak_compression_kn']:>18.0f}{r['peak_extension_kn']:>16.0f}{r['force_at_zero_velocity_kn']:>15.0f}"
+            f"{r['p1_max_bar']:>14.1f}{r['p2_range_bar'][0]:>8.2f}..{r['p2_range_bar'][1]:.2f}"
+        )
     plt = _plt()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     for r in rows:
         res = r["result"]
         ax[0].plot(res.u_m, res.hydraulic_force_n / 1e3, lw=0.9, label=f"D {r['diameter_m']} m")
         ax[1].plot(res.t_s, res.hydraulic_force_n / 1e3, lw=0.9)
-    ax[0].set_xlabel("piston displacement into the cylinder [m]"); ax[0].set_ylabel("damper force (4-9) [kN]")
-    ax[1].set_xlabel("t [s]"); ax[1].set_ylabel("damper force [kN]")
-    ax[0].legend(fontsize=8); ax[0].grid(alpha=0.3); ax[1].grid(alpha=0.3)
+    ax[0].set_xlabel("piston displacement into the cylinder [m]")
+    ax[0].set_ylabel("damper force (4-9) [kN]")
+    ax[1].set_xlabel("t [s]")
+    ax[1].set_ylabel("damper force [kN]")
+    ax[0].legend(fontsize=8)
+    ax[0].grid(alpha=0.3)
+    ax[1].grid(alpha=0.3)
     fig.suptitle("Damper characteristic (cf. thesis Figures 4-6, 4-7)")
     _save(fig, args.out, "damper_characteristic.png")
     return 0
@@ -111,20 +140,34 @@ def cmd_clamp_characteristic(args: argparse.Namespace) -> int:
 
 def cmd_clamp_free_decay(args: argparse.Namespace) -> int:
     from .studies.clamp import THESIS_TABLE_4_1, free_decay
-    print(f"free decay, {args.devices} devices per side, 158,000 t, released from {args.x0} m (protocol: hmr/studies/clamp.py)")
-    print(f"{'D [m]':>6s}{'T [s]':>8s}{'c1 [kNs/m]':>13s}{'(thesis)':>10s}{'c2 [kNs2/m2]':>14s}{'(thesis)':>10s}{'k_eq [kN/m]':>13s}{'(thesis)':>10s}{'peaks':>7s}")
+
+    print(
+        f"free decay, {args.devices} devices per side, 158,000 t, released from {args.x0} m (protocol: "
+        "hmr/studies/clamp.py)"
+    )
+    print(
+        f"{'D [m]':>6s}{'T [s]':>8s}{'c1 [kNs/m]':>13s}{'(thesis)':>10s}{'c2 [kNs2/m2]':>14s}{'(thesis)':>10s}"
+        f"{'k_eq [kN/m]':>13s}{'(thesis)':>10s}{'peaks':>7s}"
+    )
     results = []
     for d in args.diameter:
         r = free_decay(d, devices_per_side=args.devices, x0_m=args.x0, record_s=args.record)
         results.append(r)
         th = THESIS_TABLE_4_1.get(d, (float("nan"),) * 3)
-        print(f"{d:>6.3f}{r.period_s:>8.2f}{r.c1_n_s_m / 1e3:>13.3g}{th[0]:>10.3g}{r.c2_n_s2_m2 / 1e3:>14.3g}{th[1]:>10.3g}"
-              f"{r.k_eq_n_m / 1e3:>13.3g}{th[2]:>10.3g}{len(r.peaks_m):>7d}", flush=True)
+        print(
+            f"{d:>6.3f}{r.period_s:>8.2f}{r.c1_n_s_m / 1e3:>13.3g}{th[0]:>10.3g}"
+            f"{r.c2_n_s2_m2 / 1e3:>14.3g}{th[1]:>10.3g}"
+            f"{r.k_eq_n_m / 1e3:>13.3g}{th[2]:>10.3g}{len(r.peaks_m):>7d}",
+            flush=True,
+        )
     plt = _plt()
     fig, ax = plt.subplots(figsize=(9, 4))
     for r in results:
         ax.plot(r.t_s, r.x_m, lw=0.9, label=f"D {r.diameter_m} m")
-    ax.set_xlabel("t after release [s]"); ax.set_ylabel("relative sway [m]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
+    ax.set_xlabel("t after release [s]")
+    ax.set_ylabel("relative sway [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     ax.set_title("Free decay, different control valve diameters (cf. thesis Figure 4-18)")
     _save(fig, args.out, "free_decay.png")
     return 0
@@ -132,6 +175,7 @@ def cmd_clamp_free_decay(args: argparse.Namespace) -> int:
 
 def _sweep_point(job: tuple[float, float, float, int]) -> float:
     from .studies.clamp import frequency_response
+
     d, w, force_n, devices = job
     return frequency_response(d, w, force_n=force_n, devices_per_side=devices)
 
@@ -141,13 +185,16 @@ def cmd_clamp_sweep(args: argparse.Namespace) -> int:
     import os
 
     import numpy as np
-    print(f"frequency response, control valve held, {args.force_kn:.0f} kN, {args.devices} devices per side, 158,000 t "
-          f"({len(args.omega)} frequencies x {len(args.diameter)} diameters, {args.jobs} worker(s))")
+
+    print(
+        f"frequency response, control valve held, {args.force_kn:.0f} kN, {args.devices} devices per side, 158,000 t "
+        f"({len(args.omega)} frequencies x {len(args.diameter)} diameters, {args.jobs} worker(s))"
+    )
     print(f"{'w [rad/s]':>10s}" + "".join(f"{'D ' + str(d) + ' m':>14s}" for d in args.diameter), flush=True)
     jobs = [(d, w, args.force_kn * 1e3, args.devices) for w in args.omega for d in args.diameter]
     table: dict[float, list[float]] = {}
     with multiprocessing.get_context("fork").Pool(max(1, min(args.jobs, os.cpu_count() or 1))) as pool:
-        amps = pool.imap(_sweep_point, jobs)   # in order: one row per frequency as it completes
+        amps = pool.imap(_sweep_point, jobs)  # in order: one row per frequency as it completes
         for w in args.omega:
             table[w] = [next(amps) for _ in args.diameter]
             print(f"{w:>10.3f}" + "".join(f"{a:>12.4f} m" for a in table[w]), flush=True)
@@ -160,12 +207,21 @@ def cmd_clamp_sweep(args: argparse.Namespace) -> int:
     for j, d in enumerate(args.diameter):
         ax.plot(ws, [table[w][j] for w in ws], marker="o", ms=3, lw=1.2, label=f"D {d} m")
     from sim_nodes.models.plant import steady_amplitude_m
+
     wf = np.linspace(min(ws), max(ws), 400)
-    ax.plot(wf, [steady_amplitude_m(args.force_kn * 1e3, w, 158e6, 131.4e3, 1.15e6) for w in wf], color="0.6", ls="--", lw=1.0,
-            label="standard lines only (B-3)")
-    ax.set_xlabel("excitation frequency [rad/s]"); ax.set_ylabel("steady amplitude at w [m]")
+    ax.plot(
+        wf,
+        [steady_amplitude_m(args.force_kn * 1e3, w, 158e6, 131.4e3, 1.15e6) for w in wf],
+        color="0.6",
+        ls="--",
+        lw=1.0,
+        label="standard lines only (B-3)",
+    )
+    ax.set_xlabel("excitation frequency [rad/s]")
+    ax.set_ylabel("steady amplitude at w [m]")
     ax.set_ylim(0, 1.15 * max(max(r) for r in table.values()))
-    ax.grid(alpha=0.3); ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     ax.set_title(f"Response, control valve held, {args.force_kn:.0f} kN (cf. thesis Figure 4-15)")
     _save(fig, args.out, "frequency_sweep.png")
     return 0
@@ -173,7 +229,9 @@ def cmd_clamp_sweep(args: argparse.Namespace) -> int:
 
 def _tension_point(kw: dict) -> dict:
     from dataclasses import replace
-    from .studies.tension import TrackingCase, run
+
+    from .studies.tension import run
+
     base = kw.pop("_base")
     return run(replace(base, **kw)).metrics
 
@@ -186,8 +244,14 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from .studies.tension import THESIS_CASE_1, THESIS_CASE_2, TrackingCase
-    base = TrackingCase(duration_s=args.duration, settle_s=min(20.0, args.duration / 2), rate_hz=args.rate_hz,
-                        f_amp_n=args.f_amp_kn * 1e3, f_min_n=args.f_min_kn * 1e3)
+
+    base = TrackingCase(
+        duration_s=args.duration,
+        settle_s=min(20.0, args.duration / 2),
+        rate_hz=args.rate_hz,
+        f_amp_n=args.f_amp_kn * 1e3,
+        f_min_n=args.f_min_kn * 1e3,
+    )
     jobs: list[tuple[str, dict]] = []
     for medium in args.medium:
         for kp in args.kp:
@@ -202,49 +266,95 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
     # Figure 5-17: the same Kp sweep on the thesis-like actuator-1 demand
     for kp in args.kp:
         jobs.append(("kp actuator 1", {"_base": thesis, "kp_m_per_n": kp}))
-    cases = [("hydraulic, 2 x 58 m, P", {"medium": "hydraulic"}), ("pneumatic, 2 x 58 m, P", {"medium": "pneumatic"}),
-             ("hydraulic, 4 x 58 m, P", {"medium": "hydraulic", "lines": 4}),
-             ("pneumatic, 2 x 35 m, P (actuator 2)", {"medium": "pneumatic", "line_length_m": 35.0, "f_peak_n": 3500e3}),
-             ("hydraulic, 2 x 58 m, FF+PI", {"medium": "hydraulic", "controller": "ff_pi"}),
-             ("pneumatic, 2 x 58 m, FF+PI", {"medium": "pneumatic", "controller": "ff_pi"}),
-             (f"hydraulic, 2 x 58 m, P, bank {args.bank_volume} m3 / {args.bank_power_mw} MW pump",
-              {"medium": "hydraulic", "bank_volume_m3": args.bank_volume, "bank_pump_power_w": args.bank_power_mw * 1e6}),
-             (f"pneumatic, 2 x 58 m, P, closed N2 loop {args.bank_volume} + {args.bank_volume} m3 / {args.bank_power_mw} MW",
-              {"medium": "pneumatic", "bank_volume_m3": args.bank_volume, "bank_pump_power_w": args.bank_power_mw * 1e6,
-               "bank_return_volume_m3": args.bank_volume})]
+    cases = [
+        ("hydraulic, 2 x 58 m, P", {"medium": "hydraulic"}),
+        ("pneumatic, 2 x 58 m, P", {"medium": "pneumatic"}),
+        ("hydraulic, 4 x 58 m, P", {"medium": "hydraulic", "lines": 4}),
+        ("pneumatic, 2 x 35 m, P (actuator 2)", {"medium": "pneumatic", "line_length_m": 35.0, "f_peak_n": 3500e3}),
+        ("hydraulic, 2 x 58 m, FF+PI", {"medium": "hydraulic", "controller": "ff_pi"}),
+        ("pneumatic, 2 x 58 m, FF+PI", {"medium": "pneumatic", "controller": "ff_pi"}),
+        (
+            f"hydraulic, 2 x 58 m, P, bank {args.bank_volume} m3 / {args.bank_power_mw} MW pump",
+            {"medium": "hydraulic", "bank_volume_m3": args.bank_volume, "bank_pump_power_w": args.bank_power_mw * 1e6},
+        ),
+        (
+            f"pneumatic, 2 x 58 m, P, closed N2 loop {args.bank_volume} + {args.bank_volume} m3 / {args.bank_power_mw} "
+            "MW",
+            {
+                "medium": "pneumatic",
+                "bank_volume_m3": args.bank_volume,
+                "bank_pump_power_w": args.bank_power_mw * 1e6,
+                "bank_return_volume_m3": args.bank_volume,
+            },
+        ),
+    ]
     work = [{"_base": base, **kw} for _, kw in jobs] + [{"_base": thesis, **kw} for _, kw in cases]
-    print(f"tension tracking: sinusoid F_min {args.f_min_kn:g} + {args.f_amp_kn:g} (1 + sin 0.63 t) kN, {args.duration:g} s at "
-          f"{args.rate_hz:g} Hz; {len(work)} runs on {args.jobs} worker(s)", flush=True)
+    print(
+        f"tension tracking: sinusoid F_min {args.f_min_kn:g} + {args.f_amp_kn:g} (1 + sin 0.63 t) kN, "
+        f"{args.duration:g} s at "
+        f"{args.rate_hz:g} Hz; {len(work)} runs on {args.jobs} worker(s)",
+        flush=True,
+    )
     with multiprocessing.get_context("fork").Pool(max(1, min(args.jobs, os.cpu_count() or 1))) as pool:
         results = pool.map(_tension_point, work)
     sweeps: dict[str, list[tuple[float, dict]]] = {}
-    for (label, kw), m in zip(jobs, results[:len(jobs)]):
+    for (label, kw), m in zip(jobs, results[: len(jobs)], strict=True):
         sweeps.setdefault(label, []).append((kw["kp_m_per_n"], m))
-    print(f"\nRMS tension error [kN] vs Kp [m/N] (thesis Figures 5-9 .. 5-13 and, for actuator 1's demand, 5-17: best near 1e-5)")
+    print(
+        "\nRMS tension error [kN] vs Kp [m/N] (thesis Figures 5-9 .. 5-13 and, for actuator 1's demand, 5-17: best "
+        "near 1e-5)"
+    )
     print(f"{'sweep':<18s}" + "".join(f"{kp:>10.0e}" for kp in args.kp))
     for label, rows in sweeps.items():
         print(f"{label:<18s}" + "".join(f"{m['tension_error_rms_kn']:>10.1f}" for _, m in rows))
     print("\nthesis-like demand, actuator 1: F_min + max(0, F_peak sin 0.63 t), cargo surging 0.3 m")
-    keys = ("tension_error_rms_kn", "tension_error_max_kn", "piston_stroke_m", "peak_flow_m3_s", "mean_flow_m3_s",
-            "peak_power_mw", "mean_power_mw", "energy_mj", "min_supply_pressure_bar")
-    heads = ("err RMS kN", "err max kN", "stroke m", "peak Q m3/s", "mean Q m3/s", "peak P MW", "mean P MW", "energy MJ", "min Ps bar")
+    keys = (
+        "tension_error_rms_kn",
+        "tension_error_max_kn",
+        "piston_stroke_m",
+        "peak_flow_m3_s",
+        "mean_flow_m3_s",
+        "peak_power_mw",
+        "mean_power_mw",
+        "energy_mj",
+        "min_supply_pressure_bar",
+    )
+    heads = (
+        "err RMS kN",
+        "err max kN",
+        "stroke m",
+        "peak Q m3/s",
+        "mean Q m3/s",
+        "peak P MW",
+        "mean P MW",
+        "energy MJ",
+        "min Ps bar",
+    )
     print(f"{'case':<56s}" + "".join(f"{h:>12s}" for h in heads))
-    for (label, _), m in zip(cases, results[len(jobs):]):
-        print(f"{label:<56s}" + "".join(f"{m[k]:>12.3f}" for k in keys)
-              + f"  demand {'met' if m['demand_met'] else 'NOT met'}, line SWL {'EXCEEDED' if m['line_swl_exceeded'] else 'kept'}")
+    for (label, _), m in zip(cases, results[len(jobs) :], strict=True):
+        print(
+            f"{label:<56s}"
+            + "".join(f"{m[k]:>12.3f}" for k in keys)
+            + f"  demand {'met' if m['demand_met'] else 'NOT met'}, line SWL "
+            f"{'EXCEEDED' if m['line_swl_exceeded'] else 'kept'}"
+        )
     print(f"thesis case 1 (hydraulic): {THESIS_CASE_1}; case 2 (pneumatic): {THESIS_CASE_2}")
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for label, rows in sweeps.items():
         ax.loglog([kp for kp, _ in rows], [m["tension_error_rms_kn"] for _, m in rows], marker="o", ms=3, label=label)
-    ax.set_xlabel("Kp [m of valve opening per N]"); ax.set_ylabel("RMS tension error [kN]"); ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8); ax.set_title(f"Force loop error vs gain at {args.rate_hz:g} Hz (cf. thesis Figures 5-9 .. 5-13)")
+    ax.set_xlabel("Kp [m of valve opening per N]")
+    ax.set_ylabel("RMS tension error [kN]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Force loop error vs gain at {args.rate_hz:g} Hz (cf. thesis Figures 5-9 .. 5-13)")
     _save(fig, args.out, "tension_kp_sweep.png")
     return 0
 
 
 def cmd_study_tradeoff(args: argparse.Namespace) -> int:
     from .studies.tradeoff import main as tradeoff_main
+
     tradeoff_main(args.medium, list(args.set or []), args.jobs, Path(args.out))
     return 0
 
@@ -252,6 +362,7 @@ def cmd_study_tradeoff(args: argparse.Namespace) -> int:
 def cmd_campaign(args: argparse.Namespace) -> int:
     """Monte Carlo campaign of irregular seas through the in-process loop, on Dask (hmr/campaign.py)."""
     from .campaign import main as campaign_main
+
     return campaign_main(args)
 
 
@@ -282,8 +393,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=float, default=0.0, help="start offset into the bag [s]")
     p.add_argument("--topics", nargs="*", help="only these topics")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
-    p.add_argument("--delay", type=float, default=0.5, help="seconds to wait after creating publishers (and --wait-for)")
-    p.add_argument("--wait-for", action="append", metavar="TOPIC", help="wait until TOPIC has a subscriber before playing (repeatable)")
+    p.add_argument(
+        "--delay", type=float, default=0.5, help="seconds to wait after creating publishers (and --wait-for)"
+    )
+    p.add_argument(
+        "--wait-for",
+        action="append",
+        metavar="TOPIC",
+        help="wait until TOPIC has a subscriber before playing (repeatable)",
+    )
     p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)")
     p.set_defaults(func=cmd_play)
     rp = sub.add_parser("report", help="thesis-style figures (PNG) and a summary table from a bag")
@@ -300,17 +418,25 @@ def parser() -> argparse.ArgumentParser:
     ch.add_argument("--omega", type=float, default=0.63)
     ch.add_argument("--out", default=str(REPO / "bags" / "studies"))
     ch.set_defaults(func=cmd_clamp_characteristic)
-    fd = csub.add_parser("free-decay", help="free decay per valve diameter, fitted c1, c2, k_eq (4-11 .. 4-14) vs Table 4-1")
+    fd = csub.add_parser(
+        "free-decay", help="free decay per valve diameter, fitted c1, c2, k_eq (4-11 .. 4-14) vs Table 4-1"
+    )
     fd.add_argument("--diameter", type=float, nargs="+", default=[0.05, 0.04, 0.03, 0.02, 0.01])
     fd.add_argument("--devices", type=int, default=5)
-    fd.add_argument("--x0", type=float, default=0.05, help="release displacement [m] (below the fender pre-compression)")
+    fd.add_argument(
+        "--x0", type=float, default=0.05, help="release displacement [m] (below the fender pre-compression)"
+    )
     fd.add_argument("--record", type=float, default=200.0, help="seconds recorded after release")
     fd.add_argument("--out", default=str(REPO / "bags" / "studies"))
     fd.set_defaults(func=cmd_clamp_free_decay)
     sw = csub.add_parser("sweep", help="steady amplitude vs frequency with the control valve held (cf. Figure 4-15)")
     sw.add_argument("--diameter", type=float, nargs="+", default=[0.05, 0.035, 0.02])
-    sw.add_argument("--omega", type=float, nargs="+",
-                    default=[0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.8, 1.0])
+    sw.add_argument(
+        "--omega",
+        type=float,
+        nargs="+",
+        default=[0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.8, 1.0],
+    )
     sw.add_argument("--force-kn", type=float, default=1000.0)
     sw.add_argument("--devices", type=int, default=5)
     sw.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
@@ -318,18 +444,29 @@ def parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=cmd_clamp_sweep)
     st = sub.add_parser("study", help="Line tension actuator studies on the pure cores (in-process)")
     ssub = st.add_subparsers(dest="study", required=True)
-    to = ssub.add_parser("trade-off", help="complete system: settled motion vs peak line tension and power over the gain, "
-                         "Lee's PID (Kd) and beyond Lee (feedforward g)")
+    to = ssub.add_parser(
+        "trade-off",
+        help="complete system: settled motion vs peak line tension and power over the gain, "
+        "Lee's PID (Kd) and beyond Lee (feedforward g)",
+    )
     to.add_argument("--medium", choices=("hydraulic", "pneumatic"), default="hydraulic")
-    to.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key in every run (repeatable)")
+    to.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a scenario key in every run (repeatable)"
+    )
     to.add_argument("--jobs", type=int, default=2)
     to.add_argument("--out", default=str(REPO / "bags" / "studies"))
     to.set_defaults(func=cmd_study_tradeoff)
-    tt = ssub.add_parser("tension-tracking", help="force loop error vs Kp, valve T, line stiffness, medium; thesis-like demand")
+    tt = ssub.add_parser(
+        "tension-tracking", help="force loop error vs Kp, valve T, line stiffness, medium; thesis-like demand"
+    )
     tt.add_argument("--kp", type=float, nargs="+", default=[1e-7, 3e-7, 1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 1e-3])
     tt.add_argument("--medium", nargs="+", default=["hydraulic", "pneumatic"], choices=["hydraulic", "pneumatic"])
-    tt.add_argument("--time-constant", type=float, nargs="*", default=[0.1, 1.0], help="valve T [s] swept besides 0.5 s")
-    tt.add_argument("--line-length", type=float, nargs="*", default=[35.0, 80.0], help="line lengths [m] swept besides 58 m")
+    tt.add_argument(
+        "--time-constant", type=float, nargs="*", default=[0.1, 1.0], help="valve T [s] swept besides 0.5 s"
+    )
+    tt.add_argument(
+        "--line-length", type=float, nargs="*", default=[35.0, 80.0], help="line lengths [m] swept besides 58 m"
+    )
     tt.add_argument("--f-amp-kn", type=float, default=1500.0)
     tt.add_argument("--f-min-kn", type=float, default=10.0)
     tt.add_argument("--duration", type=float, default=40.0)
@@ -340,24 +477,59 @@ def parser() -> argparse.ArgumentParser:
     tt.add_argument("--out", default=str(REPO / "bags" / "studies"))
     tt.set_defaults(func=cmd_study_tension)
     from . import campaign as cp
-    ca = sub.add_parser("campaign", help="Monte Carlo campaign of JONSWAP seas (scenario x Hs x Tp x gamma x seeds), "
-                        "in-process, on Dask")
-    ca.add_argument("scenario", nargs="*", help="scenario YAMLs (default: ros_ws/scenarios/standard_surge.yaml, "
-                    "closed_loop_lee_hydraulic_jonswap.yaml, closed_loop_beyond_lee_hydraulic_jonswap.yaml)")
-    ca.add_argument("--seeds", type=int, default=cp.DEFAULT_SEEDS, help="runs per case, seeds 1..N (default %(default)s)")
-    ca.add_argument("--hs", type=cp.parse_floats, default=cp.DEFAULT_HS_M, metavar="M,M,...",
-                    help="significant wave heights [m] (default 1.5,2,2.5)")
-    ca.add_argument("--tp", type=cp.parse_floats, default=cp.DEFAULT_TP_S, metavar="S,S,...",
-                    help="peak periods [s] (default 8,10,12)")
-    ca.add_argument("--gamma", type=cp.parse_floats, default=cp.DEFAULT_GAMMA, metavar="G,G,...",
-                    help="JONSWAP peak enhancement (default 3.3)")
-    ca.add_argument("--set", action="append", metavar="KEY=VALUE",
-                    help="override a scenario key in every run (repeatable)")
-    ca.add_argument("--limit", type=float, default=cp.LIMIT_M, help="motion limit for P(exceed) [m] (default %(default)s)")
-    ca.add_argument("--workers", type=int, default=2,
-                    help="LocalCluster worker processes (default 2; 0: no Dask, run in this process)")
-    ca.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (e.g. tcp://HOST:8786) "
-                    "instead of a LocalCluster; its workers need this repository at the same path")
+
+    ca = sub.add_parser(
+        "campaign",
+        help="Monte Carlo campaign of JONSWAP seas (scenario x Hs x Tp x gamma x seeds), in-process, on Dask",
+    )
+    ca.add_argument(
+        "scenario",
+        nargs="*",
+        help="scenario YAMLs (default: ros_ws/scenarios/standard_surge.yaml, "
+        "closed_loop_lee_hydraulic_jonswap.yaml, closed_loop_beyond_lee_hydraulic_jonswap.yaml)",
+    )
+    ca.add_argument(
+        "--seeds", type=int, default=cp.DEFAULT_SEEDS, help="runs per case, seeds 1..N (default %(default)s)"
+    )
+    ca.add_argument(
+        "--hs",
+        type=cp.parse_floats,
+        default=cp.DEFAULT_HS_M,
+        metavar="M,M,...",
+        help="significant wave heights [m] (default 1.5,2,2.5)",
+    )
+    ca.add_argument(
+        "--tp",
+        type=cp.parse_floats,
+        default=cp.DEFAULT_TP_S,
+        metavar="S,S,...",
+        help="peak periods [s] (default 8,10,12)",
+    )
+    ca.add_argument(
+        "--gamma",
+        type=cp.parse_floats,
+        default=cp.DEFAULT_GAMMA,
+        metavar="G,G,...",
+        help="JONSWAP peak enhancement (default 3.3)",
+    )
+    ca.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a scenario key in every run (repeatable)"
+    )
+    ca.add_argument(
+        "--limit", type=float, default=cp.LIMIT_M, help="motion limit for P(exceed) [m] (default %(default)s)"
+    )
+    ca.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="LocalCluster worker processes (default 2; 0: no Dask, run in this process)",
+    )
+    ca.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running Dask scheduler (e.g. tcp://HOST:8786) "
+        "instead of a LocalCluster; its workers need this repository at the same path",
+    )
     ca.add_argument("--out", default=str(cp.DEFAULT_OUT), help="output directory (default: bags/campaign)")
     ca.add_argument("--quiet", action="store_true", help="no progress bar")
     ca.set_defaults(func=cmd_campaign)

@@ -1,13 +1,19 @@
 """The whole loop in one process, calling the same cores in the same order as the DDS graph does
 in lockstep. For fast studies, and as the reference the DDS runs are checked against."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from control_nodes.core.build import (allocator_from_params, demand_from_params, estimator_from_params, force_controller_from_params,
-                                      valve_from_params)
+from control_nodes.core.build import (
+    allocator_from_params,
+    demand_from_params,
+    estimator_from_params,
+    force_controller_from_params,
+    valve_from_params,
+)
 from control_nodes.core.clamp_valve import ClampValveController
 from control_nodes.core.supervisor import ClampSupervisor
 from sim_nodes.models.build import plant_from_params, sensors_from_params
@@ -19,15 +25,15 @@ from .scenario import Scenario
 @dataclass
 class InProcessResult:
     t_s: np.ndarray
-    x_m: np.ndarray            # relative position along the axis (ground truth)
+    x_m: np.ndarray  # relative position along the axis (ground truth)
     v_m_s: np.ndarray
     x_est_m: np.ndarray
     v_est_m_s: np.ndarray
     force_demand_n: np.ndarray  # Lee's PID force demand; tracking: the demanded tension
-    tensions_n: np.ndarray     # (steps, actuators)
-    openings: np.ndarray       # (steps, actuators)
+    tensions_n: np.ndarray  # (steps, actuators)
+    openings: np.ndarray  # (steps, actuators)
     clamp_diameters_m: np.ndarray  # (steps, 2): the commanded control-valve diameter per side (clamping)
-    contact_force_n: np.ndarray    # (steps, 2): force of one device's pad on the hull per side (clamping)
+    contact_force_n: np.ndarray  # (steps, 2): force of one device's pad on the hull per side (clamping)
     # The thesis's cylinders (system line_tension), per step and actuator: the allocator's (or the
     # demand's) setpoint, rod retraction, supply flow, power; and the supply pressure.
     setpoints_n: np.ndarray
@@ -57,8 +63,19 @@ def run(sc: Scenario) -> InProcessResult:
     if act:
         ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
         valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
-    clamps = [ClampValveController(**{k: float(specs[f"clamp_valve_{side}"].params[k]) for k in ("open_diameter_m", "close_start_s", "close_end_s")})
-              for side in ("pos", "neg")] if sc["system"] == "clamping" else []
+    clamps = (
+        [
+            ClampValveController(
+                **{
+                    k: float(specs[f"clamp_valve_{side}"].params[k])
+                    for k in ("open_diameter_m", "close_start_s", "close_end_s")
+                }
+            )
+            for side in ("pos", "neg")
+        ]
+        if sc["system"] == "clamping"
+        else []
+    )
     supervisor = ClampSupervisor(fault_at_s=float(specs["supervisor"].params["fault_at_s"])) if clamps else None
     n, dt = sc.n_steps, sc.dt_s
     dt_ns = int(round(dt * 1e9))
@@ -73,7 +90,9 @@ def run(sc: Scenario) -> InProcessResult:
     excitation = np.zeros(n + 1)
     physical = hasattr(plant, "actuator_outputs")
     wave_model = estimator is not None and estimator.model == "wave_force"
-    line_dirs = np.array([line.direction for line in plant.lines] + [sc.actuator_direction(a) for a in act], dtype=float)
+    line_dirs = np.array(
+        [line.direction for line in plant.lines] + [sc.actuator_direction(a) for a in act], dtype=float
+    )
     est_cols = {k: np.full(n + 1, np.nan) for k in ("a", "fw", "fwp", "nis")}
     saturated = False
     for k in range(n + 1):
@@ -98,17 +117,22 @@ def run(sc: Scenario) -> InProcessResult:
             # the actuators' (the noise draw depends on the position in that list).
             all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)  # type: ignore[union-attr]
             measured_all = tension_sensor.sample(k, all_lines)
-            measured = measured_all[len(plant.lines):]
+            measured = measured_all[len(plant.lines) :]
         if estimator is not None:
             line_force = float(np.dot(line_dirs, measured_all)) if wave_model else 0.0
             est = estimator.step((s.x_m, s.y_m) if s.valid else None, line_force)
             ea = est.axis
             xe, ve = ea.x_m, ea.v_m_s
             out["xe"][k], out["ve"][k] = xe, ve
-            est_cols["a"][k], est_cols["fw"][k], est_cols["fwp"][k], est_cols["nis"][k] = ea.a_m_s2, ea.wave_force_n, ea.wave_force_predicted_n, ea.nis
+            est_cols["a"][k], est_cols["fw"][k], est_cols["fwp"][k], est_cols["nis"][k] = (
+                ea.a_m_s2,
+                ea.wave_force_n,
+                ea.wave_force_predicted_n,
+                ea.nis,
+            )
         openings = []
         if act:
-            if demand is not None:   # the demand node answers /clock: the stamp is the plant's k * dt_ns
+            if demand is not None:  # the demand node answers /clock: the stamp is the plant's k * dt_ns
                 fd = demand.tension_n(k * int(round(dt * 1e9)) / 1e9)
                 setpoints = [fd] * len(act)
             else:
@@ -129,14 +153,40 @@ def run(sc: Scenario) -> InProcessResult:
         if clamps:
             # the supervisor and the clamp valve nodes answer step k: the stamp is the plant's k * dt_ns
             t_s = k * int(round(dt * 1e9)) / 1e9
-            sides = [plant.side_state(i) for i in range(len(clamps))]   # (as the plant node publishes them)
-            if supervisor.check(t_s, [(sid, st.p1_pa, st.p2_pa, st.u_m, st.device_force_n) for sid, st in zip(("pos", "neg"), sides)]):
+            sides = [plant.side_state(i) for i in range(len(clamps))]  # (as the plant node publishes them)
+            if supervisor.check(
+                t_s,
+                [
+                    (sid, st.p1_pa, st.p2_pa, st.u_m, st.device_force_n)
+                    for sid, st in zip(("pos", "neg"), sides, strict=True)
+                ],
+            ):
                 for c in clamps:
                     c.trip()
             diams[k] = [c.diameter_m(t_s) for c in clamps]
             plant.step(dt, list(diams[k]))
         else:
             plant.step(dt, openings)
-    return InProcessResult(out["t"], out["x"], out["v"], out["xe"], out["ve"], out["fd"], tens, opens, diams, contact,
-                          phys["sp"], phys["r"], phys["q"], phys["pw"], phys["e"], supply,
-                          est_cols["a"], est_cols["fw"], est_cols["fwp"], est_cols["nis"], excitation)
+    return InProcessResult(
+        out["t"],
+        out["x"],
+        out["v"],
+        out["xe"],
+        out["ve"],
+        out["fd"],
+        tens,
+        opens,
+        diams,
+        contact,
+        phys["sp"],
+        phys["r"],
+        phys["q"],
+        phys["pw"],
+        phys["e"],
+        supply,
+        est_cols["a"],
+        est_cols["fw"],
+        est_cols["fwp"],
+        est_cols["nis"],
+        excitation,
+    )

@@ -3,6 +3,7 @@
 There is no `ros2 launch` in the PyPI wheels; this is the project's own launcher. Each node runs
 in its own process group (so it and anything it spawns is stopped by group id, never by name)
 with stdout/stderr in <bag>/logs/<node>.log, its parameters in <bag>/params/<node>.yaml."""
+
 from __future__ import annotations
 
 import json
@@ -14,15 +15,17 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
 import yaml
 
+from hmr_runtime.dds import DomainLease, ros_environment
+from hmr_runtime.topics import READY, RECORDER_PROGRESS
+
 from . import summary as summary_mod
-from .graph import NodeSpec, RECORDER_PROGRESS, READY, expected_peers, node_specs
-from .ros.dds import DomainLease, ros_environment
+from .graph import NodeSpec, expected_peers, node_specs
 from .scenario import Scenario
 
 RECORDER_MODULE = "hmr.recorder.node"
@@ -33,6 +36,7 @@ def _die_with_launcher() -> None:
     """In the child before exec: get SIGTERM if the launcher dies, however it dies, so no node
     outlives its run (each node has its own session, so a terminal's Ctrl-C does not reach it)."""
     import ctypes
+
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
@@ -89,9 +93,19 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
     # The recorder also subscribes to everything, and the plant to the recorder's progress.
     peers["plant"][RECORDER_PROGRESS[0]] = 1
     peers["recorder"] = {RECORDER_PROGRESS[0]: 1}
-    recorder = NodeSpec("recorder", RECORDER_MODULE, {"bag_dir": str(bag_dir), "topics_json": json.dumps(publishers),
-                                                      "compression": "zstd", "drain_quiet_s": 0.5, "drain_max_s": 20.0},
-                        [RECORDER_PROGRESS], [(t, v[0]) for t, v in publishers.items()])
+    recorder = NodeSpec(
+        "recorder",
+        RECORDER_MODULE,
+        {
+            "bag_dir": str(bag_dir),
+            "topics_json": json.dumps(publishers),
+            "compression": "zstd",
+            "drain_quiet_s": 0.5,
+            "drain_max_s": 20.0,
+        },
+        [RECORDER_PROGRESS],
+        [(t, v[0]) for t, v in publishers.items()],
+    )
     return specs + [recorder], peers
 
 
@@ -105,8 +119,16 @@ def write_params(spec: NodeSpec, peers: dict[str, int], path: Path) -> None:
 
 
 class Launcher:
-    def __init__(self, sc: Scenario, bag_dir: Path, *, quiet: bool = False, progress_stream: IO[str] = sys.stderr,
-                 domain_id: int | None = None, python: str = sys.executable) -> None:
+    def __init__(
+        self,
+        sc: Scenario,
+        bag_dir: Path,
+        *,
+        quiet: bool = False,
+        progress_stream: IO[str] = sys.stderr,
+        domain_id: int | None = None,
+        python: str = sys.executable,
+    ) -> None:
         self.sc = sc
         self.bag_dir = bag_dir
         self.quiet = quiet
@@ -128,14 +150,29 @@ class Launcher:
         log = self.bag_dir / "logs" / f"{spec.name}.log"
         cmd = [self.python, "-m", spec.module, "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
         if spec.name == "plant":
-            popen = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True, stdin=subprocess.DEVNULL, preexec_fn=_die_with_launcher)
+            popen = subprocess.Popen(
+                cmd,
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                start_new_session=True,
+                stdin=subprocess.DEVNULL,
+                preexec_fn=_die_with_launcher,
+            )
             proc = NodeProcess(spec.name, popen, log, open(log, "w"))
             threading.Thread(target=self._pump_plant, args=(proc,), daemon=True).start()
         else:
             f = open(log, "w")
-            popen = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT, start_new_session=True,
-                                     stdin=subprocess.DEVNULL, preexec_fn=_die_with_launcher)
+            popen = subprocess.Popen(
+                cmd,
+                env=env,
+                stdout=f,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                stdin=subprocess.DEVNULL,
+                preexec_fn=_die_with_launcher,
+            )
             proc = NodeProcess(spec.name, popen, log, f)
         return proc
 
@@ -152,7 +189,10 @@ class Launcher:
             kv = dict(item.split("=", 1) for item in line.split()[1:])
             self.stepping_rtf = float(kv["rtf"])
             step, of = int(kv["step"]), int(kv["of"])
-            text = f"  t = {float(kv['t_s']):8.1f} / {self.sc['duration_s']:.0f} s  ({100 * step / max(of, 1):3.0f} %)  real-time factor {float(kv['rtf']):6.1f}"
+            text = (
+                f"  t = {float(kv['t_s']):8.1f} / {self.sc['duration_s']:.0f} s  ({100 * step / max(of, 1):3.0f} %) "
+                f" real-time factor {float(kv['rtf']):6.1f}"
+            )
             if self.sc["mode"] == "realtime":
                 text += f"  deadline misses {kv['misses']}"
             if self.quiet:
@@ -206,13 +246,16 @@ class Launcher:
         env = ros_environment(self.lease.domain_id)
         env["HMR_RUN_DIR"] = str(self.bag_dir)
         if not self.quiet:
-            self.out.write(f"hmr run {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
-                           f"({self.sc['mode']}), bag {self.bag_dir}\n")
+            self.out.write(
+                f"hmr run {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
+                f"({self.sc['mode']}), bag {self.bag_dir}\n"
+            )
         old_int = signal.getsignal(signal.SIGINT)
         old_term = signal.getsignal(signal.SIGTERM)
 
         def on_signal(signum: int, frame: Any) -> None:
             self.interrupted = True
+
         signal.signal(signal.SIGINT, on_signal)
         signal.signal(signal.SIGTERM, on_signal)
         wall0 = time.monotonic()
@@ -255,11 +298,18 @@ class Launcher:
                 if p.name in self.fail_safe_nodes:
                     self.lost.add(p.name)
                     if not self.quiet:
-                        self.out.write(f"\n  node {p.name} died (exit code {p.popen.returncode}): a designed fail-safe, "
-                                       f"{'its' if p.name.startswith('clamp_valve_') else 'the clamp'} valves close and the run goes on\n")
+                        self.out.write(
+                            f"\n  node {p.name} died (exit code {p.popen.returncode}): a designed fail-safe, "
+                            f"{'its' if p.name.startswith('clamp_valve_') else 'the clamp'} valves close and the run "
+                            "goes on\n"
+                        )
                     continue
-                return RunResult(1, self.bag_dir, fault={"node": p.name, "exit_code": p.popen.returncode},
-                                 reason=f"node {p.name} died (exit code {p.popen.returncode}); last lines of {p.log}:\n{p.tail()}")
+                return RunResult(
+                    1,
+                    self.bag_dir,
+                    fault={"node": p.name, "exit_code": p.popen.returncode},
+                    reason=f"node {p.name} died (exit code {p.popen.returncode}); last lines of {p.log}:\n{p.tail()}",
+                )
             rc = plant.popen.poll()
             if rc is not None:
                 time.sleep(0.1)
@@ -273,9 +323,18 @@ class Launcher:
                 fault_file = self.bag_dir / "fault.json"
                 if fault_file.is_file():
                     fault = json.loads(fault_file.read_text())
-                    return RunResult(1, self.bag_dir, fault=fault, reason=f"node {fault['node']} stopped answering: {fault['reason']}")
-                return RunResult(1, self.bag_dir, fault={"node": "plant", "exit_code": rc},
-                                 reason=f"node plant died (exit code {rc}); last lines of {plant.log}:\n{plant.tail()}")
+                    return RunResult(
+                        1,
+                        self.bag_dir,
+                        fault=fault,
+                        reason=f"node {fault['node']} stopped answering: {fault['reason']}",
+                    )
+                return RunResult(
+                    1,
+                    self.bag_dir,
+                    fault={"node": "plant", "exit_code": rc},
+                    reason=f"node plant died (exit code {rc}); last lines of {plant.log}:\n{plant.tail()}",
+                )
             time.sleep(0.05)
 
 

@@ -1,5 +1,6 @@
 """Player: publishes a bag's topics again, paced by the bag's log time (sim time), with /clock
 from the bag - so a recorded run can drive the control nodes, a plot tool or a HIL bench again."""
+
 from __future__ import annotations
 
 import os
@@ -8,13 +9,26 @@ import time
 from pathlib import Path
 from typing import Any
 
+from hmr_runtime import topics as T
+from hmr_runtime.dds import DomainLease, ros_environment
+
 from .recorder.bag import mcap_path, read_raw
-from .ros.dds import DomainLease, ros_environment
 
 
-def play(bag_dir: Path, *, rate: float = 1.0, loop: bool = False, start_s: float = 0.0, topics: list[str] | None = None,
-         domain_id: int | None = None, publish_clock: bool = True, max_messages: int | None = None,
-         wait_for: list[str] | None = None, wait_timeout_s: float = 30.0, delay_s: float = 0.0) -> int:
+def play(
+    bag_dir: Path,
+    *,
+    rate: float = 1.0,
+    loop: bool = False,
+    start_s: float = 0.0,
+    topics: list[str] | None = None,
+    domain_id: int | None = None,
+    publish_clock: bool = True,
+    max_messages: int | None = None,
+    wait_for: list[str] | None = None,
+    wait_timeout_s: float = 30.0,
+    delay_s: float = 0.0,
+) -> int:
     """Publish the bag's messages paced by log time / rate. Publishers for every topic are created
     first; `wait_for` topics must each have matched a subscriber before the first message goes out
     (otherwise, as with any DDS publisher, messages sent before discovery completes are not seen),
@@ -31,21 +45,27 @@ def play(bag_dir: Path, *, rate: float = 1.0, loop: bool = False, start_s: float
     import rclpy
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from .ros.node import message_type
+    from hmr_runtime.node import message_type
+
     rclpy.init()
     node = rclpy.create_node("player")
-    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200,
-                     durability=DurabilityPolicy.VOLATILE)
+    qos = QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=200,
+        durability=DurabilityPolicy.VOLATILE,
+    )
     pubs: dict[str, Any] = {}
     stop = {"flag": False}
     signal.signal(signal.SIGINT, lambda *a: stop.update(flag=True))
     want = set(topics) if topics else None
     sent = 0
     from mcap.reader import make_reader
+
     with open(mcap_path(bag_dir), "rb") as f:
         summ = make_reader(f).get_summary()
     for ch in summ.channels.values():
-        if (want and ch.topic not in want) or (ch.topic == "/clock" and not publish_clock):
+        if (want and ch.topic not in want) or (ch.topic == T.CLOCK.name and not publish_clock):
             continue
         pubs[ch.topic] = node.create_publisher(message_type(summ.schemas[ch.schema_id].name), ch.topic, qos)
     for topic in wait_for or []:
@@ -57,7 +77,10 @@ def play(bag_dir: Path, *, rate: float = 1.0, loop: bool = False, start_s: float
                 raise TimeoutError(f"--wait-for {topic}: no subscriber matched within {wait_timeout_s:g} s")
             time.sleep(0.05)
     time.sleep(delay_s)
-    print(f"hmr play {bag_dir}: ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, rate {rate:g}" + (", looping" if loop else ""), flush=True)
+    print(
+        f"hmr play {bag_dir}: ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, rate {rate:g}" + (", looping" if loop else ""),
+        flush=True,
+    )
     try:
         while not stop["flag"]:
             t_bag0 = None
@@ -65,7 +88,11 @@ def play(bag_dir: Path, *, rate: float = 1.0, loop: bool = False, start_s: float
             for m in read_raw(bag_dir):
                 if stop["flag"] or (max_messages is not None and sent >= max_messages):
                     break
-                if m.log_time_ns < start_s * 1e9 or (want and m.topic not in want) or (m.topic == "/clock" and not publish_clock):
+                if (
+                    m.log_time_ns < start_s * 1e9
+                    or (want and m.topic not in want)
+                    or (m.topic == T.CLOCK.name and not publish_clock)
+                ):
                     continue
                 t_bag0 = m.log_time_ns if t_bag0 is None else t_bag0
                 due = wall0 + (m.log_time_ns - t_bag0) / 1e9 / rate

@@ -12,6 +12,7 @@
 The standard-system reference is another bag (`--against`, e.g. the same scenario run with
 `--set system=standard`) or, by default, the bag's own scenario run with `system=standard` by the
 in-process loop (hmr/inprocess.py: the same cores as the graph, so the same figures)."""
+
 from __future__ import annotations
 
 import json
@@ -20,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from hmr_runtime import topics as T
 
 from .scenario import Scenario, load
 from .summary import LIMIT_M, compute, series
@@ -52,9 +55,10 @@ def reference(bag_dir: Path, sc: Scenario, against: Path | None) -> tuple[np.nda
     """(t, x) of the standard system for the same scenario, and where it came from."""
     if against is not None:
         ref_sc = load(against / "scenario.yaml")
-        rm = series(against, "/sim/relative_motion", {"x": _position(ref_sc)})
+        rm = series(against, T.RELATIVE_MOTION.name, {"x": _position(ref_sc)})
         return rm["t_s"], rm["x"], f"standard system (bag {against.name})"
     from . import inprocess
+
     std = load(bag_dir / "scenario.yaml", ["system=standard"])
     r = inprocess.run(std)
     return r.t_s, r.x_m, "standard system (same scenario, in-process)"
@@ -62,8 +66,10 @@ def reference(bag_dir: Path, sc: Scenario, against: Path | None) -> tuple[np.nda
 
 def _plt():
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     return plt
 
 
@@ -77,39 +83,75 @@ def _save(fig, out: Path, name: str, written: list[Path]) -> None:
 def table_rows(s: dict[str, Any], ref_settled_max_m: float | None) -> list[tuple[str, str]]:
     def m(v: Any) -> str:
         return "n/a" if v is None else f"{v:.3f} m"
-    rows = [("scenario", f"{s['scenario']} ({s['system']}, {s['axis']}, {s['mode']})"),
-            ("simulated", f"{s['duration_s']:.0f} s, {s['steps']} steps"),
-            ("settled window", f"{s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s"),
-            ("max |x| settled", m(s["settled_max_abs_m"]) + ("  (prescribed cargo motion: tension tracking)" if s.get("tracking")
-                                                             else f"  (limit {LIMIT_M} m: {'within' if s['within_limit'] else 'EXCEEDED'})")),
-            ("RMS x settled", m(s["settled_rms_m"])),
-            ("standard system, max |x| settled", m(ref_settled_max_m))]
+
+    rows = [
+        ("scenario", f"{s['scenario']} ({s['system']}, {s['axis']}, {s['mode']})"),
+        ("simulated", f"{s['duration_s']:.0f} s, {s['steps']} steps"),
+        ("settled window", f"{s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s"),
+        (
+            "max |x| settled",
+            m(s["settled_max_abs_m"])
+            + (
+                "  (prescribed cargo motion: tension tracking)"
+                if s.get("tracking")
+                else f"  (limit {LIMIT_M} m: {'within' if s['within_limit'] else 'EXCEEDED'})"
+            ),
+        ),
+        ("RMS x settled", m(s["settled_rms_m"])),
+        ("standard system, max |x| settled", m(ref_settled_max_m)),
+    ]
     if ref_settled_max_m and s["settled_max_abs_m"] is not None:
-        rows.append(("change vs standard (settled)", f"{100 * (s['settled_max_abs_m'] / ref_settled_max_m - 1):+.0f} %"))
+        rows.append(
+            ("change vs standard (settled)", f"{100 * (s['settled_max_abs_m'] / ref_settled_max_m - 1):+.0f} %")
+        )
     c = s.get("clamping")
     if c:
-        rows += [("devices per side", str(c["devices_per_side"])),
-                 ("max |x| while closing", m(c["max_abs_while_closing_m"])
-                  + (f" ({c['change_while_closing_pct']:+.0f} % vs closed form)" if "change_while_closing_pct" in c else "")),
-                 ("peak force per device", f"{c['peak_device_force_kn']:.0f} kN"),
-                 ("settled peak force per device", "n/a" if c["settled_peak_device_force_kn"] is None else f"{c['settled_peak_device_force_kn']:.0f} kN"),
-                 ("P1 peak", f"{c['peak_chamber1_pressure_bar']:.0f} bar"),
-                 ("relief valve", "opened" if c["relief_valve_opened"] else "shut"),
-                 ("supervisor", f"FAULT at {c['supervisor_fault']['t_s']:.2f} s" if c.get("supervisor_fault") else "no fault")]
+        rows += [
+            ("devices per side", str(c["devices_per_side"])),
+            (
+                "max |x| while closing",
+                m(c["max_abs_while_closing_m"])
+                + (
+                    f" ({c['change_while_closing_pct']:+.0f} % vs closed form)"
+                    if "change_while_closing_pct" in c
+                    else ""
+                ),
+            ),
+            ("peak force per device", f"{c['peak_device_force_kn']:.0f} kN"),
+            (
+                "settled peak force per device",
+                "n/a" if c["settled_peak_device_force_kn"] is None else f"{c['settled_peak_device_force_kn']:.0f} kN",
+            ),
+            ("P1 peak", f"{c['peak_chamber1_pressure_bar']:.0f} bar"),
+            ("relief valve", "opened" if c["relief_valve_opened"] else "shut"),
+            (
+                "supervisor",
+                f"FAULT at {c['supervisor_fault']['t_s']:.2f} s" if c.get("supervisor_fault") else "no fault",
+            ),
+        ]
     if "controller" in s:
         ctl = s["controller"]
         rows.append(("saturated (settled)", f"{100 * (ctl['settled_saturated_fraction'] or 0):.0f} % of steps"))
         for a, v in s["actuators"].items():
             rows.append((f"actuator {a} tension", f"{v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN"))
             if "tension_error_rms_kn" in v:
-                rows.append((f"actuator {a}", f"error RMS {v['tension_error_rms_kn']:.0f} kN, stroke {v['piston_stroke_m']:.2f} m, "
-                                              f"flow peak {v['peak_flow_m3_s']:.3f} m3/s, power peak {v['peak_power_mw']:.1f} MW"))
+                rows.append(
+                    (
+                        f"actuator {a}",
+                        f"error RMS {v['tension_error_rms_kn']:.0f} kN, stroke {v['piston_stroke_m']:.2f} m, "
+                        f"flow peak {v['peak_flow_m3_s']:.3f} m3/s, power peak {v['peak_power_mw']:.1f} MW",
+                    )
+                )
     rows.append(("recording", "complete" if s["recording"]["complete"] else "INCOMPLETE"))
     return rows
 
 
-def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str | Path | None = None,
-           with_reference: bool = True) -> dict[str, Any]:
+def report(
+    bag_dir: str | Path,
+    out_dir: str | Path | None = None,
+    against: str | Path | None = None,
+    with_reference: bool = True,
+) -> dict[str, Any]:
     """Writes the figures; returns {'figures': [paths], 'rows': [(label, value)], 'summary': {...},
     'reference_settled_max_m': float | None}."""
     bag = Path(bag_dir)
@@ -118,11 +160,14 @@ def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str 
     sc = load(bag / "scenario.yaml")
     out = Path(out_dir) if out_dir else bag / "report"
     out.mkdir(parents=True, exist_ok=True)
-    s = json.loads((bag / "summary.json").read_text()) if (bag / "summary.json").is_file() else \
-        compute(bag, sc, stats_dir=bag / "stats")
+    s = (
+        json.loads((bag / "summary.json").read_text())
+        if (bag / "summary.json").is_file()
+        else compute(bag, sc, stats_dir=bag / "stats")
+    )
     if sc.tracking:
         s.setdefault("tracking", sc["tracking.demand"])
-    rm = series(bag, "/sim/relative_motion", {"x": _position(sc)})
+    rm = series(bag, T.RELATIVE_MOTION.name, {"x": _position(sc)})
     t, x = rm["t_s"], rm["x"]
     win = envelope_window_s(sc)
     plt = _plt()
@@ -144,7 +189,7 @@ def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str 
     ax.set_ylabel(f"relative {sc['axis']} [m]")
     ax.grid(alpha=0.3)
     if sc["system"] == "clamping":
-        dm = series(bag, "/sim/damper_states", {"d": lambda m: m.dampers[0].control_valve_diameter_m})
+        dm = series(bag, T.DAMPER_STATES.name, {"d": lambda m: m.dampers[0].control_valve_diameter_m})
         ax2 = ax.twinx()
         ax2.plot(dm["t_s"], dm["d"] * 1e3, color="tab:green", lw=1.0, label="control valve diameter")
         ax2.set_ylabel("control valve diameter [mm]", color="tab:green")
@@ -157,13 +202,20 @@ def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str 
         _clamping_figures(bag, sc, out, written)
     if sc.actuator_ids:
         ids = sc.actuator_ids
-        ast = series(bag, "/sim/actuator_states", {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)})
-        sp = series(bag, "/allocator/tension_setpoints", {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids})
+        ast = series(
+            bag, T.ACTUATOR_STATES.name, {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)}
+        )
+        sp = series(
+            bag, T.SETPOINTS.name, {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids}
+        )
         fig, ax = plt.subplots(figsize=(10, 4))
         for a in ids:
-            line, = ax.plot(ast["t_s"], ast[a] / 1e3, lw=0.8, label=f"{a} tension")
+            (line,) = ax.plot(ast["t_s"], ast[a] / 1e3, lw=0.8, label=f"{a} tension")
             ax.plot(sp["t_s"], sp[a] / 1e3, lw=0.8, ls="--", color=line.get_color(), label=f"{a} setpoint")
-        ax.set_xlabel("t [s]"); ax.set_ylabel("actuator line tension [kN]"); ax.grid(alpha=0.3); ax.legend(fontsize=7, ncol=2)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("actuator line tension [kN]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
         ax.set_title(f"{sc.name}: actuator tensions against their setpoints (cf. thesis Figures 5-19, 5-26)")
         _save(fig, out, "report_tensions.png", written)
         if sc["system"] == "line_tension":
@@ -172,23 +224,34 @@ def report(bag_dir: str | Path, out_dir: str | Path | None = None, against: str 
                 f[f"q_{a}"] = lambda m, i=i: m.actuators[i].flow_m3_s
                 f[f"p_{a}"] = lambda m, i=i: m.actuators[i].power_w
                 f[f"r_{a}"] = lambda m, i=i: m.actuators[i].stroke_m
-            st = series(bag, "/sim/actuator_states", f)
+            st = series(bag, T.ACTUATOR_STATES.name, f)
             fig, axs = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
             for a in ids:
                 axs[0].plot(st["t_s"], st[f"r_{a}"], lw=0.8, label=a)
                 axs[1].plot(st["t_s"], st[f"q_{a}"], lw=0.8, label=a)
                 axs[2].plot(st["t_s"], st[f"p_{a}"] / 1e6, lw=0.8, label=a)
-            axs[0].set_ylabel("rod retraction [m]"); axs[1].set_ylabel("supply flow [m3/s]"); axs[2].set_ylabel("power [MW]")
+            axs[0].set_ylabel("rod retraction [m]")
+            axs[1].set_ylabel("supply flow [m3/s]")
+            axs[2].set_ylabel("power [MW]")
             axs[2].set_xlabel("t [s]")
             for ax in axs:
-                ax.grid(alpha=0.3); ax.legend(fontsize=7)
-            axs[0].set_title(f"{sc.name}: stroke, flow and power (supply pressure x flow; cf. thesis Figures 5-22 .. 5-24)")
+                ax.grid(alpha=0.3)
+                ax.legend(fontsize=7)
+            axs[0].set_title(
+                f"{sc.name}: stroke, flow and power (supply pressure x flow; cf. thesis Figures 5-22 .. 5-24)"
+            )
             _save(fig, out, "report_actuator_flow_power.png", written)
 
     rows = table_rows(s, ref_max)
     fig, ax = plt.subplots(figsize=(8.5, 0.32 * len(rows) + 0.8))
     ax.axis("off")
-    tab = ax.table(cellText=[[a, b] for a, b in rows], colLabels=["", "figure"], loc="center", cellLoc="left", colWidths=[0.38, 0.62])
+    tab = ax.table(
+        cellText=[[a, b] for a, b in rows],
+        colLabels=["", "figure"],
+        loc="center",
+        cellLoc="left",
+        colWidths=[0.38, 0.62],
+    )
     tab.auto_set_font_size(False)
     tab.set_fontsize(9)
     tab.scale(1.0, 1.25)
@@ -205,13 +268,17 @@ def _clamping_figures(bag: Path, sc: Scenario, out: Path, written: list[Path]) -
         f[f"F_{side}"] = lambda m, i=i: m.dampers[i].contact_force_n
         f[f"p1_{side}"] = lambda m, i=i: m.dampers[i].p1_pa
         f[f"p2_{side}"] = lambda m, i=i: m.dampers[i].p2_pa
-    d = series(bag, "/sim/damper_states", f)
+    d = series(bag, T.DAMPER_STATES.name, f)
     t = d["t_s"]
     t0, t1 = sc["clamping.close_start_s"], sc["clamping.close_end_s"]
-    phases = [("valves open", t < t0, "tab:orange"), ("closing", (t >= t0) & (t < t1), "tab:blue"), ("closed", t >= t1, "tab:green")]
+    phases = [
+        ("valves open", t < t0, "tab:orange"),
+        ("closing", (t >= t0) & (t < t1), "tab:blue"),
+        ("closed", t >= t1, "tab:green"),
+    ]
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.3), sharey=True)
-    for ax, side in zip(axs, ("pos", "neg")):
+    for ax, side in zip(axs, ("pos", "neg"), strict=True):
         for label, sel, col in phases:
             if sel.any():
                 ax.plot(d[f"u_{side}"][sel], d[f"F_{side}"][sel] / 1e3, lw=0.4, color=col, label=label)
@@ -228,7 +295,10 @@ def _clamping_figures(bag: Path, sc: Scenario, out: Path, written: list[Path]) -
         ax.plot(t, d[f"F_{side}"] / 1e3, lw=0.6, color=col, label=f"{side} side, per device")
     for tt in (t0, t1):
         ax.axvline(tt, color="0.5", lw=0.8, ls=":")
-    ax.set_xlabel("t [s]"); ax.set_ylabel("force on the cargo per device [kN]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("force on the cargo per device [kN]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     ax.set_title(f"{sc.name}: damper force (valves close {t0:.0f} -> {t1:.0f} s)")
     _save(fig, out, "report_damper_force.png", written)
 
@@ -237,9 +307,12 @@ def _clamping_figures(bag: Path, sc: Scenario, out: Path, written: list[Path]) -
         axs[0].plot(t, d[f"p1_{side}"] / 1e5, lw=0.6, color=col, label=f"{side} side")
         axs[1].plot(t, d[f"p2_{side}"] / 1e5, lw=0.6, color=col, label=f"{side} side")
     axs[0].axhline(sc["clamping.relief_bar"], color="tab:red", lw=0.8, ls="--", label="relief valve opens")
-    axs[0].set_ylabel("P1, chamber 1 [bar]"); axs[1].set_ylabel("P2, chamber 2 [bar]"); axs[1].set_xlabel("t [s]")
+    axs[0].set_ylabel("P1, chamber 1 [bar]")
+    axs[1].set_ylabel("P2, chamber 2 [bar]")
+    axs[1].set_xlabel("t [s]")
     for ax in axs:
-        ax.grid(alpha=0.3); ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     axs[0].set_title(f"{sc.name}: chamber pressures")
     _save(fig, out, "report_pressures.png", written)
 

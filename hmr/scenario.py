@@ -2,13 +2,15 @@
 
 Scenario files speak the thesis's units (kN, t, t/s, kN/m); everything downstream is SI.
 Invalid input raises ScenarioError naming the key, the value and what is allowed."""
+
 from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import yaml
 
@@ -49,10 +51,14 @@ def number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = 
     def check(key: str, v: Any) -> float:
         f = _num(key, v)
         if lo is not None and (f <= lo if lo_open else f < lo):
-            raise ScenarioError(f"{key} = {v!r}: must be {'>' if lo_open else '>='} {lo:g}" + (f" and <= {hi:g}" if hi is not None else ""))
+            raise ScenarioError(
+                f"{key} = {v!r}: must be {'>' if lo_open else '>='} {lo:g}"
+                + (f" and <= {hi:g}" if hi is not None else "")
+            )
         if hi is not None and f > hi:
             raise ScenarioError(f"{key} = {v!r}: must be <= {hi:g}")
         return f
+
     return check
 
 
@@ -71,6 +77,7 @@ def integer(lo: int | None = None) -> Checker:
         if lo is not None and v < lo:
             raise ScenarioError(f"{key} = {v!r}: must be >= {lo}")
         return v
+
     return check
 
 
@@ -79,6 +86,7 @@ def choice(options: tuple[str, ...]) -> Checker:
         if not isinstance(v, str) or v not in options:
             raise ScenarioError(f"{key} = {v!r}: must be one of {', '.join(options)}")
         return v
+
     return check
 
 
@@ -87,6 +95,7 @@ def text() -> Checker:
         if not isinstance(v, str) or not v.replace("_", "").replace("-", "").isalnum():
             raise ScenarioError(f"{key} = {v!r}: must be a name of letters, digits, '_' or '-'")
         return v
+
     return check
 
 
@@ -98,9 +107,14 @@ def components() -> Checker:
         for i, c in enumerate(v):
             if not isinstance(c, dict) or set(c) != {"amplitude_kn", "frequency_rad_s"}:
                 raise ScenarioError(f"{key}[{i}] = {c!r}: expected exactly the keys amplitude_kn, frequency_rad_s")
-            out.append({"amplitude_kn": positive()(f"{key}[{i}].amplitude_kn", c["amplitude_kn"]),
-                        "frequency_rad_s": positive()(f"{key}[{i}].frequency_rad_s", c["frequency_rad_s"])})
+            out.append(
+                {
+                    "amplitude_kn": positive()(f"{key}[{i}].amplitude_kn", c["amplitude_kn"]),
+                    "frequency_rad_s": positive()(f"{key}[{i}].frequency_rad_s", c["frequency_rad_s"]),
+                }
+            )
         return out
+
     return check
 
 
@@ -114,7 +128,12 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "mode": (choice(MODES), "lockstep", "lockstep: deterministic, as fast as it goes; realtime: wall clock"),
     "exchange_rate_hz": (positive(), 50.0, "plant <-> graph exchange rate (internal steps are adaptive)"),
     "excitation.type": (choice(EXCITATIONS), "regular", "wave force model"),
-    "excitation.amplitude_kn": (positive(), 25000.0, "regular force amplitude F0; JONSWAP: the design force of the design sea state (Hs 2 m, Tp 10 s, gamma 3.3), which fixes the hull's force transfer for every sea state"),
+    "excitation.amplitude_kn": (
+        positive(),
+        25000.0,
+        "regular force amplitude F0; JONSWAP: the design force of the design sea state (Hs 2 m, Tp 10 s, gamma 3.3), "
+        "which fixes the hull's force transfer for every sea state",
+    ),
     "excitation.frequency_rad_s": (positive(), 0.63, "regular force frequency"),
     "excitation.ramp_s": (non_negative(), 100.0, "half-cosine ramp-up of the force"),
     "excitation.components": (components(), [], "bichromatic: list of {amplitude_kn, frequency_rad_s}"),
@@ -131,40 +150,124 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "sensors.position_rate_hz": (positive(), 10.0, "position sample rate (divides exchange_rate_hz)"),
     "sensors.dropout_probability": (number(0.0, 1.0), 0.0, "probability a position sample is lost"),
     "sensors.tension_noise_kn": (non_negative(), 1.0, "load-cell noise (1 sigma)"),
-    "estimator.measurement_sigma_m": (positive(), None, "R of the filter (default: sensors.position_noise_m, at least 1 mm)"),
-    "estimator.model": (choice(ESTIMATOR_MODELS), "constant_acceleration", "Kalman process model: constant_acceleration (white jerk) or wave_force (the cargo's equation of motion with the measured line forces, a wave-force oscillator and a slow bias; needs actuated lines)"),
-    "estimator.jerk_psd_m2_s5": (positive(), 1e-3, "constant_acceleration: white-jerk spectral density (continuous time, so independent of the exchange rate)"),
-    "estimator.wave_frequency_rad_s": (positive(), None, "wave_force: the oscillator's frequency (default: the regular excitation's, the largest bichromatic component's, or 2 pi / Tp)"),
-    "estimator.wave_damping_ratio": (number(0.0, 1.0, lo_open=True), 0.05, "wave_force: the oscillator's damping ratio (its bandwidth)"),
-    "estimator.wave_force_sigma_kn": (positive(), 2000.0, "wave_force: stationary std of the modelled wave force (sets its process noise)"),
-    "estimator.bias_force_sigma_kn_sqrt_s": (positive(), 10.0, "wave_force: random-walk intensity of the slow bias force [kN/sqrt(s)]"),
-    "estimator.prediction_horizon_s": (non_negative(), None, "wave_force: how far ahead the wave force is predicted (default: the valve time constant)"),
-    "estimator.gate_nis": (positive(), 25.0, "innovation gate: a sample whose NIS exceeds this is rejected as an outlier (25 = 5 sigma)"),
-    "estimator.gate_max_consecutive": (integer(1), 5, "after this many rejections in a row the next sample is taken (a real jump)"),
+    "estimator.measurement_sigma_m": (
+        positive(),
+        None,
+        "R of the filter (default: sensors.position_noise_m, at least 1 mm)",
+    ),
+    "estimator.model": (
+        choice(ESTIMATOR_MODELS),
+        "constant_acceleration",
+        "Kalman process model: constant_acceleration (white jerk) or wave_force (the cargo's equation of motion with "
+        "the measured line forces, a wave-force oscillator and a slow bias; needs actuated lines)",
+    ),
+    "estimator.jerk_psd_m2_s5": (
+        positive(),
+        1e-3,
+        "constant_acceleration: white-jerk spectral density (continuous time, so independent of the exchange rate)",
+    ),
+    "estimator.wave_frequency_rad_s": (
+        positive(),
+        None,
+        "wave_force: the oscillator's frequency (default: the regular excitation's, the largest bichromatic "
+        "component's, or 2 pi / Tp)",
+    ),
+    "estimator.wave_damping_ratio": (
+        number(0.0, 1.0, lo_open=True),
+        0.05,
+        "wave_force: the oscillator's damping ratio (its bandwidth)",
+    ),
+    "estimator.wave_force_sigma_kn": (
+        positive(),
+        2000.0,
+        "wave_force: stationary std of the modelled wave force (sets its process noise)",
+    ),
+    "estimator.bias_force_sigma_kn_sqrt_s": (
+        positive(),
+        10.0,
+        "wave_force: random-walk intensity of the slow bias force [kN/sqrt(s)]",
+    ),
+    "estimator.prediction_horizon_s": (
+        non_negative(),
+        None,
+        "wave_force: how far ahead the wave force is predicted (default: the valve time constant)",
+    ),
+    "estimator.gate_nis": (
+        positive(),
+        25.0,
+        "innovation gate: a sample whose NIS exceeds this is rejected as an outlier (25 = 5 sigma)",
+    ),
+    "estimator.gate_max_consecutive": (
+        integer(1),
+        5,
+        "after this many rejections in a row the next sample is taken (a real jump)",
+    ),
     "controller.kp_kn_m": (non_negative(), 2000.0, "PID proportional gain"),
     "controller.ki_kn_m_s": (non_negative(), 50.0, "PID integral gain"),
     "controller.kd_kn_s_m": (non_negative(), 100000.0, "PID derivative gain (on estimated velocity)"),
     "controller.integral_limit_kn": (non_negative(), 1000.0, "anti-windup clamp on the integral force"),
     "controller.setpoint_m": (number(-1.0, 1.0), 0.0, "relative position set point"),
-    "controller.virtual_mass_t": (non_negative(), 0.0, "beyond Lee: acceleration feedback F = -m_v a (a virtual added mass)"),
-    "controller.wave_feedforward_gain": (number(0.0, 1.0), 0.0, "beyond Lee: feedforward of this fraction of the estimated (predicted) wave force; needs estimator.model = wave_force"),
-    "controller.force_limit_kn": (positive(), None, "output limit of the force demand (default: what the allocator can deliver, front or aft)"),
+    "controller.virtual_mass_t": (
+        non_negative(),
+        0.0,
+        "beyond Lee: acceleration feedback F = -m_v a (a virtual added mass)",
+    ),
+    "controller.wave_feedforward_gain": (
+        number(0.0, 1.0),
+        0.0,
+        "beyond Lee: feedforward of this fraction of the estimated (predicted) wave force; needs estimator.model = "
+        "wave_force",
+    ),
+    "controller.force_limit_kn": (
+        positive(),
+        None,
+        "output limit of the force demand (default: what the allocator can deliver, front or aft)",
+    ),
     "allocator.min_tension_kn": (non_negative(), 100.0, "tension every actuator keeps on its lines (no slack)"),
-    "allocator.bias_tension_kn": (non_negative(), 0.0, "per actuator at zero demand above the minimum: the smooth front/aft hand-over (0: switch one side on)"),
-    "allocator.max_line_tension_kn": (positive(), 1800.0, "setpoint ceiling per line (the 2,000 kN SWL less a margin for the force loop's overshoot)"),
-    "allocator.max_tension_rate_kn_s": (non_negative(), 0.0, "setpoint rate limit per actuator, what valve and cylinder can follow (0: none)"),
+    "allocator.bias_tension_kn": (
+        non_negative(),
+        0.0,
+        "per actuator at zero demand above the minimum: the smooth front/aft hand-over (0: switch one side on)",
+    ),
+    "allocator.max_line_tension_kn": (
+        positive(),
+        1800.0,
+        "setpoint ceiling per line (the 2,000 kN SWL less a margin for the force loop's overshoot)",
+    ),
+    "allocator.max_tension_rate_kn_s": (
+        non_negative(),
+        0.0,
+        "setpoint rate limit per actuator, what valve and cylinder can follow (0: none)",
+    ),
     "actuators.front": (integer(1), 2, "actuators pulling toward +axis"),
     "actuators.aft": (integer(1), 2, "actuators pulling toward -axis"),
     "actuators.max_tension_kn": (positive(), 4000.0, "per actuator (2 lines x 2,000 kN safe working load)"),
     "actuators.max_tension_rate_kn_s": (positive(), 20000.0, "ideal stand-in: tension rate at full valve opening"),
     "actuators.force_kp_per_kn": (positive(), 2.5e-4, "force loop P gain: valve fraction per kN of tension error"),
-    "actuators.medium": (choice(MEDIA), "hydraulic", "line_tension: cylinder medium (hydraulic: Tellus S2 V32; pneumatic: nitrogen)"),
+    "actuators.medium": (
+        choice(MEDIA),
+        "hydraulic",
+        "line_tension: cylinder medium (hydraulic: Tellus S2 V32; pneumatic: nitrogen)",
+    ),
     "actuators.lines_per_actuator": (integer(1), 2, "line_tension: Dyneema lines per actuator (EA 100,000 kN each)"),
     "actuators.front_line_length_m": (positive(), 58.0, "line_tension: line length of the front actuators (Table 5-2)"),
     "actuators.aft_line_length_m": (positive(), 35.0, "line_tension: line length of the aft actuators (Table 5-2)"),
-    "actuators.controller": (choice(FORCE_CONTROLLERS), "p", "line_tension force loop: p (thesis 5-4) or ff_pi (feedforward + PI + spool lead)"),
-    "actuators.force_kp_m_per_n": (positive(), 1e-5, "line_tension P gain, thesis units: valve opening [m of the 0.1 m orifice] per N"),
-    "tracking.demand": (choice(("none", "sinusoid", "thesis")), "none", "line_tension: none (Lee's loop) or a demanded tension for actuator front_1, cargo moved along tracking.cargo_amplitude_m (5.4, 5.5)"),
+    "actuators.controller": (
+        choice(FORCE_CONTROLLERS),
+        "p",
+        "line_tension force loop: p (thesis 5-4) or ff_pi (feedforward + PI + spool lead)",
+    ),
+    "actuators.force_kp_m_per_n": (
+        positive(),
+        1e-5,
+        "line_tension P gain, thesis units: valve opening [m of the 0.1 m orifice] per N",
+    ),
+    "tracking.demand": (
+        choice(("none", "sinusoid", "thesis")),
+        "none",
+        "line_tension: none (Lee's loop) or a demanded tension for actuator front_1, cargo moved along "
+        "tracking.cargo_amplitude_m (5.4, 5.5)",
+    ),
     "tracking.f_min_kn": (non_negative(), 10.0, "tracking: minimum demanded tension"),
     "tracking.f_amp_kn": (non_negative(), 1500.0, "tracking sinusoid: F_min + F_amp (1 + sin w t)"),
     "tracking.f_peak_kn": (non_negative(), 4000.0, "tracking thesis-like: F_min + max(0, F_peak sin w t)"),
@@ -174,9 +277,17 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "bank.precharge_bar": (positive(), 150.0, "hydraulic pressure bank: gas pre-charge"),
     "bank.pump_power_mw": (positive(), 5.0, "pressure bank pump power (delivers power / pressure)"),
     "bank.pump_max_flow_m3_s": (positive(), 1.0, "pressure bank pump: the most it delivers, whatever the power"),
-    "bank.return_volume_m3": (non_negative(), 0.0, "pneumatic closed loop: low-pressure return tank the compressor draws from (0: vent to atmosphere)"),
+    "bank.return_volume_m3": (
+        non_negative(),
+        0.0,
+        "pneumatic closed loop: low-pressure return tank the compressor draws from (0: vent to atmosphere)",
+    ),
     "bank.return_precharge_bar": (positive(), 2.0, "pneumatic closed loop: return tank starting pressure"),
-    "valves.time_constant_s": (non_negative(), None, "spool first-order lag (5-22); default 0.5 s for line_tension (the thesis's), 0.05 s for the stand-in"),
+    "valves.time_constant_s": (
+        non_negative(),
+        None,
+        "spool first-order lag (5-22); default 0.5 s for line_tension (the thesis's), 0.05 s for the stand-in",
+    ),
     "valves.rate_limit_per_s": (non_negative(), 0.0, "spool rate limit, fraction of full opening per s (0: none)"),
     "valves.stale_timeout_s": (positive(), 0.5, "realtime mode: a valve closes when its command is older than this"),
     "clamping.devices_per_side": (integer(1), 5, "damping devices on each side of the cargo"),
@@ -187,9 +298,21 @@ SCHEMA: dict[str, tuple[Checker, Any, str]] = {
     "clamping.fender_precompression_m": (non_negative(), 0.1, "fender pre-compression at installation (4.5)"),
     "clamping.accumulator_precharge_bar": (positive(), 4.0, "accumulator gas pre-charge (not in the thesis)"),
     "clamping.piston_mass_t": (positive(), 5.0, "piston, rod and pad mass (not in the thesis)"),
-    "supervisor.fault_at_s": (number(-1.0), -1.0, "clamping: inject a supervisor fault at this sim time, the clamp valves close (-1: none)"),
-    "summary.settle_after_s": (non_negative(), None, "start of the settled window (default: ramp + 100 s, at most half the run)"),
-    "lockstep.timeout_s": (positive(), 20.0, "wall time a node may take to answer one step before it is named as faulty"),
+    "supervisor.fault_at_s": (
+        number(-1.0),
+        -1.0,
+        "clamping: inject a supervisor fault at this sim time, the clamp valves close (-1: none)",
+    ),
+    "summary.settle_after_s": (
+        non_negative(),
+        None,
+        "start of the settled window (default: ramp + 100 s, at most half the run)",
+    ),
+    "lockstep.timeout_s": (
+        positive(),
+        20.0,
+        "wall time a node may take to answer one step before it is named as faulty",
+    ),
     "lockstep.startup_timeout_s": (positive(), 60.0, "wall time for every node to start and match its peers"),
 }
 
@@ -265,7 +388,9 @@ class Scenario:
             return []
         if self.tracking:
             return ["front_1"]
-        return [f"front_{i + 1}" for i in range(self["actuators.front"])] + [f"aft_{i + 1}" for i in range(self["actuators.aft"])]
+        return [f"front_{i + 1}" for i in range(self["actuators.front"])] + [
+            f"aft_{i + 1}" for i in range(self["actuators.aft"])
+        ]
 
     def actuator_direction(self, actuator_id: str) -> int:
         return 1 if actuator_id.startswith("front") else -1
@@ -289,7 +414,11 @@ def validate(raw: dict[str, Any], *, source: str = "<dict>", default_name: str =
     for key, v in flat.items():
         if key not in SCHEMA:
             near = sorted(k for k in SCHEMA if k.split(".")[0] == key.split(".")[0])
-            hint = f"; keys under '{key.split('.')[0]}': {', '.join(near)}" if near else f"; top-level keys: {', '.join(sorted({k.split('.')[0] for k in SCHEMA}))}"
+            hint = (
+                f"; keys under '{key.split('.')[0]}': {', '.join(near)}"
+                if near
+                else f"; top-level keys: {', '.join(sorted({k.split('.')[0] for k in SCHEMA}))}"
+            )
             raise ScenarioError(f"{key}: unknown key{hint}")
         if v is None:
             raise ScenarioError(f"{key} = null: a value is required")
@@ -315,14 +444,22 @@ def _derive(values: dict[str, Any], default_name: str) -> None:
         if values["excitation.type"] == "jonswap":
             values["estimator.wave_frequency_rad_s"] = 2.0 * math.pi / values["excitation.tp_s"]
         elif values["excitation.type"] == "bichromatic" and values["excitation.components"]:
-            values["estimator.wave_frequency_rad_s"] = max(values["excitation.components"], key=lambda c: c["amplitude_kn"])["frequency_rad_s"]
+            values["estimator.wave_frequency_rad_s"] = max(
+                values["excitation.components"], key=lambda c: c["amplitude_kn"]
+            )["frequency_rad_s"]
         else:
             values["estimator.wave_frequency_rad_s"] = values["excitation.frequency_rad_s"]
     if values["estimator.prediction_horizon_s"] is None:
         values["estimator.prediction_horizon_s"] = values["valves.time_constant_s"]
-    if values["controller.force_limit_kn"] is None:   # what the allocator can deliver one way
-        max_act = min(values["actuators.max_tension_kn"], values["actuators.lines_per_actuator"] * values["allocator.max_line_tension_kn"])
-        values["controller.force_limit_kn"] = max(min(values["actuators.front"], values["actuators.aft"]) * (max_act - values["allocator.min_tension_kn"]), 1.0)
+    if values["controller.force_limit_kn"] is None:  # what the allocator can deliver one way
+        max_act = min(
+            values["actuators.max_tension_kn"],
+            values["actuators.lines_per_actuator"] * values["allocator.max_line_tension_kn"],
+        )
+        values["controller.force_limit_kn"] = max(
+            min(values["actuators.front"], values["actuators.aft"]) * (max_act - values["allocator.min_tension_kn"]),
+            1.0,
+        )
     if values["summary.settle_after_s"] is None:
         values["summary.settle_after_s"] = min(values["excitation.ramp_s"] + 100.0, 0.5 * values["duration_s"])
 
@@ -332,30 +469,61 @@ def _check_consistency(v: dict[str, Any]) -> None:
         raise ScenarioError("plant.mass_t + plant.added_mass_t must be > 0")
     ratio = v["exchange_rate_hz"] / v["sensors.position_rate_hz"]
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ScenarioError(f"sensors.position_rate_hz = {v['sensors.position_rate_hz']!r}: must divide exchange_rate_hz = {v['exchange_rate_hz']!r} (sampling happens on exchange steps)")
+        raise ScenarioError(
+            f"sensors.position_rate_hz = {v['sensors.position_rate_hz']!r}: must divide exchange_rate_hz = "
+            f"{v['exchange_rate_hz']!r} (sampling happens on exchange steps)"
+        )
     if v["excitation.type"] == "bichromatic" and not v["excitation.components"]:
         raise ScenarioError("excitation.components = []: a bichromatic excitation needs at least one component")
     if v["summary.settle_after_s"] >= v["duration_s"]:
-        raise ScenarioError(f"summary.settle_after_s = {v['summary.settle_after_s']!r}: must be < duration_s = {v['duration_s']!r}")
+        raise ScenarioError(
+            f"summary.settle_after_s = {v['summary.settle_after_s']!r}: must be < duration_s = {v['duration_s']!r}"
+        )
     if v["bank.return_volume_m3"] > 0 and (v["actuators.medium"] != "pneumatic" or v["bank.volume_m3"] <= 0):
-        raise ScenarioError(f"bank.return_volume_m3 = {v['bank.return_volume_m3']!r}: a closed return tank needs actuators.medium = pneumatic "
-                            f"and a pressure bank (bank.volume_m3 > 0); oil returns to a vented reservoir")
+        raise ScenarioError(
+            f"bank.return_volume_m3 = {v['bank.return_volume_m3']!r}: a closed return tank needs actuators.medium = "
+            "pneumatic "
+            f"and a pressure bank (bank.volume_m3 > 0); oil returns to a vented reservoir"
+        )
     if v["tracking.demand"] != "none" and v["system"] != "line_tension":
-        raise ScenarioError(f"tracking.demand = {v['tracking.demand']!r}: a tension-tracking run needs system = line_tension, not {v['system']!r}")
+        raise ScenarioError(
+            f"tracking.demand = {v['tracking.demand']!r}: a tension-tracking run needs system = line_tension, not "
+            f"{v['system']!r}"
+        )
     if v["tracking.demand"] != "none" and v["axis"] != "surge":
-        raise ScenarioError(f"tracking.demand = {v['tracking.demand']!r}: the line tension actuators act in surge, not {v['axis']!r}")
+        raise ScenarioError(
+            f"tracking.demand = {v['tracking.demand']!r}: the line tension actuators act in surge, not {v['axis']!r}"
+        )
     if v["bank.volume_m3"] > 0 and v["actuators.medium"] == "hydraulic" and v["bank.precharge_bar"] >= 300.0:
         raise ScenarioError(f"bank.precharge_bar = {v['bank.precharge_bar']!r}: must be below the 300 bar set pressure")
     if v["system"] != "standard" and v["allocator.min_tension_kn"] >= v["actuators.max_tension_kn"]:
-        raise ScenarioError(f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be < actuators.max_tension_kn = {v['actuators.max_tension_kn']!r}")
+        raise ScenarioError(
+            f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be < actuators.max_tension_kn = "
+            f"{v['actuators.max_tension_kn']!r}"
+        )
     if v["estimator.model"] == "wave_force" and not v["system"].startswith("line_tension"):
-        raise ScenarioError(f"estimator.model = wave_force: needs the measured line forces of a line_tension system, not system = {v['system']!r}")
+        raise ScenarioError(
+            "estimator.model = wave_force: needs the measured line forces of a line_tension system, not system = "
+            f"{v['system']!r}"
+        )
     if v["controller.wave_feedforward_gain"] > 0 and v["estimator.model"] != "wave_force":
-        raise ScenarioError(f"controller.wave_feedforward_gain = {v['controller.wave_feedforward_gain']!r}: needs estimator.model = wave_force (the wave force is estimated there)")
-    if v["system"].startswith("line_tension") and v["allocator.min_tension_kn"] >= v["actuators.lines_per_actuator"] * v["allocator.max_line_tension_kn"]:
-        raise ScenarioError(f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be below actuators.lines_per_actuator x allocator.max_line_tension_kn")
+        raise ScenarioError(
+            f"controller.wave_feedforward_gain = {v['controller.wave_feedforward_gain']!r}: needs estimator.model = "
+            "wave_force (the wave force is estimated there)"
+        )
+    if (
+        v["system"].startswith("line_tension")
+        and v["allocator.min_tension_kn"] >= v["actuators.lines_per_actuator"] * v["allocator.max_line_tension_kn"]
+    ):
+        raise ScenarioError(
+            f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be below actuators.lines_per_actuator "
+            "x allocator.max_line_tension_kn"
+        )
     if v["clamping.close_end_s"] <= v["clamping.close_start_s"]:
-        raise ScenarioError(f"clamping.close_end_s = {v['clamping.close_end_s']!r}: must be > clamping.close_start_s = {v['clamping.close_start_s']!r}")
+        raise ScenarioError(
+            f"clamping.close_end_s = {v['clamping.close_end_s']!r}: must be > clamping.close_start_s = "
+            f"{v['clamping.close_start_s']!r}"
+        )
     if v["duration_s"] * v["exchange_rate_hz"] < 2:
         raise ScenarioError(f"duration_s = {v['duration_s']!r}: shorter than two exchange steps")
 

@@ -1,4 +1,5 @@
 """What a run did, from its bag: relative motion over the settled part, loads, recording check."""
+
 from __future__ import annotations
 
 import json
@@ -8,8 +9,10 @@ from typing import Any
 import numpy as np
 from rclpy.serialization import deserialize_message
 
+from hmr_runtime import topics as T
+from hmr_runtime.node import message_type, stamp_ns
+
 from .recorder.bag import read_raw, topic_counts
-from .ros.node import message_type, stamp_ns
 from .scenario import Scenario
 
 LIMIT_M = 0.15  # thesis 2.6: half a cribbing beam
@@ -37,16 +40,23 @@ def harmonic_amplitude(t: np.ndarray, x: np.ndarray, omega: float) -> float:
     return float(np.hypot(c[0], c[1]))
 
 
-def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, stats_dir: Path | None = None) -> dict[str, Any]:
+def compute(
+    bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, stats_dir: Path | None = None
+) -> dict[str, Any]:
     sway = sc["axis"] == "sway"
     pos = (lambda m: m.pose.pose.position.y) if sway else (lambda m: m.pose.pose.position.x)
-    rm = series(bag_dir, "/sim/relative_motion", {"x": pos})
+    rm = series(bag_dir, T.RELATIVE_MOTION.name, {"x": pos})
     t, x = rm["t_s"], rm["x"]
     settle = sc["summary.settle_after_s"]
     w = t >= settle
     out: dict[str, Any] = {
-        "scenario": sc.name, "system": sc["system"], "axis": sc["axis"], "mode": sc["mode"], "seed": sc["seed"],
-        "duration_s": float(t[-1]) if len(t) else 0.0, "steps": int(len(t)),
+        "scenario": sc.name,
+        "system": sc["system"],
+        "axis": sc["axis"],
+        "mode": sc["mode"],
+        "seed": sc["seed"],
+        "duration_s": float(t[-1]) if len(t) else 0.0,
+        "steps": int(len(t)),
         "settled_window_s": [settle, float(t[-1]) if len(t) else settle],
         "settled_max_abs_m": float(np.max(np.abs(x[w]))) if w.any() else None,
         "settled_rms_m": float(np.sqrt(np.mean(x[w] ** 2))) if w.any() else None,
@@ -54,7 +64,7 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         "limit_m": LIMIT_M,
     }
     out["within_limit"] = out["settled_max_abs_m"] is not None and out["settled_max_abs_m"] <= LIMIT_M
-    if sc.tracking:   # the cargo was moved along a given motion: nothing to judge against the limit
+    if sc.tracking:  # the cargo was moved along a given motion: nothing to judge against the limit
         out["tracking"] = sc["tracking.demand"]
         out["within_limit"] = None
     if sc["excitation.type"] == "regular" and w.any():
@@ -62,43 +72,72 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         out["settled_amplitude_at_excitation_m"] = harmonic_amplitude(t[w], x[w], omega)
         if sc["system"] == "standard":
             from sim_nodes.models.plant import steady_amplitude_m
-            out["closed_form_amplitude_m"] = steady_amplitude_m(sc["excitation.amplitude_kn"] * 1e3, omega, sc.total_mass_kg,
-                                                                sc.damping_n_s_m, sc.line_stiffness_n_m)
-    lines = series(bag_dir, "/sim/line_states", {"min_standard": lambda m: min(l.tension_n for l in m.lines if l.name.startswith("standard"))})
+
+            out["closed_form_amplitude_m"] = steady_amplitude_m(
+                sc["excitation.amplitude_kn"] * 1e3, omega, sc.total_mass_kg, sc.damping_n_s_m, sc.line_stiffness_n_m
+            )
+    lines = series(
+        bag_dir,
+        T.LINE_STATES.name,
+        {"min_standard": lambda m: min(ln.tension_n for ln in m.lines if ln.name.startswith("standard"))},
+    )
     out["standard_lines_min_tension_kn"] = float(lines["min_standard"].min() / 1e3) if len(lines["t_s"]) else None
     out["standard_lines_went_slack"] = bool(len(lines["t_s"]) and lines["min_standard"].min() <= 0.0)
     if sc.actuator_ids:
-        sp = series(bag_dir, "/allocator/tension_setpoints", {"fd": lambda m: m.force_demand_n, "fa": lambda m: m.force_allocated_n,
-                                                               "sat": lambda m: float(m.saturated)})
+        sp = series(
+            bag_dir,
+            T.SETPOINTS.name,
+            {
+                "fd": lambda m: m.force_demand_n,
+                "fa": lambda m: m.force_allocated_n,
+                "sat": lambda m: float(m.saturated),
+            },
+        )
         ws = sp["t_s"] >= settle
         act = {}
         ids = sc.actuator_ids
-        ast = series(bag_dir, "/sim/actuator_states", {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)})
+        ast = series(
+            bag_dir, T.ACTUATOR_STATES.name, {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)}
+        )
         wa = ast["t_s"] >= settle
         for a in ids:
-            act[a] = {"max_tension_kn": float(ast[a].max() / 1e3), "min_tension_kn": float(ast[a].min() / 1e3),
-                      "settled_max_tension_kn": float(ast[a][wa].max() / 1e3) if wa.any() else None}
+            act[a] = {
+                "max_tension_kn": float(ast[a].max() / 1e3),
+                "min_tension_kn": float(ast[a].min() / 1e3),
+                "settled_max_tension_kn": float(ast[a][wa].max() / 1e3) if wa.any() else None,
+            }
         if sc["system"] == "line_tension":
             act, out["actuator_system"] = _physical_actuators(bag_dir, sc, act, settle)
         out["actuators"] = act
-        out["controller"] = {"settled_max_force_demand_kn": float(np.abs(sp["fd"][ws]).max() / 1e3) if ws.any() else None,
-                             "settled_max_force_allocated_kn": float(np.abs(sp["fa"][ws]).max() / 1e3) if ws.any() else None,
-                             "settled_saturated_fraction": float(sp["sat"][ws].mean()) if ws.any() else None}
+        out["controller"] = {
+            "settled_max_force_demand_kn": float(np.abs(sp["fd"][ws]).max() / 1e3) if ws.any() else None,
+            "settled_max_force_allocated_kn": float(np.abs(sp["fa"][ws]).max() / 1e3) if ws.any() else None,
+            "settled_saturated_fraction": float(sp["sat"][ws].mean()) if ws.any() else None,
+        }
     contract_keys(out, sc)
     if sc["system"] != "standard" and not sc.tracking:
         out["estimator"] = estimator_health(bag_dir, settle)
     if sc["system"] == "clamping":
-        dm = series(bag_dir, "/sim/damper_states", {
-            "f_pos": lambda m: m.dampers[0].contact_force_n, "f_neg": lambda m: m.dampers[1].contact_force_n,
-            "p1": lambda m: max(d.p1_pa for d in m.dampers), "relief": lambda m: max(d.relief_opening for d in m.dampers),
-            "diam": lambda m: m.dampers[0].control_valve_diameter_m})
+        dm = series(
+            bag_dir,
+            T.DAMPER_STATES.name,
+            {
+                "f_pos": lambda m: m.dampers[0].contact_force_n,
+                "f_neg": lambda m: m.dampers[1].contact_force_n,
+                "p1": lambda m: max(d.p1_pa for d in m.dampers),
+                "relief": lambda m: max(d.relief_opening for d in m.dampers),
+                "diam": lambda m: m.dampers[0].control_valve_diameter_m,
+            },
+        )
         f1 = np.maximum(dm["f_pos"], dm["f_neg"])
         before = (t >= sc["excitation.ramp_s"]) & (t <= sc["clamping.close_end_s"])
         out["clamping"] = {
             "devices_per_side": sc["clamping.devices_per_side"],
             "max_abs_while_closing_m": float(np.max(np.abs(x[before]))) if before.any() else None,
             "peak_device_force_kn": float(f1.max() / 1e3),
-            "settled_peak_device_force_kn": float(f1[dm["t_s"] >= settle].max() / 1e3) if (dm["t_s"] >= settle).any() else None,
+            "settled_peak_device_force_kn": float(f1[dm["t_s"] >= settle].max() / 1e3)
+            if (dm["t_s"] >= settle).any()
+            else None,
             "peak_chamber1_pressure_bar": float(dm["p1"].max() / 1e5),
             "relief_valve_opened": bool(dm["relief"].max() > 0.0),
             "final_valve_diameter_m": float(dm["diam"][-1]),
@@ -106,12 +145,20 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
         }
         out["clamping"]["supervisor_fault"] = supervisor_fault(bag_dir)
         from sim_nodes.models.plant import steady_amplitude_m
+
         if sc["excitation.type"] == "regular":
-            ref = steady_amplitude_m(sc["excitation.amplitude_kn"] * 1e3, sc["excitation.frequency_rad_s"], sc.total_mass_kg,
-                                     sc.damping_n_s_m, sc.line_stiffness_n_m)
+            ref = steady_amplitude_m(
+                sc["excitation.amplitude_kn"] * 1e3,
+                sc["excitation.frequency_rad_s"],
+                sc.total_mass_kg,
+                sc.damping_n_s_m,
+                sc.line_stiffness_n_m,
+            )
             out["clamping"]["standard_system_amplitude_m"] = ref
             if out["clamping"]["max_abs_while_closing_m"] is not None:
-                out["clamping"]["change_while_closing_pct"] = 100.0 * (out["clamping"]["max_abs_while_closing_m"] / ref - 1.0)
+                out["clamping"]["change_while_closing_pct"] = 100.0 * (
+                    out["clamping"]["max_abs_while_closing_m"] / ref - 1.0
+                )
     if wall_s is not None:
         out["wall_s"] = round(wall_s, 2)
         out["real_time_factor"] = round(out["duration_s"] / wall_s, 2) if wall_s > 0 else None
@@ -119,9 +166,9 @@ def compute(bag_dir: str | Path, sc: Scenario, *, wall_s: float | None = None, s
     return out
 
 
-SWL_PER_LINE_KN = 2000.0   # safe working load of one Dyneema line (thesis 5.5)
+SWL_PER_LINE_KN = 2000.0  # safe working load of one Dyneema line (thesis 5.5)
 INSTALLED_POWER_MW = 28.5  # the HTV's installed power (thesis 2.6)
-LINE_FLOOR_KN = 10.0       # the least tension a line keeps: the thesis's F_min "instantly kept at 10 kN" (5.5)
+LINE_FLOOR_KN = 10.0  # the least tension a line keeps: the thesis's F_min "instantly kept at 10 kN" (5.5)
 
 
 def contract_keys(out: dict[str, Any], sc: Scenario) -> None:
@@ -166,24 +213,43 @@ def estimator_health(bag_dir: str | Path, settle_s: float) -> dict[str, Any]:
     its chi-square 95 % band (a consistent filter's mean NIS of N samples lies in it 95 % of the
     time), the samples used and the outliers rejected by the gate."""
     from scipy.stats import chi2
-    st = series(bag_dir, "/estimator/state", {"nis": lambda m: m.nis, "used": lambda m: float(m.measurement_used),
-                                              "rej": lambda m: float(m.rejected_count)})
+
+    st = series(
+        bag_dir,
+        T.ESTIMATOR_STATE.name,
+        {"nis": lambda m: m.nis, "used": lambda m: float(m.measurement_used), "rej": lambda m: float(m.rejected_count)},
+    )
     if not len(st["t_s"]):
         return {"samples": 0}
     w = (st["t_s"] >= settle_s) & (st["used"] > 0)
     nis = st["nis"][w]
     n = int(len(nis))
-    out: dict[str, Any] = {"samples": n, "rejected_outliers": int(st["rej"][-1]),
-                           "nis_mean": float(nis.mean()) if n else None}
+    out: dict[str, Any] = {
+        "samples": n,
+        "rejected_outliers": int(st["rej"][-1]),
+        "nis_mean": float(nis.mean()) if n else None,
+    }
     if n:
         out["nis_band_95"] = [float(chi2.ppf(0.025, n) / n), float(chi2.ppf(0.975, n) / n)]
         out["nis_consistent"] = bool(out["nis_band_95"][0] <= out["nis_mean"] <= out["nis_band_95"][1])
     return out
 
 
-def actuator_metrics(t: np.ndarray, setpoint_n: np.ndarray, tension_n: np.ndarray, stroke_m: np.ndarray, flow_m3_s: np.ndarray,
-                     power_w: np.ndarray, supply_pa: np.ndarray, settle_s: float, *, energy_j: np.ndarray | None = None,
-                     lines: int = 2, annulus_area_m2: float = 0.0, stroke_limit_m: float = 0.0) -> dict[str, Any]:
+def actuator_metrics(
+    t: np.ndarray,
+    setpoint_n: np.ndarray,
+    tension_n: np.ndarray,
+    stroke_m: np.ndarray,
+    flow_m3_s: np.ndarray,
+    power_w: np.ndarray,
+    supply_pa: np.ndarray,
+    settle_s: float,
+    *,
+    energy_j: np.ndarray | None = None,
+    lines: int = 2,
+    annulus_area_m2: float = 0.0,
+    stroke_limit_m: float = 0.0,
+) -> dict[str, Any]:
     """The summary-key contract of one of the thesis's cylinders (issue 4): tension error against
     the setpoint (settled window; also on the falling and rising halves of the setpoint), stroke,
     flow, power (supply pressure x supply flow) and energy over the whole run, the lowest supply
@@ -198,14 +264,21 @@ def actuator_metrics(t: np.ndarray, setpoint_n: np.ndarray, tension_n: np.ndarra
 
     def rms(sel: np.ndarray) -> float | None:
         return float(np.sqrt(np.mean(e[sel] ** 2)) / 1e3) if sel.any() else None
+
     out: dict[str, Any] = {
-        "tension_error_rms_kn": rms(w), "tension_error_max_kn": float(np.abs(e[w]).max() / 1e3) if w.any() else None,
-        "tension_error_rms_falling_kn": rms(falling), "tension_error_rms_rising_kn": rms(rising),
+        "tension_error_rms_kn": rms(w),
+        "tension_error_max_kn": float(np.abs(e[w]).max() / 1e3) if w.any() else None,
+        "tension_error_rms_falling_kn": rms(falling),
+        "tension_error_rms_rising_kn": rms(rising),
         "piston_stroke_m": float(stroke_m.max() - stroke_m.min()),
-        "peak_flow_m3_s": float(flow_m3_s.max()), "mean_flow_m3_s": float(np.maximum(flow_m3_s, 0.0).mean()),
-        "peak_power_mw": float(power_w.max() / 1e6), "mean_power_mw": float(power_w.mean() / 1e6),
+        "peak_flow_m3_s": float(flow_m3_s.max()),
+        "mean_flow_m3_s": float(np.maximum(flow_m3_s, 0.0).mean()),
+        "peak_power_mw": float(power_w.max() / 1e6),
+        "mean_power_mw": float(power_w.mean() / 1e6),
         "min_supply_pressure_bar": float(supply_pa.min() / 1e5),
-        "max_line_tension_kn": float(tension_n.max() / 1e3 / lines), "line_swl_exceeded": bool(tension_n.max() / 1e3 / lines > SWL_PER_LINE_KN)}
+        "max_line_tension_kn": float(tension_n.max() / 1e3 / lines),
+        "line_swl_exceeded": bool(tension_n.max() / 1e3 / lines > SWL_PER_LINE_KN),
+    }
     if energy_j is not None and len(energy_j):
         out["energy_mj"] = float(energy_j[-1] / 1e6)
     if annulus_area_m2 > 0:
@@ -217,7 +290,9 @@ def actuator_metrics(t: np.ndarray, setpoint_n: np.ndarray, tension_n: np.ndarra
     return out
 
 
-def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
+def _physical_actuators(
+    bag_dir: str | Path, sc: Scenario, act: dict[str, Any], settle: float
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """actuator_metrics per actuator from the bag, and for the system (flows and powers summed)."""
     ids = sc.actuator_ids
     fields: dict[str, Any] = {}
@@ -228,31 +303,53 @@ def _physical_actuators(bag_dir: str | Path, sc: Scenario, act: dict[str, Any], 
         fields[f"p_{a}"] = lambda m, i=i: m.actuators[i].power_w
         fields[f"e_{a}"] = lambda m, i=i: m.actuators[i].energy_j
     fields["ps"] = lambda m: min(x.supply_pressure_pa for x in m.actuators)
-    st = series(bag_dir, "/sim/actuator_states", fields)
-    sp = series(bag_dir, "/allocator/tension_setpoints", {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids})
+    st = series(bag_dir, T.ACTUATOR_STATES.name, fields)
+    sp = series(
+        bag_dir, T.SETPOINTS.name, {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids}
+    )
     n = min(len(st["t_s"]), len(sp["t_s"]))
     t = st["t_s"][:n]
     from sim_nodes.models.line_actuator import ActuatorParameters
+
     ap = ActuatorParameters(medium=sc["actuators.medium"])
     for a in ids:
-        act[a].update(actuator_metrics(t, sp[a][:n], st[f"T_{a}"][:n], st[f"r_{a}"][:n], st[f"q_{a}"][:n], st[f"p_{a}"][:n],
-                                       st["ps"][:n], settle, energy_j=st[f"e_{a}"][:n], lines=sc["actuators.lines_per_actuator"],
-                                       annulus_area_m2=ap.annulus_area_m2, stroke_limit_m=ap.stroke_m))
+        act[a].update(
+            actuator_metrics(
+                t,
+                sp[a][:n],
+                st[f"T_{a}"][:n],
+                st[f"r_{a}"][:n],
+                st[f"q_{a}"][:n],
+                st[f"p_{a}"][:n],
+                st["ps"][:n],
+                settle,
+                energy_j=st[f"e_{a}"][:n],
+                lines=sc["actuators.lines_per_actuator"],
+                annulus_area_m2=ap.annulus_area_m2,
+                stroke_limit_m=ap.stroke_m,
+            )
+        )
     q_total = sum(np.maximum(st[f"q_{a}"], 0.0) for a in ids)
     p_total = sum(st[f"p_{a}"] for a in ids)
-    pq_total = st["ps"] * q_total   # the thesis's basis for either medium: supply pressure x supply flow (5.5)
+    pq_total = st["ps"] * q_total  # the thesis's basis for either medium: supply pressure x supply flow (5.5)
     errs = [act[a]["tension_error_rms_kn"] for a in ids]
-    system = {"medium": sc["actuators.medium"], "controller": sc["actuators.controller"],
-              "tension_error_rms_kn": float(np.sqrt(np.mean(np.square(errs)))) if None not in errs else None,
-              "tension_error_max_kn": max(act[a]["tension_error_max_kn"] or 0.0 for a in ids),
-              "piston_stroke_m": max(act[a]["piston_stroke_m"] for a in ids),
-              "peak_flow_m3_s": float(q_total.max()), "mean_flow_m3_s": float(q_total.mean()),
-              "peak_power_mw": float(p_total.max() / 1e6), "mean_power_mw": float(p_total.mean() / 1e6),
-              "peak_pq_power_mw": float(pq_total.max() / 1e6), "mean_pq_power_mw": float(pq_total.mean() / 1e6),
-              "min_supply_pressure_bar": float(st["ps"].min() / 1e5),
-              "energy_mj": float(sum(act[a]["energy_mj"] for a in ids)),
-              "line_swl_exceeded": any(act[a]["line_swl_exceeded"] for a in ids),
-              "demand_met": all(act[a]["demand_met"] for a in ids)}
+    system = {
+        "medium": sc["actuators.medium"],
+        "controller": sc["actuators.controller"],
+        "tension_error_rms_kn": float(np.sqrt(np.mean(np.square(errs)))) if None not in errs else None,
+        "tension_error_max_kn": max(act[a]["tension_error_max_kn"] or 0.0 for a in ids),
+        "piston_stroke_m": max(act[a]["piston_stroke_m"] for a in ids),
+        "peak_flow_m3_s": float(q_total.max()),
+        "mean_flow_m3_s": float(q_total.mean()),
+        "peak_power_mw": float(p_total.max() / 1e6),
+        "mean_power_mw": float(p_total.mean() / 1e6),
+        "peak_pq_power_mw": float(pq_total.max() / 1e6),
+        "mean_pq_power_mw": float(pq_total.mean() / 1e6),
+        "min_supply_pressure_bar": float(st["ps"].min() / 1e5),
+        "energy_mj": float(sum(act[a]["energy_mj"] for a in ids)),
+        "line_swl_exceeded": any(act[a]["line_swl_exceeded"] for a in ids),
+        "demand_met": all(act[a]["demand_met"] for a in ids),
+    }
     return act, system
 
 
@@ -269,7 +366,8 @@ def within_limit_from_s(t: np.ndarray, x: np.ndarray, limit_m: float = LIMIT_M) 
 def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
     """The first faulted /supervisor/status of the bag: {t_s, reason}, or None."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    for m in read_raw(bag_dir, {"/supervisor/status"}):
+
+    for m in read_raw(bag_dir, {T.SUPERVISOR_STATUS.name}):
         msg = deserialize_message(m.data, DiagnosticArray)
         bad = [st for st in msg.status if st.level >= DiagnosticStatus.ERROR]
         if bad:
@@ -286,65 +384,129 @@ def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, An
             for topic, n in json.loads(f.read_text())["published"].items():
                 sent[topic] = sent.get(topic, 0) + n
     mismatched = {t: {"sent": n, "in_bag": bag.get(t, 0)} for t, n in sent.items() if bag.get(t, 0) != n}
-    return {"topics": len(bag), "messages": int(sum(bag.values())), "checked_topics": len(sent),
-            "complete": bool(sent) and not mismatched, "mismatched": mismatched}
+    return {
+        "topics": len(bag),
+        "messages": int(sum(bag.values())),
+        "checked_topics": len(sent),
+        "complete": bool(sent) and not mismatched,
+        "mismatched": mismatched,
+    }
 
 
 def format_summary(s: dict[str, Any]) -> str:
     def f(v: Any, unit: str = "") -> str:
         return "n/a" if v is None else (f"{v:.3f}{unit}" if isinstance(v, float) else f"{v}{unit}")
+
     rows = [
         f"scenario            {s['scenario']}  (system {s['system']}, axis {s['axis']}, {s['mode']}, seed {s['seed']})",
-        f"simulated           {s['duration_s']:.1f} s in {s['steps']} steps" + (f", {s['wall_s']:.1f} s wall with start-up, real-time factor {s['real_time_factor']:.1f}" if "wall_s" in s else "")
+        f"simulated           {s['duration_s']:.1f} s in {s['steps']} steps"
+        + (
+            f", {s['wall_s']:.1f} s wall with start-up, real-time factor {s['real_time_factor']:.1f}"
+            if "wall_s" in s
+            else ""
+        )
         + (f" ({s['stepping_real_time_factor']:.1f} while stepping)" if s.get("stepping_real_time_factor") else ""),
         f"settled window      {s['settled_window_s'][0]:.0f} .. {s['settled_window_s'][1]:.0f} s",
         f"relative motion     max |x| {f(s['settled_max_abs_m'], ' m')}, RMS {f(s['settled_rms_m'], ' m')}  "
-        + (f"(prescribed: tension tracking, demand {s['tracking']})" if s.get("tracking")
-           else f"(limit {s['limit_m']} m: {'within' if s['within_limit'] else 'EXCEEDED'})"),
+        + (
+            f"(prescribed: tension tracking, demand {s['tracking']})"
+            if s.get("tracking")
+            else f"(limit {s['limit_m']} m: {'within' if s['within_limit'] else 'EXCEEDED'})"
+        ),
     ]
     if "settled_amplitude_at_excitation_m" in s:
         line = f"amplitude at w      {f(s['settled_amplitude_at_excitation_m'], ' m')}"
         if "closed_form_amplitude_m" in s:
             line += f"  (closed form (B-3): {f(s['closed_form_amplitude_m'], ' m')})"
         rows.append(line)
-    rows.append(f"standard lines      min tension {f(s['standard_lines_min_tension_kn'], ' kN')}{', WENT SLACK' if s['standard_lines_went_slack'] else ''}")
+    rows.append(
+        "standard lines      min tension "
+        f"{f(s['standard_lines_min_tension_kn'], ' kN')}{', WENT SLACK' if s['standard_lines_went_slack'] else ''}"
+    )
     if "actuators" in s:
         c = s["controller"]
-        rows.append(f"controller          max force demand {f(c['settled_max_force_demand_kn'], ' kN')}, allocated {f(c['settled_max_force_allocated_kn'], ' kN')}, saturated {100 * (c['settled_saturated_fraction'] or 0):.0f} % of steps")
+        rows.append(
+            f"controller          max force demand {f(c['settled_max_force_demand_kn'], ' kN')}, allocated "
+            f"{f(c['settled_max_force_allocated_kn'], ' kN')}, saturated "
+            f"{100 * (c['settled_saturated_fraction'] or 0):.0f} % of steps"
+        )
         for a, v in s["actuators"].items():
-            rows.append(f"  actuator {a:<8s} tension {v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN"
-                        + (f", error RMS {f(v['tension_error_rms_kn'], ' kN')} (max {f(v['tension_error_max_kn'], ' kN')}), stroke {v['piston_stroke_m']:.2f} m, "
-                           f"flow peak {v['peak_flow_m3_s']:.3f} / mean {v['mean_flow_m3_s']:.4f} m3/s, power peak {v['peak_power_mw']:.2f} / mean {v['mean_power_mw']:.2f} MW"
-                           if "piston_stroke_m" in v else ""))
+            rows.append(
+                f"  actuator {a:<8s} tension {v['min_tension_kn']:.0f} .. {v['max_tension_kn']:.0f} kN"
+                + (
+                    f", error RMS {f(v['tension_error_rms_kn'], ' kN')} (max {f(v['tension_error_max_kn'], ' kN')}), "
+                    f"stroke {v['piston_stroke_m']:.2f} m, "
+                    f"flow peak {v['peak_flow_m3_s']:.3f} / mean {v['mean_flow_m3_s']:.4f} m3/s, power peak "
+                    f"{v['peak_power_mw']:.2f} / mean {v['mean_power_mw']:.2f} MW"
+                    if "piston_stroke_m" in v
+                    else ""
+                )
+            )
         if "actuator_system" in s:
             y = s["actuator_system"]
-            rows.append(f"  system ({y['medium']}, {y['controller']})  flow peak {y['peak_flow_m3_s']:.3f} / mean {y['mean_flow_m3_s']:.4f} m3/s, "
-                        f"power peak {y['peak_power_mw']:.2f} / mean {y['mean_power_mw']:.2f} MW, energy {y['energy_mj']:.0f} MJ, "
-                        f"min supply {y['min_supply_pressure_bar']:.0f} bar; demand {'met' if y['demand_met'] else 'NOT met (supply or stroke)'}; "
-                        f"line SWL {'EXCEEDED' if y['line_swl_exceeded'] else 'kept'}")
+            rows.append(
+                f"  system ({y['medium']}, {y['controller']})  flow peak {y['peak_flow_m3_s']:.3f} / mean "
+                f"{y['mean_flow_m3_s']:.4f} m3/s, "
+                f"power peak {y['peak_power_mw']:.2f} / mean {y['mean_power_mw']:.2f} MW, energy {y['energy_mj']:.0f} "
+                "MJ, "
+                f"min supply {y['min_supply_pressure_bar']:.0f} bar; demand "
+                f"{'met' if y['demand_met'] else 'NOT met (supply or stroke)'}; "
+                f"line SWL {'EXCEEDED' if y['line_swl_exceeded'] else 'kept'}"
+            )
     if "clamping" in s:
         c = s["clamping"]
-        rows.append(f"clamping            {c['devices_per_side']} devices per side: max |x| while closing {f(c['max_abs_while_closing_m'], ' m')}"
-                    + (f" ({c['change_while_closing_pct']:+.0f} % vs the standard system's {c['standard_system_amplitude_m']:.3f} m)" if "change_while_closing_pct" in c else ""))
-        rows.append(f"  device force      peak {c['peak_device_force_kn']:.0f} kN per device, settled {f(c['settled_peak_device_force_kn'], ' kN')}; "
-                    f"P1 peak {c['peak_chamber1_pressure_bar']:.0f} bar, relief valve {'opened' if c['relief_valve_opened'] else 'shut'}; "
-                    f"valves at {c['final_valve_diameter_m'] * 1e3:.0f} mm at the end")
+        rows.append(
+            f"clamping            {c['devices_per_side']} devices per side: max |x| while closing "
+            f"{f(c['max_abs_while_closing_m'], ' m')}"
+            + (
+                f" ({c['change_while_closing_pct']:+.0f} % vs the standard system's "
+                f"{c['standard_system_amplitude_m']:.3f} m)"
+                if "change_while_closing_pct" in c
+                else ""
+            )
+        )
+        rows.append(
+            f"  device force      peak {c['peak_device_force_kn']:.0f} kN per device, settled "
+            f"{f(c['settled_peak_device_force_kn'], ' kN')}; "
+            f"P1 peak {c['peak_chamber1_pressure_bar']:.0f} bar, relief valve "
+            f"{'opened' if c['relief_valve_opened'] else 'shut'}; "
+            f"valves at {c['final_valve_diameter_m'] * 1e3:.0f} mm at the end"
+        )
         wl = c.get("within_limit_from_s")
-        rows.append("  within 0.15 m     " + (f"from t = {wl:.0f} s on" if wl is not None else "never (to the end of the run)"))
+        rows.append(
+            "  within 0.15 m     " + (f"from t = {wl:.0f} s on" if wl is not None else "never (to the end of the run)")
+        )
         sf = c.get("supervisor_fault")
-        rows.append("  supervisor        " + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault"))
+        rows.append(
+            "  supervisor        "
+            + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault")
+        )
     if s.get("max_line_tension_kn") is not None:
         pk = s.get("system_peak_power_mw")
-        rows.append(f"lines (per line)    {s['min_line_tension_kn']:.0f} .. {s['max_line_tension_kn']:.0f} kN (SWL {SWL_PER_LINE_KN:.0f} kN: "
-                    f"{'EXCEEDED' if s['line_swl_exceeded'] else 'kept'}{', WENT SLACK' if s['line_went_slack'] else ''})"
-                    + (f", below the {LINE_FLOOR_KN:.0f} kN floor" if s.get("line_below_floor") else "")
-                    + (f"; system power peak {pk:.1f} / mean {s['system_mean_power_mw']:.2f} MW (installed {INSTALLED_POWER_MW} MW, "
-                       f"{s['installed_power_basis']}: {'EXCEEDED' if s['installed_power_exceeded'] else 'within'})" if pk is not None else ""))
+        rows.append(
+            f"lines (per line)    {s['min_line_tension_kn']:.0f} .. {s['max_line_tension_kn']:.0f} kN (SWL "
+            f"{SWL_PER_LINE_KN:.0f} kN: "
+            f"{'EXCEEDED' if s['line_swl_exceeded'] else 'kept'}{', WENT SLACK' if s['line_went_slack'] else ''})"
+            + (f", below the {LINE_FLOOR_KN:.0f} kN floor" if s.get("line_below_floor") else "")
+            + (
+                f"; system power peak {pk:.1f} / mean {s['system_mean_power_mw']:.2f} MW (installed "
+                f"{INSTALLED_POWER_MW} MW, "
+                f"{s['installed_power_basis']}: {'EXCEEDED' if s['installed_power_exceeded'] else 'within'})"
+                if pk is not None
+                else ""
+            )
+        )
     if s.get("estimator", {}).get("samples"):
         e = s["estimator"]
-        rows.append(f"estimator           NIS mean {e['nis_mean']:.2f} over {e['samples']} samples (95 % band {e['nis_band_95'][0]:.2f} .. "
-                    f"{e['nis_band_95'][1]:.2f}: {'consistent' if e['nis_consistent'] else 'INCONSISTENT'}), {e['rejected_outliers']} outliers rejected")
+        rows.append(
+            f"estimator           NIS mean {e['nis_mean']:.2f} over {e['samples']} samples (95 % band "
+            f"{e['nis_band_95'][0]:.2f} .. "
+            f"{e['nis_band_95'][1]:.2f}: {'consistent' if e['nis_consistent'] else 'INCONSISTENT'}), "
+            f"{e['rejected_outliers']} outliers rejected"
+        )
     r = s["recording"]
-    rows.append(f"recording           {r['messages']} messages on {r['topics']} topics; "
-                + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}"))
+    rows.append(
+        f"recording           {r['messages']} messages on {r['topics']} topics; "
+        + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}")
+    )
     return "\n".join(rows)

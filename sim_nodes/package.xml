@@ -6,6 +6,7 @@
   <description>Simulator nodes: the HTV-cargo plant and the sensors, with their pure models</description>
   <maintainer email="hmr@example.invalid">hmr developers</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>hmr_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hmr_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

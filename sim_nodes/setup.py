@@ -18,8 +18,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'plant = sim_nodes.plant_node:main',
-            'sensors = sim_nodes.sensors_node:main',
+            'plant_node = sim_nodes.plant_node:main',
+            'sensors_node = sim_nodes.sensors_node:main',
         ],
     },
 )

@@ -1,5 +1,6 @@
 """Shared fixtures. DDS tests start real node processes; every one of them is stopped at the end
 of its test, by process group id, even when the test fails."""
+
 from __future__ import annotations
 
 import json
@@ -32,13 +33,16 @@ class Runs:
         self.tmp = tmp_path
         self.procs: list[tuple[subprocess.Popen, Path]] = []
 
-    def start(self, scenario: str, *sets: str, name: str = "bag", extra: tuple[str, ...] = ()) -> tuple[subprocess.Popen, Path]:
+    def start(
+        self, scenario: str, *sets: str, name: str = "bag", extra: tuple[str, ...] = ()
+    ) -> tuple[subprocess.Popen, Path]:
         bag = self.tmp / name
         cmd = HMR + ["run", str(SCENARIOS / scenario), "--bag", str(bag), "--overwrite", *extra]
         for s in sets:
             cmd += ["--set", s]
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
-                             start_new_session=True)
+        p = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, start_new_session=True
+        )
         self.procs.append((p, bag))
         return p, bag
 

@@ -1,5 +1,6 @@
 """`hmr campaign`: a Monte Carlo campaign of JONSWAP seas through the in-process loop, on Dask and
 without it; the statistics follow from the runs, bad input stops before anything runs."""
+
 from __future__ import annotations
 
 import json
@@ -39,7 +40,7 @@ def in_process(tmp_path_factory):
 
 def test_wilson_interval_known_values():
     lo, hi = campaign.wilson(0, 10)
-    assert lo == 0.0 and hi == pytest.approx(3.8415 / 13.8415, abs=1e-4)     # z^2 / (n + z^2)
+    assert lo == 0.0 and hi == pytest.approx(3.8415 / 13.8415, abs=1e-4)  # z^2 / (n + z^2)
     lo, hi = campaign.wilson(5, 10)
     assert (lo, hi) == (pytest.approx(0.2366, abs=1e-4), pytest.approx(0.7634, abs=1e-4))
     lo, hi = campaign.wilson(10, 10)
@@ -49,7 +50,7 @@ def test_wilson_interval_known_values():
 def test_run_metrics_windows_lines_and_power():
     """Motion over t >= settle_after_s only; tension per line in kN; power summed over actuators, MW."""
     t = np.arange(11.0)
-    x = np.array([0.9, -0.9, 0, 0, 0, 0.1, -0.2, 0.1, 0.0, 0.0, 0.0])   # the 0.9 before t = 5 is ignored
+    x = np.array([0.9, -0.9, 0, 0, 0, 0.1, -0.2, 0.1, 0.0, 0.0, 0.0])  # the 0.9 before t = 5 is ignored
     tensions = np.zeros((11, 2))
     tensions[3, 1] = 3.0e6
     power = np.zeros((11, 2))
@@ -68,8 +69,13 @@ def test_run_metrics_windows_lines_and_power():
 
 
 def test_default_campaign_is_at_least_50_runs_of_the_standard_system_and_both_controllers():
-    cases = campaign.plan(campaign.default_scenarios(), campaign.DEFAULT_HS_M, campaign.DEFAULT_TP_S,
-                          campaign.DEFAULT_GAMMA, campaign.DEFAULT_SEEDS)
+    cases = campaign.plan(
+        campaign.default_scenarios(),
+        campaign.DEFAULT_HS_M,
+        campaign.DEFAULT_TP_S,
+        campaign.DEFAULT_GAMMA,
+        campaign.DEFAULT_SEEDS,
+    )
     assert len(cases) * campaign.DEFAULT_SEEDS >= 50
     assert {"standard", "line_tension"} <= {c.system for c in cases}
     assert {"closed_loop_lee_hydraulic_jonswap", "closed_loop_beyond_lee_hydraulic_jonswap"} <= {c.name for c in cases}
@@ -92,7 +98,7 @@ def _check_case_statistics(doc: dict) -> None:
         assert 0.0 <= case["p_exceed"] <= 1.0 and case["p_exceed"] == k / len(mx)
         assert 0.0 <= case["p_exceed_lo"] <= case["p_exceed"] <= case["p_exceed_hi"] <= 1.0
         assert (case["p_exceed_lo"], case["p_exceed_hi"]) == pytest.approx(campaign.wilson(k, len(mx)))
-        assert case["max_line_tension_kn"] is None and case["peak_power_mw"] is None   # standard lines: no actuators
+        assert case["max_line_tension_kn"] is None and case["peak_power_mw"] is None  # standard lines: no actuators
         assert {r["hs_m"] for r in runs} == {case["hs_m"]} and sorted(r["seed"] for r in runs) == [1, 2]
 
 
@@ -142,18 +148,22 @@ def test_force_grows_with_hs_and_the_standard_system_responds_linearly(in_proces
             assert r[2.5][key] / r[2.0][key] == pytest.approx(1.25, rel=0.01)
 
 
-@pytest.mark.parametrize("scenarios, bad", [
-    ([SURGE], ["--set", "excitation.gamma=20"]),             # out of range (1 .. 10)
-    ([SURGE], ["--set", "excitation.nonsense=1"]),           # unknown key
-    ([SURGE], ["--set", "seed=3"]),                          # the campaign sets it
-    ([SURGE], ["--set", "duration_s=100", "--set", "summary.settle_after_s=100"]),   # inconsistent
-    ([SURGE], ["--seeds", "0"]),
-    ([SURGE], ["--workers", "-1"]),
-    ([SURGE, str(SCENARIOS / "no_such_scenario.yaml")], []),   # the first is fine: still nothing runs
-])
+@pytest.mark.parametrize(
+    "scenarios, bad",
+    [
+        ([SURGE], ["--set", "excitation.gamma=20"]),  # out of range (1 .. 10)
+        ([SURGE], ["--set", "excitation.nonsense=1"]),  # unknown key
+        ([SURGE], ["--set", "seed=3"]),  # the campaign sets it
+        ([SURGE], ["--set", "duration_s=100", "--set", "summary.settle_after_s=100"]),  # inconsistent
+        ([SURGE], ["--seeds", "0"]),
+        ([SURGE], ["--workers", "-1"]),
+        ([SURGE, str(SCENARIOS / "no_such_scenario.yaml")], []),  # the first is fine: still nothing runs
+    ],
+)
 def test_bad_input_exits_2_before_any_run(scenarios, bad, tmp_path, monkeypatch, capsys):
     def no_run(*a, **kw):
         raise AssertionError("nothing may run before every input is validated")
+
     monkeypatch.setattr(campaign, "execute", no_run)
     monkeypatch.setattr(campaign, "run_one", no_run)
     monkeypatch.setattr("distributed.LocalCluster", no_run)

@@ -1,4 +1,7 @@
 """Clamping-system studies on the pure cores (issue 3): the free decay per valve diameter."""
+
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
@@ -15,8 +18,8 @@ def test_free_decay_damping_rises_as_the_control_valve_closes(decays):
     hmr/studies/clamp.py (released from 0.05 m, inside the fender pre-compression)."""
     c2 = [decays[d].c2_n_s2_m2 for d in (0.05, 0.04, 0.03, 0.02, 0.01)]
     c1 = [decays[d].c1_n_s_m for d in (0.05, 0.04, 0.03, 0.02, 0.01)]
-    assert all(b > a for a, b in zip(c2, c2[1:])), c2
-    assert all(b > a for a, b in zip(c1, c1[1:])), c1
+    assert all(b > a for a, b in pairwise(c2)), c2
+    assert all(b > a for a, b in pairwise(c1)), c1
     # same order of magnitude as Table 4-1's c2 at the open end (44.3e3 thesis units)
     assert 1e7 < c2[0] < 1e8
 
@@ -34,6 +37,7 @@ def test_frequency_sweep_peak_falls_as_the_valve_closes():
     of the cargo between the clamps is lower (1,000 kN, 5 devices per side; `hmr clamp sweep` runs
     the whole curve)."""
     from hmr.studies.clamp import frequency_response
+
     omegas = (0.2, 0.3, 0.4)
     open_valve = [frequency_response(0.05, w) for w in omegas]
     closed_more = [frequency_response(0.02, w) for w in omegas]

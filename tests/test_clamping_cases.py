@@ -2,13 +2,19 @@
 order as the DDS graph - on a compressed schedule so the suite stays short: valves open until
 20 s, closed by 200 s, 300 s in all (the scenarios' own 100 -> 700 s over 1,000 s run through the
 graph for the README's table)."""
+
 import numpy as np
 import pytest
 
 from hmr import inprocess, scenario
 
-COMPRESSED = ["duration_s=300", "clamping.close_start_s=20", "clamping.close_end_s=200", "excitation.ramp_s=20",
-              "summary.settle_after_s=220"]
+COMPRESSED = [
+    "duration_s=300",
+    "clamping.close_start_s=20",
+    "clamping.close_end_s=200",
+    "excitation.ramp_s=20",
+    "summary.settle_after_s=220",
+]
 
 
 def run(name: str, *extra: str):

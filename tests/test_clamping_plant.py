@@ -1,5 +1,6 @@
 """Cargo between the clamping structures (issue 3, pure core): equilibrium, push-only contact,
 stiffening as the control valves close."""
+
 import numpy as np
 import pytest
 
@@ -31,7 +32,7 @@ def test_installed_devices_hold_the_cargo_in_equilibrium():
 
 def static_push(diameter_m: float) -> float:
     """Displacement after a slow 1,000 kN push (ramped over 5 s), held to t = 30 s."""
-    exc = HarmonicExcitation((1e6,), (1e-9,), (np.pi / 2,), ramp_s=5.0)   # sin(0 t + pi/2) = 1: a ramped constant
+    exc = HarmonicExcitation((1e6,), (1e-9,), (np.pi / 2,), ramp_s=5.0)  # sin(0 t + pi/2) = 1: a ramped constant
     p = plant(exc)
     for _ in range(300):
         p.step(0.1, [diameter_m, diameter_m])
@@ -40,20 +41,20 @@ def static_push(diameter_m: float) -> float:
 
 def test_closed_valves_make_the_clamp_stiff():
     x_closed, x_open = static_push(0.0), static_push(0.05)
-    assert 0 < x_closed < 2e-3                     # of order F / (5 x 1e9 N/m) plus the contact
-    assert x_open > 20 * x_closed                  # the open valve lets the piston creep in
+    assert 0 < x_closed < 2e-3  # of order F / (5 x 1e9 N/m) plus the contact
+    assert x_open > 20 * x_closed  # the open valve lets the piston creep in
 
 
 def test_devices_only_push():
     p = plant(HarmonicExcitation((25e6,), (0.63,), ramp_s=10.0))
-    forces, gaps = [], []
+    forces = []
     for _ in range(600):
         p.step(0.05, [0.05, 0.05])
         for i in (0, 1):
             forces.append(p.side_state(i).contact_force_n)
     forces = np.array(forces)
     assert (forces >= 0.0).all()
-    assert (forces == 0.0).any()                   # the cargo comes free of a side at times (open valves)
+    assert (forces == 0.0).any()  # the cargo comes free of a side at times (open valves)
 
 
 def test_clamp_valve_schedule_and_fail_safe():
@@ -70,11 +71,11 @@ def test_clamp_valve_schedule_and_fail_safe():
 def test_supervisor_faults_on_implausible_damper_state_or_injected_fault_and_latches():
     ok = [("pos", 6.4e5, 6.4e5, 0.1, 2e6), ("neg", 6.4e5, 6.4e5, 0.1, 2e6)]
     s = ClampSupervisor()
-    assert not any(s.check(t, ok) for t in np.arange(0.0, 1000.0, 10.0))   # no fault of its own
+    assert not any(s.check(t, ok) for t in np.arange(0.0, 1000.0, 10.0))  # no fault of its own
     s = ClampSupervisor()
     assert s.check(5.0, [ok[0], ("neg", float("nan"), 6.4e5, 0.1, 2e6)])
     assert "side neg" in s.reason and "not finite" in s.reason and s.fault_time_s == 5.0
-    assert s.check(6.0, ok)                                                  # latched
+    assert s.check(6.0, ok)  # latched
     s = ClampSupervisor()
     assert s.check(1.0, [("pos", -1.0, 6.4e5, 0.1, 2e6)]) and "negative absolute pressure" in s.reason
     s = ClampSupervisor(fault_at_s=300.0)
@@ -85,9 +86,18 @@ def test_supervisor_fault_closes_every_clamp_valve_in_process():
     """The whole clamping loop in one process: the injected fault at 30 s closes both sides' valves
     at once (the schedule alone would still have them 0.05 m open until 40 s), and they stay closed."""
     from hmr import inprocess, scenario
-    sc = scenario.load("ros_ws/scenarios/clamping_base_5.yaml", ["duration_s=50", "clamping.close_start_s=40",
-                                                                 "clamping.close_end_s=45", "supervisor.fault_at_s=30",
-                                                                 "summary.settle_after_s=46", "excitation.ramp_s=10"])
+
+    sc = scenario.load(
+        "ros_ws/scenarios/clamping_base_5.yaml",
+        [
+            "duration_s=50",
+            "clamping.close_start_s=40",
+            "clamping.close_end_s=45",
+            "supervisor.fault_at_s=30",
+            "summary.settle_after_s=46",
+            "excitation.ramp_s=10",
+        ],
+    )
     r = inprocess.run(sc)
     t = r.t_s[:-1]
     d = r.clamp_diameters_m[:-1]
@@ -99,6 +109,7 @@ def test_supervisor_fault_closes_every_clamp_valve_in_process():
 def test_sensitivity_to_the_piston_mass_is_small(mass_kg):
     """Piston + rod + pad mass is our choice (5 t): a 1,000 kN push ends within 2 % of the same place."""
     from sim_nodes.models.damper import DamperParameters
+
     exc = HarmonicExcitation((1e6,), (1e-9,), (np.pi / 2,), ramp_s=5.0)
 
     def push(m):
@@ -106,4 +117,5 @@ def test_sensitivity_to_the_piston_mass_is_small(mass_kg):
         for _ in range(200):
             p.step(0.1, [0.02, 0.02])
         return p.position_m
+
     assert push(mass_kg) == pytest.approx(push(5000.0), rel=0.02)

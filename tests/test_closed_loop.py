@@ -3,18 +3,19 @@ tension actuators) on the surge base case, in-process (the same cores and order 
 Lee's PID and the controller beyond Lee against the issue's targets, at every step; the beyond-Lee
 motion against its linear closed form; the JONSWAP force scaling; and a shortened base case over
 DDS in lockstep, bit-identical to the in-process loop and within the target."""
+
 import json
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 from hmr import inprocess, scenario, summary
 from hmr.summary import harmonic_amplitude
+from hmr_runtime import topics as T
 from sim_nodes.models.excitation import jonswap, jonswap_force_per_wave_amplitude
 
-from conftest import SCENARIOS
-
-SWL_N, F_MIN_LINE_N = 2000e3, 10e3   # per line: safe working load; the thesis's floor "kept at 10 kN" (5.5)
+SWL_N, F_MIN_LINE_N = 2000e3, 10e3  # per line: safe working load; the thesis's floor "kept at 10 kN" (5.5)
 
 
 def settled(sc, r):
@@ -38,7 +39,7 @@ def test_lee_pid_meets_the_limit_with_every_line_within_its_load_at_every_step(l
     w = settled(sc, r)
     lines = r.tensions_n / sc["actuators.lines_per_actuator"]
     assert np.max(np.abs(r.x_m[w])) <= 0.15
-    assert lines.min() >= F_MIN_LINE_N and lines.max() <= SWL_N        # every step, every line, from t = 0
+    assert lines.min() >= F_MIN_LINE_N and lines.max() <= SWL_N  # every step, every line, from t = 0
 
 
 def test_beyond_lee_meets_its_targets(beyond):
@@ -79,9 +80,15 @@ def test_beyond_lee_motion_matches_its_linear_closed_form(beyond):
     sc, r = beyond
     w = settled(sc, r)
     om, f0 = sc["excitation.frequency_rad_s"], sc["excitation.amplitude_kn"] * 1e3
-    gain = harmonic_amplitude(r.t_s[w], r.wave_force_pred_n[w], om) / harmonic_amplitude(r.t_s[w], r.wave_force_n[w], om)
+    gain = harmonic_amplitude(r.t_s[w], r.wave_force_pred_n[w], om) / harmonic_amplitude(
+        r.t_s[w], r.wave_force_n[w], om
+    )
     g = sc["controller.wave_feedforward_gain"] * gain
-    z = sc.line_stiffness_n_m - sc.total_mass_kg * om**2 + 1j * (sc.damping_n_s_m + sc["controller.kd_kn_s_m"] * 1e3) * om
+    z = (
+        sc.line_stiffness_n_m
+        - sc.total_mass_kg * om**2
+        + 1j * (sc.damping_n_s_m + sc["controller.kd_kn_s_m"] * 1e3) * om
+    )
     x_cf = (1 - g) * f0 / abs(z)
     assert harmonic_amplitude(r.t_s[w], r.x_m[w], om) == pytest.approx(x_cf, rel=0.05)
     assert 0.9 < gain < 1.05
@@ -99,7 +106,7 @@ def test_jonswap_design_force_gives_the_design_response_as_the_3_hour_maximum():
     for seed in range(1, 13):
         e = jonswap(2.0, 10.0, 3.3, t_per_m, 0.0, seed, w_min=0.3)
         x = np.zeros_like(t)
-        for a, w, p in zip(e.amplitudes_n, e.frequencies_rad_s, e.phases_rad):
+        for a, w, p in zip(e.amplitudes_n, e.frequencies_rad_s, e.phases_rad, strict=True):
             h = 1.0 / (k - m * w**2 + 1j * c * w)
             x += a * abs(h) * np.sin(w * t + p + np.angle(h))
         maxima.append(np.max(np.abs(x)))
@@ -110,17 +117,30 @@ def test_jonswap_design_force_gives_the_design_response_as_the_3_hour_maximum():
 
 @pytest.mark.dds
 def test_shortened_beyond_lee_base_case_over_dds_in_lockstep_meets_the_target(runs):
-    rc, out, err, bag = runs.run("closed_loop_beyond_lee_hydraulic.yaml", "duration_s=150", "excitation.ramp_s=30",
-                                 "summary.settle_after_s=100", name="beyond")
+    rc, out, err, bag = runs.run(
+        "closed_loop_beyond_lee_hydraulic.yaml",
+        "duration_s=150",
+        "excitation.ramp_s=30",
+        "summary.settle_after_s=100",
+        name="beyond",
+    )
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["recording"]["complete"], s["recording"]
-    for key in ("settled_max_abs_surge_m", "max_line_tension_kn", "min_line_tension_kn", "system_peak_power_mw",
-                "system_mean_power_mw", "installed_power_exceeded"):
+    for key in (
+        "settled_max_abs_surge_m",
+        "max_line_tension_kn",
+        "min_line_tension_kn",
+        "system_peak_power_mw",
+        "system_mean_power_mw",
+        "installed_power_exceeded",
+    ):
         assert key in s
-    assert s["settled_max_abs_surge_m"] <= 0.15 and s["max_line_tension_kn"] <= 1100 and not s["installed_power_exceeded"]
+    assert (
+        s["settled_max_abs_surge_m"] <= 0.15 and s["max_line_tension_kn"] <= 1100 and not s["installed_power_exceeded"]
+    )
     assert s["estimator"]["nis_consistent"]
     sc = scenario.load(bag / "scenario.yaml")
     ref = inprocess.run(sc)
-    x = summary.series(bag, "/sim/relative_motion", {"x": lambda m: m.pose.pose.position.x})["x"]
+    x = summary.series(bag, T.RELATIVE_MOTION.name, {"x": lambda m: m.pose.pose.position.x})["x"]
     assert np.array_equal(x, ref.x_m)

@@ -1,4 +1,5 @@
 """Estimator, PID + tension allocation, force controller and valve driver."""
+
 import math
 
 import numpy as np
@@ -13,7 +14,7 @@ from control_nodes.core.valve import ValveDriver
 def test_estimator_tracks_wave_motion_with_small_velocity_error():
     rng = np.random.default_rng(0)
     dt, w, amp = 0.02, 0.63, 0.2
-    est = RelativeMotionEstimator(dt_s=dt, measurement_sigma_m=0.002, jerk_psd_m2_s5=1e-3)   # the scenario default
+    est = RelativeMotionEstimator(dt_s=dt, measurement_sigma_m=0.002, jerk_psd_m2_s5=1e-3)  # the scenario default
     t = np.arange(0, 200, dt)
     xe, ve = [], []
     for k, tk in enumerate(t):
@@ -24,8 +25,8 @@ def test_estimator_tracks_wave_motion_with_small_velocity_error():
     m = t > 50
     x_err = np.sqrt(np.mean((np.array(xe) - amp * np.sin(w * t))[m] ** 2))
     v_err = np.sqrt(np.mean((np.array(ve) - amp * w * np.cos(w * t))[m] ** 2))
-    assert x_err < 0.003                       # 2 % of the 0.15 m limit, with a 2 mm sensor at 10 Hz
-    assert v_err < 0.1 * amp * w               # velocity within 10 % of its amplitude
+    assert x_err < 0.003  # 2 % of the 0.15 m limit, with a 2 mm sensor at 10 Hz
+    assert v_err < 0.1 * amp * w  # velocity within 10 % of its amplitude
 
 
 def test_estimator_covariance_grows_without_measurements():
@@ -46,7 +47,12 @@ def test_estimator_rejects_bad_parameters(bad):
 
 
 def slots():
-    return [ActuatorSlot("front_1", 1, 4e6), ActuatorSlot("front_2", 1, 4e6), ActuatorSlot("aft_1", -1, 4e6), ActuatorSlot("aft_2", -1, 4e6)]
+    return [
+        ActuatorSlot("front_1", 1, 4e6),
+        ActuatorSlot("front_2", 1, 4e6),
+        ActuatorSlot("aft_1", -1, 4e6),
+        ActuatorSlot("aft_2", -1, 4e6),
+    ]
 
 
 def test_allocation_produces_the_demand_on_top_of_min_tension():
@@ -74,14 +80,14 @@ def test_allocator_needs_both_directions():
 
 def test_pid_signs_and_anti_windup():
     pid = PidController(kp_n_m=1e6, ki_n_m_s=1e5, kd_n_s_m=1e7, integral_limit_n=5e5)
-    assert pid.force_n(0.1, 0.0, 0.02, False) < 0          # pulls back toward the set point
-    assert pid.force_n(0.0, -0.1, 0.02, False) > 0          # opposes the velocity
+    assert pid.force_n(0.1, 0.0, 0.02, False) < 0  # pulls back toward the set point
+    assert pid.force_n(0.0, -0.1, 0.02, False) > 0  # opposes the velocity
     for _ in range(100000):
         f = pid.force_n(1.0, 0.0, 0.02, False)
-    assert f == pytest.approx(-(1e6 + 5e5))                 # integral clamped at its limit
+    assert f == pytest.approx(-(1e6 + 5e5))  # integral clamped at its limit
     pid2 = PidController(0.0, 1e5, 0.0, 1e9)
     for _ in range(100):
-        pid2.force_n(1.0, 0.0, 0.02, True)                  # saturated: integral frozen
+        pid2.force_n(1.0, 0.0, 0.02, True)  # saturated: integral frozen
     assert pid2.force_n(0.0, 0.0, 0.02, True) == 0.0
 
 

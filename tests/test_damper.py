@@ -1,6 +1,8 @@
 """Damping device of the Clamping system (issue 3, pure core): hand calculations and the
 qualitative results of thesis 4.3 (asymmetric loop, force offset at zero velocity)."""
+
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -41,16 +43,19 @@ def test_closed_valve_stiffness_equals_hand_calculation():
         u, ud = du * min(t / ramp, 1.0), (du / ramp if t < ramp else 0.0)
         dp1, dp2, _ = DEV.pressure_rates(u, ud, y[0], y[1], 0.0)
         return [dp1, dp2]
+
     y0 = DEV.initial_state()[2:]
     sol = solve_ivp(rhs, (0, 2 * ramp), y0, method="Radau", rtol=1e-9, atol=1e-3, max_step=0.01)
     p1, p2 = sol.y[:, -1]
     k_num = (DEV.outward_force_n(du, 0.0, p1, p2) - DEV.outward_force_n(0.0, 0.0, *y0)) / du
     v1, v2 = DEV.chamber_volumes_m3(0.0)
-    k_hand = (P.bulk_modulus_pa * P.piston_area_m2**2 / v1
-              + P.annulus_area_m2**2 / (v2 / P.bulk_modulus_pa + DEV.accumulator_compliance_m3_pa(P.chamber2_prepressure_pa))
-              + P.fender_stiffness_n_m)
+    k_hand = (
+        P.bulk_modulus_pa * P.piston_area_m2**2 / v1
+        + P.annulus_area_m2**2 / (v2 / P.bulk_modulus_pa + DEV.accumulator_compliance_m3_pa(P.chamber2_prepressure_pa))
+        + P.fender_stiffness_n_m
+    )
     assert k_num == pytest.approx(k_hand, rel=0.01)
-    assert 5e8 < k_num < 2e9          # SPEC 3: of order 1e9 N/m per device
+    assert 5e8 < k_num < 2e9  # SPEC 3: of order 1e9 N/m per device
 
 
 def test_open_valve_steady_push_gives_the_orifice_pressure_drop():
@@ -60,6 +65,7 @@ def test_open_valve_steady_push_gives_the_orifice_pressure_drop():
     def rhs(t, y):
         dp1, dp2, _ = DEV.pressure_rates(0.1 + v * t, v, y[0], y[1], d)
         return [dp1, dp2]
+
     sol = solve_ivp(rhs, (0, 2.0), DEV.initial_state()[2:], method="Radau", rtol=1e-8, atol=1.0)
     p1, p2 = sol.y[:, -1]
     # all of chamber 1's displaced flow goes through the control valve (the one-way valve is shut)
@@ -73,7 +79,7 @@ def test_forced_sinusoid_loop_is_asymmetric_with_offset_at_zero_velocity():
     last = r.t_s > r.t_s[-1] / 3
     comp = r.hydraulic_force_n[last & (r.u_dot_m_s > 0)].max()
     ext = np.abs(r.hydraulic_force_n[last & (r.u_dot_m_s < 0)]).max()
-    assert comp > 10 * ext                      # compression force much larger than extension
+    assert comp > 10 * ext  # compression force much larger than extension
     # hand value of the peak: orifice drop at the peak flow Ap * A w
     q = P.piston_area_m2 * 0.15 * 0.63
     dp = 0.5 * P.density_kg_m3 * (q / (0.7 * valve_area_m2(0.025))) ** 2
@@ -88,16 +94,18 @@ def test_forced_sinusoid_loop_is_asymmetric_with_offset_at_zero_velocity():
 @pytest.mark.parametrize("d", [0.05, 0.025])
 def test_fluid_is_conserved_across_chambers_and_accumulator(d):
     r = forced_motion(DEV, amplitude_m=0.15, omega_rad_s=0.63, control_diameter_m=d)
-    mass = np.array([DEV.fluid_mass_kg(u, a, b) for u, a, b in zip(r.u_m, r.p1_pa, r.p2_pa)])
+    mass = np.array([DEV.fluid_mass_kg(u, a, b) for u, a, b in zip(r.u_m, r.p1_pa, r.p2_pa, strict=True)])
     swept_mass = P.density_kg_m3 * P.piston_area_m2 * 0.3
     # the flows move mass from chamber to chamber; none is made or lost (to the integrator's tolerance)
     assert np.max(np.abs(mass - mass[0])) < 1e-5 * swept_mass
 
 
 def test_peak_force_rises_as_the_control_valve_closes():
-    peaks = [forced_motion(DEV, amplitude_m=0.15, omega_rad_s=0.63, control_diameter_m=d).hydraulic_force_n.max()
-             for d in (0.05, 0.04, 0.03, 0.02)]
-    assert all(b > a for a, b in zip(peaks, peaks[1:]))
+    peaks = [
+        forced_motion(DEV, amplitude_m=0.15, omega_rad_s=0.63, control_diameter_m=d).hydraulic_force_n.max()
+        for d in (0.05, 0.04, 0.03, 0.02)
+    ]
+    assert all(b > a for a, b in pairwise(peaks))
 
 
 def test_relief_valve_caps_chamber_pressure():

@@ -2,11 +2,11 @@
 gives exactly the arrays it gave when tests/digests.json was written (`tools/digests.py --update`,
 run before a refactor and only re-run, said in the commit, when a figure is meant to change). The
 DDS graph's bags are checked against digests in tests/test_graph_dds.py."""
+
 import json
 import sys
 
 import pytest
-
 from conftest import REPO
 
 sys.path.insert(0, str(REPO / "tools"))

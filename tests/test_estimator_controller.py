@@ -1,5 +1,6 @@
 """Issue 8: the Kalman estimator (noise independent of the exchange rate, the Riccati gain, gating,
 dropouts, NIS), the beyond-Lee controller against its linear closed form, the biased allocator."""
+
 import math
 
 import numpy as np
@@ -10,9 +11,15 @@ from scipy.stats import chi2
 from control_nodes.core.allocator import ActuatorSlot, PidController, TensionAllocator, closed_form_response
 from control_nodes.core.estimator import AxisFilter
 
-M, K, C, F0, W = 8.6e7, 4e6, 1e3, 8e6, 0.63   # the surge base case (SPEC 2, 5)
-WAVE = dict(mass_kg=M, damping_n_s_m=C, wave_frequency_rad_s=W, wave_force_sigma_n=1e6, wave_damping_ratio=0.05,
-            force_noise_n=1e3)   # the shipped closed-loop scenarios' filter
+M, K, C, F0, W = 8.6e7, 4e6, 1e3, 8e6, 0.63  # the surge base case (SPEC 2, 5)
+WAVE = dict(
+    mass_kg=M,
+    damping_n_s_m=C,
+    wave_frequency_rad_s=W,
+    wave_force_sigma_n=1e6,
+    wave_damping_ratio=0.05,
+    force_noise_n=1e3,
+)  # the shipped closed-loop scenarios' filter
 
 
 def truth(t):
@@ -78,9 +85,11 @@ def test_steady_state_gain_of_the_simple_model_is_the_riccati_solution():
     for _ in range(3000):
         f.step(float(rng.normal(0.0, 0.002)))
     phi = np.array([[1.0, dt, dt**2 / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-    qd = q * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6], [dt**4 / 8, dt**3 / 3, dt**2 / 2], [dt**3 / 6, dt**2 / 2, dt]])
+    qd = q * np.array(
+        [[dt**5 / 20, dt**4 / 8, dt**3 / 6], [dt**4 / 8, dt**3 / 3, dt**2 / 2], [dt**3 / 6, dt**2 / 2, dt]]
+    )
     h = np.array([[1.0, 0.0, 0.0]])
-    p = solve_discrete_are(phi.T, h.T, qd, np.array([[r]]))      # a-priori covariance
+    p = solve_discrete_are(phi.T, h.T, qd, np.array([[r]]))  # a-priori covariance
     k_riccati = p @ h.T / (h @ p @ h.T + r)
     assert np.allclose(f.kf.K, k_riccati, rtol=1e-6, atol=1e-12)
 
@@ -90,13 +99,15 @@ def test_outliers_are_rejected_and_counted():
     _, lost, _ = run_filter("wave_force", 20, missing=bad, **WAVE)
     _, dirty, f = run_filter("wave_force", 20, outliers=bad, **WAVE)
     assert f.rejected_count == len(bad)
-    dx = max(abs(a.x_m - b.x_m) for a, b in zip(lost, dirty))
-    assert dx < 1e-12                                 # a rejected sample leaves the estimate as if it had been lost
+    dx = max(abs(a.x_m - b.x_m) for a, b in zip(lost, dirty, strict=True))
+    assert dx < 1e-12  # a rejected sample leaves the estimate as if it had been lost
     assert sum(e.measurement_rejected for e in dirty) == len(bad)
 
 
 def test_a_real_jump_is_taken_after_the_gate_max():
-    f = AxisFilter(model="constant_acceleration", dt_s=0.1, measurement_sigma_m=0.002, jerk_psd_m2_s5=1e-3, gate_max_consecutive=5)
+    f = AxisFilter(
+        model="constant_acceleration", dt_s=0.1, measurement_sigma_m=0.002, jerk_psd_m2_s5=1e-3, gate_max_consecutive=5
+    )
     for _ in range(300):
         f.step(0.0)
     for _ in range(30):
@@ -112,9 +123,9 @@ def test_dropouts_are_bridged_by_prediction():
         t, est, _ = run_filter(model, 20, dropout=(150.0, 151.0), **kw)
         gap = (t >= 150.0) & (t < 151.0)
         err[model] = np.max(np.abs(np.array([e.x_m for e in est])[gap] - truth(t[gap])[0]))
-        assert all(not e.measurement_used for e, g in zip(est, gap) if g)
+        assert all(not e.measurement_used for e, g in zip(est, gap, strict=True) if g)
         cov = np.array([e.covariance[0, 0] for e in est])
-        assert cov[gap].max() > cov[t < 150.0][-1]                   # the filter knows it is less sure
+        assert cov[gap].max() > cov[t < 150.0][-1]  # the filter knows it is less sure
     assert err["wave_force"] < 0.01 and err["wave_force"] < 0.5 * err["constant_acceleration"]
 
 
@@ -155,8 +166,12 @@ def test_controller_terms_and_output_limit():
 
 
 def allocator(**kw):
-    slots = [ActuatorSlot("front_1", 1, 3.6e6), ActuatorSlot("front_2", 1, 3.6e6),
-             ActuatorSlot("aft_1", -1, 3.6e6), ActuatorSlot("aft_2", -1, 3.6e6)]
+    slots = [
+        ActuatorSlot("front_1", 1, 3.6e6),
+        ActuatorSlot("front_2", 1, 3.6e6),
+        ActuatorSlot("aft_1", -1, 3.6e6),
+        ActuatorSlot("aft_2", -1, 3.6e6),
+    ]
     return TensionAllocator(slots, 1e5, **kw)
 
 
@@ -167,16 +182,20 @@ def test_biased_allocation_gives_the_demand_within_limits_and_hands_over_smoothl
     for d in demands:
         r = a.allocate(float(d))
         t = r.tensions_n
-        assert np.all(t >= 1e5 - 1e-6) and np.all(t <= 3.6e6 + 1e-6)          # never slack, never beyond the limit
+        assert np.all(t >= 1e5 - 1e-6) and np.all(t <= 3.6e6 + 1e-6)  # never slack, never beyond the limit
         if not r.saturated:
-            assert r.force_allocated_n == pytest.approx(d, abs=1.0)              # the demand where no limit binds
+            assert r.force_allocated_n == pytest.approx(d, abs=1.0)  # the demand where no limit binds
         if prev is not None:
-            assert np.max(np.abs(t - prev)) <= 0.5 * (demands[1] - demands[0]) * 1.0001   # continuous, slope <= 1/2 per side
+            assert (
+                np.max(np.abs(t - prev)) <= 0.5 * (demands[1] - demands[0]) * 1.0001
+            )  # continuous, slope <= 1/2 per side
         prev = t
     r0 = a.allocate(0.0)
-    assert list(r0.tensions_n) == pytest.approx([5e5] * 4)                   # minimum + bias at zero demand
-    r = a.allocate(15e6)                                                     # beyond what the lines can give:
-    assert r.saturated and list(r.tensions_n) == pytest.approx([3.6e6, 3.6e6, 1e5, 1e5])   # the aft side gives up its bias
+    assert list(r0.tensions_n) == pytest.approx([5e5] * 4)  # minimum + bias at zero demand
+    r = a.allocate(15e6)  # beyond what the lines can give:
+    assert r.saturated and list(r.tensions_n) == pytest.approx(
+        [3.6e6, 3.6e6, 1e5, 1e5]
+    )  # the aft side gives up its bias
     assert r.force_allocated_n == pytest.approx(2 * (3.6e6 - 1e5))
 
 

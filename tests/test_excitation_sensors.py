@@ -1,4 +1,5 @@
 """Excitation models and sensor models."""
+
 import numpy as np
 import pytest
 
@@ -24,7 +25,7 @@ def test_jonswap_has_requested_hs_and_design_force_scaling():
     assert np.sqrt(force_var) == pytest.approx(25e6 / (hs / 2) * hs / 4, rel=1e-9)
     t = np.arange(0, 3600, 0.5)
     f = exc.force_array_n(t)
-    assert np.std(f) == pytest.approx(25e6 / (hs / 2) * hs / 4, rel=0.1)   # over one hour of record
+    assert np.std(f) == pytest.approx(25e6 / (hs / 2) * hs / 4, rel=0.1)  # over one hour of record
     # peak of the spectrum at the peak frequency
     w = np.linspace(0.2, 2.0, 2000)
     assert w[np.argmax(jonswap_spectrum(w, hs, tp, 3.3))] == pytest.approx(2 * np.pi / tp, abs=0.01)

@@ -1,6 +1,7 @@
 """The node graph over DDS: every node its own process, lockstep, recording, faults.
 
 These start real ROS 2 processes on a ROS_DOMAIN_ID of their own (loopback only)."""
+
 from __future__ import annotations
 
 import json
@@ -12,19 +13,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import HMR, REPO, SCENARIOS, wait_for
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
 from hmr import inprocess, scenario, summary
 from hmr.recorder.bag import read_raw, topic_counts
-
-from conftest import HMR, REPO, SCENARIOS, wait_for
+from hmr_runtime import topics as T
 
 pytestmark = pytest.mark.dds
 SHORT_CONTROL = ("duration_s=20", "summary.settle_after_s=10", "excitation.ramp_s=10")
 # Topics whose payloads carry wall-clock or process facts by design: the rosout log (wall-time
 # stamps), parameter events (wall-time stamps), readiness announcements (process ids).
-NON_DETERMINISTIC = {"/rosout", "/parameter_events", "/hmr/ready"}
+NON_DETERMINISTIC = {"/rosout", "/parameter_events", T.READY.name}
 
 
 def payloads(bag):
@@ -43,11 +44,19 @@ def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
     s = json.loads((bag1 / "summary.json").read_text())
 
     # every node a separate OS process: one readiness announcement per node, each from its own pid
-    ready = [deserialize_message(m.data, __import__("diagnostic_msgs.msg", fromlist=["DiagnosticStatus"]).DiagnosticStatus)
-             for m in read_raw(bag1, {"/hmr/ready"})]
+    ready = [
+        deserialize_message(m.data, __import__("diagnostic_msgs.msg", fromlist=["DiagnosticStatus"]).DiagnosticStatus)
+        for m in read_raw(bag1, {T.READY.name})
+    ]
     names = {r.name for r in ready}
-    assert names == {"plant", "sensors", "estimator", "allocator", "recorder",
-                     *{f"{k}_{a}" for k in ("actuator", "valve") for a in ("front_1", "front_2", "aft_1", "aft_2")}}
+    assert names == {
+        "plant",
+        "sensors",
+        "estimator",
+        "allocator",
+        "recorder",
+        *{f"{k}_{a}" for k in ("actuator", "valve") for a in ("front_1", "front_2", "aft_1", "aft_2")},
+    }
     pids = {r.hardware_id for r in ready}
     assert len(pids) == len(names) and str(os.getpid()) not in pids
 
@@ -61,7 +70,7 @@ def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
     for t, n in sent.items():
         assert counts.get(t) == n, t
     steps = int(round(20 * 20)) + 1
-    assert counts["/clock"] == steps and counts["/valves/aft_2/state"] == steps
+    assert counts[T.CLOCK.name] == steps and counts[T.valve_state("aft_2").name] == steps
 
     # same scenario and seed: identical payloads on every deterministic topic
     p1, p2 = payloads(bag1), payloads(bag2)
@@ -72,7 +81,7 @@ def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
     # and the DDS graph computes exactly what the same cores compute in one process
     sc = scenario.load(bag1 / "scenario.yaml")
     ref = inprocess.run(sc)
-    x = summary.series(bag1, "/sim/relative_motion", {"x": lambda m: m.pose.pose.position.x})["x"]
+    x = summary.series(bag1, T.RELATIVE_MOTION.name, {"x": lambda m: m.pose.pose.position.x})["x"]
     assert np.array_equal(x, ref.x_m)
 
     # an independent reader opens the bag and decodes every message, our own types included
@@ -96,20 +105,28 @@ def test_standard_sway_base_case_through_the_graph(runs):
 
 def test_killed_node_is_named_and_bag_kept(runs):
     p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", name="kill")
-    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    wait_for(
+        lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(),
+        120,
+        "the run to step",
+    )
     pid = json.loads((bag / "pids.json").read_text())["valve_front_2"]
     os.kill(pid, signal.SIGKILL)
     out, err = p.communicate(timeout=120)
     assert p.returncode == 1
     assert "valve_front_2" in err and "died" in err
-    assert topic_counts(bag)["/clock"] > 0          # the bag was finalised and is readable
+    assert topic_counts(bag)[T.CLOCK.name] > 0  # the bag was finalised and is readable
     s = json.loads((bag / "summary.json").read_text())
     assert s["exit"]["fault"]["node"] == "valve_front_2"
 
 
 def test_node_that_stops_answering_is_named_within_the_timeout(runs):
     p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", "lockstep.timeout_s=3", name="stop")
-    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    wait_for(
+        lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(),
+        120,
+        "the run to step",
+    )
     pid = json.loads((bag / "pids.json").read_text())["allocator"]
     os.kill(pid, signal.SIGSTOP)
     t0 = time.monotonic()
@@ -117,23 +134,26 @@ def test_node_that_stops_answering_is_named_within_the_timeout(runs):
         out, err = p.communicate(timeout=120)
     finally:
         try:
-            os.kill(pid, signal.SIGCONT)   # the launcher has normally killed it by now
+            os.kill(pid, signal.SIGCONT)  # the launcher has normally killed it by now
         except ProcessLookupError:
             pass
     assert p.returncode == 1
     assert "allocator stopped answering" in err
     assert time.monotonic() - t0 < 60
     fault = json.loads((bag / "fault.json").read_text())
-    assert fault["node"] == "allocator" and fault["topic"] == "/allocator/tension_setpoints"
+    assert fault["node"] == "allocator" and fault["topic"] == T.SETPOINTS.name
 
 
-@pytest.mark.parametrize("sets,key", [
-    (["plant.mass_t=-1"], "plant.mass_t"),
-    (["system=warp_drive"], "system"),
-    (["duration_s=.nan"], "duration_s"),
-    (["excitation.amplitude_kn=big"], "excitation.amplitude_kn"),
-    (["no_such.key=1"], "no_such.key"),
-])
+@pytest.mark.parametrize(
+    "sets,key",
+    [
+        (["plant.mass_t=-1"], "plant.mass_t"),
+        (["system=warp_drive"], "system"),
+        (["duration_s=.nan"], "duration_s"),
+        (["excitation.amplitude_kn=big"], "excitation.amplitude_kn"),
+        (["no_such.key=1"], "no_such.key"),
+    ],
+)
 def test_bad_scenario_input_exits_2_before_anything_starts(tmp_path, sets, key):
     bag = tmp_path / "never"
     cmd = HMR + ["run", str(SCENARIOS / "standard_sway.yaml"), "--bag", str(bag)]
@@ -148,32 +168,61 @@ def test_bad_scenario_input_exits_2_before_anything_starts(tmp_path, sets, key):
 def test_bad_scenario_file_exits_2(tmp_path):
     f = tmp_path / "bad.yaml"
     f.write_text("system: standard\nplant:\n  mass_t: -3\n")
-    r = subprocess.run(HMR + ["run", str(f), "--bag", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=60)
+    r = subprocess.run(
+        HMR + ["run", str(f), "--bag", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=60
+    )
     assert r.returncode == 2 and "plant.mass_t = -3" in r.stderr
 
 
 def test_realtime_mode_runs_on_the_wall_clock(runs):
     t0 = time.monotonic()
-    rc, out, err, bag = runs.run("line_tension_ideal_surge.yaml", "duration_s=8", "summary.settle_after_s=4",
-                                 "excitation.ramp_s=2", extra=("--mode", "realtime"))
+    rc, out, err, bag = runs.run(
+        "line_tension_ideal_surge.yaml",
+        "duration_s=8",
+        "summary.settle_after_s=4",
+        "excitation.ramp_s=2",
+        extra=("--mode", "realtime"),
+    )
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["mode"] == "realtime" and s["recording"]["complete"]
-    assert time.monotonic() - t0 >= 8.0                  # it cannot finish before sim time has passed on the wall
+    assert time.monotonic() - t0 >= 8.0  # it cannot finish before sim time has passed on the wall
     assert "DONE deadline_misses=" in (bag / "logs" / "plant.log").read_text()
 
 
 def test_player_replays_a_bag(runs, tmp_path):
-    rc, _, err, bag = runs.run("standard_surge.yaml", "duration_s=4", "summary.settle_after_s=2", "excitation.ramp_s=1", name="src")
+    rc, _, err, bag = runs.run(
+        "standard_surge.yaml", "duration_s=4", "summary.settle_after_s=2", "excitation.ramp_s=1", name="src"
+    )
     assert rc == 0, err
-    from hmr.ros.dds import DomainLease, ros_environment
+    from hmr_runtime.dds import DomainLease, ros_environment
+
     lease = DomainLease()
     env = ros_environment(lease.domain_id)
-    listener = subprocess.Popen([HMR[0], "-c", LISTENER], env=env, stdout=subprocess.PIPE, text=True, start_new_session=True)
+    listener = subprocess.Popen(
+        [HMR[0], "-c", LISTENER], env=env, stdout=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
-        play = subprocess.run(HMR + ["play", str(bag), "--rate", "4", "--domain-id", str(lease.domain_id),
-                                     "--wait-for", "/sim/relative_motion", "--delay", "2"], env=env,
-                              capture_output=True, text=True, timeout=120, cwd=REPO)
+        play = subprocess.run(
+            HMR
+            + [
+                "play",
+                str(bag),
+                "--rate",
+                "4",
+                "--domain-id",
+                str(lease.domain_id),
+                "--wait-for",
+                T.RELATIVE_MOTION.name,
+                "--delay",
+                "2",
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=REPO,
+        )
         assert play.returncode == 0, play.stderr
         time.sleep(1.0)
         os.killpg(listener.pid, signal.SIGINT)
@@ -183,17 +232,18 @@ def test_player_replays_a_bag(runs, tmp_path):
             os.killpg(listener.pid, signal.SIGKILL)
         lease.release()
     got = int(out.strip().splitlines()[-1])
-    assert got == topic_counts(bag)["/sim/relative_motion"]
+    assert got == topic_counts(bag)[T.RELATIVE_MOTION.name]
 
 
 LISTENER = """
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from nav_msgs.msg import Odometry
+from hmr_runtime import topics as T
 rclpy.init()
 n = rclpy.create_node('listener')
 count = [0]
-n.create_subscription(Odometry, '/sim/relative_motion', lambda m: count.__setitem__(0, count[0] + 1),
+n.create_subscription(Odometry, T.RELATIVE_MOTION.name, lambda m: count.__setitem__(0, count[0] + 1),
                       QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=1000))
 try:
     rclpy.spin(n)
@@ -205,22 +255,26 @@ print(count[0], flush=True)
 
 def test_sockets_are_loopback_and_ctrl_c_stops_every_node_and_finalises_the_bag(runs):
     p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", name="intr")
-    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    wait_for(
+        lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(),
+        120,
+        "the run to step",
+    )
     pids = json.loads((bag / "pids.json").read_text())
     # DDS stays on this host: every socket of every node is bound to a loopback address
     sockets = {name: inet_sockets(pid) for name, pid in pids.items()}
-    assert all(sockets.values()), sockets     # each node has its sockets (the check sees them)
+    assert all(sockets.values()), sockets  # each node has its sockets (the check sees them)
     for name, socks in sockets.items():
         for proto, addr in socks:
             assert addr.startswith("127.") or addr == "::1", f"{name}: {proto} socket bound to {addr}"
-    os.killpg(p.pid, signal.SIGINT)           # what a terminal's Ctrl-C does to the launcher's group
+    os.killpg(p.pid, signal.SIGINT)  # what a terminal's Ctrl-C does to the launcher's group
     out, err = p.communicate(timeout=120)
     assert p.returncode == 130
     assert "interrupted" in err
     for name, pid in pids.items():
         assert not os.path.exists(f"/proc/{pid}"), f"{name} still running"
-    counts = topic_counts(bag)                 # summary section present: the MCAP was finished
-    assert counts["/clock"] > 0
+    counts = topic_counts(bag)  # summary section present: the MCAP was finished
+    assert counts[T.CLOCK.name] > 0
     s = json.loads((bag / "summary.json").read_text())
     assert s["recording"]["complete"], s["recording"]
 
@@ -228,6 +282,7 @@ def test_sockets_are_loopback_and_ctrl_c_stops_every_node_and_finalises_the_bag(
 def inet_sockets(pid: int) -> list[tuple[str, str]]:
     """(protocol, local IP) of every IPv4/IPv6 socket the process holds, from /proc (no tools needed)."""
     import ipaddress
+
     inodes = set()
     for fd in os.listdir(f"/proc/{pid}/fd"):
         try:
@@ -248,7 +303,7 @@ def inet_sockets(pid: int) -> list[tuple[str, str]]:
                 if len(raw) == 4:
                     ip = str(ipaddress.IPv4Address(raw[::-1]))
                 else:
-                    ip = str(ipaddress.IPv6Address(b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))))
+                    ip = str(ipaddress.IPv6Address(b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4))))
                 out.append((proto, ip))
     return out
 
@@ -257,26 +312,42 @@ def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the
     """The clamping plant, the supervisor and the two clamp valve nodes in lockstep, valves closing
     fast (10 -> 40 s) so the run is short; a supervisor fault injected at 25 s closes both sides at
     once. Bit-identical to the same cores in one process."""
-    rc, out, err, bag = runs.run("clamping_base_5.yaml", "duration_s=60", "clamping.close_start_s=10", "clamping.close_end_s=40",
-                                 "supervisor.fault_at_s=25", "summary.settle_after_s=45", "excitation.ramp_s=10", name="clamp")
+    rc, out, err, bag = runs.run(
+        "clamping_base_5.yaml",
+        "duration_s=60",
+        "clamping.close_start_s=10",
+        "clamping.close_end_s=40",
+        "supervisor.fault_at_s=25",
+        "summary.settle_after_s=45",
+        "excitation.ramp_s=10",
+        name="clamp",
+    )
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["recording"]["complete"], s["recording"]
     assert s["clamping"]["final_valve_diameter_m"] == 0.0
-    assert s["clamping"]["supervisor_fault"]["t_s"] == 25.0 and "injected" in s["clamping"]["supervisor_fault"]["reason"]
+    assert (
+        s["clamping"]["supervisor_fault"]["t_s"] == 25.0 and "injected" in s["clamping"]["supervisor_fault"]["reason"]
+    )
     assert s["settled_max_abs_m"] < 0.15
     sc = scenario.load(bag / "scenario.yaml")
     ref = inprocess.run(sc)
-    y = summary.series(bag, "/sim/relative_motion", {"y": lambda m: m.pose.pose.position.y})["y"]
+    y = summary.series(bag, T.RELATIVE_MOTION.name, {"y": lambda m: m.pose.pose.position.y})["y"]
     assert np.array_equal(y, ref.x_m)
-    dm = summary.series(bag, "/sim/damper_states", {"f": lambda m: min(d.contact_force_n for d in m.dampers),
-                                                    "d": lambda m: max(d.control_valve_diameter_m for d in m.dampers)})
+    dm = summary.series(
+        bag,
+        T.DAMPER_STATES.name,
+        {
+            "f": lambda m: min(d.contact_force_n for d in m.dampers),
+            "d": lambda m: max(d.control_valve_diameter_m for d in m.dampers),
+        },
+    )
     assert (dm["f"] >= 0).all()
     # the diameter a damper state reports is the one held over the step before it
     closing = (dm["t_s"] > 20.0) & (dm["t_s"] <= 25.0)
-    assert closing.any() and (dm["d"][closing] > 0.02).all()       # still closing on schedule (0.025 m at 25 s)
-    assert (dm["d"][dm["t_s"] > 25.0] == 0.0).all()                 # closed from the fault on
-    cmds = summary.series(bag, "/clamp_valves/pos/command", {"fs": lambda m: float(m.fail_safe)})
+    assert closing.any() and (dm["d"][closing] > 0.02).all()  # still closing on schedule (0.025 m at 25 s)
+    assert (dm["d"][dm["t_s"] > 25.0] == 0.0).all()  # closed from the fault on
+    cmds = summary.series(bag, T.clamp_command("pos").name, {"fs": lambda m: float(m.fail_safe)})
     assert (cmds["fs"][cmds["t_s"] >= 25.0] == 1.0).all() and (cmds["fs"][cmds["t_s"] < 25.0] == 0.0).all()
     # hmr report on this bag: every figure written, the table says what the summary says
     rc = subprocess.run([*HMR, "report", str(bag)], capture_output=True, text=True, timeout=300)
@@ -291,7 +362,11 @@ def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> 
     """Start a run, SIGKILL `node` once the plant steps, and expect the run to go on to the end (a
     designed fail-safe); returns the bag and the plant's log."""
     p, bag = runs.start(scenario_file, *sets, name=name)
-    wait_for(lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(), 120, "the run to step")
+    wait_for(
+        lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(),
+        120,
+        "the run to step",
+    )
     os.kill(json.loads((bag / "pids.json").read_text())[node], signal.SIGKILL)
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
@@ -302,45 +377,82 @@ def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> 
 
 
 def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
-    bag, log = kill_mid_run(runs, "clamping_base_5.yaml", "clamp_valve_pos", "duration_s=60", "clamping.close_start_s=40",
-                            "clamping.close_end_s=55", "summary.settle_after_s=56", "excitation.ramp_s=10", name="clampkill")
+    bag, log = kill_mid_run(
+        runs,
+        "clamping_base_5.yaml",
+        "clamp_valve_pos",
+        "duration_s=60",
+        "clamping.close_start_s=40",
+        "clamping.close_end_s=55",
+        "summary.settle_after_s=56",
+        "excitation.ramp_s=10",
+        name="clampkill",
+    )
     lost_step = int(log.split("FAILSAFE node=clamp_valve_pos lost at step ")[1].split(":")[0])
-    d = summary.series(bag, "/sim/damper_states", {"pos": lambda m: m.dampers[0].control_valve_diameter_m,
-                                                   "neg": lambda m: m.dampers[1].control_valve_diameter_m})
+    d = summary.series(
+        bag,
+        T.DAMPER_STATES.name,
+        {
+            "pos": lambda m: m.dampers[0].control_valve_diameter_m,
+            "neg": lambda m: m.dampers[1].control_valve_diameter_m,
+        },
+    )
     after = d["t_s"] > (lost_step + 1) / 20.0
-    assert (d["pos"][after] == 0.0).all()               # the lost side's valves closed and stayed closed
+    assert (d["pos"][after] == 0.0).all()  # the lost side's valves closed and stayed closed
     during = after & (d["t_s"] < 40.0)
-    assert during.any() and (d["neg"][during] == 0.05).all()   # the other side still follows its schedule
+    assert during.any() and (d["neg"][during] == 0.05).all()  # the other side still follows its schedule
 
 
 def test_killed_supervisor_closes_every_clamp_valve_and_the_run_goes_on(runs):
-    bag, _ = kill_mid_run(runs, "clamping_base_5.yaml", "supervisor", "duration_s=60", "clamping.close_start_s=40",
-                          "clamping.close_end_s=55", "summary.settle_after_s=56", "excitation.ramp_s=10", name="supkill")
+    bag, _ = kill_mid_run(
+        runs,
+        "clamping_base_5.yaml",
+        "supervisor",
+        "duration_s=60",
+        "clamping.close_start_s=40",
+        "clamping.close_end_s=55",
+        "summary.settle_after_s=56",
+        "excitation.ramp_s=10",
+        name="supkill",
+    )
     for side in ("pos", "neg"):
         assert "supervisor gone" in (bag / "logs" / f"clamp_valve_{side}.log").read_text()
-    d = summary.series(bag, "/sim/damper_states", {"d": lambda m: max(x.control_valve_diameter_m for x in m.dampers)})
-    closed = d["t_s"][(d["d"] == 0.0) & (d["t_s"] > 0.0)]   # (at t = 0 no command has been held yet)
-    assert len(closed) and closed[0] < 40.0                         # closed before the schedule would start closing
-    assert (d["d"][d["t_s"] >= closed[0]] == 0.0).all()             # and stayed closed
+    d = summary.series(bag, T.DAMPER_STATES.name, {"d": lambda m: max(x.control_valve_diameter_m for x in m.dampers)})
+    closed = d["t_s"][(d["d"] == 0.0) & (d["t_s"] > 0.0)]  # (at t = 0 no command has been held yet)
+    assert len(closed) and closed[0] < 40.0  # closed before the schedule would start closing
+    assert (d["d"][d["t_s"] >= closed[0]] == 0.0).all()  # and stayed closed
 
 
 def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop(runs):
     """Issue 4: the thesis's hydraulic cylinders in the plant, Lee's loop, four actuator and four
     valve nodes, in lockstep at 100 Hz: the bag's motion and tensions are bit-identical to the
     same cores run in one process; the summary carries the issue's key contract."""
-    rc, out, err, bag = runs.run("line_tension_surge_hydraulic.yaml", "duration_s=8", "excitation.ramp_s=4",
-                                 "summary.settle_after_s=5", name="ltphys")
+    rc, out, err, bag = runs.run(
+        "line_tension_surge_hydraulic.yaml",
+        "duration_s=8",
+        "excitation.ramp_s=4",
+        "summary.settle_after_s=5",
+        name="ltphys",
+    )
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["recording"]["complete"], s["recording"]
     sc = scenario.load(bag / "scenario.yaml")
     ref = inprocess.run(sc)
-    x = summary.series(bag, "/sim/relative_motion", {"x": lambda m: m.pose.pose.position.x})["x"]
+    x = summary.series(bag, T.RELATIVE_MOTION.name, {"x": lambda m: m.pose.pose.position.x})["x"]
     assert np.array_equal(x, ref.x_m)
-    t = summary.series(bag, "/sim/actuator_states", {"t": lambda m: m.actuators[0].tension_n})["t"]
+    t = summary.series(bag, T.ACTUATOR_STATES.name, {"t": lambda m: m.actuators[0].tension_n})["t"]
     assert np.array_equal(t, ref.tensions_n[:, 0])
-    keys = ("tension_error_rms_kn", "tension_error_max_kn", "piston_stroke_m", "peak_flow_m3_s", "mean_flow_m3_s",
-            "peak_power_mw", "mean_power_mw", "min_supply_pressure_bar")
+    keys = (
+        "tension_error_rms_kn",
+        "tension_error_max_kn",
+        "piston_stroke_m",
+        "peak_flow_m3_s",
+        "mean_flow_m3_s",
+        "peak_power_mw",
+        "mean_power_mw",
+        "min_supply_pressure_bar",
+    )
     for a in sc.actuator_ids:
         assert all(k in s["actuators"][a] for k in keys)
     assert all(k in s["actuator_system"] for k in keys)
@@ -348,14 +460,24 @@ def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop
 
 
 def test_killed_valve_node_of_a_physical_actuator_leaves_its_valve_closed_and_the_run_goes_on(runs):
-    bag, log = kill_mid_run(runs, "line_tension_surge_hydraulic.yaml", "valve_front_1", "duration_s=20", "excitation.ramp_s=4",
-                            "summary.settle_after_s=15", name="valvekill")
+    bag, log = kill_mid_run(
+        runs,
+        "line_tension_surge_hydraulic.yaml",
+        "valve_front_1",
+        "duration_s=20",
+        "excitation.ramp_s=4",
+        "summary.settle_after_s=15",
+        name="valvekill",
+    )
     lost_step = int(log.split("FAILSAFE node=valve_front_1 lost at step ")[1].split(":")[0])
-    st = summary.series(bag, "/sim/actuator_states", {"o1": lambda m: m.actuators[0].valve_opening,
-                                                      "o2": lambda m: m.actuators[1].valve_opening})
+    st = summary.series(
+        bag,
+        T.ACTUATOR_STATES.name,
+        {"o1": lambda m: m.actuators[0].valve_opening, "o2": lambda m: m.actuators[1].valve_opening},
+    )
     after = st["t_s"] > (lost_step + 1) / 100.0
-    assert after.any() and (st["o1"][after] == 0.0).all()      # closed and stayed closed
-    assert (st["o2"][after] != 0.0).any()                       # the others still work
+    assert after.any() and (st["o1"][after] == 0.0).all()  # closed and stayed closed
+    assert (st["o2"][after] != 0.0).any()  # the others still work
 
 
 @pytest.mark.parametrize("medium", ["hydraulic", "pneumatic"])
@@ -364,15 +486,19 @@ def test_tension_tracking_through_the_graph_gives_the_study_s_answer(runs, mediu
     actuator node, valve node, plant with the cargo moved) is bit-identical to the same cores in
     one process, and its summary gives exactly the tension-tracking study's numbers."""
     from hmr.studies.tension import TrackingCase, run
-    rc, out, err, bag = runs.run(f"line_tension_tracking_{medium}.yaml", "duration_s=20", "summary.settle_after_s=10",
-                                 name=f"track_{medium}")
+
+    rc, out, err, bag = runs.run(
+        f"line_tension_tracking_{medium}.yaml", "duration_s=20", "summary.settle_after_s=10", name=f"track_{medium}"
+    )
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["recording"]["complete"], s["recording"]
     ref = inprocess.run(scenario.load(bag / "scenario.yaml"))
-    t = summary.series(bag, "/sim/actuator_states", {"t": lambda m: m.actuators[0].tension_n})["t"]
+    t = summary.series(bag, T.ACTUATOR_STATES.name, {"t": lambda m: m.actuators[0].tension_n})["t"]
     assert np.array_equal(t, ref.tensions_n[:, 0])
-    study = run(TrackingCase(medium=medium, demand="thesis", cargo_amplitude_m=0.3, duration_s=20.0, settle_s=10.0)).metrics
+    study = run(
+        TrackingCase(medium=medium, demand="thesis", cargo_amplitude_m=0.3, duration_s=20.0, settle_s=10.0)
+    ).metrics
     ours = s["actuators"]["front_1"]
     for key, value in study.items():
         assert ours[key] == value, key

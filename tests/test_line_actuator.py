@@ -1,8 +1,8 @@
 """Line tension actuator, pure core (issue 4): orifice and choked flow against hand calculation,
 fluid balance, a closed valve holds tension, the pneumatic chamber is isentropic."""
+
 import math
 
-import numpy as np
 import pytest
 
 from sim_nodes.models.excitation import regular
@@ -10,7 +10,7 @@ from sim_nodes.models.line_actuator import ActuatorParameters, LineTensionActuat
 from sim_nodes.models.line_tension_plant import LineTensionPlant
 from sim_nodes.models.plant import BodyParameters
 
-K_2X58 = 2 * 100e6 / 58.0     # two 58 m Dyneema lines, EA 100,000 kN (Table 5-2)
+K_2X58 = 2 * 100e6 / 58.0  # two 58 m Dyneema lines, EA 100,000 kN (Table 5-2)
 
 
 class Rig:
@@ -18,8 +18,16 @@ class Rig:
 
     def __init__(self, medium: str, motion=lambda t: 0.0, bank=None) -> None:
         self.actuator = LineTensionActuator(ActuatorParameters(medium=medium), K_2X58, 10e3, 1)
-        self.plant = LineTensionPlant(BodyParameters(1e8, 0.0, 0.0), regular(0.0, 1.0, 0.0), [], [self.actuator], ["a"], bank,
-                                      cargo_motion=motion, cargo_velocity=lambda t: (motion(t + 1e-4) - motion(t - 1e-4)) / 2e-4)
+        self.plant = LineTensionPlant(
+            BodyParameters(1e8, 0.0, 0.0),
+            regular(0.0, 1.0, 0.0),
+            [],
+            [self.actuator],
+            ["a"],
+            bank,
+            cargo_motion=motion,
+            cargo_velocity=lambda t: (motion(t + 1e-4) - motion(t - 1e-4)) / 2e-4,
+        )
 
     @property
     def y(self):
@@ -59,7 +67,14 @@ def test_unchoked_gas_flow_is_continuous_at_the_critical_ratio_and_vanishes_at_e
     assert above == pytest.approx(below, rel=1e-6)
     # unchoked by hand at p_d / p_u = 0.9: m = kd A p_u / sqrt(T) r^(1/g) sqrt(2 g / (R (g - 1)) (1 - r^((g - 1) / g)))
     r = 0.9
-    hand = 0.7 * 1e-4 * 100e5 / math.sqrt(293.0) * r ** (1 / 1.4) * math.sqrt(2 * 1.4 / (296.8 * 0.4) * (1 - r ** (0.4 / 1.4)))
+    hand = (
+        0.7
+        * 1e-4
+        * 100e5
+        / math.sqrt(293.0)
+        * r ** (1 / 1.4)
+        * math.sqrt(2 * 1.4 / (296.8 * 0.4) * (1 - r ** (0.4 / 1.4)))
+    )
     assert gas_mass_flow_kg_s(100e5, 293.0, 90e5, 1e-4, 0.7, 296.8, 1.4) == pytest.approx(hand, rel=1e-12)
     assert gas_mass_flow_kg_s(100e5, 293.0, 100e5, 1e-4, 0.7, 296.8, 1.4, laminar_dp_pa=1e4) == 0.0
 
@@ -69,7 +84,7 @@ def test_hydraulic_valve_flow_against_the_orifice_law():
     y = a.initial_state()
     p2 = a.pressure_pa(y)
     m_in, m_out, _ = a.mass_flows(y, 0.5, 300e5)
-    area = math.pi / 4 * (0.5 * 0.1) ** 2            # half the spool travel: a 0.05 m orifice
+    area = math.pi / 4 * (0.5 * 0.1) ** 2  # half the spool travel: a 0.05 m orifice
     rho_s = 872.0 * math.exp((300e5 - 1e5) / 2.2e9)
     assert m_in / rho_s == pytest.approx(0.7 * area * math.sqrt(2 * (300e5 - p2) / rho_s), rel=1e-3)
     assert m_out == 0.0
@@ -83,10 +98,10 @@ def test_fluid_delivered_by_the_supply_is_the_fluid_gained_by_the_chamber(medium
     r = rig(medium)
     m0 = r.y[1]
     for _ in range(100):
-        r.step(0.02, 0.3)                             # supply -> chamber only
+        r.step(0.02, 0.3)  # supply -> chamber only
     rho_s = r.actuator.supply_density(300e5)
     assert r.y[1] - m0 == pytest.approx(rho_s * r.actuator.supplied_volume_m3(r.y), rel=1e-6)
-    assert r.tension_n > 500e3                        # and it pulled the lines in
+    assert r.tension_n > 500e3  # and it pulled the lines in
 
 
 @pytest.mark.parametrize("medium", ["hydraulic", "pneumatic"])
@@ -95,9 +110,9 @@ def test_a_closed_valve_holds_the_tension(medium):
     while r.tension_n < 2000e3:
         r.step(0.02, 0.3)
     for _ in range(10):
-        r.step(0.02, 0.0)                             # let the seal-friction transient settle
+        r.step(0.02, 0.0)  # let the seal-friction transient settle
     held = r.tension_n
-    for _ in range(1500):                             # 30 s closed
+    for _ in range(1500):  # 30 s closed
         r.step(0.02, 0.0)
     assert r.tension_n == pytest.approx(held, rel=1e-6)
 
@@ -110,14 +125,15 @@ def test_pneumatic_closed_chamber_is_isentropic():
 
     def pv_gamma():
         return a.pressure_pa(r.y) * a.volume_m3(r.y[0]) ** 1.4
+
     while r.tension_n < 1500e3:
         r.step(0.02, 0.5)
-    r.plant.t = -1.0                                  # the cargo starts moving 1 s from now
+    r.plant.t = -1.0  # the cargo starts moving 1 s from now
     start, t0 = pv_gamma(), r.tension_n
     for _ in range(1000):
         r.step(0.02, 0.0)
     assert pv_gamma() == pytest.approx(start, rel=1e-5)
-    assert r.tension_n > t0                           # the gas spring took up the cargo's pull
+    assert r.tension_n > t0  # the gas spring took up the cargo's pull
 
 
 def test_pressure_bank_pressure_falls_with_outflow_and_the_pump_recovers_it():
@@ -127,9 +143,9 @@ def test_pressure_bank_pressure_falls_with_outflow_and_the_pump_recovers_it():
     for _ in range(100):
         r.step(0.02, 0.6)
     low = r.supply_pa()
-    assert low < 290e5                                # the bank gave oil
+    assert low < 290e5  # the bank gave oil
     for _ in range(3000):
-        r.step(0.02, 0.0)                             # valve closed: the pump refills
+        r.step(0.02, 0.0)  # valve closed: the pump refills
     assert r.supply_pa() > low + 0.9 * (300e5 - low)
 
 
@@ -149,16 +165,26 @@ def test_closed_nitrogen_loop_conserves_gas_and_the_return_tank_fills():
     from sim_nodes.models.excitation import regular
     from sim_nodes.models.line_tension_plant import LineTensionPlant
     from sim_nodes.models.plant import BodyParameters
+
     bank = SupplyBank("pneumatic", volume_m3=5.0, pump_power_w=0.5e6, return_volume_m3=5.0, return_precharge_pa=2e5)
     act = LineTensionActuator(ActuatorParameters(medium="pneumatic"), K_2X58, 10e3, 1)
-    plant = LineTensionPlant(BodyParameters(1e8, 0.0, 0.0), regular(0.0, 1.0, 0.0), [], [act], ["front_1"], bank,
-                             cargo_motion=lambda t: 0.0, cargo_velocity=lambda t: 0.0)
+    plant = LineTensionPlant(
+        BodyParameters(1e8, 0.0, 0.0),
+        regular(0.0, 1.0, 0.0),
+        [],
+        [act],
+        ["front_1"],
+        bank,
+        cargo_motion=lambda t: 0.0,
+        cargo_velocity=lambda t: 0.0,
+    )
     i = plant._bank_index
 
     def gas():
         return plant.y[i] + plant.y[i + 2] + plant.actuator_state(0)[1]
+
     m0, p_ret0 = gas(), plant.return_pa()
-    for k in range(400):                      # fill to ~2,000 kN, then vent, 8 s each
+    for k in range(400):  # fill to ~2,000 kN, then vent, 8 s each
         plant.step(0.02, [0.4 if k < 200 else -0.4])
     assert gas() == pytest.approx(m0, rel=1e-6)
     assert plant.return_pa() > p_ret0 + 0.2e5

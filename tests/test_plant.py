@@ -1,4 +1,5 @@
 """Plant physics against closed forms (SPEC 2): steady state (B-3), free decay, tension-only lines."""
+
 import numpy as np
 import pytest
 
@@ -35,11 +36,19 @@ def test_surge_steady_amplitude_equals_closed_form(omega):
 
 def test_design_cases_match_spec_numbers():
     # SPEC 2: 0.266 m surge, 0.405 m sway at 0.63 rad/s; 0.267 / 0.407 m at 2 pi / 10 s (given to 3 decimals).
-    assert steady_amplitude_m(8e6, 0.63, SURGE.total_mass_kg, SURGE.damping_n_s_m, K_SURGE) == pytest.approx(0.266, abs=1e-3)
-    assert steady_amplitude_m(25e6, 0.63, SWAY.total_mass_kg, SWAY.damping_n_s_m, K_SWAY) == pytest.approx(0.405, abs=1e-3)
+    assert steady_amplitude_m(8e6, 0.63, SURGE.total_mass_kg, SURGE.damping_n_s_m, K_SURGE) == pytest.approx(
+        0.266, abs=1e-3
+    )
+    assert steady_amplitude_m(25e6, 0.63, SWAY.total_mass_kg, SWAY.damping_n_s_m, K_SWAY) == pytest.approx(
+        0.405, abs=1e-3
+    )
     w10 = 2 * np.pi / 10
-    assert steady_amplitude_m(8e6, w10, SURGE.total_mass_kg, SURGE.damping_n_s_m, K_SURGE) == pytest.approx(0.267, abs=1e-3)
-    assert steady_amplitude_m(25e6, w10, SWAY.total_mass_kg, SWAY.damping_n_s_m, K_SWAY) == pytest.approx(0.407, abs=1e-3)
+    assert steady_amplitude_m(8e6, w10, SURGE.total_mass_kg, SURGE.damping_n_s_m, K_SURGE) == pytest.approx(
+        0.267, abs=1e-3
+    )
+    assert steady_amplitude_m(25e6, w10, SWAY.total_mass_kg, SWAY.damping_n_s_m, K_SWAY) == pytest.approx(
+        0.407, abs=1e-3
+    )
 
 
 @pytest.mark.parametrize("body,k", [(SWAY, K_SWAY), (SURGE, K_SURGE)])
@@ -55,7 +64,7 @@ def test_free_decay_frequency_is_sqrt_k_over_m(body, k):
     omega_n = np.sqrt(k / body.total_mass_kg)
     assert omega_d == pytest.approx(omega_n * np.sqrt(1 - zeta**2), rel=1e-3)
     # and it decays as the damping says: amplitude ratio per cycle exp(-zeta w_n T)
-    peaks = [np.max(x[(t >= a) & (t < b)]) for a, b in zip(tc[:-1], tc[1:])]
+    peaks = [np.max(x[(t >= a) & (t < b)]) for a, b in zip(tc[:-1], tc[1:], strict=True)]
     ratio = peaks[-1] / peaks[0]
     want = np.exp(-zeta * omega_n * (tc[len(peaks) - 1] - tc[0]))  # envelope e^{-zeta w_n t}
     assert ratio == pytest.approx(want, rel=0.02)
@@ -64,16 +73,19 @@ def test_free_decay_frequency_is_sqrt_k_over_m(body, k):
 def test_tension_only_line_never_pushes():
     line = TensionOnlyLine("a", +1, 1e6, 2e5)
     assert line.tension_n(0.0) == pytest.approx(2e5)
-    assert line.tension_n(0.1) == pytest.approx(1e5)      # slackens as the cargo moves toward its fairlead side
+    assert line.tension_n(0.1) == pytest.approx(1e5)  # slackens as the cargo moves toward its fairlead side
     assert line.tension_n(0.2) == 0.0
-    assert line.tension_n(0.5) == 0.0                      # slack, not negative
+    assert line.tension_n(0.5) == 0.0  # slack, not negative
     assert line.force_n(-0.1) == pytest.approx(3e5)
 
 
 def test_standard_lines_stiffness_halves_when_one_goes_slack():
     k, t0 = 1.15e6, 2e5
     pos, neg = standard_lines(k, t0)
-    net = lambda x: pos.force_n(x) + neg.force_n(x)
+
+    def net(x):
+        return pos.force_n(x) + neg.force_n(x)
+
     limit = 2 * t0 / k
     x1 = 0.5 * limit
     assert net(x1) == pytest.approx(-k * x1)
@@ -89,8 +101,8 @@ def test_low_pretension_makes_response_nonlinear_and_lines_go_slack():
     plant = Plant1Dof(SWAY, regular(25e6, 0.63, 100.0), standard_lines(k, 100e3))
     t, y = plant.simulate(500.0, 0.05)
     m = t > 300
-    tensions = np.array([[l.tension_n(x) for l in plant.lines] for x in y[0, m]])
-    assert (tensions == 0.0).any(axis=0).all()            # both lines go slack at some point
+    tensions = np.array([[line.tension_n(x) for line in plant.lines] for x in y[0, m]])
+    assert (tensions == 0.0).any(axis=0).all()  # both lines go slack at some point
     assert (tensions >= 0.0).all()
 
 
@@ -119,10 +131,14 @@ def test_ideal_actuators_driven_into_their_bounds_integrate_without_a_stall():
     from sim_nodes.models.ideal_actuator import IdealTensionActuator
     from sim_nodes.models.lines import standard_lines
     from sim_nodes.models.plant import BodyParameters, Plant1Dof
+
     rng = np.random.default_rng(3)
     for _ in range(40):
         t0 = rng.uniform(5e4, 3e5, 4)
-        acts = [IdealTensionActuator(f"a{i}", d, 4e6, 2e7, t) for i, (d, t) in enumerate(zip((1, 1, -1, -1), t0))]
+        acts = [
+            IdealTensionActuator(f"a{i}", d, 4e6, 2e7, t)
+            for i, (d, t) in enumerate(zip((1, 1, -1, -1), t0, strict=True))
+        ]
         p = Plant1Dof(BodyParameters(8.6e7, 0.0, 1e3), regular(8e6, 0.63, 2.0), standard_lines(4e6, 1e6), acts)
         p.t = 5.55
         for _ in range(6):

@@ -1,4 +1,5 @@
 """Scenario validation: every bad input is named, with its value and what is allowed."""
+
 from pathlib import Path
 
 import pytest
@@ -16,9 +17,20 @@ def test_shipped_scenarios_validate(path):
 
 
 def test_contract_keys_exist():
-    for key in ("system", "axis", "duration_s", "seed", "excitation.type", "excitation.amplitude_kn",
-                "excitation.frequency_rad_s", "excitation.ramp_s", "excitation.components", "excitation.hs_m",
-                "excitation.tp_s", "excitation.gamma"):
+    for key in (
+        "system",
+        "axis",
+        "duration_s",
+        "seed",
+        "excitation.type",
+        "excitation.amplitude_kn",
+        "excitation.frequency_rad_s",
+        "excitation.ramp_s",
+        "excitation.components",
+        "excitation.hs_m",
+        "excitation.tp_s",
+        "excitation.gamma",
+    ):
         assert key in SCHEMA
 
 
@@ -30,26 +42,32 @@ def test_defaults_follow_the_axis():
     assert sway.total_mass_kg == pytest.approx(158.5e6)
 
 
-@pytest.mark.parametrize("raw,words", [
-    ({"system": "magic"}, ["system", "'magic'", "standard", "line_tension_ideal"]),
-    ({"axis": "heave"}, ["axis", "surge", "sway"]),
-    ({"plant": {"mass_t": -5}}, ["plant.mass_t", "-5", ">"]),
-    ({"duration_s": float("nan")}, ["duration_s", "finite"]),
-    ({"duration_s": "long"}, ["duration_s", "'long'", "number"]),
-    ({"seed": 1.5}, ["seed", "integer"]),
-    ({"excitation": {"amplitude": 3}}, ["excitation.amplitude", "unknown key", "excitation.amplitude_kn"]),
-    ({"bogus": 1}, ["bogus", "unknown key"]),
-    ({"excitation": {"type": "bichromatic"}}, ["excitation.components", "at least one"]),
-    ({"excitation": {"components": [{"amplitude_kn": 1}]}}, ["excitation.components[0]", "frequency_rad_s"]),
-    ({"sensors": {"position_rate_hz": 7}}, ["sensors.position_rate_hz", "divide"]),
-    ({"sensors": {"dropout_probability": 1.5}}, ["sensors.dropout_probability", "1.5", "<= 1"]),
-    ({"system": True}, ["system", "True"]),
-    ({"tracking": {"demand": "thesis"}}, ["tracking.demand", "line_tension", "standard"]),
-    ({"system": "line_tension", "axis": "sway", "tracking": {"demand": "sinusoid"}}, ["tracking.demand", "surge", "sway"]),
-    ({"actuators": {"medium": "steam"}}, ["actuators.medium", "hydraulic", "pneumatic"]),
-    ({"actuators": {"controller": "pid"}}, ["actuators.controller", "ff_pi"]),
-    ({"system": "line_tension", "bank": {"volume_m3": 2, "precharge_bar": 300}}, ["bank.precharge_bar", "300"]),
-])
+@pytest.mark.parametrize(
+    "raw,words",
+    [
+        ({"system": "magic"}, ["system", "'magic'", "standard", "line_tension_ideal"]),
+        ({"axis": "heave"}, ["axis", "surge", "sway"]),
+        ({"plant": {"mass_t": -5}}, ["plant.mass_t", "-5", ">"]),
+        ({"duration_s": float("nan")}, ["duration_s", "finite"]),
+        ({"duration_s": "long"}, ["duration_s", "'long'", "number"]),
+        ({"seed": 1.5}, ["seed", "integer"]),
+        ({"excitation": {"amplitude": 3}}, ["excitation.amplitude", "unknown key", "excitation.amplitude_kn"]),
+        ({"bogus": 1}, ["bogus", "unknown key"]),
+        ({"excitation": {"type": "bichromatic"}}, ["excitation.components", "at least one"]),
+        ({"excitation": {"components": [{"amplitude_kn": 1}]}}, ["excitation.components[0]", "frequency_rad_s"]),
+        ({"sensors": {"position_rate_hz": 7}}, ["sensors.position_rate_hz", "divide"]),
+        ({"sensors": {"dropout_probability": 1.5}}, ["sensors.dropout_probability", "1.5", "<= 1"]),
+        ({"system": True}, ["system", "True"]),
+        ({"tracking": {"demand": "thesis"}}, ["tracking.demand", "line_tension", "standard"]),
+        (
+            {"system": "line_tension", "axis": "sway", "tracking": {"demand": "sinusoid"}},
+            ["tracking.demand", "surge", "sway"],
+        ),
+        ({"actuators": {"medium": "steam"}}, ["actuators.medium", "hydraulic", "pneumatic"]),
+        ({"actuators": {"controller": "pid"}}, ["actuators.controller", "ff_pi"]),
+        ({"system": "line_tension", "bank": {"volume_m3": 2, "precharge_bar": 300}}, ["bank.precharge_bar", "300"]),
+    ],
+)
 def test_bad_input_is_named(raw, words):
     with pytest.raises(ScenarioError) as e:
         validate(raw)
@@ -62,7 +80,9 @@ def test_overrides_are_yaml_and_validated(tmp_path):
     f.write_text("system: standard\naxis: surge\n")
     sc = load(f, ["excitation.amplitude_kn=8000", "system=line_tension_ideal"])
     assert sc["excitation.amplitude_kn"] == 8000.0 and sc["system"] == "line_tension_ideal"
-    assert parse_override("excitation.components=[{amplitude_kn: 1, frequency_rad_s: 2}]")[1] == [{"amplitude_kn": 1, "frequency_rad_s": 2}]
+    assert parse_override("excitation.components=[{amplitude_kn: 1, frequency_rad_s: 2}]")[1] == [
+        {"amplitude_kn": 1, "frequency_rad_s": 2}
+    ]
     with pytest.raises(ScenarioError, match="plant.mass_t"):
         load(f, ["plant.mass_t=-1"])
     with pytest.raises(ScenarioError, match="dotted.key=value"):
@@ -82,7 +102,9 @@ def test_every_shipped_scenario_round_trips_through_its_dump():
     """A bag's scenario.yaml (the dump) loads back to the same values: no derived key left null
     (regression: controller.force_limit_kn = null broke `hmr summary` of every bag)."""
     import yaml
+
     from hmr.scenario import load, validate
+
     for f in sorted((Path(__file__).resolve().parents[1] / "ros_ws" / "scenarios").glob("*.yaml")):
         sc = load(f)
         assert validate(yaml.safe_load(sc.to_yaml()), default_name=sc.name).values == sc.values, f.name

@@ -1,13 +1,14 @@
 """Tension-tracking study (issue 4; thesis 5.4, 5.5): one actuator on its lines following a
 demanded tension with the cores the graph runs (force controller, valve driver, actuator physics)
 at 100 Hz. Each case is one run; the thesis's numbers are compared in the README."""
+
 from dataclasses import replace
 
 import pytest
 
 from hmr.studies.tension import THESIS_CASE_1, TrackingCase, run
 
-BASE = TrackingCase(duration_s=40.0, settle_s=20.0)     # two 10 s periods after settling
+BASE = TrackingCase(duration_s=40.0, settle_s=20.0)  # two 10 s periods after settling
 KPS = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3)
 
 
@@ -20,6 +21,7 @@ def runs():
         if key not in cache:
             cache[key] = run(replace(BASE, **kw)).metrics
         return cache[key]
+
     return get
 
 

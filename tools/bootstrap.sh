@@ -3,7 +3,7 @@
 #   1. a Python 3.11 venv with the pinned packages of requirements.lock (ROS 2 Kilted wheels, numpy, ...)
 #   2. mends the ROS wheels' exported CMake files (they name the wheel builder's Python paths)
 #   3. builds msgs/ (hmr_msgs) with colcon, merged into the venv prefix so no sourcing is needed
-#   4. installs sim_nodes, control_nodes and the hmr CLI as editable packages
+#   4. installs hmr_runtime, sim_nodes, control_nodes and the hmr CLI as editable packages
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -52,12 +52,12 @@ if [ "$(cat "$VENV/.hmr-msgs" 2>/dev/null)" != "$want" ]; then
   echo "$want" > "$VENV/.hmr-msgs"
 fi
 
-want=$(stamp pyproject.toml sim_nodes/setup.py control_nodes/setup.py)
+want=$(stamp pyproject.toml runtime/setup.py sim_nodes/setup.py control_nodes/setup.py)
 if [ "$(cat "$VENV/.hmr-packages" 2>/dev/null)" != "$want" ]; then
-  echo "bootstrap: installing sim_nodes, control_nodes, hmr (editable)"
+  echo "bootstrap: installing hmr_runtime, sim_nodes, control_nodes, hmr (editable)"
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation \
-    -e sim_nodes -e control_nodes -e .
+    -e runtime -e sim_nodes -e control_nodes -e .
   echo "$want" > "$VENV/.hmr-packages"
 fi
-"$VENV/bin/python" -c "import rclpy, hmr_msgs.msg, sim_nodes, control_nodes, hmr" \
+"$VENV/bin/python" -c "import rclpy, hmr_msgs.msg, hmr_runtime, sim_nodes, control_nodes, hmr" \
   || { echo "bootstrap: import check failed" >&2; exit 1; }

@@ -9,6 +9,7 @@
     python tools/digests.py --update   # rewrite them from the current code (say so in the commit)
 
 Exact equality, on purpose: the cores are deterministic, and "no figure changes" means bits."""
+
 from __future__ import annotations
 
 import argparse
@@ -22,6 +23,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 from hmr import inprocess, scenario  # noqa: E402
+from hmr_runtime import topics as T  # noqa: E402
 
 SCENARIOS = REPO / "ros_ws" / "scenarios"
 DIGESTS = REPO / "tests" / "digests.json"
@@ -29,7 +31,7 @@ DIGESTS = REPO / "tests" / "digests.json"
 # enough for make test: every shipped scenario in a few seconds of CPU.
 SHORT = ("duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2")
 # Topics whose payloads carry wall-clock facts (pids, wall times): not digested.
-NON_DETERMINISTIC = {"/hmr/ready", "/rosout", "/parameter_events"}
+NON_DETERMINISTIC = {T.READY.name, "/rosout", "/parameter_events"}
 
 
 def sha(data: bytes) -> str:
@@ -59,6 +61,7 @@ def inprocess_digest(path: Path) -> dict[str, str]:
 def bag_digest(bag_dir: Path) -> dict[str, str]:
     """topic -> sha256 over its payloads in the order they were written (one publisher per topic)."""
     from hmr.recorder.bag import read_raw
+
     h: dict[str, hashlib._Hash] = {}
     for m in read_raw(bag_dir):
         if m.topic not in NON_DETERMINISTIC:
@@ -83,8 +86,12 @@ def main() -> int:
         print(f"written {DIGESTS.relative_to(REPO)}: {len(now)} scenarios")
         return 0
     old = stored.get("inprocess", {})
-    bad = [(n, k) for n in sorted(set(now) | set(old)) for k in sorted(set(now.get(n, {})) | set(old.get(n, {})))
-           if now.get(n, {}).get(k) != old.get(n, {}).get(k)]
+    bad = [
+        (n, k)
+        for n in sorted(set(now) | set(old))
+        for k in sorted(set(now.get(n, {})) | set(old.get(n, {})))
+        if now.get(n, {}).get(k) != old.get(n, {}).get(k)
+    ]
     for n, k in bad:
         print(f"differs: {n} {k}")
     print(f"{len(now)} scenarios, {len(bad)} differing digests")

@@ -2,12 +2,20 @@
 
 Keeps only distributions pip itself installed: the ROS wheels also ship egg-info folders of their
 own (action_msgs, rclpy, ...) that are not installable names on PyPI."""
+
 from importlib import metadata
 
 lines = []
 for d in metadata.distributions():
     name = d.metadata["Name"]
-    if (d.read_text("INSTALLER") or "").strip() != "pip" or name.lower() in {"pip", "hmr", "sim-nodes", "sim_nodes", "control-nodes", "control_nodes"}:
+    if (d.read_text("INSTALLER") or "").strip() != "pip" or name.lower() in {
+        "pip",
+        "hmr",
+        "sim-nodes",
+        "sim_nodes",
+        "control-nodes",
+        "control_nodes",
+    }:
         continue
     if d.read_text("direct_url.json") and '"editable": true' in d.read_text("direct_url.json"):
         continue

@@ -1,19 +1,31 @@
 """Actuator controller node (one per actuator): the force loop from tension setpoint and measured
 line tension to a valve command. It fires once both inputs of a step have arrived, whatever their
 order, so lockstep runs repeat exactly."""
+
 from __future__ import annotations
 
 import sys
 
 from hmr_msgs.msg import LineStateArray, TensionSetpoints, ValveCommand
 
-from hmr.ros.node import GraphNode, main_for, stamp_ns
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
 
 from .core.build import force_controller_from_params
 
-DEFAULTS = {"actuator_id": "", "dt_s": 0.02, "controller": "p", "kp_per_n": 0.0, "medium": "hydraulic", "annulus_area_m2": 0.0,
-            "line_stiffness_n_m": 0.0, "supply_pa": 0.0, "valve_max_area_m2": 0.0, "valve_area_law": "diameter",
-            "valve_time_constant_s": 0.0}
+DEFAULTS = {
+    "actuator_id": "",
+    "dt_s": 0.02,
+    "controller": "p",
+    "kp_per_n": 0.0,
+    "medium": "hydraulic",
+    "annulus_area_m2": 0.0,
+    "line_stiffness_n_m": 0.0,
+    "supply_pa": 0.0,
+    "valve_max_area_m2": 0.0,
+    "valve_area_law": "diameter",
+    "valve_time_constant_s": 0.0,
+}
 
 
 class ActuatorNode(GraphNode):
@@ -23,12 +35,12 @@ class ActuatorNode(GraphNode):
         if not self.aid:
             raise ValueError("parameter actuator_id is empty: which actuator does this controller drive?")
         self.core = force_controller_from_params(self.p)
-        self.topic = f"/actuators/{self.aid}/valve_command"
+        self.topic = T.valve_command(self.aid).name
         self.publisher(self.topic, ValveCommand)
         self.setpoints: dict[int, float] = {}
         self.measured: dict[int, float] = {}
-        self.subscription("/allocator/tension_setpoints", TensionSetpoints, self.on_setpoints)
-        self.subscription("/sensors/line_tensions", LineStateArray, self.on_tensions)
+        self.subscription(T.SETPOINTS.name, TensionSetpoints, self.on_setpoints)
+        self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
 
     def on_setpoints(self, msg: TensionSetpoints) -> None:
         try:

@@ -1,19 +1,35 @@
 """Tension allocator node (Lee's active tension control, and beyond): the motion controller on the
 estimated relative motion, its force allocated as actuator line tensions."""
+
 from __future__ import annotations
 
 import sys
 
 from hmr_msgs.msg import MotionEstimate, TensionSetpoints
 
-from hmr.ros.node import GraphNode, main_for
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for
 
 from .core.build import allocator_from_params, ids
 
-DEFAULTS = {"dt_s": 0.02, "axis": "surge", "kp_n_m": 0.0, "ki_n_m_s": 0.0, "kd_n_s_m": 0.0, "integral_limit_n": 0.0,
-            "setpoint_m": 0.0, "virtual_mass_kg": 0.0, "wave_feedforward_gain": 0.0, "force_limit_n": 0.0,
-            "min_tension_n": 0.0, "bias_tension_n": 0.0, "max_tension_rate_n_s": 0.0,
-            "actuator_ids": "", "actuator_directions": [0], "actuator_max_tension_n": 0.0}
+DEFAULTS = {
+    "dt_s": 0.02,
+    "axis": "surge",
+    "kp_n_m": 0.0,
+    "ki_n_m_s": 0.0,
+    "kd_n_s_m": 0.0,
+    "integral_limit_n": 0.0,
+    "setpoint_m": 0.0,
+    "virtual_mass_kg": 0.0,
+    "wave_feedforward_gain": 0.0,
+    "force_limit_n": 0.0,
+    "min_tension_n": 0.0,
+    "bias_tension_n": 0.0,
+    "max_tension_rate_n_s": 0.0,
+    "actuator_ids": "",
+    "actuator_directions": [0],
+    "actuator_max_tension_n": 0.0,
+}
 
 
 class AllocatorNode(GraphNode):
@@ -22,20 +38,26 @@ class AllocatorNode(GraphNode):
         self.pid, self.allocator = allocator_from_params(self.p)
         self.ids = ids(self.p["actuator_ids"])
         self.saturated = False
-        self.publisher("/allocator/tension_setpoints", TensionSetpoints)
-        self.subscription("/estimator/state", MotionEstimate, self.on_estimate)
+        self.publisher(T.SETPOINTS.name, TensionSetpoints)
+        self.subscription(T.ESTIMATOR_STATE.name, MotionEstimate, self.on_estimate)
 
     def on_estimate(self, msg: MotionEstimate) -> None:
         dt = self.p["dt_s"]
-        demand = self.pid.force_n(msg.position_m, msg.velocity_m_s, dt, self.saturated, msg.acceleration_m_s2,
-                                  msg.wave_force_predicted_n)
+        demand = self.pid.force_n(
+            msg.position_m, msg.velocity_m_s, dt, self.saturated, msg.acceleration_m_s2, msg.wave_force_predicted_n
+        )
         alloc = self.allocator.allocate(demand, dt)
         self.saturated = alloc.saturated
-        out = TensionSetpoints(axis=self.p["axis"], force_demand_n=alloc.force_demand_n,
-                               force_allocated_n=alloc.force_allocated_n, saturated=alloc.saturated,
-                               actuator_ids=self.ids, tension_n=[float(t) for t in alloc.tensions_n])
+        out = TensionSetpoints(
+            axis=self.p["axis"],
+            force_demand_n=alloc.force_demand_n,
+            force_allocated_n=alloc.force_allocated_n,
+            saturated=alloc.saturated,
+            actuator_ids=self.ids,
+            tension_n=[float(t) for t in alloc.tensions_n],
+        )
         out.header.stamp = msg.header.stamp
-        self.publish("/allocator/tension_setpoints", out)
+        self.publish(T.SETPOINTS.name, out)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -3,21 +3,24 @@ damping devices, one command per step of sim time. It answers step k once both t
 and the supervisor's status of k have arrived (whatever their order, so lockstep runs repeat
 exactly). Fail-safe, closed and latched: on a faulted supervisor status, and when the supervisor's
 publisher is gone (then it answers /clock alone)."""
+
 from __future__ import annotations
 
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hmr_msgs.msg import ClampCommand
-from rclpy.clock import Clock as RosClock, ClockType
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import GraphNode, main_for, stamp_ns
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
 
 from .core.clamp_valve import ClampValveController
 
 DEFAULTS = {"side_id": "", "open_diameter_m": 0.05, "close_start_s": 100.0, "close_end_s": 700.0}
-STATUS_TOPIC = "/supervisor/status"
+STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 
 
 class ClampValveNode(GraphNode):
@@ -26,13 +29,15 @@ class ClampValveNode(GraphNode):
         self.side = self.p["side_id"]
         if not self.side:
             raise ValueError("parameter side_id is empty: which side's clamp valves is this?")
-        self.core = ClampValveController(float(self.p["open_diameter_m"]), float(self.p["close_start_s"]), float(self.p["close_end_s"]))
-        self.topic = f"/clamp_valves/{self.side}/command"
+        self.core = ClampValveController(
+            float(self.p["open_diameter_m"]), float(self.p["close_start_s"]), float(self.p["close_end_s"])
+        )
+        self.topic = T.clamp_command(self.side).name
         self.publisher(self.topic, ClampCommand)
-        self.clocks: dict[int, object] = {}      # stamp ns -> stamp, waiting for the status of that step
-        self.statuses: dict[int, bool] = {}      # stamp ns -> faulted
+        self.clocks: dict[int, object] = {}  # stamp ns -> stamp, waiting for the status of that step
+        self.statuses: dict[int, bool] = {}  # stamp ns -> faulted
         self.supervisor_lost = False
-        self.subscription("/clock", Clock, self.on_clock)
+        self.subscription(T.CLOCK.name, Clock, self.on_clock)
         self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
         self.create_timer(0.2, self._watch_supervisor, clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
@@ -51,7 +56,9 @@ class ClampValveNode(GraphNode):
         if self.ready and not self.supervisor_lost and self._subs[STATUS_TOPIC].get_publisher_count() == 0:
             self.supervisor_lost = True
             self.core.trip()
-            self.get_logger().error("supervisor gone (its publisher left the graph): valves closed; answering /clock alone")
+            self.get_logger().error(
+                "supervisor gone (its publisher left the graph): valves closed; answering /clock alone"
+            )
             self._fire()
 
     def _fire(self) -> None:
@@ -63,7 +70,11 @@ class ClampValveNode(GraphNode):
                 self.core.trip()
             for old in [s for s in self.statuses if s < ns]:
                 del self.statuses[old]
-            out = ClampCommand(side_id=self.side, control_valve_diameter_m=self.core.diameter_m(ns / 1e9), fail_safe=self.core.fail_safe)
+            out = ClampCommand(
+                side_id=self.side,
+                control_valve_diameter_m=self.core.diameter_m(ns / 1e9),
+                fail_safe=self.core.fail_safe,
+            )
             out.header.stamp = stamp
             self.publish(self.topic, out)
 

@@ -1,6 +1,7 @@
 """Tension demand node (tension-tracking experiments, thesis 5.4 / 5.5): in place of Lee's
 estimator and allocator, it answers each /clock with the demanded tension of the tracked actuator
 on /allocator/tension_setpoints, so the actuator and valve nodes run unchanged."""
+
 from __future__ import annotations
 
 import sys
@@ -8,12 +9,20 @@ import sys
 from hmr_msgs.msg import TensionSetpoints
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import GraphNode, main_for, stamp_ns
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
 
 from .core.build import demand_from_params, ids
 
-DEFAULTS = {"axis": "surge", "actuator_ids": "", "demand": "sinusoid", "f_min_n": 0.0, "f_amp_n": 0.0, "f_peak_n": 0.0,
-            "omega_rad_s": 0.63}
+DEFAULTS = {
+    "axis": "surge",
+    "actuator_ids": "",
+    "demand": "sinusoid",
+    "f_min_n": 0.0,
+    "f_amp_n": 0.0,
+    "f_peak_n": 0.0,
+    "omega_rad_s": 0.63,
+}
 
 
 class DemandNode(GraphNode):
@@ -24,15 +33,21 @@ class DemandNode(GraphNode):
         self.ids = ids(p["actuator_ids"])
         if not self.ids:
             raise ValueError("parameter actuator_ids is empty: whose tension is demanded?")
-        self.publisher("/allocator/tension_setpoints", TensionSetpoints)
-        self.subscription("/clock", Clock, self.on_clock)
+        self.publisher(T.SETPOINTS.name, TensionSetpoints)
+        self.subscription(T.CLOCK.name, Clock, self.on_clock)
 
     def on_clock(self, msg: Clock) -> None:
         f = self.core.tension_n(stamp_ns(msg.clock) / 1e9)
-        out = TensionSetpoints(axis=self.p["axis"], force_demand_n=f, force_allocated_n=f, saturated=False,
-                               actuator_ids=self.ids, tension_n=[f] * len(self.ids))
+        out = TensionSetpoints(
+            axis=self.p["axis"],
+            force_demand_n=f,
+            force_allocated_n=f,
+            saturated=False,
+            actuator_ids=self.ids,
+            tension_n=[f] * len(self.ids),
+        )
         out.header.stamp = msg.clock
-        self.publish("/allocator/tension_setpoints", out)
+        self.publish(T.SETPOINTS.name, out)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -1,5 +1,6 @@
 """Estimator node: Kalman-filtered relative motion from the position sensor (and, for the
 wave_force model, the measured line tensions of the same step), one estimate per step."""
+
 from __future__ import annotations
 
 import sys
@@ -7,16 +8,32 @@ import sys
 from hmr_msgs.msg import LineStateArray, MotionEstimate, PositionMeasurement
 from nav_msgs.msg import Odometry
 
-from hmr.ros.node import GraphNode, main_for, stamp_ns
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
 
 from .core.build import estimator_from_params
 from .core.estimator import STATE_NAMES, Estimate
 
-DEFAULTS = {"dt_s": 0.02, "axis": "surge", "model": "constant_acceleration", "measurement_sigma_m": 0.01,
-            "jerk_psd_m2_s5": 1e-3, "gate_nis": 25.0, "gate_max_consecutive": 5}
-WAVE_DEFAULTS = {"mass_kg": 0.0, "damping_n_s_m": 0.0, "wave_frequency_rad_s": 0.0, "wave_damping_ratio": 0.0,
-                 "wave_force_sigma_n": 0.0, "bias_force_psd_n2_s": 0.0, "force_noise_n": 0.0, "prediction_horizon_s": 0.0}
-ODOM_AXIS = {"surge": 0, "sway": 1}   # Odometry covariances: 6x6 row-major over (x, y, z, rot_x, rot_y, rot_z)
+DEFAULTS = {
+    "dt_s": 0.02,
+    "axis": "surge",
+    "model": "constant_acceleration",
+    "measurement_sigma_m": 0.01,
+    "jerk_psd_m2_s5": 1e-3,
+    "gate_nis": 25.0,
+    "gate_max_consecutive": 5,
+}
+WAVE_DEFAULTS = {
+    "mass_kg": 0.0,
+    "damping_n_s_m": 0.0,
+    "wave_frequency_rad_s": 0.0,
+    "wave_damping_ratio": 0.0,
+    "wave_force_sigma_n": 0.0,
+    "bias_force_psd_n2_s": 0.0,
+    "force_noise_n": 0.0,
+    "prediction_horizon_s": 0.0,
+}
+ODOM_AXIS = {"surge": 0, "sway": 1}  # Odometry covariances: 6x6 row-major over (x, y, z, rot_x, rot_y, rot_z)
 
 
 def line_force_n(msg: LineStateArray) -> float:
@@ -36,13 +53,13 @@ class EstimatorNode(GraphNode):
                 self.p[k] = self.get_parameter(k).value
         self.core = estimator_from_params(self.p)
         self.state_names = list(STATE_NAMES[self.p["model"]])
-        self.publisher("/estimator/relative_motion", Odometry)
-        self.publisher("/estimator/state", MotionEstimate)
+        self.publisher(T.ESTIMATE.name, Odometry)
+        self.publisher(T.ESTIMATOR_STATE.name, MotionEstimate)
         self._positions: dict[int, PositionMeasurement] = {}
         self._forces: dict[int, float] = {}
-        self.subscription("/sensors/relative_position", PositionMeasurement, self.on_measurement)
+        self.subscription(T.MEAS_POSITION.name, PositionMeasurement, self.on_measurement)
         if self.wave:
-            self.subscription("/sensors/line_tensions", LineStateArray, self.on_tensions)
+            self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
 
     def on_measurement(self, msg: PositionMeasurement) -> None:
         if not self.wave:
@@ -62,17 +79,29 @@ class EstimatorNode(GraphNode):
 
     def process(self, msg: PositionMeasurement, force_n: float) -> None:
         est = self.core.step((msg.x_m, msg.y_m) if msg.valid else None, force_n)
-        self.publish("/estimator/relative_motion", self.odometry(msg, est))
+        self.publish(T.ESTIMATE.name, self.odometry(msg, est))
         a = est.axis
-        out = MotionEstimate(axis=self.p["axis"], model=self.p["model"], position_m=a.x_m, velocity_m_s=a.v_m_s,
-                             acceleration_m_s2=a.a_m_s2, wave_force_n=a.wave_force_n, wave_force_predicted_n=a.wave_force_predicted_n,
-                             prediction_horizon_s=float(self.p.get("prediction_horizon_s", 0.0)), bias_force_n=a.bias_force_n,
-                             state_names=self.state_names, covariance=[float(c) for c in a.covariance.ravel()],
-                             measurement_used=a.measurement_used, measurement_rejected=a.measurement_rejected,
-                             innovation_m=a.innovation_m, nis=a.nis, rejected_count=a.rejected_count)
+        out = MotionEstimate(
+            axis=self.p["axis"],
+            model=self.p["model"],
+            position_m=a.x_m,
+            velocity_m_s=a.v_m_s,
+            acceleration_m_s2=a.a_m_s2,
+            wave_force_n=a.wave_force_n,
+            wave_force_predicted_n=a.wave_force_predicted_n,
+            prediction_horizon_s=float(self.p.get("prediction_horizon_s", 0.0)),
+            bias_force_n=a.bias_force_n,
+            state_names=self.state_names,
+            covariance=[float(c) for c in a.covariance.ravel()],
+            measurement_used=a.measurement_used,
+            measurement_rejected=a.measurement_rejected,
+            innovation_m=a.innovation_m,
+            nis=a.nis,
+            rejected_count=a.rejected_count,
+        )
         out.header.stamp = msg.header.stamp
         out.header.frame_id = "htv_deck"
-        self.publish("/estimator/state", out)
+        self.publish(T.ESTIMATOR_STATE.name, out)
 
     def odometry(self, msg: PositionMeasurement, est: Estimate) -> Odometry:
         out = Odometry()
@@ -99,4 +128,3 @@ def main(args: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main(sys.argv)
-

@@ -1,6 +1,7 @@
 """Valve node (one per valve): the actuation-side HIL boundary. In simulation it models the valve
 driver and spool (first-order lag, saturation, rate limit); on hardware it would drive the valve.
 Fail-safe: in real-time mode a command stream older than stale_timeout_s closes the valve."""
+
 from __future__ import annotations
 
 import sys
@@ -8,12 +9,19 @@ import sys
 from hmr_msgs.msg import ValveCommand, ValveState
 from rclpy.clock import Clock, ClockType
 
-from hmr.ros.node import GraphNode, main_for, stamp_ns
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for
 
 from .core.build import valve_from_params
 
-DEFAULTS = {"dt_s": 0.02, "valve_id": "", "mode": "lockstep", "time_constant_s": 0.05, "rate_limit_per_s": 0.0,
-            "stale_timeout_s": 0.5}
+DEFAULTS = {
+    "dt_s": 0.02,
+    "valve_id": "",
+    "mode": "lockstep",
+    "time_constant_s": 0.05,
+    "rate_limit_per_s": 0.0,
+    "stale_timeout_s": 0.5,
+}
 
 
 class ValveNode(GraphNode):
@@ -23,9 +31,9 @@ class ValveNode(GraphNode):
         if not self.vid:
             raise ValueError("parameter valve_id is empty: which valve is this?")
         self.core = valve_from_params(self.p)
-        self.topic = f"/valves/{self.vid}/state"
+        self.topic = T.valve_state(self.vid).name
         self.publisher(self.topic, ValveState)
-        self.subscription(f"/actuators/{self.vid}/valve_command", ValveCommand, self.on_command)
+        self.subscription(T.valve_command(self.vid).name, ValveCommand, self.on_command)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_rx = None
         self._last_stamp = None

@@ -1,10 +1,12 @@
 """A rosbag2-style bag directory: `<name>_0.mcap` (ros2msg schemas, cdr, chunked, indexed, zstd)
 plus `metadata.yaml` (rosbag2 version 9), and a reader for our own tools."""
+
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, Iterator
+from typing import Any, BinaryIO
 
 import yaml
 from mcap.reader import make_reader
@@ -15,14 +17,20 @@ from .msgdefs import full_definition
 
 def qos_dict(qos: Any) -> dict[str, Any]:
     """An rclpy QoSProfile as rosbag2 v9 metadata writes it."""
+
     def dur(d: Any) -> dict[str, int]:
         ns = int(d.nanoseconds)
         return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
     return {
-        "history": qos.history.name.lower(), "depth": int(qos.depth),
-        "reliability": qos.reliability.name.lower(), "durability": qos.durability.name.lower(),
-        "deadline": dur(qos.deadline), "lifespan": dur(qos.lifespan),
-        "liveliness": qos.liveliness.name.lower(), "liveliness_lease_duration": dur(qos.liveliness_lease_duration),
+        "history": qos.history.name.lower(),
+        "depth": int(qos.depth),
+        "reliability": qos.reliability.name.lower(),
+        "durability": qos.durability.name.lower(),
+        "deadline": dur(qos.deadline),
+        "lifespan": dur(qos.lifespan),
+        "liveliness": qos.liveliness.name.lower(),
+        "liveliness_lease_duration": dur(qos.liveliness_lease_duration),
         "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
     }
 
@@ -54,11 +62,13 @@ class BagWriter:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.file_name = f"{self.directory.name}_0.mcap"
         self._stream: BinaryIO = open(self.directory / self.file_name, "wb")
-        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[self.compression]
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[
+            self.compression
+        ]
         self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=comp)
         self._writer.start(profile="ros2", library="hmr-recorder")
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -72,17 +82,26 @@ class BagWriter:
             return
         if type_name not in self._schemas:
             self._schemas[type_name] = self._writer.register_schema(
-                name=type_name, encoding="ros2msg", data=full_definition(type_name).encode())
+                name=type_name, encoding="ros2msg", data=full_definition(type_name).encode()
+            )
         qos_yaml = yaml.safe_dump(offered_qos, sort_keys=False)
-        cid = self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
-                                            metadata={"offered_qos_profiles": qos_yaml})
+        cid = self._writer.register_channel(
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=self._schemas[type_name],
+            metadata={"offered_qos_profiles": qos_yaml},
+        )
         self._topics[topic] = _Topic(topic, type_name, offered_qos, cid)
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         t = self._topics[topic]
-        self._writer.add_message(channel_id=t.channel_id, log_time=log_time_ns,
-                                 publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                                 data=data, sequence=t.count)
+        self._writer.add_message(
+            channel_id=t.channel_id,
+            log_time=log_time_ns,
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            data=data,
+            sequence=t.count,
+        )
         t.count += 1
         self._t_min = log_time_ns if self._t_min is None else min(self._t_min, log_time_ns)
         self._t_max = max(self._t_max, log_time_ns)
@@ -99,25 +118,41 @@ class BagWriter:
         start = self._t_min or 0
         duration = max(0, self._t_max - start)
         total = sum(t.count for t in self._topics.values())
-        meta = {"rosbag2_bagfile_information": {
-            "version": 9,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": total,
-            "topics_with_message_count": [
-                {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
-                                    "offered_qos_profiles": t.qos, "type_description_hash": ""},
-                 "message_count": t.count}
-                for t in self._topics.values()],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self.file_name],
-            "files": [{"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": total}],
-            "custom_data": {"recorded_by": "hmr", "chunk_compression": self.compression},
-            "ros_distro": "kilted",
-        }}
+        meta = {
+            "rosbag2_bagfile_information": {
+                "version": 9,
+                "storage_identifier": "mcap",
+                "duration": {"nanoseconds": duration},
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "message_count": total,
+                "topics_with_message_count": [
+                    {
+                        "topic_metadata": {
+                            "name": t.name,
+                            "type": t.type,
+                            "serialization_format": "cdr",
+                            "offered_qos_profiles": t.qos,
+                            "type_description_hash": "",
+                        },
+                        "message_count": t.count,
+                    }
+                    for t in self._topics.values()
+                ],
+                "compression_format": "",
+                "compression_mode": "",
+                "relative_file_paths": [self.file_name],
+                "files": [
+                    {
+                        "path": self.file_name,
+                        "starting_time": {"nanoseconds_since_epoch": start},
+                        "duration": {"nanoseconds": duration},
+                        "message_count": total,
+                    }
+                ],
+                "custom_data": {"recorded_by": "hmr", "chunk_compression": self.compression},
+                "ros_distro": "kilted",
+            }
+        }
         (self.directory / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
 
 
@@ -141,7 +176,9 @@ def read_raw(bag_dir: str | Path, topics: set[str] | None = None) -> Iterator[Ba
     """Every message of the bag in log-time order, still serialized."""
     with open(mcap_path(bag_dir), "rb") as f:
         reader = make_reader(f)
-        for schema, channel, message in reader.iter_messages(topics=list(topics) if topics else None, log_time_order=True):
+        for schema, channel, message in reader.iter_messages(
+            topics=list(topics) if topics else None, log_time_order=True
+        ):
             yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, message.data)
 
 

@@ -1,16 +1,30 @@
 """Complete message definitions in rosbag2's `ros2msg` encoding: the top-level .msg text, then
 every dependency (recursively, each once) after a line of 80 '=' and a line 'MSG: pkg/msg/Name'
 (rosbag2 docs/message_definition_encoding.md)."""
+
 from __future__ import annotations
 
 import os
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 PRIMITIVES = {
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
-    "int64", "uint64", "string", "wstring",
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
 }
 DELIMITER = "=" * 80
 
@@ -21,7 +35,7 @@ def _share_dirs() -> list[Path]:
     return dirs
 
 
-@lru_cache(maxsize=None)
+@cache
 def msg_text(full_type: str) -> str:
     """'std_msgs/msg/Header' -> the text of Header.msg."""
     pkg, kind, name = full_type.split("/")
@@ -55,7 +69,7 @@ def field_types(text: str, package: str) -> list[str]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def full_definition(full_type: str) -> str:
     """Complete ros2msg definition of `full_type` with all dependencies appended."""
     main = msg_text(full_type)

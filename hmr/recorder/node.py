@@ -5,6 +5,7 @@ at its own value). It subscribes to the graph's topics up front and to any other
 appears. In lockstep it answers each /clock on /recorder/progress, so the plant never runs ahead
 of the recording - which is why nothing is lost. On SIGINT/SIGTERM it drains what is still in
 flight, then finalises the bag (summary, indexes, metadata.yaml)."""
+
 from __future__ import annotations
 
 import json
@@ -19,17 +20,19 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import STOP, GraphNode, install_stop_handlers, make_executor, message_type, stamp_ns
+from hmr_runtime import topics as T
+from hmr_runtime.node import STOP, GraphNode, install_stop_handlers, make_executor, message_type, stamp_ns
 
 from .bag import BagWriter, qos_dict
 
-PROGRESS_TOPIC = "/recorder/progress"
+PROGRESS_TOPIC = T.RECORDER_PROGRESS.name
 DEFAULTS = {"bag_dir": "", "topics_json": "{}", "compression": "zstd", "drain_quiet_s": 0.5, "drain_max_s": 20.0}
 
 
 def _sub_qos(durability: DurabilityPolicy) -> QoSProfile:
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1,
-                      durability=durability)
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1, durability=durability
+    )
 
 
 class RecorderNode(GraphNode):
@@ -43,9 +46,9 @@ class RecorderNode(GraphNode):
         self.sim_ns = 0
         self.last_rx = time.monotonic()
         self.received: dict[str, int] = {}
-        self._types: dict[str, str] = {PROGRESS_TOPIC: "rosgraph_msgs/msg/Clock"}
+        self._types: dict[str, str] = {PROGRESS_TOPIC: T.RECORDER_PROGRESS.type}
         self.publisher(PROGRESS_TOPIC, Clock)
-        self.bag.add_topic(PROGRESS_TOPIC, "rosgraph_msgs/msg/Clock", [qos_dict(self._pubs[PROGRESS_TOPIC].qos_profile)])
+        self.bag.add_topic(PROGRESS_TOPIC, T.RECORDER_PROGRESS.type, [qos_dict(self._pubs[PROGRESS_TOPIC].qos_profile)])
         # The start gate counts, for each topic, the publishers that must have matched our reader.
         self._expected.update({t: int(n) for t, (_, n) in self.expected_topics.items()})
         for topic, (tname, _) in self.expected_topics.items():
@@ -57,12 +60,15 @@ class RecorderNode(GraphNode):
         if topic in self._subs or topic == PROGRESS_TOPIC:
             return
         infos = self.get_publishers_info_by_topic(topic)
-        latched = topic == "/hmr/ready" or (infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos))
+        latched = topic == T.READY.name or (
+            infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        )
         qos = _sub_qos(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         cls = message_type(tname)
-        is_clock = topic == "/clock"
-        self._subs[topic] = self.create_subscription(cls, topic, lambda data, t=topic, c=is_clock: self._on_raw(t, data, c),
-                                                     qos, raw=True)
+        is_clock = topic == T.CLOCK.name
+        self._subs[topic] = self.create_subscription(
+            cls, topic, lambda data, t=topic, c=is_clock: self._on_raw(t, data, c), qos, raw=True
+        )
         self._types[topic] = tname
 
     def _ensure_topic(self, topic: str) -> None:

@@ -1,5 +1,6 @@
 """Plant node: owns sim time. Integrates the HTV-cargo plant, publishes /clock and ground truth,
 and in lockstep waits for every node's answer to step k before integrating to k+1."""
+
 from __future__ import annotations
 
 import json
@@ -9,14 +10,24 @@ import sys
 import time
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
-from hmr_msgs.msg import (ActuatorState, ActuatorStateArray, ClampCommand, DamperState, DamperStateArray, LineState,
-                          LineStateArray, ValveState)
+from hmr_msgs.msg import (
+    ActuatorState,
+    ActuatorStateArray,
+    ClampCommand,
+    DamperState,
+    DamperStateArray,
+    LineState,
+    LineStateArray,
+    ValveState,
+)
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
-from hmr.ros.node import LATCHED_QOS, READY_TOPIC, STOP, GraphNode, LeanExecutor, main_for, make_executor, message_type, stamp_ns, to_stamp
-from diagnostic_msgs.msg import DiagnosticStatus
+from hmr_runtime import topics as T
+from hmr_runtime.node import STOP, GraphNode, LeanExecutor, main_for, make_executor, message_type, stamp_ns, to_stamp
+from hmr_runtime.topics import LATCHED_QOS
 
 from .models.build import ids, plant_from_params
 from .models.clamping import SIDES
@@ -24,23 +35,51 @@ from .models.clamping import SIDES
 CLAMP_SIDE_IDS = ("pos", "neg")  # order of ClampingPlant.SIDES (+1, -1)
 
 DEFAULTS = {
-    "dt_s": 0.02, "n_steps": 1, "mode": "lockstep", "axis": "sway", "seed": 1,
-    "total_mass_kg": 1.0, "damping_n_s_m": 0.0, "line_stiffness_n_m": 0.0, "line_pretension_n": 0.0,
+    "dt_s": 0.02,
+    "n_steps": 1,
+    "mode": "lockstep",
+    "axis": "sway",
+    "seed": 1,
+    "total_mass_kg": 1.0,
+    "damping_n_s_m": 0.0,
+    "line_stiffness_n_m": 0.0,
+    "line_pretension_n": 0.0,
     "integrator": "RK45",
-    "excitation_type": "regular", "excitation_amplitudes_n": [0.0], "excitation_frequencies_rad_s": [1.0],
-    "excitation_ramp_s": 0.0, "jonswap_hs_m": 2.0, "jonswap_tp_s": 10.0, "jonswap_gamma": 3.3,
+    "excitation_type": "regular",
+    "excitation_amplitudes_n": [0.0],
+    "excitation_frequencies_rad_s": [1.0],
+    "excitation_ramp_s": 0.0,
+    "jonswap_hs_m": 2.0,
+    "jonswap_tp_s": 10.0,
+    "jonswap_gamma": 3.3,
     "jonswap_force_per_wave_amplitude_n_m": 0.0,
-    "actuator_ids": "", "actuator_directions": [0], "actuator_max_tension_n": 0.0,
-    "actuator_max_tension_rate_n_s": 0.0, "actuator_initial_tension_n": 0.0,
+    "actuator_ids": "",
+    "actuator_directions": [0],
+    "actuator_max_tension_n": 0.0,
+    "actuator_max_tension_rate_n_s": 0.0,
+    "actuator_initial_tension_n": 0.0,
     # the thesis's cylinders (system line_tension): medium, each actuator's line stiffness, the bank
-    "actuator_model": "ideal", "actuator_line_stiffnesses_n_m": [0.0],
-    "bank_volume_m3": 0.0, "bank_precharge_pa": 150e5, "bank_pump_power_w": 5e6,
-    "bank_return_volume_m3": 0.0, "bank_return_precharge_pa": 2e5, "bank_pump_max_flow_m3_s": 1.0,
-    "tracking": False, "tracking_cargo_amplitude_m": 0.0, "tracking_frequency_rad_s": 0.63,
-    "lockstep_timeout_s": 20.0, "startup_timeout_s": 60.0,
+    "actuator_model": "ideal",
+    "actuator_line_stiffnesses_n_m": [0.0],
+    "bank_volume_m3": 0.0,
+    "bank_precharge_pa": 150e5,
+    "bank_pump_power_w": 5e6,
+    "bank_return_volume_m3": 0.0,
+    "bank_return_precharge_pa": 2e5,
+    "bank_pump_max_flow_m3_s": 1.0,
+    "tracking": False,
+    "tracking_cargo_amplitude_m": 0.0,
+    "tracking_frequency_rad_s": 0.63,
+    "lockstep_timeout_s": 20.0,
+    "startup_timeout_s": 60.0,
     # Clamping system (system: clamping)
-    "clamping": False, "clamp_devices_per_side": 1, "clamp_relief_pa": 30e6, "clamp_fender_precompression_m": 0.1,
-    "clamp_accumulator_precharge_pa": 4e5, "clamp_piston_mass_kg": 5000.0, "clamp_stale_timeout_s": 0.5,
+    "clamping": False,
+    "clamp_devices_per_side": 1,
+    "clamp_relief_pa": 30e6,
+    "clamp_fender_precompression_m": 0.1,
+    "clamp_accumulator_precharge_pa": 4e5,
+    "clamp_piston_mass_kg": 5000.0,
+    "clamp_stale_timeout_s": 0.5,
     # [[node, topic, type], ...] in chain order: the answers to wait for each step.
     "barrier_json": "[]",
     # Nodes whose /hmr/ready must arrive before the first step.
@@ -59,21 +98,21 @@ class PlantNode(GraphNode):
         self.dt_ns = int(round(p["dt_s"] * 1e9))
         self.sway = p["axis"] == "sway"
         self.actuator_ids = ids(p["actuator_ids"])
-        self.publisher("/clock", Clock)
-        self.publisher("/sim/relative_motion", Odometry)
-        self.publisher("/sim/excitation", WrenchStamped)
-        self.publisher("/sim/line_states", LineStateArray)
+        self.publisher(T.CLOCK.name, Clock)
+        self.publisher(T.RELATIVE_MOTION.name, Odometry)
+        self.publisher(T.EXCITATION.name, WrenchStamped)
+        self.publisher(T.LINE_STATES.name, LineStateArray)
         if self.actuator_ids:
-            self.publisher("/sim/actuator_states", ActuatorStateArray)
+            self.publisher(T.ACTUATOR_STATES.name, ActuatorStateArray)
         self.clamping = bool(p["clamping"])
         if self.clamping:
-            self.publisher("/sim/damper_states", DamperStateArray)
+            self.publisher(T.DAMPER_STATES.name, DamperStateArray)
         # side id -> (stamp ns, diameter m) of the last clamp command
         self.clamp_commands: dict[str, tuple[int, float]] = {}
         self.barrier = [tuple(b) for b in json.loads(p["barrier_json"])]
         self.answers: dict[str, int] = {}
         self.openings: dict[str, tuple[int, float]] = {}
-        for node, topic, tname in self.barrier:
+        for _node, topic, tname in self.barrier:
             cls = message_type(tname)
             if cls is ValveState:
                 self.subscription(topic, cls, self._on_valve_state)
@@ -82,7 +121,7 @@ class PlantNode(GraphNode):
             else:
                 self.subscription(topic, cls, self._answer_cb(topic, cls))
         self.ready_from: set[str] = set()
-        self.create_subscription(DiagnosticStatus, READY_TOPIC, self._on_ready_msg, LATCHED_QOS)
+        self.create_subscription(DiagnosticStatus, T.READY.name, self._on_ready_msg, LATCHED_QOS)
         self.deadline_misses = 0
         self.fail_safe_nodes = set(ids(p["fail_safe_nodes"]))
         self.lost: set[str] = set()
@@ -90,21 +129,24 @@ class PlantNode(GraphNode):
     # --- inputs ----------------------------------------------------------------------------
     def _answer_cb(self, topic: str, cls: type):
         if cls is Clock:
+
             def cb(msg) -> None:
                 self.answers[topic] = stamp_ns(msg.clock)
         else:
+
             def cb(msg) -> None:
                 self.answers[topic] = stamp_ns(msg.header.stamp)
+
         return cb
 
     def _on_valve_state(self, msg: ValveState) -> None:
         ns = stamp_ns(msg.header.stamp)
-        self.answers[f"/valves/{msg.valve_id}/state"] = ns
+        self.answers[T.valve_state(msg.valve_id).name] = ns
         self.openings[msg.valve_id] = (ns, msg.opening)
 
     def _on_clamp_command(self, msg: ClampCommand) -> None:
         ns = stamp_ns(msg.header.stamp)
-        self.answers[f"/clamp_valves/{msg.side_id}/command"] = ns
+        self.answers[T.clamp_command(msg.side_id).name] = ns
         self.clamp_commands[msg.side_id] = (ns, msg.control_valve_diameter_m)
 
     def _on_ready_msg(self, msg: DiagnosticStatus) -> None:
@@ -115,7 +157,7 @@ class PlantNode(GraphNode):
         stamp = to_stamp(t_ns)
         core = self.core
         x, v = core.position_m, core.velocity_m_s
-        self.publish("/clock", Clock(clock=stamp))
+        self.publish(T.CLOCK.name, Clock(clock=stamp))
         odo = Odometry()
         odo.header.stamp = stamp
         odo.header.frame_id = "htv_deck"
@@ -125,7 +167,7 @@ class PlantNode(GraphNode):
             odo.pose.pose.position.y, odo.twist.twist.linear.y = x, v
         else:
             odo.pose.pose.position.x, odo.twist.twist.linear.x = x, v
-        self.publish("/sim/relative_motion", odo)
+        self.publish(T.RELATIVE_MOTION.name, odo)
         w = WrenchStamped()
         w.header.stamp = stamp
         w.header.frame_id = "cargo_keel"
@@ -134,44 +176,82 @@ class PlantNode(GraphNode):
             w.wrench.force.y = f
         else:
             w.wrench.force.x = f
-        self.publish("/sim/excitation", w)
+        self.publish(T.EXCITATION.name, w)
         lines = LineStateArray()
         lines.header.stamp = stamp
         for line in core.lines:
             t = line.tension_n(x)
-            lines.lines.append(LineState(name=line.name, direction=line.direction, tension_n=t,
-                                         stiffness_n_per_m=line.stiffness_n_per_m, slack=t <= 0.0))
+            lines.lines.append(
+                LineState(
+                    name=line.name,
+                    direction=line.direction,
+                    tension_n=t,
+                    stiffness_n_per_m=line.stiffness_n_per_m,
+                    slack=t <= 0.0,
+                )
+            )
         tensions = core.actuator_tensions_n if not self.clamping else []
-        for aid, act, t in zip(self.actuator_ids, getattr(core, "actuators", ()), tensions):
-            lines.lines.append(LineState(name=aid, direction=act.direction, tension_n=float(t),
-                                         stiffness_n_per_m=float(getattr(act, "k", 0.0)), slack=bool(t <= 0.0)))
-        self.publish("/sim/line_states", lines)
+        for aid, act, t in zip(self.actuator_ids, getattr(core, "actuators", ()), tensions, strict=True):
+            lines.lines.append(
+                LineState(
+                    name=aid,
+                    direction=act.direction,
+                    tension_n=float(t),
+                    stiffness_n_per_m=float(getattr(act, "k", 0.0)),
+                    slack=bool(t <= 0.0),
+                )
+            )
+        self.publish(T.LINE_STATES.name, lines)
         if self.clamping:
             arr = DamperStateArray()
             arr.header.stamp = stamp
-            for i, (side, sid) in enumerate(zip(SIDES, CLAMP_SIDE_IDS)):
+            for i, (side, sid) in enumerate(zip(SIDES, CLAMP_SIDE_IDS, strict=True)):
                 st = core.side_state(i)
-                arr.dampers.append(DamperState(
-                    device_id=sid, side=side, devices=int(self.p["clamp_devices_per_side"]), p1_pa=st.p1_pa, p2_pa=st.p2_pa,
-                    piston_position_m=st.u_m, piston_velocity_m_s=st.u_dot_m_s, contact_force_n=st.contact_force_n,
-                    device_force_n=st.device_force_n, contact=st.in_contact, relief_opening=st.relief_opening,
-                    control_valve_diameter_m=float(core.diameters[i])))
-            self.publish("/sim/damper_states", arr)
+                arr.dampers.append(
+                    DamperState(
+                        device_id=sid,
+                        side=side,
+                        devices=int(self.p["clamp_devices_per_side"]),
+                        p1_pa=st.p1_pa,
+                        p2_pa=st.p2_pa,
+                        piston_position_m=st.u_m,
+                        piston_velocity_m_s=st.u_dot_m_s,
+                        contact_force_n=st.contact_force_n,
+                        device_force_n=st.device_force_n,
+                        contact=st.in_contact,
+                        relief_opening=st.relief_opening,
+                        control_valve_diameter_m=float(core.diameters[i]),
+                    )
+                )
+            self.publish(T.DAMPER_STATES.name, arr)
         if self.actuator_ids:
             arr = ActuatorStateArray()
             arr.header.stamp = stamp
             if self.p["actuator_model"] == "ideal":
-                for act, t, o in zip(core.actuators, tensions, core.openings):
-                    arr.actuators.append(ActuatorState(actuator_id=act.actuator_id, model="ideal", tension_n=float(t),
-                                                       valve_opening=float(o)))
+                for act, t, o in zip(core.actuators, tensions, core.openings, strict=True):
+                    arr.actuators.append(
+                        ActuatorState(
+                            actuator_id=act.actuator_id, model="ideal", tension_n=float(t), valve_opening=float(o)
+                        )
+                    )
             else:
                 ps = core.supply_pa()
-                for aid, out, o in zip(self.actuator_ids, core.actuator_outputs(), core.openings):
-                    arr.actuators.append(ActuatorState(actuator_id=aid, model=self.p["actuator_model"], tension_n=out.tension_n,
-                                                       valve_opening=float(o), stroke_m=out.retraction_m,
-                                                       flow_m3_s=out.supply_flow_m3_s, power_w=out.power_w, energy_j=out.energy_j,
-                                                       chamber_pressure_pa=out.p2_pa, supply_pressure_pa=ps))
-            self.publish("/sim/actuator_states", arr)
+                for aid, out, o in zip(self.actuator_ids, core.actuator_outputs(), core.openings, strict=True):
+                    arr.actuators.append(
+                        ActuatorState(
+                            actuator_id=aid,
+                            model=self.p["actuator_model"],
+                            tension_n=out.tension_n,
+                            valve_opening=float(o),
+                            stroke_m=out.retraction_m,
+                            flow_m3_s=out.supply_flow_m3_s,
+                            power_w=out.power_w,
+                            energy_j=out.energy_j,
+                            chamber_pressure_pa=out.p2_pa,
+                            supply_pressure_pa=ps,
+                        )
+                    )
+            self.publish(T.ACTUATOR_STATES.name, arr)
 
     # --- the loop ---------------------------------------------------------------------------
     def fault(self, reason: str, node: str, **extra) -> int:
@@ -194,8 +274,11 @@ class PlantNode(GraphNode):
             if time.monotonic() - t0 > self.p["startup_timeout_s"]:
                 missing = sorted(want_ready - self.ready_from) + (["plant"] if not self.ready else [])
                 short = {t: f"{a}/{b}" for t, (a, b) in self.unmatched().items()}
-                return self.fault(f"start-up: no ready from {', '.join(missing)} within {self.p['startup_timeout_s']:g} s"
-                                  + (f"; plant endpoints short of peers: {short}" if short else ""), missing[0] if missing else "plant")
+                return self.fault(
+                    f"start-up: no ready from {', '.join(missing)} within {self.p['startup_timeout_s']:g} s"
+                    + (f"; plant endpoints short of peers: {short}" if short else ""),
+                    missing[0] if missing else "plant",
+                )
         print(f"START nodes={len(want_ready) + 1} startup_s={time.monotonic() - t0:.2f}", flush=True)
         n = int(self.p["n_steps"])
         if self.p["mode"] == "realtime":
@@ -219,9 +302,15 @@ class PlantNode(GraphNode):
             ex.spin_once(timeout_sec=0.5)
             if time.monotonic() - t_start > timeout:
                 node, topic, _ = missing[0]
-                return self.fault(f"no answer on {topic} for step {k} (t = {t_ns / 1e9:.3f} s) within {timeout:g} s wall"
-                                  + (f"; also waiting for {', '.join(m[0] for m in missing[1:])}" if len(missing) > 1 else ""),
-                                  node, step=k, t_s=t_ns / 1e9, topic=topic, waiting_for=[m[0] for m in missing])
+                return self.fault(
+                    f"no answer on {topic} for step {k} (t = {t_ns / 1e9:.3f} s) within {timeout:g} s wall"
+                    + (f"; also waiting for {', '.join(m[0] for m in missing[1:])}" if len(missing) > 1 else ""),
+                    node,
+                    step=k,
+                    t_s=t_ns / 1e9,
+                    topic=topic,
+                    waiting_for=[m[0] for m in missing],
+                )
 
     def _lose(self, entry: tuple, k: int) -> None:
         """A fail-safe node is gone: drop it from the barrier. A clamp valve node: its side's valves
@@ -230,10 +319,10 @@ class PlantNode(GraphNode):
         self.barrier = [b for b in self.barrier if b[0] != node]
         self.lost.add(node)
         if node.startswith("clamp_valve_"):
-            self.clamp_commands[node[len("clamp_valve_"):]] = (-(1 << 62), 0.0)
+            self.clamp_commands[node[len("clamp_valve_") :]] = (-(1 << 62), 0.0)
             what = "its valves are closed from now on"
         elif node.startswith("valve_"):
-            self.openings[node[len("valve_"):]] = (1 << 62, 0.0)
+            self.openings[node[len("valve_") :]] = (1 << 62, 0.0)
             what = "its valve is closed from now on (a closed 3-way valve holds the line tension)"
         else:
             what = "the clamp valve nodes close their valves"

@@ -1,5 +1,6 @@
 """Sensors node: turns ground truth into what instruments give (noise, rate, dropouts).
 The measurement-side HIL boundary: on hardware, a driver publishing the same topics replaces it."""
+
 from __future__ import annotations
 
 import sys
@@ -7,12 +8,20 @@ import sys
 from hmr_msgs.msg import LineState, LineStateArray, PositionMeasurement
 from nav_msgs.msg import Odometry
 
-from hmr.ros.node import GraphNode, main_for, stamp_ns
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
 
 from .models.build import sensors_from_params
 
-DEFAULTS = {"dt_s": 0.02, "seed": 1, "position_noise_m": 0.0, "position_decimation": 1,
-            "dropout_probability": 0.0, "tension_noise_n": 0.0, "actuated": False}
+DEFAULTS = {
+    "dt_s": 0.02,
+    "seed": 1,
+    "position_noise_m": 0.0,
+    "position_decimation": 1,
+    "dropout_probability": 0.0,
+    "tension_noise_n": 0.0,
+    "actuated": False,
+}
 
 
 class SensorsNode(GraphNode):
@@ -20,11 +29,11 @@ class SensorsNode(GraphNode):
         super().__init__("sensors", DEFAULTS)
         self.position, self.tension = sensors_from_params(self.p)
         self.dt_ns = int(round(self.p["dt_s"] * 1e9))
-        self.publisher("/sensors/relative_position", PositionMeasurement)
-        self.subscription("/sim/relative_motion", Odometry, self.on_motion)
+        self.publisher(T.MEAS_POSITION.name, PositionMeasurement)
+        self.subscription(T.RELATIVE_MOTION.name, Odometry, self.on_motion)
         if self.p["actuated"]:
-            self.publisher("/sensors/line_tensions", LineStateArray)
-            self.subscription("/sim/line_states", LineStateArray, self.on_lines)
+            self.publisher(T.MEAS_TENSIONS.name, LineStateArray)
+            self.subscription(T.LINE_STATES.name, LineStateArray, self.on_lines)
 
     def step_of(self, stamp) -> int:
         return int(round(stamp_ns(stamp) / self.dt_ns))
@@ -36,17 +45,24 @@ class SensorsNode(GraphNode):
         out = PositionMeasurement(valid=s.valid, x_m=s.x_m, y_m=s.y_m, sigma_m=s.sigma_m)
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id
-        self.publish("/sensors/relative_position", out)
+        self.publish(T.MEAS_POSITION.name, out)
 
     def on_lines(self, msg: LineStateArray) -> None:
         k = self.step_of(msg.header.stamp)
         measured = self.tension.sample(k, [line.tension_n for line in msg.lines])
         out = LineStateArray()
         out.header = msg.header
-        for line, t in zip(msg.lines, measured):
-            out.lines.append(LineState(name=line.name, direction=line.direction, tension_n=float(t),
-                                       stiffness_n_per_m=line.stiffness_n_per_m, slack=bool(t <= 0.0)))
-        self.publish("/sensors/line_tensions", out)
+        for line, t in zip(msg.lines, measured, strict=True):
+            out.lines.append(
+                LineState(
+                    name=line.name,
+                    direction=line.direction,
+                    tension_n=float(t),
+                    stiffness_n_per_m=line.stiffness_n_per_m,
+                    slack=bool(t <= 0.0),
+                )
+            )
+        self.publish(T.MEAS_TENSIONS.name, out)
 
 
 def main(args: list[str] | None = None) -> None:

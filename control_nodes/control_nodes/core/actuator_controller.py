@@ -1,4 +1,5 @@
 """Force loop of one line tension actuator: tension setpoint and measured tension -> valve command."""
+
 from __future__ import annotations
 
 import math
@@ -38,7 +39,7 @@ class ValveFlowModel:
     gas_constant_j_kg_k: float = 296.8
     gamma: float = 1.4
     supply_temperature_k: float = 293.0
-    chamber_length_m: float = 0.6   # nominal, for the gas's compressibility
+    chamber_length_m: float = 0.6  # nominal, for the gas's compressibility
 
     def _flow_per_area(self, p_up: float, p_down: float, p2: float) -> float:
         """Volumetric flow at chamber conditions per m2 of orifice."""
@@ -59,13 +60,13 @@ class ValveFlowModel:
         """Signed valve opening (fraction) that makes the line tension change at tension_rate_n_s."""
         a2, k = self.annulus_area_m2, self.line_stiffness_n_m
         p2 = ATMOSPHERE_PA + max(tension_n, 0.0) / a2
-        q = a2 * tension_rate_n_s / k                               # the rod's swept volume
-        if self.medium == "pneumatic":                              # plus the gas's compression
+        q = a2 * tension_rate_n_s / k  # the rod's swept volume
+        if self.medium == "pneumatic":  # plus the gas's compression
             q += a2 * self.chamber_length_m * (tension_rate_n_s / a2) / (self.gamma * p2)
         if q == 0.0:
             return 0.0
         per_area = self._flow_per_area(self.supply_pa, p2, p2) if q > 0 else self._flow_per_area(p2, self.return_pa, p2)
-        if per_area <= 0.0:                                         # no pressure difference to drive it
+        if per_area <= 0.0:  # no pressure difference to drive it
             return math.copysign(1.0, q)
         frac = min(1.0, abs(q) / (per_area * self.valve_max_area_m2))
         o = math.sqrt(frac) if self.area_law == "diameter" else frac
@@ -82,8 +83,8 @@ class FeedforwardPIForceController:
 
     model: ValveFlowModel
     dt_s: float
-    rate_gain_per_s: float = 20.0       # tension-rate feedback per N of error [1/s]
-    integral_gain_per_s2: float = 5.0   # [1/s^2]
+    rate_gain_per_s: float = 20.0  # tension-rate feedback per N of error [1/s]
+    integral_gain_per_s2: float = 5.0  # [1/s^2]
     valve_time_constant_s: float = 0.5  # the lead's T (0: no lead)
     integral_n_s: float = 0.0
     _last_setpoint: float | None = None
@@ -98,6 +99,6 @@ class FeedforwardPIForceController:
         lead = 0.0 if self._last_opening is None else self.valve_time_constant_s * (o - self._last_opening) / self.dt_s
         self._last_opening = o
         u = o + lead
-        if abs(u) < 1.0 or (u > 0) != (e > 0):                     # anti-windup: hold I while saturated
+        if abs(u) < 1.0 or (u > 0) != (e > 0):  # anti-windup: hold I while saturated
             self.integral_n_s += e * self.dt_s
         return max(-1.0, min(1.0, u))

@@ -1,11 +1,12 @@
 """Lee's active tension control (thesis 5.1, A.5): PID on the estimated relative motion gives the
 force required to hold the cargo on its set point; the tension allocator turns it into line
 tensions: minimum pretension (no slack) + the control part, within each actuator's limits."""
+
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
-from typing import Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,8 +39,9 @@ class PidController:
     force_limit_n: float = math.inf
     _integral_m_s: float = 0.0
 
-    def force_n(self, x_m: float, v_m_s: float, dt_s: float, saturated: bool, a_m_s2: float = 0.0,
-                wave_force_n: float = 0.0) -> float:
+    def force_n(
+        self, x_m: float, v_m_s: float, dt_s: float, saturated: bool, a_m_s2: float = 0.0, wave_force_n: float = 0.0
+    ) -> float:
         e = x_m - self.setpoint_m
         if self.ki_n_m_s > 0.0 and not saturated:
             self._integral_m_s += e * dt_s
@@ -50,14 +52,28 @@ class PidController:
         return float(np.clip(f, -self.force_limit_n, self.force_limit_n))
 
 
-def closed_form_response(force_amplitude_n: float, omega_rad_s: float, mass_kg: float, damping_n_s_m: float,
-                         stiffness_n_m: float, ctrl: PidController) -> tuple[float, float]:
+def closed_form_response(
+    force_amplitude_n: float,
+    omega_rad_s: float,
+    mass_kg: float,
+    damping_n_s_m: float,
+    stiffness_n_m: float,
+    ctrl: PidController,
+) -> tuple[float, float]:
     """Steady amplitude of the motion and of the control force for F_wave = F0 sin(w t) with ideal
     estimation and an actuator without lag (ki = 0): the linear closed form the controller is checked against,
     X = (1 - g) F0 / |k + kp - (M + m_v) w^2 + i (c + kd) w|."""
-    z = stiffness_n_m + ctrl.kp_n_m - (mass_kg + ctrl.virtual_mass_kg) * omega_rad_s**2 + 1j * (damping_n_s_m + ctrl.kd_n_s_m) * omega_rad_s
+    z = (
+        stiffness_n_m
+        + ctrl.kp_n_m
+        - (mass_kg + ctrl.virtual_mass_kg) * omega_rad_s**2
+        + 1j * (damping_n_s_m + ctrl.kd_n_s_m) * omega_rad_s
+    )
     x = (1.0 - ctrl.wave_feedforward_gain) * force_amplitude_n / z
-    f = -(ctrl.kp_n_m + 1j * omega_rad_s * ctrl.kd_n_s_m - ctrl.virtual_mass_kg * omega_rad_s**2) * x - ctrl.wave_feedforward_gain * force_amplitude_n
+    f = (
+        -(ctrl.kp_n_m + 1j * omega_rad_s * ctrl.kd_n_s_m - ctrl.virtual_mass_kg * omega_rad_s**2) * x
+        - ctrl.wave_feedforward_gain * force_amplitude_n
+    )
     return float(abs(x)), float(abs(f))
 
 
@@ -96,8 +112,14 @@ class TensionAllocator:
     can follow; 0: none; from the minimum tension at the first call). A net force short of the
     demand is reported as saturated."""
 
-    def __init__(self, slots: Sequence[ActuatorSlot], min_tension_n: float, *, bias_tension_n: float = 0.0,
-                 max_rate_n_s: float = 0.0) -> None:
+    def __init__(
+        self,
+        slots: Sequence[ActuatorSlot],
+        min_tension_n: float,
+        *,
+        bias_tension_n: float = 0.0,
+        max_rate_n_s: float = 0.0,
+    ) -> None:
         if not slots:
             raise ValueError("the allocator needs at least one actuator")
         dirs = {s.direction for s in slots}
@@ -105,7 +127,10 @@ class TensionAllocator:
             raise ValueError("the allocator needs actuators pulling both ways (directions +1 and -1)")
         for s in slots:
             if s.max_tension_n <= min_tension_n:
-                raise ValueError(f"actuator {s.actuator_id}: max tension {s.max_tension_n} N must exceed the minimum tension {min_tension_n} N")
+                raise ValueError(
+                    f"actuator {s.actuator_id}: max tension {s.max_tension_n} N must exceed the minimum tension "
+                    f"{min_tension_n} N"
+                )
         if bias_tension_n < 0.0 or max_rate_n_s < 0.0:
             raise ValueError(f"bias_tension_n {bias_tension_n} and max_rate_n_s {max_rate_n_s} must be >= 0")
         self.slots = tuple(slots)
@@ -124,10 +149,14 @@ class TensionAllocator:
         u = np.where(self._front, 0.5 * (root + g) / self._n_f, 0.5 * (root - g) / self._n_a)
         out = np.clip(self.min_tension_n + u, self.min_tension_n, self._max)
         front_sum, aft_sum = float(out[self._front].sum()), float(out[~self._front].sum())
-        if front_sum - aft_sum > force_demand_n + 1e-6:       # the aft side hit its maximum: front gives the rest
-            out[self._front] = np.clip((force_demand_n + aft_sum) / self._n_f, self.min_tension_n, self._max[self._front])
-        elif front_sum - aft_sum < force_demand_n - 1e-6:     # the front side hit its maximum: aft drops its bias
-            out[~self._front] = np.clip((front_sum - force_demand_n) / self._n_a, self.min_tension_n, self._max[~self._front])
+        if front_sum - aft_sum > force_demand_n + 1e-6:  # the aft side hit its maximum: front gives the rest
+            out[self._front] = np.clip(
+                (force_demand_n + aft_sum) / self._n_f, self.min_tension_n, self._max[self._front]
+            )
+        elif front_sum - aft_sum < force_demand_n - 1e-6:  # the front side hit its maximum: aft drops its bias
+            out[~self._front] = np.clip(
+                (front_sum - force_demand_n) / self._n_a, self.min_tension_n, self._max[~self._front]
+            )
         if self.max_rate_n_s > 0.0 and dt_s > 0.0:
             last = self._last if self._last is not None else np.full_like(out, self.min_tension_n)
             step = self.max_rate_n_s * dt_s

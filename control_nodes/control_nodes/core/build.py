@@ -1,7 +1,9 @@
 """Build the control cores from flat SI parameter maps (the nodes' ROS parameters)."""
+
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from .actuator_controller import FeedforwardPIForceController, ProportionalForceController, ValveFlowModel
 from .allocator import ActuatorSlot, PidController, TensionAllocator
@@ -14,8 +16,16 @@ def ids(value: str) -> list[str]:
     return [s for s in (part.strip() for part in value.split(",")) if s]
 
 
-WAVE_KEYS = ("mass_kg", "damping_n_s_m", "wave_frequency_rad_s", "wave_damping_ratio", "wave_force_sigma_n",
-             "bias_force_psd_n2_s", "force_noise_n", "prediction_horizon_s")
+WAVE_KEYS = (
+    "mass_kg",
+    "damping_n_s_m",
+    "wave_frequency_rad_s",
+    "wave_damping_ratio",
+    "wave_force_sigma_n",
+    "bias_force_psd_n2_s",
+    "force_noise_n",
+    "prediction_horizon_s",
+)
 
 
 def estimator_from_params(p: Mapping[str, Any]) -> RelativeMotionEstimator:
@@ -24,19 +34,37 @@ def estimator_from_params(p: Mapping[str, Any]) -> RelativeMotionEstimator:
     for k, cast in (("gate_nis", float), ("gate_max_consecutive", int)):
         if k in p:
             extra[k] = cast(p[k])
-    return RelativeMotionEstimator(dt_s=float(p["dt_s"]), measurement_sigma_m=float(p["measurement_sigma_m"]),
-                                   jerk_psd_m2_s5=float(p["jerk_psd_m2_s5"]), model=model, axis=str(p.get("axis", "surge")), **extra)
+    return RelativeMotionEstimator(
+        dt_s=float(p["dt_s"]),
+        measurement_sigma_m=float(p["measurement_sigma_m"]),
+        jerk_psd_m2_s5=float(p["jerk_psd_m2_s5"]),
+        model=model,
+        axis=str(p.get("axis", "surge")),
+        **extra,
+    )
 
 
 def allocator_from_params(p: Mapping[str, Any]) -> tuple[PidController, TensionAllocator]:
-    pid = PidController(float(p["kp_n_m"]), float(p["ki_n_m_s"]), float(p["kd_n_s_m"]), float(p["integral_limit_n"]),
-                        float(p["setpoint_m"]), virtual_mass_kg=float(p.get("virtual_mass_kg", 0.0)),
-                        wave_feedforward_gain=float(p.get("wave_feedforward_gain", 0.0)),
-                        force_limit_n=float(p.get("force_limit_n", float("inf"))))
-    slots = [ActuatorSlot(a, int(d), float(p["actuator_max_tension_n"]))
-             for a, d in zip(ids(p["actuator_ids"]), p["actuator_directions"])]
-    return pid, TensionAllocator(slots, float(p["min_tension_n"]), bias_tension_n=float(p.get("bias_tension_n", 0.0)),
-                                 max_rate_n_s=float(p.get("max_tension_rate_n_s", 0.0)))
+    pid = PidController(
+        float(p["kp_n_m"]),
+        float(p["ki_n_m_s"]),
+        float(p["kd_n_s_m"]),
+        float(p["integral_limit_n"]),
+        float(p["setpoint_m"]),
+        virtual_mass_kg=float(p.get("virtual_mass_kg", 0.0)),
+        wave_feedforward_gain=float(p.get("wave_feedforward_gain", 0.0)),
+        force_limit_n=float(p.get("force_limit_n", float("inf"))),
+    )
+    slots = [
+        ActuatorSlot(a, int(d), float(p["actuator_max_tension_n"]))
+        for a, d in zip(ids(p["actuator_ids"]), p["actuator_directions"], strict=True)
+    ]
+    return pid, TensionAllocator(
+        slots,
+        float(p["min_tension_n"]),
+        bias_tension_n=float(p.get("bias_tension_n", 0.0)),
+        max_rate_n_s=float(p.get("max_tension_rate_n_s", 0.0)),
+    )
 
 
 def force_controller_from_params(p: Mapping[str, Any]) -> ProportionalForceController | FeedforwardPIForceController:
@@ -44,9 +72,17 @@ def force_controller_from_params(p: Mapping[str, Any]) -> ProportionalForceContr
     if kind == "p":
         return ProportionalForceController(float(p["kp_per_n"]))
     if kind == "ff_pi":
-        model = ValveFlowModel(str(p["medium"]), float(p["annulus_area_m2"]), float(p["line_stiffness_n_m"]), float(p["supply_pa"]),
-                               valve_max_area_m2=float(p["valve_max_area_m2"]), area_law=str(p["valve_area_law"]))
-        return FeedforwardPIForceController(model, float(p["dt_s"]), valve_time_constant_s=float(p["valve_time_constant_s"]))
+        model = ValveFlowModel(
+            str(p["medium"]),
+            float(p["annulus_area_m2"]),
+            float(p["line_stiffness_n_m"]),
+            float(p["supply_pa"]),
+            valve_max_area_m2=float(p["valve_max_area_m2"]),
+            area_law=str(p["valve_area_law"]),
+        )
+        return FeedforwardPIForceController(
+            model, float(p["dt_s"]), valve_time_constant_s=float(p["valve_time_constant_s"])
+        )
     raise ValueError(f"controller {kind!r}: must be p or ff_pi")
 
 
@@ -55,4 +91,6 @@ def valve_from_params(p: Mapping[str, Any]) -> ValveDriver:
 
 
 def demand_from_params(p: Mapping[str, Any]) -> TensionDemand:
-    return TensionDemand(str(p["demand"]), float(p["f_min_n"]), float(p["f_amp_n"]), float(p["f_peak_n"]), float(p["omega_rad_s"]))
+    return TensionDemand(
+        str(p["demand"]), float(p["f_min_n"]), float(p["f_amp_n"]), float(p["f_peak_n"]), float(p["omega_rad_s"])
+    )

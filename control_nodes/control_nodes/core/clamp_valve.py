@@ -3,6 +3,7 @@
 Default schedule (thesis 4.5, Figure 4-19): open (0.05 m) until 100 s, then linearly closed by
 700 s. Fail-safe (thesis 3.1, 2.6): once tripped it commands closed and stays closed - losing
 control must leave the clamp stiff, never loose."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -3,6 +3,7 @@ tension, no Lee controller):
 - "sinusoid" (5.4): F_min + F_amp (1 + sin w t) - our reading of "a sinusoidal force of amplitude
   F_amp with a minimal tension F_min" (the thesis's F_min signs are garbled);
 - "thesis" (5.5, actuator 1, Figure 5-15-like): F_min + max(0, F_peak sin w t)."""
+
 from __future__ import annotations
 
 import math

@@ -21,6 +21,7 @@ y^2 / S, chi-square with 1 degree of freedom for a consistent filter) above `gat
 as an outlier (predict only); after `gate_max_consecutive` rejections in a row the next sample is
 taken, so a real jump is not ignored for ever. A missing sample (dropout, or a step between samples
 of a slower sensor) is predicted through."""
+
 from __future__ import annotations
 
 import math
@@ -32,8 +33,10 @@ from filterpy.kalman import KalmanFilter
 from scipy.linalg import expm
 
 MODELS = ("constant_acceleration", "wave_force")
-STATE_NAMES = {"constant_acceleration": ("x_m", "v_m_s", "a_m_s2"),
-               "wave_force": ("x_m", "v_m_s", "wave_force_n", "wave_force_rate_n_s", "bias_force_n")}
+STATE_NAMES = {
+    "constant_acceleration": ("x_m", "v_m_s", "a_m_s2"),
+    "wave_force": ("x_m", "v_m_s", "wave_force_n", "wave_force_rate_n_s", "bias_force_n"),
+}
 
 
 @dataclass(frozen=True)
@@ -50,7 +53,7 @@ class AxisEstimate:
     measurement_used: bool
     measurement_rejected: bool
     innovation_m: float
-    nis: float              # NaN when no sample this step
+    nis: float  # NaN when no sample this step
     rejected_count: int
 
 
@@ -70,24 +73,45 @@ def van_loan(a: np.ndarray, g_qc_gt: np.ndarray, dt: float) -> tuple[np.ndarray,
 class AxisFilter:
     """The gated Kalman filter of one axis (filterpy inside: Joseph-form covariance update)."""
 
-    def __init__(self, *, model: str, dt_s: float, measurement_sigma_m: float, jerk_psd_m2_s5: float = 1e-3,
-                 mass_kg: float = 0.0, damping_n_s_m: float = 0.0, wave_frequency_rad_s: float = 0.63,
-                 wave_damping_ratio: float = 0.1, wave_force_sigma_n: float = 5e6, bias_force_psd_n2_s: float = 1e8,
-                 force_noise_n: float = 0.0, prediction_horizon_s: float = 0.5, gate_nis: float = 25.0,
-                 gate_max_consecutive: int = 5, initial_sigma_m: float = 1.0) -> None:
+    def __init__(
+        self,
+        *,
+        model: str,
+        dt_s: float,
+        measurement_sigma_m: float,
+        jerk_psd_m2_s5: float = 1e-3,
+        mass_kg: float = 0.0,
+        damping_n_s_m: float = 0.0,
+        wave_frequency_rad_s: float = 0.63,
+        wave_damping_ratio: float = 0.1,
+        wave_force_sigma_n: float = 5e6,
+        bias_force_psd_n2_s: float = 1e8,
+        force_noise_n: float = 0.0,
+        prediction_horizon_s: float = 0.5,
+        gate_nis: float = 25.0,
+        gate_max_consecutive: int = 5,
+        initial_sigma_m: float = 1.0,
+    ) -> None:
         checks = {"dt_s": dt_s, "measurement_sigma_m": measurement_sigma_m, "gate_nis": gate_nis}
         if model == "constant_acceleration":
             checks["jerk_psd_m2_s5"] = jerk_psd_m2_s5
         elif model == "wave_force":
-            checks.update(mass_kg=mass_kg, wave_frequency_rad_s=wave_frequency_rad_s, wave_damping_ratio=wave_damping_ratio,
-                          wave_force_sigma_n=wave_force_sigma_n, bias_force_psd_n2_s=bias_force_psd_n2_s)
+            checks.update(
+                mass_kg=mass_kg,
+                wave_frequency_rad_s=wave_frequency_rad_s,
+                wave_damping_ratio=wave_damping_ratio,
+                wave_force_sigma_n=wave_force_sigma_n,
+                bias_force_psd_n2_s=bias_force_psd_n2_s,
+            )
         else:
             raise ValueError(f"model {model!r}: must be one of {', '.join(MODELS)}")
         for name, value in checks.items():
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value}")
         if damping_n_s_m < 0.0 or force_noise_n < 0.0 or prediction_horizon_s < 0.0 or gate_max_consecutive < 1:
-            raise ValueError("damping_n_s_m, force_noise_n and prediction_horizon_s must be >= 0, gate_max_consecutive >= 1")
+            raise ValueError(
+                "damping_n_s_m, force_noise_n and prediction_horizon_s must be >= 0, gate_max_consecutive >= 1"
+            )
         self.model, self.dt_s = model, dt_s
         self.gate_nis, self.gate_max_consecutive = gate_nis, gate_max_consecutive
         if model == "constant_acceleration":
@@ -105,7 +129,7 @@ class AxisFilter:
             a[1, 1] = -damping_n_s_m / mass_kg
             a[1, 2] = a[1, 4] = 1.0 / mass_kg
             a[2, 3] = 1.0
-            a[3, 2], a[3, 3] = -w0**2, -2.0 * z * w0
+            a[3, 2], a[3, 3] = -(w0**2), -2.0 * z * w0
             qc = np.zeros((n, n))
             # stationary variance of the oscillator: q / (4 zeta w0^3) = wave_force_sigma^2
             qc[3, 3] = wave_force_sigma_n**2 * 4.0 * z * w0**3
@@ -118,7 +142,13 @@ class AxisFilter:
             aug[:n, :n] = a
             aug[1, n] = 1.0 / mass_kg
             b = expm(aug * dt_s)[:n, n:]
-            p0 = [initial_sigma_m**2, 0.5**2, (2.0 * wave_force_sigma_n) ** 2, (2.0 * wave_force_sigma_n * w0) ** 2, (1e6) ** 2]
+            p0 = [
+                initial_sigma_m**2,
+                0.5**2,
+                (2.0 * wave_force_sigma_n) ** 2,
+                (2.0 * wave_force_sigma_n * w0) ** 2,
+                (1e6) ** 2,
+            ]
             self._pred_phi = expm(a[2:4, 2:4] * prediction_horizon_s)
             self._mass, self._damping = mass_kg, damping_n_s_m
         kf = KalmanFilter(dim_x=n, dim_z=1, dim_u=1)
@@ -150,14 +180,16 @@ class AxisFilter:
                 self.rejected_count += 1
                 self._consecutive += 1
             else:
-                if nis > self.gate_nis:   # taken after gate_max_consecutive rejections: a real jump; reopen the
-                    kf.P[0, 0] += y * y   # position variance so the filter moves to it now, not sample by sample
+                if nis > self.gate_nis:  # taken after gate_max_consecutive rejections: a real jump; reopen the
+                    kf.P[0, 0] += y * y  # position variance so the filter moves to it now, not sample by sample
                 kf.update(np.array([[z_m]]))
                 used = True
                 self._consecutive = 0
         return self.estimate(used, rejected, innovation, nis)
 
-    def estimate(self, used: bool = False, rejected: bool = False, innovation: float = math.nan, nis: float = math.nan) -> AxisEstimate:
+    def estimate(
+        self, used: bool = False, rejected: bool = False, innovation: float = math.nan, nis: float = math.nan
+    ) -> AxisEstimate:
         x = self.kf.x[:, 0]
         if self.model == "constant_acceleration":
             a, fw, fwp, fb = float(x[2]), 0.0, 0.0, 0.0
@@ -165,8 +197,20 @@ class AxisFilter:
             fw, fb = float(x[2]), float(x[4])
             a = (self._last_force_n + fw + fb - self._damping * float(x[1])) / self._mass
             fwp = float((self._pred_phi @ x[2:4])[0])
-        return AxisEstimate(float(x[0]), float(x[1]), a, fw, fwp, fb, self.kf.P.copy(), used, rejected, innovation, nis,
-                            self.rejected_count)
+        return AxisEstimate(
+            float(x[0]),
+            float(x[1]),
+            a,
+            fw,
+            fwp,
+            fb,
+            self.kf.P.copy(),
+            used,
+            rejected,
+            innovation,
+            nis,
+            self.rejected_count,
+        )
 
 
 @dataclass(frozen=True)
@@ -179,7 +223,7 @@ class Estimate:
     vy_m_s: float
     ax_m_s2: float
     ay_m_s2: float
-    axis: AxisEstimate        # the controlled axis in full (wave force, NIS, covariance)
+    axis: AxisEstimate  # the controlled axis in full (wave force, NIS, covariance)
     other: AxisEstimate
 
 
@@ -188,8 +232,16 @@ class RelativeMotionEstimator:
     one constant-acceleration (nothing acts on it but the standard lines). One call to step() per
     exchange step; step(None) only predicts."""
 
-    def __init__(self, *, dt_s: float, measurement_sigma_m: float, jerk_psd_m2_s5: float, model: str = "constant_acceleration",
-                 axis: str = "surge", **wave: float) -> None:
+    def __init__(
+        self,
+        *,
+        dt_s: float,
+        measurement_sigma_m: float,
+        jerk_psd_m2_s5: float,
+        model: str = "constant_acceleration",
+        axis: str = "surge",
+        **wave: float,
+    ) -> None:
         if axis not in ("surge", "sway"):
             raise ValueError(f"axis {axis!r}: must be surge or sway")
         self.sway = axis == "sway"

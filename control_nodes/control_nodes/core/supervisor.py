@@ -7,16 +7,17 @@ The supervisor raises a latched fault on
 - an injected fault at a given sim time (`supervisor.fault_at_s`), the operator's stop or a failed
   controller rehearsed in a HIL-style run.
 Every clamp valve node trips (closes, and stays closed) on the first faulted status it sees."""
+
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 
 @dataclass
 class ClampSupervisor:
-    fault_at_s: float = -1.0   # injected fault time; negative: none
+    fault_at_s: float = -1.0  # injected fault time; negative: none
     fault: bool = False
     reason: str = ""
     fault_time_s: float = math.nan

@@ -1,4 +1,5 @@
 """Valve driver and spool: first-order lag (5-22), saturation, optional rate limit, fail-safe."""
+
 from __future__ import annotations
 
 import math

@@ -1,17 +1,19 @@
 """Build the simulator cores from flat SI parameter maps (the plant and sensors nodes' ROS
 parameters; the in-process runner passes the same maps)."""
+
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
-from .excitation import HarmonicExcitation, bichromatic, jonswap, regular
-from .ideal_actuator import IdealTensionActuator
-from .lines import standard_lines
 from .clamping import ClampingPlant
 from .damper import DamperParameters
+from .excitation import HarmonicExcitation, bichromatic, jonswap, regular
+from .ideal_actuator import IdealTensionActuator
 from .line_actuator import ActuatorParameters, LineTensionActuator, SupplyBank
 from .line_tension_plant import LineTensionPlant
+from .lines import standard_lines
 from .plant import BodyParameters, Plant1Dof
 from .sensors import PositionSensor, TensionSensor
 
@@ -31,8 +33,14 @@ def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
     if kind == "bichromatic":
         return bichromatic(amps, freqs, ramp)
     if kind == "jonswap":
-        return jonswap(float(p["jonswap_hs_m"]), float(p["jonswap_tp_s"]), float(p["jonswap_gamma"]),
-                       float(p["jonswap_force_per_wave_amplitude_n_m"]), ramp, int(p["seed"]))
+        return jonswap(
+            float(p["jonswap_hs_m"]),
+            float(p["jonswap_tp_s"]),
+            float(p["jonswap_gamma"]),
+            float(p["jonswap_force_per_wave_amplitude_n_m"]),
+            ramp,
+            int(p["seed"]),
+        )
     raise ValueError(f"excitation_type {kind!r}: must be regular, bichromatic or jonswap")
 
 
@@ -45,9 +53,16 @@ def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant | LineT
     lines = standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"]))
     act_ids = ids(p["actuator_ids"])
     directions = list(p["actuator_directions"]) if act_ids else []
-    actuators = [IdealTensionActuator(a, int(d), float(p["actuator_max_tension_n"]), float(p["actuator_max_tension_rate_n_s"]),
-                                      float(p["actuator_initial_tension_n"]))
-                 for a, d in zip(act_ids, directions)]
+    actuators = [
+        IdealTensionActuator(
+            a,
+            int(d),
+            float(p["actuator_max_tension_n"]),
+            float(p["actuator_max_tension_rate_n_s"]),
+            float(p["actuator_initial_tension_n"]),
+        )
+        for a, d in zip(act_ids, directions, strict=True)
+    ]
     return Plant1Dof(body, excitation_from_params(p), lines, actuators, method=str(p["integrator"]))
 
 
@@ -58,31 +73,62 @@ def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
     medium = str(p["actuator_model"])
     ap = ActuatorParameters(medium=medium)
     act_ids = ids(p["actuator_ids"])
-    acts = [LineTensionActuator(ap, float(k), float(p["actuator_initial_tension_n"]), int(d))
-            for k, d in zip(p["actuator_line_stiffnesses_n_m"], p["actuator_directions"])]
-    bank = (SupplyBank(medium, float(p["bank_volume_m3"]), precharge_pa=float(p["bank_precharge_pa"]),
-                       pump_power_w=float(p["bank_pump_power_w"]), pump_max_flow_m3_s=float(p["bank_pump_max_flow_m3_s"]),
-                       return_volume_m3=float(p["bank_return_volume_m3"]),
-                       return_precharge_pa=float(p["bank_return_precharge_pa"])) if float(p["bank_volume_m3"]) > 0 else None)
+    acts = [
+        LineTensionActuator(ap, float(k), float(p["actuator_initial_tension_n"]), int(d))
+        for k, d in zip(p["actuator_line_stiffnesses_n_m"], p["actuator_directions"], strict=True)
+    ]
+    bank = (
+        SupplyBank(
+            medium,
+            float(p["bank_volume_m3"]),
+            precharge_pa=float(p["bank_precharge_pa"]),
+            pump_power_w=float(p["bank_pump_power_w"]),
+            pump_max_flow_m3_s=float(p["bank_pump_max_flow_m3_s"]),
+            return_volume_m3=float(p["bank_return_volume_m3"]),
+            return_precharge_pa=float(p["bank_return_precharge_pa"]),
+        )
+        if float(p["bank_volume_m3"]) > 0
+        else None
+    )
     motion = velocity = None
     if p.get("tracking"):
         amp, w = float(p["tracking_cargo_amplitude_m"]), float(p["tracking_frequency_rad_s"])
         motion, velocity = (lambda t: -amp * math.sin(w * t)), (lambda t: -amp * w * math.cos(w * t))
-    return LineTensionPlant(body, excitation_from_params(p), standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
-                            acts, act_ids, bank, cargo_motion=motion, cargo_velocity=velocity)
+    return LineTensionPlant(
+        body,
+        excitation_from_params(p),
+        standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
+        acts,
+        act_ids,
+        bank,
+        cargo_motion=motion,
+        cargo_velocity=velocity,
+    )
 
 
 def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:
-    return (PositionSensor(float(p["position_noise_m"]), int(p["position_decimation"]), float(p["dropout_probability"]), int(p["seed"])),
-            TensionSensor(float(p["tension_noise_n"]), int(p["seed"])))
+    return (
+        PositionSensor(
+            float(p["position_noise_m"]), int(p["position_decimation"]), float(p["dropout_probability"]), int(p["seed"])
+        ),
+        TensionSensor(float(p["tension_noise_n"]), int(p["seed"])),
+    )
 
 
 def clamping_plant_from_params(p: Mapping[str, Any]) -> ClampingPlant:
     body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
     relief = float(p["clamp_relief_pa"])
-    damper = DamperParameters(relief_crack_pa=relief, relief_full_pa=relief + 5e6,
-                              fender_precompression_m=float(p["clamp_fender_precompression_m"]),
-                              accumulator_precharge_pa=float(p["clamp_accumulator_precharge_pa"]),
-                              piston_mass_kg=float(p["clamp_piston_mass_kg"]))
-    return ClampingPlant(body, excitation_from_params(p), standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
-                         int(p["clamp_devices_per_side"]), damper)
+    damper = DamperParameters(
+        relief_crack_pa=relief,
+        relief_full_pa=relief + 5e6,
+        fender_precompression_m=float(p["clamp_fender_precompression_m"]),
+        accumulator_precharge_pa=float(p["clamp_accumulator_precharge_pa"]),
+        piston_mass_kg=float(p["clamp_piston_mass_kg"]),
+    )
+    return ClampingPlant(
+        body,
+        excitation_from_params(p),
+        standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
+        int(p["clamp_devices_per_side"]),
+        damper,
+    )

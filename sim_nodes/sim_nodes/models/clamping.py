@@ -7,10 +7,11 @@ one device's contact force - exact while they are identical (one clamp valve nod
 The pad-hull contact is a stiff one-sided spring-dashpot: impacts are physics, not a special case.
 Everything is integrated together by a stiff solver (the chamber pressures and the contact are the
 stiff states, ~1e9 N/m)."""
+
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -39,8 +40,8 @@ class SideState:
     u_dot_m_s: float
     p1_pa: float
     p2_pa: float
-    contact_force_n: float      # one device on the hull (>= 0)
-    device_force_n: float       # hydraulic + fender + stops of one device (outward)
+    contact_force_n: float  # one device on the hull (>= 0)
+    device_force_n: float  # hydraulic + fender + stops of one device (outward)
     relief_opening: float
     in_contact: bool
 
@@ -81,7 +82,7 @@ class ClampingPlant(CargoState):
     def rhs(self, t: float, y: np.ndarray, diameters: np.ndarray) -> np.ndarray:
         x, v = y[0], y[1]
         dy = np.empty_like(y)
-        force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + sum(l.force_n(x) for l in self.lines)
+        force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + sum(line.force_n(x) for line in self.lines)
         dev = self.device
         m_p = self.damper.piston_mass_kg
         for i, side in enumerate(SIDES):
@@ -105,8 +106,9 @@ class ClampingPlant(CargoState):
         if d.shape != (len(SIDES),):
             raise ValueError(f"expected {len(SIDES)} control-valve diameters (+ side, - side), got {d.shape}")
         self._diameters = d
-        sol = solve_ivp(self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(d,),
-                        rtol=self.rtol, atol=self._atol)
+        sol = solve_ivp(
+            self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(d,), rtol=self.rtol, atol=self._atol
+        )
         if not sol.success:
             raise RuntimeError(f"clamping plant integration failed at t={self.t:.3f} s: {sol.message}")
         self.t = float(sol.t[-1])
@@ -119,7 +121,7 @@ class ClampingPlant(CargoState):
 
     @property
     def lines_force_n(self) -> float:
-        return sum(l.force_n(self.position_m) for l in self.lines)
+        return sum(line.force_n(self.position_m) for line in self.lines)
 
     def external_force_n(self) -> float:
         return self.excitation.force_n(self.t)
@@ -127,8 +129,7 @@ class ClampingPlant(CargoState):
     def side_state(self, i: int) -> SideState:
         side = SIDES[i]
         j = 2 + N_DEV_STATE * i
-        u, ud, p1, p2 = (float(v) for v in self.y[j:j + 4])
+        u, ud, p1, p2 = (float(v) for v in self.y[j : j + 4])
         fc = self.contact_force_n(side, self.position_m, self.velocity_m_s, u, ud)
         f = self.device.flows(p1, p2, float(self._diameters[i]))
         return SideState(u, ud, p1, p2, fc, self.device.outward_force_n(u, ud, p1, p2), f.relief_opening, fc > 0.0)
-

@@ -10,6 +10,7 @@ Coordinates (SI): u is the inward displacement of the piston from its installed 
 so u runs from -L2 (fully extended, fender free when installed with pre-compression L2) to L1.
 State of one device: [u, u_dot, P1, P2] (absolute pressures).
 """
+
 from __future__ import annotations
 
 import math
@@ -28,24 +29,24 @@ class DamperParameters:
     rod_m: float = 0.35
     chamber1_length_m: float = 0.9
     chamber2_length_m: float = 0.1
-    density_kg_m3: float = 872.0            # Shell Tellus S2 V32
-    bulk_modulus_pa: float = 2.2e9          # isentropic
+    density_kg_m3: float = 872.0  # Shell Tellus S2 V32
+    bulk_modulus_pa: float = 2.2e9  # isentropic
     control_valve_kd: float = 0.7
     one_way_valve_kd: float = 0.7
     one_way_valve_diameter_m: float = 0.05
     relief_valve_kd: float = 0.7
     relief_valve_diameter_m: float = 0.05
-    relief_crack_pa: float = 30e6           # opens at 30 MPa ...
-    relief_full_pa: float = 35e6            # ... fully open 5 MPa above
-    chamber1_prepressure_pa: float = 5e5    # 5 bar (4.4); chamber 2 from Pascal (4-10)
-    fender_stiffness_n_m: float = 1.75e6    # SCN1200 F0.6
+    relief_crack_pa: float = 30e6  # opens at 30 MPa ...
+    relief_full_pa: float = 35e6  # ... fully open 5 MPa above
+    chamber1_prepressure_pa: float = 5e5  # 5 bar (4.4); chamber 2 from Pascal (4-10)
+    fender_stiffness_n_m: float = 1.75e6  # SCN1200 F0.6
     fender_precompression_m: float = 0.1
     # --- not given by the thesis: chosen, documented, sensitivity-tested ---------------------
-    accumulator_precharge_pa: float = 4e5   # gas pre-charge, below the chamber-2 pre-pressure
-    accumulator_polytropic_n: float = 1.4   # adiabatic gas at wave-period rates
-    piston_mass_kg: float = 5000.0          # piston, rod and pad
-    laminar_dp_pa: float = 1e4              # orifice laminar region (numerics, SPEC 3)
-    vapour_pressure_pa: float = 2e3         # pressure floor (cavitation)
+    accumulator_precharge_pa: float = 4e5  # gas pre-charge, below the chamber-2 pre-pressure
+    accumulator_polytropic_n: float = 1.4  # adiabatic gas at wave-period rates
+    piston_mass_kg: float = 5000.0  # piston, rod and pad
+    laminar_dp_pa: float = 1e4  # orifice laminar region (numerics, SPEC 3)
+    vapour_pressure_pa: float = 2e3  # pressure floor (cavitation)
     end_stop_stiffness_n_m: float = 5e9
     end_stop_damping_n_s_m: float = 5e6
 
@@ -87,9 +88,9 @@ def valve_area_m2(diameter_m: float) -> float:
 
 @dataclass(frozen=True)
 class DamperFlows:
-    control_m3_s: float    # 1 -> 2 (signed)
-    one_way_m3_s: float    # 2 -> 1 (>= 0)
-    relief_m3_s: float     # 1 -> 2 (>= 0)
+    control_m3_s: float  # 1 -> 2 (signed)
+    one_way_m3_s: float  # 2 -> 1 (>= 0)
+    relief_m3_s: float  # 1 -> 2 (>= 0)
     relief_opening: float  # 0 .. 1
 
 
@@ -108,10 +109,15 @@ class DampingDevice:
         the one-way valve lets chamber 2 feed chamber 1 until both hold the same pressure - the
         state a device waits in. That pressure conserves the liquid's mass."""
         from scipy.optimize import brentq
+
         p = self.p
         m0 = self.fluid_mass_kg(0.0, p.chamber1_prepressure_pa, p.chamber2_prepressure_pa)
-        p_eq = brentq(lambda x: self.fluid_mass_kg(0.0, x, x) - m0, p.chamber1_prepressure_pa * 0.5, p.chamber2_prepressure_pa * 2.0,
-                      xtol=1e-3)
+        p_eq = brentq(
+            lambda x: self.fluid_mass_kg(0.0, x, x) - m0,
+            p.chamber1_prepressure_pa * 0.5,
+            p.chamber2_prepressure_pa * 2.0,
+            xtol=1e-3,
+        )
         return [0.0, 0.0, p_eq, p_eq]
 
     # --- constitutive parts ----------------------------------------------------------------
@@ -123,7 +129,9 @@ class DampingDevice:
         """Gas volume of the accumulator at chamber-2 pressure p2 (polytropic from the pre-charge;
         below the pre-charge the accumulator holds no fluid and the gas fills it)."""
         p = self.p
-        return p.accumulator_volume_m3 * min(1.0, (p.accumulator_precharge_pa / max(p2, 1.0)) ** (1.0 / p.accumulator_polytropic_n))
+        return p.accumulator_volume_m3 * min(
+            1.0, (p.accumulator_precharge_pa / max(p2, 1.0)) ** (1.0 / p.accumulator_polytropic_n)
+        )
 
     def accumulator_compliance_m3_pa(self, p2: float) -> float:
         """-dV_gas/dP: fluid volume the accumulator takes per pascal (0 while empty of fluid)."""
@@ -135,12 +143,27 @@ class DampingDevice:
     def flows(self, p1: float, p2: float, control_diameter_m: float) -> DamperFlows:
         p = self.p
         dp = p1 - p2
-        q_cv = orifice_flow_m3_s(dp, valve_area_m2(control_diameter_m), p.control_valve_kd, p.density_kg_m3, p.laminar_dp_pa)
-        q_ow = max(0.0, orifice_flow_m3_s(-dp, valve_area_m2(p.one_way_valve_diameter_m), p.one_way_valve_kd,
-                                          p.density_kg_m3, p.laminar_dp_pa))
+        q_cv = orifice_flow_m3_s(
+            dp, valve_area_m2(control_diameter_m), p.control_valve_kd, p.density_kg_m3, p.laminar_dp_pa
+        )
+        q_ow = max(
+            0.0,
+            orifice_flow_m3_s(
+                -dp, valve_area_m2(p.one_way_valve_diameter_m), p.one_way_valve_kd, p.density_kg_m3, p.laminar_dp_pa
+            ),
+        )
         opening = min(1.0, max(0.0, (dp - p.relief_crack_pa) / (p.relief_full_pa - p.relief_crack_pa)))
-        q_rv = orifice_flow_m3_s(dp, opening * valve_area_m2(p.relief_valve_diameter_m), p.relief_valve_kd,
-                                 p.density_kg_m3, p.laminar_dp_pa) if opening > 0.0 else 0.0
+        q_rv = (
+            orifice_flow_m3_s(
+                dp,
+                opening * valve_area_m2(p.relief_valve_diameter_m),
+                p.relief_valve_kd,
+                p.density_kg_m3,
+                p.laminar_dp_pa,
+            )
+            if opening > 0.0
+            else 0.0
+        )
         return DamperFlows(q_cv, q_ow, q_rv, opening)
 
     def hydraulic_force_n(self, p1: float, p2: float) -> float:
@@ -154,10 +177,12 @@ class DampingDevice:
     def end_stop_force_n(self, u: float, u_dot: float) -> float:
         """Outward force of the end stops (stiff, damped, only while engaged)."""
         p = self.p
-        if u > p.chamber1_length_m:           # bottomed out: pushes the rod back out
+        if u > p.chamber1_length_m:  # bottomed out: pushes the rod back out
             return p.end_stop_stiffness_n_m * (u - p.chamber1_length_m) + p.end_stop_damping_n_s_m * max(u_dot, 0.0)
-        if u < -p.chamber2_length_m:          # fully extended: holds it in
-            return -(p.end_stop_stiffness_n_m * (-p.chamber2_length_m - u) + p.end_stop_damping_n_s_m * max(-u_dot, 0.0))
+        if u < -p.chamber2_length_m:  # fully extended: holds it in
+            return -(
+                p.end_stop_stiffness_n_m * (-p.chamber2_length_m - u) + p.end_stop_damping_n_s_m * max(-u_dot, 0.0)
+            )
         return 0.0
 
     def outward_force_n(self, u: float, u_dot: float, p1: float, p2: float) -> float:
@@ -169,7 +194,9 @@ class DampingDevice:
         """rho(P) = rho0 exp((P - P_atm) / beta): the constant-bulk-modulus liquid."""
         return self.p.density_kg_m3 * math.exp((pressure_pa - ATMOSPHERE_PA) / self.p.bulk_modulus_pa)
 
-    def pressure_rates(self, u: float, u_dot: float, p1: float, p2: float, control_diameter_m: float) -> tuple[float, float, DamperFlows]:
+    def pressure_rates(
+        self, u: float, u_dot: float, p1: float, p2: float, control_diameter_m: float
+    ) -> tuple[float, float, DamperFlows]:
         """(4-1) per chamber, dV/dt + V/beta dP/dt = Q_in, written for mass: the orifice flows (4-2)
         carry the upstream density, so the liquid's mass is conserved exactly (the volumetric form
         leaks by the loop's P dV / beta every cycle). Chamber 2 shares its pressure with the
@@ -177,13 +204,15 @@ class DampingDevice:
         p = self.p
         v1, v2 = self.chamber_volumes_m3(u)
         f = self.flows(p1, p2, control_diameter_m)
-        q12 = f.control_m3_s + f.relief_m3_s - f.one_way_m3_s   # net volumetric flow 1 -> 2
+        q12 = f.control_m3_s + f.relief_m3_s - f.one_way_m3_s  # net volumetric flow 1 -> 2
         rho1, rho2 = self.density_kg_m3(p1), self.density_kg_m3(p2)
-        m12 = q12 * (rho1 if q12 > 0.0 else rho2)                # mass flow 1 -> 2
+        m12 = q12 * (rho1 if q12 > 0.0 else rho2)  # mass flow 1 -> 2
         v_acc_fluid = p.accumulator_volume_m3 - self.gas_volume_m3(p2)
         # chamber 1 shrinks by Ap u_dot, chamber 2 grows by A2 u_dot
         dp1 = p.bulk_modulus_pa / v1 * (self.ap * u_dot - m12 / rho1)
-        dp2 = (m12 / rho2 - self.a2 * u_dot) / ((v2 + v_acc_fluid) / p.bulk_modulus_pa + self.accumulator_compliance_m3_pa(p2))
+        dp2 = (m12 / rho2 - self.a2 * u_dot) / (
+            (v2 + v_acc_fluid) / p.bulk_modulus_pa + self.accumulator_compliance_m3_pa(p2)
+        )
         # cavitation: the liquid does not go below its vapour pressure (vapour fills the volume)
         if p1 <= p.vapour_pressure_pa and dp1 < 0.0:
             dp1 = 0.0
@@ -206,12 +235,20 @@ class ForcedMotionResult:
     u_dot_m_s: np.ndarray
     p1_pa: np.ndarray
     p2_pa: np.ndarray
-    force_n: np.ndarray          # outward force of the device on whatever pushes it (hydraulic + fender + stops)
+    force_n: np.ndarray  # outward force of the device on whatever pushes it (hydraulic + fender + stops)
     hydraulic_force_n: np.ndarray
 
 
-def forced_motion(device: DampingDevice, *, amplitude_m: float, omega_rad_s: float, control_diameter_m: float,
-                  centre_m: float | None = None, periods: float = 3.0, samples_per_period: int = 400) -> ForcedMotionResult:
+def forced_motion(
+    device: DampingDevice,
+    *,
+    amplitude_m: float,
+    omega_rad_s: float,
+    control_diameter_m: float,
+    centre_m: float | None = None,
+    periods: float = 3.0,
+    samples_per_period: int = 400,
+) -> ForcedMotionResult:
     """The thesis's damper characteristic test (Figures 4-6 .. 4-9): the piston is driven along
     u(t) = centre + A sin(w t) - here centred at u = A, so the rod is pushed in from its installed
     position and back, as the cargo does - and the chamber pressures follow (stiff: Radau)."""
@@ -222,7 +259,7 @@ def forced_motion(device: DampingDevice, *, amplitude_m: float, omega_rad_s: flo
     def kin(t: float) -> tuple[float, float]:
         return centre + amplitude_m * math.sin(omega_rad_s * t), amplitude_m * omega_rad_s * math.cos(omega_rad_s * t)
 
-    def rhs(t: float, y: "np.ndarray") -> list[float]:
+    def rhs(t: float, y: np.ndarray) -> list[float]:
         u, ud = kin(t)
         dp1, dp2, _ = device.pressure_rates(u, ud, y[0], y[1], control_diameter_m)
         return [dp1, dp2]
@@ -231,12 +268,14 @@ def forced_motion(device: DampingDevice, *, amplitude_m: float, omega_rad_s: flo
     t_end = periods * 2.0 * math.pi / omega_rad_s
     t_eval = np.linspace(0.0, t_end, int(periods * samples_per_period) + 1)
     y0 = device.initial_state()[2:]
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="Radau", t_eval=t_eval, rtol=1e-7, atol=1.0, max_step=t_end / (periods * 200))
+    sol = solve_ivp(
+        rhs, (0.0, t_end), y0, method="Radau", t_eval=t_eval, rtol=1e-7, atol=1.0, max_step=t_end / (periods * 200)
+    )
     if not sol.success:
         raise RuntimeError(f"forced motion integration failed: {sol.message}")
     u = np.array([kin(t)[0] for t in sol.t])
     ud = np.array([kin(t)[1] for t in sol.t])
     p1, p2 = sol.y
-    fh = np.array([device.hydraulic_force_n(a, b) for a, b in zip(p1, p2)])
-    f = np.array([device.outward_force_n(a, b, c, d) for a, b, c, d in zip(u, ud, p1, p2)])
+    fh = np.array([device.hydraulic_force_n(a, b) for a, b in zip(p1, p2, strict=True)])
+    f = np.array([device.outward_force_n(a, b, c, d) for a, b, c, d in zip(u, ud, p1, p2, strict=True)])
     return ForcedMotionResult(sol.t, u, ud, p1, p2, f, fh)

@@ -1,8 +1,9 @@
 """External (wave) force on the cargo along one axis: regular, bichromatic and JONSWAP, with ramp-up."""
+
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -12,7 +13,9 @@ def smooth_ramp(t: float | np.ndarray, ramp_s: float) -> float | np.ndarray:
     the lightly damped natural mode far less than a linear or step start)."""
     if ramp_s <= 0.0:
         return np.ones_like(t) if isinstance(t, np.ndarray) else 1.0
-    if not isinstance(t, np.ndarray) and t >= ramp_s:   # after the ramp: exactly 1 (0.5 - 0.5 cos(pi)), without numpy's scalar cost
+    if (
+        not isinstance(t, np.ndarray) and t >= ramp_s
+    ):  # after the ramp: exactly 1 (0.5 - 0.5 cos(pi)), without numpy's scalar cost
         return 1.0
     s = np.clip(np.asarray(t, dtype=float) / ramp_s, 0.0, 1.0)
     r = 0.5 - 0.5 * np.cos(np.pi * s)
@@ -68,9 +71,17 @@ def jonswap_spectrum(w: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> n
     return a_gamma * pm * gamma ** np.exp(-0.5 * ((w - wp) / (sigma * wp)) ** 2)
 
 
-def jonswap(hs_m: float, tp_s: float, gamma: float, force_per_wave_amplitude_n_per_m: float,
-            ramp_s: float, seed: int, n_components: int = 200,
-            w_min: float = 0.2, w_max: float = 2.0) -> HarmonicExcitation:
+def jonswap(
+    hs_m: float,
+    tp_s: float,
+    gamma: float,
+    force_per_wave_amplitude_n_per_m: float,
+    ramp_s: float,
+    seed: int,
+    n_components: int = 200,
+    w_min: float = 0.2,
+    w_max: float = 2.0,
+) -> HarmonicExcitation:
     """Irregular force from a JONSWAP sea: random-phase wave components of amplitude
     a_i = sqrt(2 S(w_i) dw), each giving force = force_per_wave_amplitude * a_i.
 
@@ -92,13 +103,23 @@ def jonswap(hs_m: float, tp_s: float, gamma: float, force_per_wave_amplitude_n_p
     return HarmonicExcitation(tuple(force_per_wave_amplitude_n_per_m * wave_amp), tuple(w), tuple(phases), ramp_s)
 
 
-DESIGN_DURATION_S = 3.0 * 3600.0   # the offshore convention for a design sea state's maximum
-DESIGN_SEA = (2.0, 10.0, 3.3)      # Hs [m], Tp [s], gamma: the thesis's design sea state (2.1, 2.4)
+DESIGN_DURATION_S = 3.0 * 3600.0  # the offshore convention for a design sea state's maximum
+DESIGN_SEA = (2.0, 10.0, 3.3)  # Hs [m], Tp [s], gamma: the thesis's design sea state (2.1, 2.4)
 
 
-def jonswap_force_per_wave_amplitude(design_force_n: float, hs_m: float, tp_s: float, gamma: float, mass_kg: float,
-                                     damping_n_s_m: float, stiffness_n_m: float, *, duration_s: float = DESIGN_DURATION_S,
-                                     w_min: float = 0.3, w_max: float = 2.0) -> float:
+def jonswap_force_per_wave_amplitude(
+    design_force_n: float,
+    hs_m: float,
+    tp_s: float,
+    gamma: float,
+    mass_kg: float,
+    damping_n_s_m: float,
+    stiffness_n_m: float,
+    *,
+    duration_s: float = DESIGN_DURATION_S,
+    w_min: float = 0.3,
+    w_max: float = 2.0,
+) -> float:
     """The force per metre of wave amplitude [N/m] (frequency-independent) for which the irregular
     sea gives the response the design force was taken from (thesis 2.4, B.3): the design force F0
     was back-calculated with (B-3) from the maximum relative motion AQWA found in the JONSWAP sea,
@@ -108,11 +129,12 @@ def jonswap_force_per_wave_amplitude(design_force_n: float, hs_m: float, tp_s: f
     instead would make the irregular case ~1.9x harsher than the thesis's basis.) The band
     [w_min, w_max] holds the spectrum's energy; the simulated sea (jonswap) starts at 0.2 rad/s,
     just below the lines' surge resonance (0.216 rad/s), where the design spectrum is ~e^-89 of
-    its peak: what the calibration leaves out is nil. The transfer is the hull's: calibrate it once, at the design sea state
-    (DESIGN_SEA), and other sea states then give their own forces through it."""
+    its peak: what the calibration leaves out is nil. The transfer is the hull's: calibrate it
+    once, at the design sea state (DESIGN_SEA), and other sea states then give their own forces
+    through it."""
     w = np.linspace(w_min, w_max, 4000)
     z = np.abs(stiffness_n_m - mass_kg * w**2 + 1j * damping_n_s_m * w)
-    s_x = jonswap_spectrum(w, hs_m, tp_s, gamma) / z**2        # response per (N/m of transfer)^2
+    s_x = jonswap_spectrum(w, hs_m, tp_s, gamma) / z**2  # response per (N/m of transfer)^2
     m0, m2 = np.trapezoid(s_x, w), np.trapezoid(s_x * w**2, w)
     tz = 2.0 * np.pi * np.sqrt(m0 / m2)
     n_peaks = max(duration_s / tz, 2.0)

@@ -7,11 +7,12 @@ line stiffness x flow / area), bounded by 0 <= T <= T_max. Closed by the actuato
 proportional force loop (u = Kp (T_set - T)), setpoint to tension is a first-order lag with
 time constant 1 / (Kp * R_max), saturating in rate at R_max. Line elasticity, stroke, flow and
 power are not modelled (reported as 0)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-BOUND_BAND_N = 10e3   # within 10 kN of a bound the rate goes to zero linearly (far from any setpoint: >= 100 kN)
+BOUND_BAND_N = 10e3  # within 10 kN of a bound the rate goes to zero linearly (far from any setpoint: >= 100 kN)
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ so the fluid balance is exact.
 V_sup and E_sup integrate the volume delivered by the supply (at supply conditions) and its
 energy: for oil the thesis's power, supply pressure x supply flow (5.5); for nitrogen the
 compressor's isothermal compression work from the return pressure (supply_power_w)."""
+
 from __future__ import annotations
 
 import math
@@ -50,7 +51,7 @@ class ActuatorParameters:
     rod_m: float = 0.1
     stroke_m: float = 2.0
     valve_kd: float = 0.7
-    valve_max_diameter_m: float = 0.1      # full opening = a 0.1 m orifice
+    valve_max_diameter_m: float = 0.1  # full opening = a 0.1 m orifice
     # The valve opening (the spool's signed travel, SPEC 4: u_c in metres, the orifice diameter)
     # sets the orifice diameter: area = pi/4 (opening x D_max)^2 ("diameter"); or the area is
     # proportional to the travel ("linear", a rectangular-port spool).
@@ -65,12 +66,12 @@ class ActuatorParameters:
     gamma: float = 1.4
     supply_temperature_k: float = 293.0
     # --- not given by the thesis: chosen, documented ----------------------------------------
-    dead_length_m: float = 0.05            # chamber 2 length at full rod extension (ports, pipework)
-    initial_retraction_m: float = 0.5      # where the piston starts: 0.5 m to give to an approaching cargo, 1.5 m to take
-    friction_n_s_m: float = 2e4            # pneumatic: seals, viscous, 10 kN at 0.5 m/s (massless piston, see above)
-    constraint_tau_s: float = 0.05         # hydraulic: pull-back time of the force balance's integration drift
-    laminar_dp_pa: float = 1e4             # orifice laminar region (numerics)
-    vapour_pressure_pa: float = 2e3        # pressure floor (cavitation)
+    dead_length_m: float = 0.05  # chamber 2 length at full rod extension (ports, pipework)
+    initial_retraction_m: float = 0.5  # where the piston starts: 0.5 m to give to an approaching cargo, 1.5 m to take
+    friction_n_s_m: float = 2e4  # pneumatic: seals, viscous, 10 kN at 0.5 m/s (massless piston, see above)
+    constraint_tau_s: float = 0.05  # hydraulic: pull-back time of the force balance's integration drift
+    laminar_dp_pa: float = 1e4  # orifice laminar region (numerics)
+    vapour_pressure_pa: float = 2e3  # pressure floor (cavitation)
     end_stop_stiffness_n_m: float = 5e9
     end_stop_damping_n_s_m: float = 5e6
 
@@ -80,7 +81,9 @@ class ActuatorParameters:
         if self.valve_area_law not in ("diameter", "linear"):
             raise ValueError(f"valve_area_law {self.valve_area_law!r}: must be diameter or linear")
         if not 0.0 <= self.initial_retraction_m < self.stroke_m:
-            raise ValueError(f"initial_retraction_m {self.initial_retraction_m}: must be in [0, stroke {self.stroke_m})")
+            raise ValueError(
+                f"initial_retraction_m {self.initial_retraction_m}: must be in [0, stroke {self.stroke_m})"
+            )
 
     @property
     def annulus_area_m2(self) -> float:
@@ -100,8 +103,16 @@ class ActuatorParameters:
         return (self.supply_pa - ATMOSPHERE_PA) * self.annulus_area_m2
 
 
-def gas_mass_flow_kg_s(p_up: float, t_up: float, p_down: float, area_m2: float, kd: float, r_gas: float, gamma: float,
-                       laminar_dp_pa: float = 0.0) -> float:
+def gas_mass_flow_kg_s(
+    p_up: float,
+    t_up: float,
+    p_down: float,
+    area_m2: float,
+    kd: float,
+    r_gas: float,
+    gamma: float,
+    laminar_dp_pa: float = 0.0,
+) -> float:
     """Standard compressible orifice mass flow from p_up to p_down (>= 0 when p_up >= p_down; the
     sign follows p_up - p_down). Choked when p_down / p_up <= (2 / (gamma + 1))^(gamma / (gamma - 1))
     (5-17, 5-18, 5-20), else (5-19, 5-21). Below laminar_dp_pa of pressure difference it is made
@@ -112,13 +123,19 @@ def gas_mass_flow_kg_s(p_up: float, t_up: float, p_down: float, area_m2: float, 
         return -gas_mass_flow_kg_s(p_down, t_up, p_up, area_m2, kd, r_gas, gamma, laminar_dp_pa)
     dp = p_up - p_down
     if dp < laminar_dp_pa:
-        return gas_mass_flow_kg_s(p_down + laminar_dp_pa, t_up, p_down, area_m2, kd, r_gas, gamma, 0.0) * dp / laminar_dp_pa
+        return (
+            gas_mass_flow_kg_s(p_down + laminar_dp_pa, t_up, p_down, area_m2, kd, r_gas, gamma, 0.0)
+            * dp
+            / laminar_dp_pa
+        )
     ratio = p_down / p_up
     critical = (2.0 / (gamma + 1.0)) ** (gamma / (gamma - 1.0))
     if ratio <= critical:
         psi = math.sqrt(gamma / r_gas * (2.0 / (gamma + 1.0)) ** ((gamma + 1.0) / (gamma - 1.0)))
     else:
-        psi = ratio ** (1.0 / gamma) * math.sqrt(2.0 * gamma / (r_gas * (gamma - 1.0)) * (1.0 - ratio ** ((gamma - 1.0) / gamma)))
+        psi = ratio ** (1.0 / gamma) * math.sqrt(
+            2.0 * gamma / (r_gas * (gamma - 1.0)) * (1.0 - ratio ** ((gamma - 1.0) / gamma))
+        )
     return kd * area_m2 * p_up / math.sqrt(t_up) * psi
 
 
@@ -128,10 +145,10 @@ class ActuatorOutputs:
     p2_pa: float
     retraction_m: float
     velocity_m_s: float
-    supply_flow_m3_s: float    # volumetric, at supply conditions; > 0 into the actuator
-    return_flow_m3_s: float    # volumetric, chamber conditions; > 0 out to the return
-    power_w: float             # oil: supply pressure x supply flow (thesis 5.5); nitrogen: isothermal compression work; >= 0
-    energy_j: float = 0.0      # the supply's energy delivered since the start (integral of power_w)
+    supply_flow_m3_s: float  # volumetric, at supply conditions; > 0 into the actuator
+    return_flow_m3_s: float  # volumetric, chamber conditions; > 0 out to the return
+    power_w: float  # oil: supply pressure x supply flow (thesis 5.5); nitrogen: isothermal compression work; >= 0
+    energy_j: float = 0.0  # the supply's energy delivered since the start (integral of power_w)
 
 
 class LineTensionActuator:
@@ -151,7 +168,11 @@ class LineTensionActuator:
         self.a2 = p.annulus_area_m2
         self.pneumatic = p.medium == "pneumatic"
         self.n_states = 5 if self.pneumatic else 4
-        self.rho_supply = self.density(p.supply_pa) if not self.pneumatic else p.supply_pa / (p.gas_constant_j_kg_k * p.supply_temperature_k)
+        self.rho_supply = (
+            self.density(p.supply_pa)
+            if not self.pneumatic
+            else p.supply_pa / (p.gas_constant_j_kg_k * p.supply_temperature_k)
+        )
 
     # --- fluid -------------------------------------------------------------------------------
     def density(self, p_pa: float) -> float:
@@ -165,7 +186,9 @@ class LineTensionActuator:
         if self.pneumatic:
             return max(float(y[2]), self.p.vapour_pressure_pa)
         rho = y[1] / self.volume_m3(y[0])
-        return max(ATMOSPHERE_PA + self.p.bulk_modulus_pa * math.log(rho / self.p.density_kg_m3), self.p.vapour_pressure_pa)
+        return max(
+            ATMOSPHERE_PA + self.p.bulk_modulus_pa * math.log(rho / self.p.density_kg_m3), self.p.vapour_pressure_pa
+        )
 
     # --- state -------------------------------------------------------------------------------
     def stretch_m(self, r: float, x_c: float) -> float:
@@ -185,7 +208,9 @@ class LineTensionActuator:
         return np.array([r0, self.density(p2) * v, 0.0, 0.0])
 
     # --- flows ---------------------------------------------------------------------------------
-    def mass_flows(self, y: np.ndarray, opening: float, supply_pa: float, return_pa: float | None = None) -> tuple[float, float, float]:
+    def mass_flows(
+        self, y: np.ndarray, opening: float, supply_pa: float, return_pa: float | None = None
+    ) -> tuple[float, float, float]:
         """(from supply, to return) mass flows [kg/s] and the chamber pressure, for a valve opening
         in [-1, 1] (> 0: supply -> chamber 2; < 0: chamber 2 -> return; 0: closed, holds)."""
         p = self.p
@@ -198,8 +223,18 @@ class LineTensionActuator:
             t2 = self.gas_temperature_k(y, p2)
             if opening > 0.0:
                 t_up = p.supply_temperature_k if supply_pa >= p2 else t2
-                return gas_mass_flow_kg_s(supply_pa, t_up, p2, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa), 0.0, p2
-            return 0.0, gas_mass_flow_kg_s(p2, t2, p_ret, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa), p2
+                return (
+                    gas_mass_flow_kg_s(
+                        supply_pa, t_up, p2, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa
+                    ),
+                    0.0,
+                    p2,
+                )
+            return (
+                0.0,
+                gas_mass_flow_kg_s(p2, t2, p_ret, area, p.valve_kd, p.gas_constant_j_kg_k, p.gamma, p.laminar_dp_pa),
+                p2,
+            )
         if opening > 0.0:
             rho_up = self.density(supply_pa) if supply_pa >= p2 else self.density(p2)
             return rho_up * orifice_flow_m3_s(supply_pa - p2, area, p.valve_kd, rho_up, p.laminar_dp_pa), 0.0, p2
@@ -207,7 +242,9 @@ class LineTensionActuator:
         return 0.0, rho_up * orifice_flow_m3_s(p2 - p_ret, area, p.valve_kd, rho_up, p.laminar_dp_pa), p2
 
     def gas_temperature_k(self, y: np.ndarray, p2: float) -> float:
-        return p2 * self.volume_m3(y[0]) / (y[1] * self.p.gas_constant_j_kg_k) if y[1] > 0 else self.p.supply_temperature_k
+        return (
+            p2 * self.volume_m3(y[0]) / (y[1] * self.p.gas_constant_j_kg_k) if y[1] > 0 else self.p.supply_temperature_k
+        )
 
     def supply_density(self, supply_pa: float) -> float:
         if self.pneumatic:
@@ -224,8 +261,15 @@ class LineTensionActuator:
             return -p.end_stop_stiffness_n_m * (r - p.stroke_m), -p.end_stop_stiffness_n_m
         return 0.0, 0.0
 
-    def velocity_m_s(self, y: np.ndarray, p2: float, tension_n: float, x_c: float = 0.0, v_c: float = 0.0,
-                     mass_rate_kg_s: float = 0.0) -> float:
+    def velocity_m_s(
+        self,
+        y: np.ndarray,
+        p2: float,
+        tension_n: float,
+        x_c: float = 0.0,
+        v_c: float = 0.0,
+        mass_rate_kg_s: float = 0.0,
+    ) -> float:
         """r' of the massless piston (see the module docstring)."""
         p = self.p
         r = float(y[0])
@@ -242,26 +286,41 @@ class LineTensionActuator:
         h_x = self.direction * self.k if taut else 0.0
         return -(h_m * mass_rate_kg_s + h_x * v_c + h / p.constraint_tau_s) / h_r
 
-    def derivatives(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
-                    return_pa: float | None = None) -> tuple[np.ndarray, float]:
+    def derivatives(
+        self,
+        y: np.ndarray,
+        opening: float,
+        x_c: float,
+        supply_pa: float,
+        v_c: float = 0.0,
+        return_pa: float | None = None,
+    ) -> tuple[np.ndarray, float]:
         """dy/dt, and the tension on the lines (which the cargo feels, pulled toward `direction`)."""
         dy, tension, _, _ = self.rates([float(v) for v in y], opening, x_c, supply_pa, v_c, return_pa)
         return np.array(dy), tension
 
-    def rates(self, ya: list[float], opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
-              return_pa: float | None = None) -> tuple[list[float], float, float, float]:
+    def rates(
+        self,
+        ya: list[float],
+        opening: float,
+        x_c: float,
+        supply_pa: float,
+        v_c: float = 0.0,
+        return_pa: float | None = None,
+    ) -> tuple[list[float], float, float, float]:
         """dy/dt as a list, the line tension, and the mass flows (from the supply, to the return) for
         the state ya as plain floats: the plant's right-hand side calls this ~70 times a step."""
         if self.pneumatic:
             return self._pneumatic_rates(ya[0], ya[1], ya[2], opening, x_c, supply_pa, return_pa)
-        m_in, m_out, p2 = self.mass_flows(ya, opening, supply_pa, return_pa)   # type: ignore[arg-type]
+        m_in, m_out, p2 = self.mass_flows(ya, opening, supply_pa, return_pa)  # type: ignore[arg-type]
         tension = self.tension_n(ya[0], x_c)
-        rd = self.velocity_m_s(ya, p2, tension, x_c, v_c, m_in - m_out)     # type: ignore[arg-type]
+        rd = self.velocity_m_s(ya, p2, tension, x_c, v_c, m_in - m_out)  # type: ignore[arg-type]
         q_sup = m_in / self.supply_density(supply_pa)
         return [rd, m_in - m_out, q_sup, self.supply_power_w(m_in, q_sup, supply_pa, return_pa)], tension, m_in, m_out
 
-    def _pneumatic_rates(self, r: float, m: float, p_state: float, opening: float, x_c: float, supply_pa: float,
-                         return_pa: float | None) -> tuple[list[float], float, float, float]:
+    def _pneumatic_rates(
+        self, r: float, m: float, p_state: float, opening: float, x_c: float, supply_pa: float, return_pa: float | None
+    ) -> tuple[list[float], float, float, float]:
         """The nitrogen chamber (module docstring), fused: the same expressions as mass_flows,
         gas_temperature_k, tension_n, velocity_m_s and supply_power_w, each evaluated once."""
         p = self.p
@@ -274,12 +333,17 @@ class LineTensionActuator:
         m_in = m_out = 0.0
         if area > 0.0:
             if opening > 0.0:
-                m_in = gas_mass_flow_kg_s(supply_pa, t_sup if supply_pa >= p2 else t2, p2, area, p.valve_kd, r_gas, p.gamma,
-                                          p.laminar_dp_pa)
+                m_in = gas_mass_flow_kg_s(
+                    supply_pa, t_sup if supply_pa >= p2 else t2, p2, area, p.valve_kd, r_gas, p.gamma, p.laminar_dp_pa
+                )
             else:
                 m_out = gas_mass_flow_kg_s(p2, t2, p_ret, area, p.valve_kd, r_gas, p.gamma, p.laminar_dp_pa)
         tension = self.k * max(0.0, self.f_min / self.k + (r - p.initial_retraction_m) - self.direction * x_c)
-        stop = -p.end_stop_stiffness_n_m * r if r < 0.0 else (-p.end_stop_stiffness_n_m * (r - p.stroke_m) if r > p.stroke_m else 0.0)
+        stop = (
+            -p.end_stop_stiffness_n_m * r
+            if r < 0.0
+            else (-p.end_stop_stiffness_n_m * (r - p.stroke_m) if r > p.stroke_m else 0.0)
+        )
         rd = ((p2 - ATMOSPHERE_PA) * self.a2 - tension + stop) / p.friction_n_s_m
         q_sup = m_in / (supply_pa / (r_gas * t_sup))
         t_in = t_sup if m_in >= 0.0 else t2
@@ -301,15 +365,29 @@ class LineTensionActuator:
         p_ret = p.return_pa if return_pa is None else return_pa
         return m_in * p.gas_constant_j_kg_k * p.supply_temperature_k * math.log(max(supply_pa / max(p_ret, 1.0), 1.0))
 
-    def outputs(self, y: np.ndarray, opening: float, x_c: float, supply_pa: float, v_c: float = 0.0,
-                return_pa: float | None = None) -> ActuatorOutputs:
+    def outputs(
+        self,
+        y: np.ndarray,
+        opening: float,
+        x_c: float,
+        supply_pa: float,
+        v_c: float = 0.0,
+        return_pa: float | None = None,
+    ) -> ActuatorOutputs:
         m_in, m_out, p2 = self.mass_flows(y, opening, supply_pa, return_pa)
         q_sup = m_in / self.supply_density(supply_pa)
         rho2 = y[1] / self.volume_m3(float(y[0]))
         tension = self.tension_n(float(y[0]), x_c)
-        return ActuatorOutputs(tension, p2, float(y[0]), self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out), q_sup,
-                               m_out / rho2 if rho2 > 0 else 0.0, self.supply_power_w(m_in, q_sup, supply_pa, return_pa),
-                               self.supplied_energy_j(y))
+        return ActuatorOutputs(
+            tension,
+            p2,
+            float(y[0]),
+            self.velocity_m_s(y, p2, tension, x_c, v_c, m_in - m_out),
+            q_sup,
+            m_out / rho2 if rho2 > 0 else 0.0,
+            self.supply_power_w(m_in, q_sup, supply_pa, return_pa),
+            self.supplied_energy_j(y),
+        )
 
     def supplied_volume_m3(self, y: np.ndarray) -> float:
         return float(y[self.n_states - 2])
@@ -336,26 +414,30 @@ class SupplyBank:
     medium: str
     volume_m3: float
     set_pressure_pa: float = 300e5
-    precharge_pa: float = 150e5            # hydraulic: gas pre-charge
+    precharge_pa: float = 150e5  # hydraulic: gas pre-charge
     polytropic_n: float = 1.4
     pump_power_w: float = 5e6
     pump_max_flow_m3_s: float = 1.0
     gas_constant_j_kg_k: float = 296.8
     temperature_k: float = 293.0
-    return_volume_m3: float = 0.0          # pneumatic closed loop: low-pressure tank (0: vent to atmosphere)
+    return_volume_m3: float = 0.0  # pneumatic closed loop: low-pressure tank (0: vent to atmosphere)
     return_precharge_pa: float = 2e5
 
     def __post_init__(self) -> None:
         if self.medium not in MEDIA:
             raise ValueError(f"pressure bank medium {self.medium!r}: must be one of {', '.join(MEDIA)}")
         if self.return_volume_m3 < 0 or (self.return_volume_m3 > 0 and self.medium != "pneumatic"):
-            raise ValueError(f"pressure bank return_volume_m3 = {self.return_volume_m3}: a closed return tank is for the "
-                             f"pneumatic medium (oil returns to a vented reservoir)")
+            raise ValueError(
+                f"pressure bank return_volume_m3 = {self.return_volume_m3}: a closed return tank is for the "
+                f"pneumatic medium (oil returns to a vented reservoir)"
+            )
         for name in ("volume_m3", "set_pressure_pa", "precharge_pa", "pump_power_w", "pump_max_flow_m3_s"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"pressure bank {name} = {getattr(self, name)}: must be > 0")
         if self.medium == "hydraulic" and self.precharge_pa >= self.set_pressure_pa:
-            raise ValueError(f"pressure bank precharge_pa {self.precharge_pa}: must be below set_pressure_pa {self.set_pressure_pa}")
+            raise ValueError(
+                f"pressure bank precharge_pa {self.precharge_pa}: must be below set_pressure_pa {self.set_pressure_pa}"
+            )
 
     def initial_state(self) -> float:
         """The stored quantity at the set pressure: oil volume [m3] or gas mass [kg]."""
@@ -367,7 +449,11 @@ class SupplyBank:
     def pressure_pa(self, stored: float) -> float:
         if self.medium == "hydraulic":
             v_gas = max(self.volume_m3 - stored, 1e-6 * self.volume_m3)
-            return self.precharge_pa * (self.volume_m3 / v_gas) ** self.polytropic_n if stored > 0 else self.precharge_pa * max(0.0, 1.0 + stored / self.volume_m3)
+            return (
+                self.precharge_pa * (self.volume_m3 / v_gas) ** self.polytropic_n
+                if stored > 0
+                else self.precharge_pa * max(0.0, 1.0 + stored / self.volume_m3)
+            )
         return max(stored, 0.0) * self.gas_constant_j_kg_k * self.temperature_k / self.volume_m3
 
     def pump_flow_m3_s(self, p_pa: float, inlet_pa: float = 1e5) -> float:
@@ -392,8 +478,14 @@ class SupplyBank:
     def return_pressure_pa(self, stored_return: float) -> float:
         return max(stored_return, 0.0) * self.gas_constant_j_kg_k * self.temperature_k / self.return_volume_m3
 
-    def derivative(self, stored: float, drawn_mass_kg_s: float, density_kg_m3: float, stored_return: float | None = None,
-                   vented_mass_kg_s: float = 0.0) -> tuple[float, float, float]:
+    def derivative(
+        self,
+        stored: float,
+        drawn_mass_kg_s: float,
+        density_kg_m3: float,
+        stored_return: float | None = None,
+        vented_mass_kg_s: float = 0.0,
+    ) -> tuple[float, float, float]:
         """d(stored)/dt, d(stored_return)/dt and the pump's volumetric flow, for the actuators
         drawing drawn_mass_kg_s from the supply and venting vented_mass_kg_s to the return."""
         p = self.pressure_pa(stored)

@@ -4,10 +4,11 @@ lines (line_actuator.py) - optionally all fed from one pressure bank.
 
 State: [x, v, actuator 1 .. N states, (bank stored quantity, bank pumped volume)]. Inputs held
 over one exchange step: the signed valve opening of each actuator."""
+
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -47,11 +48,15 @@ class LineTensionPlant(CargoState):
             i += a.n_states
         self._bank_index = i
         if self.bank is not None:
-            parts.append(np.array([self.bank.initial_state(), 0.0]
-                                  + ([self.bank.initial_return_state()] if self.bank.closed_return else [])))
+            parts.append(
+                np.array(
+                    [self.bank.initial_state(), 0.0]
+                    + ([self.bank.initial_return_state()] if self.bank.closed_return else [])
+                )
+            )
         self.y = np.concatenate(parts)
         self.atol = np.full(len(self.y), 1e-9)
-        for a, s in zip(self.actuators, self._slices):
+        for a, s in zip(self.actuators, self._slices, strict=True):
             ya = self.y[s]
             self.atol[s.start + 1] = 1e-9 * max(abs(ya[1]), 1e-3)
             if a.pneumatic:
@@ -78,7 +83,7 @@ class LineTensionPlant(CargoState):
         return self.bank.return_pressure_pa(float(y[self._bank_index + 2]))
 
     def rhs(self, t: float, y: np.ndarray, openings: np.ndarray) -> np.ndarray:
-        yl = y.tolist()   # plain floats: the actuators' arithmetic is scalar
+        yl = y.tolist()  # plain floats: the actuators' arithmetic is scalar
         if self.cargo_motion is not None:
             x, v = self.cargo_motion(t), self.cargo_velocity(t) if self.cargo_velocity is not None else 0.0
         else:
@@ -88,13 +93,18 @@ class LineTensionPlant(CargoState):
         pr = self.return_pa(yl)
         f_act = 0.0
         drawn = vented = 0.0
-        for a, s, o in zip(self.actuators, self._slices, openings.tolist()):
+        for a, s, o in zip(self.actuators, self._slices, openings.tolist(), strict=True):
             dya, tension, m_in, m_out = a.rates(yl[s], o, x, ps, v, pr)
             dy[s] = dya
             f_act += a.direction * tension
             drawn += m_in
             vented += m_out
-        force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + sum(line.force_n(x) for line in self.lines) + f_act
+        force = (
+            self.excitation.force_n(t)
+            - self.body.damping_n_s_m * v
+            + sum(line.force_n(x) for line in self.lines)
+            + f_act
+        )
         dy[0] = v
         dy[1] = force / self.body.total_mass_kg if self.cargo_motion is None else 0.0
         if self.bank is not None:
@@ -107,16 +117,20 @@ class LineTensionPlant(CargoState):
         return np.array(dy)
 
     def step(self, dt_s: float, openings: Sequence[float] | None = None) -> None:
-        op = np.zeros(len(self.actuators)) if openings is None else np.clip(np.asarray(openings, dtype=float), -1.0, 1.0)
+        op = (
+            np.zeros(len(self.actuators)) if openings is None else np.clip(np.asarray(openings, dtype=float), -1.0, 1.0)
+        )
         if op.shape != (len(self.actuators),):
             raise ValueError(f"expected {len(self.actuators)} valve openings, got {op.shape}")
         self._openings = op
-        sol = solve_ivp(self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(op,), rtol=self.rtol, atol=self.atol)
+        sol = solve_ivp(
+            self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(op,), rtol=self.rtol, atol=self.atol
+        )
         if not sol.success:
             raise RuntimeError(f"plant integration failed at t={self.t:.3f} s: {sol.message}")
         self.t = float(sol.t[-1])
         self.y = sol.y[:, -1].copy()
-        if self.cargo_motion is not None:   # exactly on the prescribed motion
+        if self.cargo_motion is not None:  # exactly on the prescribed motion
             self.y[0] = self.cargo_motion(self.t)
             self.y[1] = self.cargo_velocity(self.t) if self.cargo_velocity is not None else 0.0
 
@@ -128,12 +142,17 @@ class LineTensionPlant(CargoState):
     @property
     def actuator_tensions_n(self) -> np.ndarray:
         x = self.position_m
-        return np.array([a.tension_n(float(self.y[s][0]), x) for a, s in zip(self.actuators, self._slices)])
+        return np.array(
+            [a.tension_n(float(self.y[s][0]), x) for a, s in zip(self.actuators, self._slices, strict=True)]
+        )
 
     def actuator_outputs(self) -> list[ActuatorOutputs]:
         ps = self.supply_pa()
         pr = self.return_pa()
-        return [a.outputs(self.y[s], float(o), self.position_m, ps, self.velocity_m_s, pr) for a, s, o in zip(self.actuators, self._slices, self._openings)]
+        return [
+            a.outputs(self.y[s], float(o), self.position_m, ps, self.velocity_m_s, pr)
+            for a, s, o in zip(self.actuators, self._slices, self._openings, strict=True)
+        ]
 
     def actuator_state(self, i: int) -> np.ndarray:
         return self.y[self._slices[i]].copy()

@@ -1,4 +1,5 @@
 """Tension-only lines between the HTV and the cargo (Dyneema: they pull, never push)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,5 +30,7 @@ def standard_lines(total_stiffness_n_per_m: float, pretension_n: float) -> tuple
     while both are taut their net force is -k x (section 2.6 stiffness); beyond
     |x| = 2 T0 / k one goes slack and the system softens to k/2."""
     half = 0.5 * total_stiffness_n_per_m
-    return (TensionOnlyLine("standard_pos", +1, half, pretension_n),
-            TensionOnlyLine("standard_neg", -1, half, pretension_n))
+    return (
+        TensionOnlyLine("standard_pos", +1, half, pretension_n),
+        TensionOnlyLine("standard_neg", -1, half, pretension_n),
+    )

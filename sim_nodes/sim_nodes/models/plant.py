@@ -3,10 +3,11 @@
 State vector (SI): y = [x_m, v_m_s, T_1 .. T_n] - relative position and velocity of the cargo
 along the axis (HTV a fixed reference), then the tension of each actuator [N]. Inputs held over
 one exchange step (zero-order hold): the valve opening of each actuator."""
+
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -27,8 +28,9 @@ class BodyParameters:
         return self.mass_kg + self.added_mass_kg
 
 
-def steady_amplitude_m(force_n: float, omega_rad_s: float, total_mass_kg: float,
-                       damping_n_s_m: float, stiffness_n_per_m: float) -> float:
+def steady_amplitude_m(
+    force_n: float, omega_rad_s: float, total_mass_kg: float, damping_n_s_m: float, stiffness_n_per_m: float
+) -> float:
     """Closed-form steady-state amplitude of the linear 1-DOF system (B-3)."""
     return force_n / float(np.hypot(stiffness_n_per_m - total_mass_kg * omega_rad_s**2, damping_n_s_m * omega_rad_s))
 
@@ -87,12 +89,22 @@ class Plant1Dof(CargoState):
     # --- stepping ------------------------------------------------------------------------
     def step(self, dt_s: float, openings: Sequence[float] | None = None) -> None:
         """Advance by dt_s holding the valve openings constant."""
-        op = np.zeros(len(self.actuators)) if openings is None else np.clip(np.asarray(openings, dtype=float), -1.0, 1.0)
+        op = (
+            np.zeros(len(self.actuators)) if openings is None else np.clip(np.asarray(openings, dtype=float), -1.0, 1.0)
+        )
         if op.shape != (len(self.actuators),):
             raise ValueError(f"expected {len(self.actuators)} valve openings, got {op.shape}")
         self._openings = op
-        sol = solve_ivp(self.rhs, (self.t, self.t + dt_s), self.y, method=self.method, args=(op,),
-                        rtol=self.rtol, atol=self.atol, max_step=max(dt_s, 1e-6))
+        sol = solve_ivp(
+            self.rhs,
+            (self.t, self.t + dt_s),
+            self.y,
+            method=self.method,
+            args=(op,),
+            rtol=self.rtol,
+            atol=self.atol,
+            max_step=max(dt_s, 1e-6),
+        )
         if not sol.success:
             raise RuntimeError(f"plant integration failed at t={self.t:.3f} s: {sol.message}")
         self.t = float(sol.t[-1])
@@ -104,8 +116,17 @@ class Plant1Dof(CargoState):
     def simulate(self, t_end_s: float, dt_out_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Batch run with the current (held) openings, one integrator call: for studies and tests."""
         t_eval = np.arange(self.t, t_end_s + 0.5 * dt_out_s, dt_out_s)
-        sol = solve_ivp(self.rhs, (self.t, t_eval[-1]), self.y, method=self.method, args=(self._openings,),
-                        t_eval=t_eval, rtol=self.rtol, atol=self.atol, max_step=dt_out_s)
+        sol = solve_ivp(
+            self.rhs,
+            (self.t, t_eval[-1]),
+            self.y,
+            method=self.method,
+            args=(self._openings,),
+            t_eval=t_eval,
+            rtol=self.rtol,
+            atol=self.atol,
+            max_step=dt_out_s,
+        )
         if not sol.success:
             raise RuntimeError(f"plant integration failed: {sol.message}")
         self.t = float(sol.t[-1])

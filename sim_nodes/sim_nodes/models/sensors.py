@@ -2,6 +2,7 @@
 
 Noise is drawn from a generator seeded by (seed, step index), so a sample depends only on the
 scenario seed and the step, never on message arrival order: lockstep runs repeat exactly."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

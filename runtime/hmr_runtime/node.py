@@ -4,6 +4,7 @@ The start gate: a node announces itself on /hmr/ready only once each of its endp
 the number of peers the launcher told it to expect (parameter `expected_peers_json`), so the plant
 starts stepping only when every publisher/subscriber pair of the graph is connected - never after
 a fixed sleep (late joiners would miss the first messages)."""
+
 from __future__ import annotations
 
 import importlib
@@ -13,8 +14,9 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -24,16 +26,11 @@ from rclpy.exceptions import TimerCancelledError
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# Every data topic: reliable, volatile, a deep queue (lockstep keeps at most a few steps in flight).
-DATA_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=200,
-                      durability=DurabilityPolicy.VOLATILE)
-# Announcements that late joiners must still see.
-LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-READY_TOPIC = "/hmr/ready"
+from .topics import DATA_QOS, LATCHED_QOS, READY
+
 # Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
 # steps), never in the middle of a publish: what a node counts as sent is what it sent.
 STOP = threading.Event()
@@ -42,6 +39,7 @@ STOP = threading.Event()
 def install_stop_handlers() -> None:
     def on_signal(signum: int, frame: Any) -> None:
         STOP.set()
+
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
 
@@ -132,6 +130,7 @@ def make_executor() -> Any:
         raise ValueError(f"HMR_EXECUTOR={kind!r}: must be one of {', '.join(EXECUTORS)}")
     if kind == "rclpy":
         from rclpy.executors import SingleThreadedExecutor
+
         return SingleThreadedExecutor()
     return LeanExecutor()
 
@@ -179,8 +178,8 @@ class GraphNode(Node):
         self._subs: dict[str, Any] = {}
         self.published: dict[str, int] = {}
         self.ready = False
-        self._ready_pub = self.create_publisher(DiagnosticStatus, READY_TOPIC, LATCHED_QOS)
-        self.published[READY_TOPIC] = 0
+        self._ready_pub = self.create_publisher(DiagnosticStatus, READY.name, LATCHED_QOS)
+        self.published[READY.name] = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._gate_timer = self.create_timer(0.05, self._check_gate, clock=self._wall)
 
@@ -193,7 +192,9 @@ class GraphNode(Node):
         self._pubs[topic].publish(msg)
         self.published[topic] += 1
 
-    def subscription(self, topic: str, msg_type: type, callback: Callable[[Any], None], qos: QoSProfile = DATA_QOS) -> None:
+    def subscription(
+        self, topic: str, msg_type: type, callback: Callable[[Any], None], qos: QoSProfile = DATA_QOS
+    ) -> None:
         self._subs[topic] = self.create_subscription(msg_type, topic, callback, qos)
 
     # --- start gate ------------------------------------------------------------------------
@@ -218,11 +219,15 @@ class GraphNode(Node):
             return
         self.ready = True
         self._gate_timer.cancel()
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_name(), message="ready",
-                                  hardware_id=str(os.getpid()),
-                                  values=[KeyValue(key="endpoints", value=str(len(self._expected)))])
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.OK,
+            name=self.get_name(),
+            message="ready",
+            hardware_id=str(os.getpid()),
+            values=[KeyValue(key="endpoints", value=str(len(self._expected)))],
+        )
         self._ready_pub.publish(status)
-        self.published[READY_TOPIC] += 1
+        self.published[READY.name] += 1
         self.on_ready()
 
     def on_ready(self) -> None:
@@ -235,12 +240,15 @@ class GraphNode(Node):
             return
         d = Path(run_dir) / "stats"
         d.mkdir(parents=True, exist_ok=True)
-        (d / f"{self.get_name()}.json").write_text(json.dumps({"node": self.get_name(), "published": self.published}, indent=1))
+        (d / f"{self.get_name()}.json").write_text(
+            json.dumps({"node": self.get_name(), "published": self.published}, indent=1)
+        )
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Before the node goes: wait (bounded) until every reader has acknowledged what this node
         published, so a message sent just before a stop is not lost with the writer."""
         from rclpy.duration import Duration
+
         deadline = time.monotonic() + timeout_s
         for pub in [*self._pubs.values(), self._ready_pub]:
             left = deadline - time.monotonic()
@@ -259,6 +267,7 @@ class GraphNode(Node):
 def main_for(node_cls: Callable[[], GraphNode], args: list[str] | None = None) -> None:
     """A node process's main(): init, run until SIGINT/SIGTERM, always write stats, destroy, shut down."""
     from rclpy.signals import SignalHandlerOptions
+
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     install_stop_handlers()
     node = None
@@ -266,6 +275,7 @@ def main_for(node_cls: Callable[[], GraphNode], args: list[str] | None = None) -
     profiler = None
     if os.environ.get("HMR_PROFILE") and os.environ.get("HMR_RUN_DIR"):
         import cProfile
+
         profiler = cProfile.Profile()
         profiler.enable()
     try:

@@ -1,11 +1,12 @@
 """The DDS environment of a run: loopback-only Fast DDS profile and a ROS_DOMAIN_ID of its own."""
+
 from __future__ import annotations
 
 import fcntl
 import os
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[2]  # runtime/hmr_runtime/dds.py -> the repository
 PROFILE = Path(os.environ.get("HMR_FASTDDS_PROFILE", REPO / "ros_ws" / "config" / "fastdds_loopback.xml")).resolve()
 LOCK_DIR = Path(os.environ.get("HMR_DOMAIN_LOCK_DIR", "/tmp/hmr-domain-locks"))
 # Fast DDS maps a domain to UDP ports 7400 + 250 * id (+ offsets); ids above ~230 overflow.
@@ -45,13 +46,15 @@ class DomainLease:
 def ros_environment(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
     """Environment for a node process: loopback-only DDS on `domain_id`."""
     env = dict(os.environ if base is None else base)
-    env.update({
-        "ROS_DOMAIN_ID": str(domain_id),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
-        "FASTDDS_DEFAULT_PROFILES_FILE": str(PROFILE),
-        "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
-        "PYTHONUNBUFFERED": "1",
-    })
+    env.update(
+        {
+            "ROS_DOMAIN_ID": str(domain_id),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
+            "FASTDDS_DEFAULT_PROFILES_FILE": str(PROFILE),
+            "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
+            "PYTHONUNBUFFERED": "1",
+        }
+    )
     env.pop("ROS_STATIC_PEERS", None)
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env

@@ -1,0 +1,130 @@
+"""The topic contract: every topic of the graph - name, message type, QoS, who publishes it and who
+subscribes - in one place. Nodes, launcher, recorder, summary, report and tests import the names
+from here; no topic string is typed anywhere else.
+
+A node *kind* is a node's name without its id (`valve` for valve_front_1, `clamp_valve` for
+clamp_valve_pos). The recorder subscribes to every topic and is not listed; the plant subscribes to
+every barrier answer (NodeSpec.answer in hmr.graph) besides what is listed here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Every data topic: reliable, volatile, a deep queue (lockstep keeps at most a few steps in flight).
+DATA_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# Announcements that late joiners must still see.
+LATCHED_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+class Topic(NamedTuple):
+    """(name, type): unpacks as the pair the node specs carry."""
+
+    name: str
+    type: str  # "package/msg/Type"
+
+
+@dataclass(frozen=True)
+class Contract:
+    topic: Topic
+    publisher: tuple[str, ...]  # node kinds that may publish it (one per run)
+    subscribers: tuple[str, ...]  # node kinds that subscribe (besides the recorder)
+    latched: bool = False
+    doc: str = ""
+
+    @property
+    def qos(self) -> QoSProfile:
+        return LATCHED_QOS if self.latched else DATA_QOS
+
+
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock")
+RELATIVE_MOTION = Topic("/sim/relative_motion", "nav_msgs/msg/Odometry")
+EXCITATION = Topic("/sim/excitation", "geometry_msgs/msg/WrenchStamped")
+LINE_STATES = Topic("/sim/line_states", "hmr_msgs/msg/LineStateArray")
+ACTUATOR_STATES = Topic("/sim/actuator_states", "hmr_msgs/msg/ActuatorStateArray")
+DAMPER_STATES = Topic("/sim/damper_states", "hmr_msgs/msg/DamperStateArray")
+MEAS_POSITION = Topic("/sensors/relative_position", "hmr_msgs/msg/PositionMeasurement")
+MEAS_TENSIONS = Topic("/sensors/line_tensions", "hmr_msgs/msg/LineStateArray")
+ESTIMATE = Topic("/estimator/relative_motion", "nav_msgs/msg/Odometry")
+ESTIMATOR_STATE = Topic("/estimator/state", "hmr_msgs/msg/MotionEstimate")
+SETPOINTS = Topic("/allocator/tension_setpoints", "hmr_msgs/msg/TensionSetpoints")
+SUPERVISOR_STATUS = Topic("/supervisor/status", "diagnostic_msgs/msg/DiagnosticArray")
+RECORDER_PROGRESS = Topic("/recorder/progress", "rosgraph_msgs/msg/Clock")
+READY = Topic("/hmr/ready", "diagnostic_msgs/msg/DiagnosticStatus")
+
+VALVE_COMMAND = "/actuators/{id}/valve_command"
+VALVE_STATE = "/valves/{id}/state"
+CLAMP_COMMAND = "/clamp_valves/{id}/command"
+
+
+def valve_command(actuator_id: str) -> Topic:
+    return Topic(VALVE_COMMAND.format(id=actuator_id), "hmr_msgs/msg/ValveCommand")
+
+
+def valve_state(actuator_id: str) -> Topic:
+    return Topic(VALVE_STATE.format(id=actuator_id), "hmr_msgs/msg/ValveState")
+
+
+def clamp_command(side_id: str) -> Topic:
+    return Topic(CLAMP_COMMAND.format(id=side_id), "hmr_msgs/msg/ClampCommand")
+
+
+CONTRACT: tuple[Contract, ...] = (
+    Contract(CLOCK, ("plant",), ("clamp_valve", "tension_demand"), doc="sim time; one message = one lockstep step"),
+    Contract(RELATIVE_MOTION, ("plant",), ("sensors",), doc="ground truth: cargo relative to the HTV deck"),
+    Contract(EXCITATION, ("plant",), (), doc="external wave force"),
+    Contract(LINE_STATES, ("plant",), ("sensors",), doc="every line's tension (standard lines, then actuators')"),
+    Contract(ACTUATOR_STATES, ("plant",), (), doc="per actuator: tension, pressure, stroke, flow, power, energy"),
+    Contract(DAMPER_STATES, ("plant",), ("supervisor",), doc="clamping: per device pressures, stroke, force"),
+    Contract(MEAS_POSITION, ("sensors",), ("estimator",), doc="noisy, decimated position samples"),
+    Contract(MEAS_TENSIONS, ("sensors",), ("estimator", "actuator"), doc="load cells"),
+    Contract(ESTIMATE, ("estimator",), (), doc="the Kalman estimate as Odometry"),
+    Contract(ESTIMATOR_STATE, ("estimator",), ("allocator",), doc="state, covariance, NIS, wave force"),
+    Contract(SETPOINTS, ("allocator", "tension_demand"), ("actuator",), doc="per actuator tension setpoint"),
+    Contract(SUPERVISOR_STATUS, ("supervisor",), ("clamp_valve",), doc="clamping supervisor: ok / fault (latched)"),
+    Contract(RECORDER_PROGRESS, ("recorder",), ("plant",), doc="the recorder's barrier answer"),
+    Contract(READY, ("*",), ("plant",), latched=True, doc="start gate: a node's endpoints all matched"),
+    Contract(
+        Topic(VALVE_COMMAND, "hmr_msgs/msg/ValveCommand"), ("actuator",), ("valve",), doc="signed opening command"
+    ),
+    Contract(Topic(VALVE_STATE, "hmr_msgs/msg/ValveState"), ("valve",), ("plant",), doc="the valve's actual opening"),
+    Contract(
+        Topic(CLAMP_COMMAND, "hmr_msgs/msg/ClampCommand"),
+        ("clamp_valve",),
+        ("plant",),
+        doc="control-valve diameter per side",
+    ),
+)
+
+
+def contract_for(name: str) -> Contract:
+    """The contract entry of a concrete topic name (per-id topics match their pattern)."""
+    for c in CONTRACT:
+        pattern = c.topic.name
+        if name == pattern:
+            return c
+        if "{id}" in pattern:
+            head, tail = pattern.split("{id}")
+            if name.startswith(head) and name.endswith(tail) and "/" not in name[len(head) : len(name) - len(tail)]:
+                return c
+    raise KeyError(f"topic {name!r} is not in the contract (hmr_runtime.topics)")
+
+
+def kind_of(node_name: str) -> str:
+    """valve_front_1 -> valve, clamp_valve_pos -> clamp_valve, plant -> plant."""
+    for kind in ("clamp_valve", "actuator", "valve"):
+        if node_name.startswith(kind + "_"):
+            return kind
+    return node_name
