@@ -1,0 +1,48 @@
+"""Architecture and lint as tests (issue 9): the import contracts of pyproject.toml
+([tool.importlinter]: pure cores import no ROS, control never imports the simulator, nodes and the
+runtime never import the CLI, the runtime imports no node package), ruff over every package, and
+control_nodes' declared dependencies (a controller box installs it with the runtime only)."""
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from conftest import REPO
+
+BIN = Path(sys.executable).parent
+PACKAGES = ["runtime", "sim_nodes", "control_nodes", "hmr", "tools", "bench", "tests"]
+
+
+def run(*cmd: str) -> subprocess.CompletedProcess:
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(str(REPO / d) for d in ("runtime", "sim_nodes", "control_nodes", ".")),
+    }
+    return subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_import_contracts_are_kept():
+    r = run(str(BIN / "lint-imports"), "--no-cache")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    assert "4 kept, 0 broken" in r.stdout
+
+
+def test_ruff_finds_nothing():
+    r = run(str(BIN / "ruff"), "check", "--no-cache", *PACKAGES)
+    assert r.returncode == 0, r.stdout[-4000:]
+
+
+def test_code_is_formatted():
+    r = run(str(BIN / "ruff"), "format", "--check", "--no-cache", *PACKAGES)
+    assert r.returncode == 0, r.stdout[-4000:]
+
+
+def test_control_nodes_declare_no_simulator_or_cli_dependency():
+    xml = (REPO / "control_nodes" / "package.xml").read_text()
+    deps = set(re.findall(r"<(?:exec_|build_)?depend>([^<]+)</", xml))
+    assert "hmr_runtime" in deps and "python3-filterpy" in deps
+    assert not deps & {"sim_nodes", "hmr"}
+    setup = (REPO / "control_nodes" / "setup.py").read_text()
+    assert "sim_nodes" not in setup.replace("control_nodes", "")
