@@ -4,9 +4,11 @@
    line_tension_ideal graph (13 processes) and the complete system with the physical actuators
    (closed_loop_*, 13 processes, 20 Hz), from the plant's own progress line;
 2. DDS hop latency: median round trip / 2 between two processes (same QoS and executor);
-3. each graph on the project's lean loop and on rclpy's SingleThreadedExecutor (HMR_EXECUTOR),
+3. a ring of as many processes as a step's chain of hops, relaying one message per step (the
+   same hops, no physics): the graph's step rate as a fraction of what rclpy allows here;
+4. each graph on the project's lean loop and on rclpy's SingleThreadedExecutor (HMR_EXECUTOR),
    and the ratio of their step rates, measured one after the other in this run;
-4. the ratio of the achieved step rate to the limit a step's chain of hops implies
+5. the ratio of the achieved step rate to the limit a step's chain of hops implies
    (1 / (hop latency x chain depth)): how close the graph runs to its latency bound.
 
     make bench        (writes bench/out/bench.json)"""
@@ -75,6 +77,37 @@ def hop_latency_us(n: int = 2000) -> dict:
     }
 
 
+def ring_steps_per_s(hops: int, executor: str, steps: int = 2000) -> float:
+    """A ring of `hops` processes relaying one message per step (bench/ring.py): the same hops as a
+    lockstep step of the 13-process graph, no physics, no recorder."""
+    lease = DomainLease()
+    env = {**ros_environment(lease.domain_id), "HMR_EXECUTOR": executor}
+    script = str(REPO / "bench" / "ring.py")
+    nodes = [
+        subprocess.Popen([sys.executable, script, "node", str(i), str(hops)], env=env, start_new_session=True)
+        for i in range(1, hops)
+    ]
+    try:
+        out = subprocess.run(
+            [sys.executable, script, "lead", str(hops), str(steps)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=True,
+        ).stdout
+    finally:
+        for p in nodes:
+            os.killpg(p.pid, signal.SIGINT)
+        for p in nodes:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+        lease.release()
+    return float(json.loads(out.strip().splitlines()[-1])["steps_per_s"])
+
+
 def lockstep_run(scenario: str, duration_s: float, executor: str = "lean") -> dict:
     env = {**os.environ, "HMR_EXECUTOR": executor}
     with tempfile.TemporaryDirectory() as d:
@@ -137,6 +170,12 @@ def main() -> None:
         f"  round trip median {hop['rtt_median_us']:.0f} us (p90 {hop['rtt_p90_us']:.0f} us) -> hop "
         f"{hop['hop_median_us']:.0f} us"
     )
+    ring = {}
+    for executor in EXECUTORS:
+        for depth in sorted(set(CHAIN_DEPTH.values())):
+            print(f"ring of {depth} processes, one message per step, executor {executor} ...", flush=True)
+            ring[(executor, depth)] = ring_steps_per_s(depth, executor)
+            print(f"  {ring[(executor, depth)]:.0f} steps/s", flush=True)
     runs = []
     cases = [("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)] + [
         (c, 120.0) for c in COMPLETE_SYSTEM
@@ -153,6 +192,8 @@ def main() -> None:
             r["chain_depth_hops"] = depth
             r["latency_bound_steps_per_s"] = 1e6 / (hop["hop_median_us"] * depth)
             r["achieved_over_bound"] = r["steps_per_s"] / r["latency_bound_steps_per_s"]
+            r["ring_steps_per_s"] = ring[(executor, depth)]
+            r["graph_over_ring"] = r["steps_per_s"] / r["ring_steps_per_s"]
             runs.append(r)
             by_executor[executor] = r
             print(
@@ -161,12 +202,17 @@ def main() -> None:
                 f"real-time factor {r['stepping_real_time_factor']:.1f} (stepping), start-up {r['startup_s']:.1f} s; "
                 f"latency bound {r['latency_bound_steps_per_s']:.0f} steps/s ({depth} hops x "
                 f"{hop['hop_median_us']:.0f} us) -> "
-                f"achieved/bound {r['achieved_over_bound']:.2f}"
+                f"achieved/bound {r['achieved_over_bound']:.2f}; graph / ring of {depth}: {r['graph_over_ring']:.2f}"
             )
         ratio = by_executor["lean"]["steps_per_s"] / by_executor["rclpy"]["steps_per_s"]
         by_executor["lean"]["lean_over_rclpy_executor"] = ratio
         print(f"  lean loop / rclpy SingleThreadedExecutor: {ratio:.2f}x the step rate", flush=True)
-    result = {"machine": {"cpus": os.cpu_count()}, "hop_latency": hop, "lockstep": runs}
+    result = {
+        "machine": {"cpus": os.cpu_count()},
+        "hop_latency": hop,
+        "ring": [{"executor": e, "hops": d, "steps_per_s": v} for (e, d), v in ring.items()],
+        "lockstep": runs,
+    }
     (out_dir / "bench.json").write_text(json.dumps(result, indent=1))
     print(f"written {out_dir / 'bench.json'}")
 

@@ -60,7 +60,7 @@ class Case:
     tp_s: float
     gamma: float
     amplitude_kn: (
-        float  # the design force of the design sea state: it fixes the hull's force transfer (README "JONSWAP force")
+        float  # the design force of the design sea state: it fixes the hull's force transfer (docs/scenarios.md, "JONSWAP force")
     )
     overrides: tuple[str, ...]
     est_run_s: float  # estimated wall time of one run [s]

@@ -7,7 +7,7 @@
      loopback interface only. Loaded through FASTDDS_DEFAULT_PROFILES_FILE by `hmr run` and the tests,
      with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT so the rmw adds no transports of its own.
      To run the simulator and the control stack on two hosts, point FASTDDS_DEFAULT_PROFILES_FILE at
-     a profile with a real interface instead (see README, "Scaling out"). -->
+     a profile with a real interface instead (see docs/architecture.md, "DDS stays on this host"). -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>
     <transport_descriptors>

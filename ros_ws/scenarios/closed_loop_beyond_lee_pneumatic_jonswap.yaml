@@ -1,4 +1,4 @@
-# JONSWAP variant (irregular sea, Hs 2 m, Tp 10 s, gamma 3.3; the force scaled as hmr/README: the design force corresponds to the standard system's most probable 3-hour maximum).
+# JONSWAP variant (irregular sea, Hs 2 m, Tp 10 s, gamma 3.3; the force scaled as in docs/scenarios.md, "JONSWAP force": the design force corresponds to the standard system's most probable 3-hour maximum).
 # The surge base case (8,000 kN at 0.63 rad/s) through the complete system with the controller
 # beyond Lee (issue 8): at 0.63 rad/s the surge response is mass-dominated (|k - M w^2| = 30,130 kN/m,
 # c w ~ 0), so the cheapest force is in phase with the inertia. The model-based Kalman filter

@@ -1,4 +1,4 @@
-# JONSWAP variant (irregular sea, Hs 2 m, Tp 10 s, gamma 3.3; the force scaled as hmr/README: the design force corresponds to the standard system's most probable 3-hour maximum).
+# JONSWAP variant (irregular sea, Hs 2 m, Tp 10 s, gamma 3.3; the force scaled as in docs/scenarios.md, "JONSWAP force": the design force corresponds to the standard system's most probable 3-hour maximum).
 # The surge base case (8,000 kN at 0.63 rad/s) through the complete system with Lee's active
 # tension control: sensors -> Kalman estimator -> PID + tension allocation -> four physical
 # pneumatic (nitrogen) line tension actuators (Figure 5-1: front 2 x 58 m, aft 2 x 35 m lines) -> valves -> plant.
