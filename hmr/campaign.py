@@ -59,9 +59,9 @@ class Case:
     hs_m: float
     tp_s: float
     gamma: float
-    amplitude_kn: (
-        float  # the design force of the design sea state: it fixes the hull's force transfer (docs/scenarios.md, "JONSWAP force")
-    )
+    # the design force of the design sea state: it fixes the hull's force transfer (docs/scenarios.md,
+    # "JONSWAP force")
+    amplitude_kn: float
     overrides: tuple[str, ...]
     est_run_s: float  # estimated wall time of one run [s]
 
