@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from .scenario import ScenarioError, load
 
@@ -252,7 +253,7 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
         f_amp_n=args.f_amp_kn * 1e3,
         f_min_n=args.f_min_kn * 1e3,
     )
-    jobs: list[tuple[str, dict]] = []
+    jobs: list[tuple[str, dict[str, Any]]] = []
     for medium in args.medium:
         for kp in args.kp:
             jobs.append((f"kp {medium}", {"medium": medium, "kp_m_per_n": kp}))
@@ -266,7 +267,7 @@ def cmd_study_tension(args: argparse.Namespace) -> int:
     # Figure 5-17: the same Kp sweep on the thesis-like actuator-1 demand
     for kp in args.kp:
         jobs.append(("kp actuator 1", {"_base": thesis, "kp_m_per_n": kp}))
-    cases = [
+    cases: list[tuple[str, dict[str, Any]]] = [
         ("hydraulic, 2 x 58 m, P", {"medium": "hydraulic"}),
         ("pneumatic, 2 x 58 m, P", {"medium": "pneumatic"}),
         ("hydraulic, 4 x 58 m, P", {"medium": "hydraulic", "lines": 4}),

@@ -17,6 +17,8 @@ from control_nodes.core.build import (
 from control_nodes.core.clamp_valve import ClampValveController
 from control_nodes.core.supervisor import ClampSupervisor
 from sim_nodes.models.build import plant_from_params, sensors_from_params
+from sim_nodes.models.clamping import ClampingPlant
+from sim_nodes.models.line_tension_plant import LineTensionPlant
 
 from .graph import node_specs
 from .scenario import Scenario
@@ -66,10 +68,9 @@ def run(sc: Scenario) -> InProcessResult:
     clamps = (
         [
             ClampValveController(
-                **{
-                    k: float(specs[f"clamp_valve_{side}"].params[k])
-                    for k in ("open_diameter_m", "close_start_s", "close_end_s")
-                }
+                open_diameter_m=float(specs[f"clamp_valve_{side}"].params["open_diameter_m"]),
+                close_start_s=float(specs[f"clamp_valve_{side}"].params["close_start_s"]),
+                close_end_s=float(specs[f"clamp_valve_{side}"].params["close_end_s"]),
             )
             for side in ("pos", "neg")
         ]
@@ -88,7 +89,6 @@ def run(sc: Scenario) -> InProcessResult:
     phys = {k: np.zeros((n + 1, len(act))) for k in ("sp", "r", "q", "pw", "e")}
     supply = np.zeros(n + 1)
     excitation = np.zeros(n + 1)
-    physical = hasattr(plant, "actuator_outputs")
     wave_model = estimator is not None and estimator.model == "wave_force"
     line_dirs = np.array(
         [line.direction for line in plant.lines] + [sc.actuator_direction(a) for a in act], dtype=float
@@ -100,16 +100,16 @@ def run(sc: Scenario) -> InProcessResult:
         # t: the step's stamp, as the plant node publishes it (k * dt in integer ns)
         out["t"][k], out["x"][k], out["v"][k] = k * dt_ns / 1e9, x, v
         excitation[k] = plant.external_force_n()
-        if act:
+        if act and not isinstance(plant, ClampingPlant):
             tens[k] = plant.actuator_tensions_n
-        if physical:
+        if isinstance(plant, LineTensionPlant):
             outs = plant.actuator_outputs()
             phys["r"][k] = [o.retraction_m for o in outs]
             phys["q"][k] = [o.supply_flow_m3_s for o in outs]
             phys["pw"][k] = [o.power_w for o in outs]
             phys["e"][k] = [o.energy_j for o in outs]
             supply[k] = plant.supply_pa()
-        if clamps:
+        if isinstance(plant, ClampingPlant):
             contact[k] = [plant.side_state(i).contact_force_n for i in range(len(clamps))]
         s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
         if act:
@@ -150,7 +150,7 @@ def run(sc: Scenario) -> InProcessResult:
             opens[k] = openings
         if k == n:
             break
-        if clamps:
+        if isinstance(plant, ClampingPlant) and supervisor is not None:
             # the supervisor and the clamp valve nodes answer step k: the stamp is the plant's k * dt_ns
             t_s = k * int(round(dt * 1e9)) / 1e9
             sides = [plant.side_state(i) for i in range(len(clamps))]  # (as the plant node publishes them)

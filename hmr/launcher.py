@@ -22,7 +22,7 @@ from typing import IO, Any
 import yaml
 
 from hmr_runtime.dds import DomainLease, ros_environment
-from hmr_runtime.topics import READY, RECORDER_PROGRESS
+from hmr_runtime.topics import READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
 from .graph import NodeSpec, expected_peers, node_specs
@@ -43,7 +43,7 @@ def _die_with_launcher() -> None:
 @dataclass
 class NodeProcess:
     name: str
-    popen: subprocess.Popen
+    popen: subprocess.Popen[Any]
     log: Path
     log_file: IO[str] | None = None
 
@@ -81,7 +81,7 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
     barrier.append(["recorder", *RECORDER_PROGRESS])
     for _, topic, tname in barrier:
         if (topic, tname) not in plant.subscribes:
-            plant.subscribes.append((topic, tname))
+            plant.subscribes.append(Topic(topic, tname))
     plant.params["barrier_json"] = json.dumps(barrier)
     plant.params["ready_nodes"] = ",".join([s.name for s in specs[1:]] + ["recorder"])
     publishers: dict[str, list[Any]] = {}
@@ -104,7 +104,7 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
             "drain_max_s": 20.0,
         },
         [RECORDER_PROGRESS],
-        [(t, v[0]) for t, v in publishers.items()],
+        [Topic(t, v[0]) for t, v in publishers.items()],
     )
     return specs + [recorder], peers
 
@@ -149,6 +149,7 @@ class Launcher:
         write_params(spec, peers, params)
         log = self.bag_dir / "logs" / f"{spec.name}.log"
         cmd = [self.python, "-m", spec.module, "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
+        popen: subprocess.Popen[Any]
         if spec.name == "plant":
             popen = subprocess.Popen(
                 cmd,

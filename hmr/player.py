@@ -64,6 +64,8 @@ def play(
 
     with open(mcap_path(bag_dir), "rb") as f:
         summ = make_reader(f).get_summary()
+    if summ is None:
+        raise ValueError(f"{mcap_path(bag_dir)}: no MCAP summary (an unfinished recording?)")
     for ch in summ.channels.values():
         if (want and ch.topic not in want) or (ch.topic == T.CLOCK.name and not publish_clock):
             continue

@@ -22,10 +22,10 @@ def series(bag_dir: str | Path, topic: str, fields: dict[str, Any]) -> dict[str,
     """Decode one topic of a bag into arrays: t_s (header/clock stamp) and one array per field,
     each given as a function of the message."""
     cols: dict[str, list[float]] = {"t_s": [], **{k: [] for k in fields}}
-    cls = None
+    cls: type | None = None
     for m in read_raw(bag_dir, {topic}):
         cls = cls or message_type(m.type)
-        msg = deserialize_message(m.data, cls)
+        msg: Any = deserialize_message(m.data, cls)
         cols["t_s"].append(stamp_ns(msg.header.stamp) / 1e9)
         for k, f in fields.items():
             cols[k].append(f(msg))
@@ -329,8 +329,8 @@ def _physical_actuators(
                 stroke_limit_m=ap.stroke_m,
             )
         )
-    q_total = sum(np.maximum(st[f"q_{a}"], 0.0) for a in ids)
-    p_total = sum(st[f"p_{a}"] for a in ids)
+    q_total = np.sum([np.maximum(st[f"q_{a}"], 0.0) for a in ids], axis=0)
+    p_total = np.sum([st[f"p_{a}"] for a in ids], axis=0)
     pq_total = st["ps"] * q_total  # the thesis's basis for either medium: supply pressure x supply flow (5.5)
     errs = [act[a]["tension_error_rms_kn"] for a in ids]
     system = {

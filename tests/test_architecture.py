@@ -46,3 +46,9 @@ def test_control_nodes_declare_no_simulator_or_cli_dependency():
     assert not deps & {"sim_nodes", "hmr"}
     setup = (REPO / "control_nodes" / "setup.py").read_text()
     assert "sim_nodes" not in setup.replace("control_nodes", "")
+
+
+def test_mypy_finds_nothing():
+    """Types over the four packages ([tool.mypy] in pyproject.toml)."""
+    r = run(str(BIN / "mypy"), "--no-incremental")
+    assert r.returncode == 0, r.stdout[-4000:]

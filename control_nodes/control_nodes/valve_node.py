@@ -5,6 +5,7 @@ Fail-safe: in real-time mode a command stream older than stale_timeout_s closes 
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 from hmr_msgs.msg import ValveCommand, ValveState
 from rclpy.clock import Clock, ClockType
@@ -35,8 +36,8 @@ class ValveNode(GraphNode):
         self.publisher(self.topic, ValveState)
         self.subscription(T.valve_command(self.vid).name, ValveCommand, self.on_command)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._last_rx = None
-        self._last_stamp = None
+        self._last_rx: int | None = None
+        self._last_stamp: Any = None
         if self.p["mode"] == "realtime":
             self.create_timer(self.p["dt_s"], self.watchdog, clock=self._steady)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import fcntl
 import os
 from pathlib import Path
+from typing import IO
 
 REPO = Path(__file__).resolve().parents[2]  # runtime/hmr_runtime/dds.py -> the repository
 PROFILE = Path(os.environ.get("HMR_FASTDDS_PROFILE", REPO / "ros_ws" / "config" / "fastdds_loopback.xml")).resolve()
@@ -19,6 +20,7 @@ class DomainLease:
     domain. The kernel drops the lock when the process dies, however it dies."""
 
     def __init__(self, preferred: int | None = None) -> None:
+        self._file: IO[str] | None = None
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
         candidates = [preferred] if preferred is not None else list(DOMAIN_RANGE)
         if preferred is None:
@@ -38,7 +40,7 @@ class DomainLease:
         raise RuntimeError(f"no free ROS_DOMAIN_ID in {candidates[0]}..{candidates[-1]} (lock files in {LOCK_DIR})")
 
     def release(self) -> None:
-        if getattr(self, "_file", None) is not None:
+        if self._file is not None:
             self._file.close()
             self._file = None
 

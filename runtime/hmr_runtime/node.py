@@ -80,6 +80,8 @@ class LeanExecutor:
         self._subs = [s for n in self._nodes for s in n.subscriptions]
         self._timers = [t for n in self._nodes for t in n.timers]
         context = self._nodes[0].context.handle
+        if context is None:
+            raise RuntimeError("LeanExecutor: the node's context is shut down")
         self._ws = _rclpy.WaitSet(len(self._subs), 0, len(self._timers), 0, 0, 0, context)
 
     def spin_once(self, timeout_sec: float | None = None) -> None:

@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from hmr_msgs.msg import (
@@ -30,7 +31,11 @@ from hmr_runtime.node import STOP, GraphNode, LeanExecutor, main_for, make_execu
 from hmr_runtime.topics import LATCHED_QOS
 
 from .models.build import ids, plant_from_params
-from .models.clamping import SIDES
+from .models.clamping import SIDES, ClampingPlant
+from .models.ideal_actuator import IdealTensionActuator
+from .models.line_actuator import LineTensionActuator
+from .models.line_tension_plant import LineTensionPlant
+from .models.plant import Plant1Dof
 
 CLAMP_SIDE_IDS = ("pos", "neg")  # order of ClampingPlant.SIDES (+1, -1)
 
@@ -190,8 +195,11 @@ class PlantNode(GraphNode):
                     slack=t <= 0.0,
                 )
             )
-        tensions = core.actuator_tensions_n if not self.clamping else []
-        for aid, act, t in zip(self.actuator_ids, getattr(core, "actuators", ()), tensions, strict=True):
+        tensions: np.ndarray = np.zeros(0)
+        actuators: list[IdealTensionActuator | LineTensionActuator] = []
+        if not isinstance(core, ClampingPlant):
+            tensions, actuators = core.actuator_tensions_n, list(core.actuators)
+        for aid, act, t in zip(self.actuator_ids, actuators, tensions, strict=True):
             lines.lines.append(
                 LineState(
                     name=aid,
@@ -202,7 +210,7 @@ class PlantNode(GraphNode):
                 )
             )
         self.publish(T.LINE_STATES.name, lines)
-        if self.clamping:
+        if isinstance(core, ClampingPlant):
             arr = DamperStateArray()
             arr.header.stamp = stamp
             for i, (side, sid) in enumerate(zip(SIDES, CLAMP_SIDE_IDS, strict=True)):
@@ -227,14 +235,14 @@ class PlantNode(GraphNode):
         if self.actuator_ids:
             arr = ActuatorStateArray()
             arr.header.stamp = stamp
-            if self.p["actuator_model"] == "ideal":
+            if isinstance(core, Plant1Dof):  # the idealised stand-in
                 for act, t, o in zip(core.actuators, tensions, core.openings, strict=True):
                     arr.actuators.append(
                         ActuatorState(
                             actuator_id=act.actuator_id, model="ideal", tension_n=float(t), valve_opening=float(o)
                         )
                     )
-            else:
+            elif isinstance(core, LineTensionPlant):
                 ps = core.supply_pa()
                 for aid, out, o in zip(self.actuator_ids, core.actuator_outputs(), core.openings, strict=True):
                     arr.actuators.append(

@@ -5,6 +5,7 @@ scenario seed and the step, never on message arrival order: lockstep runs repeat
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +49,7 @@ class TensionSensor:
     noise_n: float
     seed: int
 
-    def sample(self, step: int, tensions_n: np.ndarray) -> np.ndarray:
+    def sample(self, step: int, tensions_n: np.ndarray | Sequence[float]) -> np.ndarray:
         tensions_n = np.asarray(tensions_n, dtype=float)
         if self.noise_n <= 0.0:
             return tensions_n.copy()
