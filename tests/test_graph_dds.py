@@ -8,6 +8,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -502,3 +503,20 @@ def test_tension_tracking_through_the_graph_gives_the_study_s_answer(runs, mediu
     ours = s["actuators"]["front_1"]
     for key, value in study.items():
         assert ours[key] == value, key
+
+
+sys.path.insert(0, str(REPO / "tools"))
+import digests  # noqa: E402
+
+BAG_DIGESTS = json.loads(digests.DIGESTS.read_text())["bags"]
+
+
+@pytest.mark.parametrize("case", sorted(digests.BAG_CASES))
+def test_graph_bag_is_bit_identical_to_its_recorded_digest(case, tmp_path):
+    """Behaviour is preserved through the graph too: one short run per system, every deterministic
+    topic's payloads hashed in publish order (tools/digests.py --update-bags wrote them)."""
+    digests.run_bag(case, tmp_path / case)
+    now = digests.bag_digest(tmp_path / case)
+    assert now == BAG_DIGESTS[case], sorted(
+        t for t in set(now) | set(BAG_DIGESTS[case]) if now.get(t) != BAG_DIGESTS[case].get(t)
+    )

@@ -5,8 +5,9 @@
 - bags: a sha256 per topic over the deterministic payloads of a bag, in publish order (what the
   DDS tests record is checked against these too: tests/test_graph_dds.py).
 
-    python tools/digests.py            # check the in-process digests against tests/digests.json
-    python tools/digests.py --update   # rewrite them from the current code (say so in the commit)
+    python tools/digests.py                  # check the in-process digests against tests/digests.json
+    python tools/digests.py --update         # rewrite them from the current code (say so in the commit)
+    python tools/digests.py --update-bags    # run BAG_CASES through the DDS graph, rewrite their bag digests
 
 Exact equality, on purpose: the cores are deterministic, and "no figure changes" means bits."""
 
@@ -32,6 +33,39 @@ DIGESTS = REPO / "tests" / "digests.json"
 SHORT = ("duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2")
 # Topics whose payloads carry wall-clock facts (pids, wall times): not digested.
 NON_DETERMINISTIC = {T.READY.name, "/rosout", "/parameter_events"}
+
+
+# One short run per system through the DDS graph (tests/test_graph_dds.py checks each bag).
+BAG_CASES = {
+    "standard_sway": ("standard_sway.yaml", SHORT),
+    "line_tension_ideal_surge": ("line_tension_ideal_surge.yaml", SHORT),
+    "closed_loop_beyond_lee_pneumatic": ("closed_loop_beyond_lee_pneumatic.yaml", SHORT),
+    "line_tension_tracking_hydraulic": ("line_tension_tracking_hydraulic.yaml", SHORT),
+    "clamping_base_5": ("clamping_base_5.yaml", (*SHORT, "clamping.close_start_s=1", "clamping.close_end_s=4")),
+}
+
+
+def run_bag(case: str, bag_dir: Path) -> None:
+    """One BAG_CASES run through the graph in lockstep, recorded to bag_dir."""
+    import subprocess
+
+    name, sets = BAG_CASES[case]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hmr.cli",
+        "run",
+        str(SCENARIOS / name),
+        "--bag",
+        str(bag_dir),
+        "--overwrite",
+        "--quiet",
+    ]
+    for x in sets:
+        cmd += ["--set", x]
+    r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
+    if r.returncode != 0:
+        raise RuntimeError(f"{case}: hmr run exited {r.returncode}: {r.stderr[-2000:]}")
 
 
 def sha(data: bytes) -> str:
@@ -76,8 +110,22 @@ def all_inprocess() -> dict[str, dict[str, str]]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--update", action="store_true", help="rewrite the in-process digests in tests/digests.json")
+    ap.add_argument("--update-bags", action="store_true", help="run BAG_CASES through the graph, rewrite their digests")
     a = ap.parse_args()
     stored = json.loads(DIGESTS.read_text()) if DIGESTS.exists() else {}
+    if a.update_bags:
+        import tempfile
+
+        bags = {}
+        with tempfile.TemporaryDirectory() as d:
+            for case in BAG_CASES:
+                print(f"running {case} through the graph ...", flush=True)
+                run_bag(case, Path(d) / case)
+                bags[case] = bag_digest(Path(d) / case)
+        stored["bags"] = bags
+        DIGESTS.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+        print(f"written {DIGESTS.relative_to(REPO)}: {len(bags)} bags")
+        return 0
     now = all_inprocess()
     if a.update:
         stored["inprocess"] = now
