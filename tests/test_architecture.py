@@ -52,3 +52,20 @@ def test_mypy_finds_nothing():
     """Types over the four packages ([tool.mypy] in pyproject.toml)."""
     r = run(str(BIN / "mypy"), "--no-incremental")
     assert r.returncode == 0, r.stdout[-4000:]
+
+
+def test_colcon_sees_every_package_of_the_graph_with_its_dependencies():
+    r = run(str(BIN / "colcon"), "list", "--base-paths", "ros_ws/src")
+    assert r.returncode == 0, r.stderr[-2000:]
+    found = {line.split("\t")[0]: line.split("\t")[-1] for line in r.stdout.splitlines() if line.strip()}
+    assert found == {
+        "hmr_msgs": "(ros.ament_cmake)",
+        "hmr_runtime": "(ros.ament_python)",
+        "sim_nodes": "(ros.ament_python)",
+        "control_nodes": "(ros.ament_python)",
+    }
+    # control_nodes builds on the runtime and the messages only, never on the simulator
+    r = run(
+        str(BIN / "colcon"), "list", "--base-paths", "ros_ws/src", "--packages-up-to", "control_nodes", "--names-only"
+    )
+    assert set(r.stdout.split()) == {"hmr_msgs", "hmr_runtime", "control_nodes"}

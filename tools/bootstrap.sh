@@ -36,15 +36,17 @@ NPI=$("$VENV/bin/python" -c "import numpy; print(numpy.get_include())")
   -e "s#/opt/python/cp311-cp311/include/python3.11#$INC#g" \
   -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$NPI#g"
 
+# The colcon workspace: every package of the graph (`colcon list --base-paths ros_ws/src` shows them).
+mkdir -p ros_ws/src ros_ws/build
+for p in msgs runtime sim_nodes control_nodes; do ln -sfn "../../$p" "ros_ws/src/$p"; done
+
 want=$(stamp msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg)
 if [ "$(cat "$VENV/.hmr-msgs" 2>/dev/null)" != "$want" ]; then
   echo "bootstrap: building msgs/ (hmr_msgs) with colcon"
-  mkdir -p ros_ws/src ros_ws/build
-  ln -sfn ../../msgs ros_ws/src/msgs
   (
     cd ros_ws
     export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
-    "$VENV/bin/colcon" --log-base build/log build --base-paths src --build-base build \
+    "$VENV/bin/colcon" --log-base build/log build --base-paths src --packages-select hmr_msgs --build-base build \
       --install-base "$VENV" --merge-install \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
       > build/colcon.log 2>&1 || { tail -40 build/colcon.log >&2; echo "bootstrap: colcon build failed (ros_ws/build/colcon.log)" >&2; exit 1; }
