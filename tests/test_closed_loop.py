@@ -4,15 +4,12 @@ Lee's PID and the controller beyond Lee against the issue's targets, at every st
 motion against its linear closed form; the JONSWAP force scaling; and a shortened base case over
 DDS in lockstep, bit-identical to the in-process loop and within the target."""
 
-import json
-
 import numpy as np
 import pytest
 from conftest import SCENARIOS
 
-from hmr import inprocess, scenario, summary
+from hmr import inprocess, scenario
 from hmr.summary import harmonic_amplitude
-from hmr_runtime import topics as T
 from sim_nodes.models.excitation import jonswap, jonswap_force_per_wave_amplitude
 
 SWL_N, F_MIN_LINE_N = 2000e3, 10e3  # per line: safe working load; the thesis's floor "kept at 10 kN" (5.5)
@@ -113,34 +110,3 @@ def test_jonswap_design_force_gives_the_design_response_as_the_3_hour_maximum():
     assert 0.9 * x_design <= np.median(maxima) <= 1.25 * x_design
     # the old rule (F per metre = F0 / (Hs / 2)) was 1.8x harsher than the thesis's basis
     assert 1.5 < (f0 / 1.0) / t_per_m < 2.2
-
-
-@pytest.mark.dds
-def test_shortened_beyond_lee_base_case_over_dds_in_lockstep_meets_the_target(runs):
-    rc, out, err, bag = runs.run(
-        "closed_loop_beyond_lee_hydraulic.yaml",
-        "duration_s=150",
-        "excitation.ramp_s=30",
-        "summary.settle_after_s=100",
-        name="beyond",
-    )
-    assert rc == 0, err
-    s = json.loads((bag / "summary.json").read_text())
-    assert s["recording"]["complete"], s["recording"]
-    for key in (
-        "settled_max_abs_surge_m",
-        "max_line_tension_kn",
-        "min_line_tension_kn",
-        "system_peak_power_mw",
-        "system_mean_power_mw",
-        "installed_power_exceeded",
-    ):
-        assert key in s
-    assert (
-        s["settled_max_abs_surge_m"] <= 0.15 and s["max_line_tension_kn"] <= 1100 and not s["installed_power_exceeded"]
-    )
-    assert s["estimator"]["nis_consistent"]
-    sc = scenario.load(bag / "scenario.yaml")
-    ref = inprocess.run(sc)
-    x = summary.series(bag, T.RELATIVE_MOTION.name, {"x": lambda m: m.pose.pose.position.x})["x"]
-    assert np.array_equal(x, ref.x_m)

@@ -1,5 +1,5 @@
 """hmr report: the maximum-response envelope (the figures themselves are checked on a real bag in
-test_graph_dds)."""
+tests/dds/test_graph.py)."""
 
 import numpy as np
 

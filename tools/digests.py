@@ -3,7 +3,7 @@
 - in-process: every shipped scenario, shortened to SHORT (a few seconds of sim time), through the
   in-process loop; a sha256 of each of its result arrays (positions, tensions, openings, ...);
 - bags: a sha256 per topic over the deterministic payloads of a bag, in publish order (what the
-  DDS tests record is checked against these too: tests/test_graph_dds.py).
+  DDS tests record is checked against these too: tests/dds/test_graph.py).
 
     python tools/digests.py                  # check the in-process digests against tests/digests.json
     python tools/digests.py --update         # rewrite them from the current code (say so in the commit)
@@ -35,7 +35,7 @@ SHORT = ("duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2")
 NON_DETERMINISTIC = {T.READY.name, "/rosout", "/parameter_events"}
 
 
-# One short run per system through the DDS graph (tests/test_graph_dds.py checks each bag).
+# One short run per system through the DDS graph (tests/dds/test_graph.py checks each bag).
 BAG_CASES = {
     "standard_sway": ("standard_sway.yaml", SHORT),
     "line_tension_ideal_surge": ("line_tension_ideal_surge.yaml", SHORT),

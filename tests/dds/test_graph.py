@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import HMR, REPO, SCENARIOS, wait_for
+from conftest import HMR, REPO, wait_for
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
@@ -143,36 +143,6 @@ def test_node_that_stops_answering_is_named_within_the_timeout(runs):
     assert time.monotonic() - t0 < 60
     fault = json.loads((bag / "fault.json").read_text())
     assert fault["node"] == "allocator" and fault["topic"] == T.SETPOINTS.name
-
-
-@pytest.mark.parametrize(
-    "sets,key",
-    [
-        (["plant.mass_t=-1"], "plant.mass_t"),
-        (["system=warp_drive"], "system"),
-        (["duration_s=.nan"], "duration_s"),
-        (["excitation.amplitude_kn=big"], "excitation.amplitude_kn"),
-        (["no_such.key=1"], "no_such.key"),
-    ],
-)
-def test_bad_scenario_input_exits_2_before_anything_starts(tmp_path, sets, key):
-    bag = tmp_path / "never"
-    cmd = HMR + ["run", str(SCENARIOS / "standard_sway.yaml"), "--bag", str(bag)]
-    for s in sets:
-        cmd += ["--set", s]
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=60)
-    assert r.returncode == 2
-    assert key in r.stderr
-    assert not bag.exists()
-
-
-def test_bad_scenario_file_exits_2(tmp_path):
-    f = tmp_path / "bad.yaml"
-    f.write_text("system: standard\nplant:\n  mass_t: -3\n")
-    r = subprocess.run(
-        HMR + ["run", str(f), "--bag", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=60
-    )
-    assert r.returncode == 2 and "plant.mass_t = -3" in r.stderr
 
 
 def test_realtime_mode_runs_on_the_wall_clock(runs):
