@@ -9,7 +9,8 @@ import sys
 from hmr_msgs.msg import LineStateArray, TensionSetpoints, ValveCommand
 
 from hmr_runtime import topics as T
-from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.join import StampJoin
+from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
 
 from .core.build import force_controller_from_params
 
@@ -37,8 +38,7 @@ class ActuatorNode(GraphNode):
         self.core = force_controller_from_params(self.p)
         self.topic = T.valve_command(self.aid).name
         self.publisher(self.topic, ValveCommand)
-        self.setpoints: dict[int, float] = {}
-        self.measured: dict[int, float] = {}
+        self.join = StampJoin(["setpoint", "measured"])
         self.subscription(T.SETPOINTS.name, TensionSetpoints, self.on_setpoints)
         self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
 
@@ -48,28 +48,20 @@ class ActuatorNode(GraphNode):
         except ValueError:
             self.get_logger().error(f"setpoints carry no entry for actuator {self.aid!r}")
             return
-        self.setpoints[stamp_ns(msg.header.stamp)] = msg.tension_n[i]
-        self._fire(stamp_ns(msg.header.stamp), msg.header.stamp)
+        self._fire(self.join.put("setpoint", stamp_ns(msg.header.stamp), msg.tension_n[i]))
 
     def on_tensions(self, msg: LineStateArray) -> None:
         for line in msg.lines:
             if line.name == self.aid:
-                self.measured[stamp_ns(msg.header.stamp)] = line.tension_n
-                self._fire(stamp_ns(msg.header.stamp), msg.header.stamp)
+                self._fire(self.join.put("measured", stamp_ns(msg.header.stamp), line.tension_n))
                 return
         self.get_logger().error(f"line tensions carry no line named {self.aid!r}")
 
-    def _fire(self, ns: int, stamp) -> None:
-        if ns not in self.setpoints or ns not in self.measured:
-            return
-        u = self.core.command(self.setpoints.pop(ns), self.measured.pop(ns))
-        # Drop anything older (a step can only complete once).
-        for d in (self.setpoints, self.measured):
-            for old in [s for s in d if s < ns]:
-                del d[old]
-        out = ValveCommand(valve_id=self.aid, command=u)
-        out.header.stamp = stamp
-        self.publish(self.topic, out)
+    def _fire(self, steps: list[tuple[int, dict[str, float]]]) -> None:
+        for ns, v in steps:
+            out = ValveCommand(valve_id=self.aid, command=self.core.command(v["setpoint"], v["measured"]))
+            out.header.stamp = to_stamp(ns)
+            self.publish(self.topic, out)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -15,7 +15,8 @@ from rclpy.clock import ClockType
 from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
-from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.join import StampJoin
+from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
 
 from .core.clamp_valve import ClampValveController
 
@@ -34,23 +35,20 @@ class ClampValveNode(GraphNode):
         )
         self.topic = T.clamp_command(self.side).name
         self.publisher(self.topic, ClampCommand)
-        self.clocks: dict[int, object] = {}  # stamp ns -> stamp, waiting for the status of that step
-        self.statuses: dict[int, bool] = {}  # stamp ns -> faulted
+        self.join = StampJoin(["clock", "status"])  # a step: its /clock and the supervisor's status (faulted?)
         self.supervisor_lost = False
         self.subscription(T.CLOCK.name, Clock, self.on_clock)
         self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
         self.create_timer(0.2, self._watch_supervisor, clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
     def on_clock(self, msg: Clock) -> None:
-        self.clocks[stamp_ns(msg.clock)] = msg.clock
-        self._fire()
+        self._fire(self.join.put("clock", stamp_ns(msg.clock), True))
 
     def on_status(self, msg: DiagnosticArray) -> None:
         faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)
         if faulted and not self.core.fail_safe:
             self.get_logger().error(f"supervisor fault ({'; '.join(s.message for s in msg.status)}): valves closed")
-        self.statuses[stamp_ns(msg.header.stamp)] = faulted
-        self._fire()
+        self._fire(self.join.put("status", stamp_ns(msg.header.stamp), faulted))
 
     def _watch_supervisor(self) -> None:
         if self.ready and not self.supervisor_lost and self._subs[STATUS_TOPIC].get_publisher_count() == 0:
@@ -59,23 +57,18 @@ class ClampValveNode(GraphNode):
             self.get_logger().error(
                 "supervisor gone (its publisher left the graph): valves closed; answering /clock alone"
             )
-            self._fire()
+            self._fire(self.join.require(["clock"]))
 
-    def _fire(self) -> None:
-        for ns in sorted(self.clocks):
-            if ns not in self.statuses and not self.supervisor_lost:
-                return
-            stamp = self.clocks.pop(ns)
-            if self.statuses.pop(ns, False):
+    def _fire(self, steps: list[tuple[int, dict[str, bool]]]) -> None:
+        for ns, v in steps:
+            if v.get("status", False):
                 self.core.trip()
-            for old in [s for s in self.statuses if s < ns]:
-                del self.statuses[old]
             out = ClampCommand(
                 side_id=self.side,
                 control_valve_diameter_m=self.core.diameter_m(ns / 1e9),
                 fail_safe=self.core.fail_safe,
             )
-            out.header.stamp = stamp
+            out.header.stamp = to_stamp(ns)
             self.publish(self.topic, out)
 
 

@@ -4,11 +4,13 @@ wave_force model, the measured line tensions of the same step), one estimate per
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 from hmr_msgs.msg import LineStateArray, MotionEstimate, PositionMeasurement
 from nav_msgs.msg import Odometry
 
 from hmr_runtime import topics as T
+from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 
 from .core.build import estimator_from_params
@@ -55,8 +57,7 @@ class EstimatorNode(GraphNode):
         self.state_names = list(STATE_NAMES[self.p["model"]])
         self.publisher(T.ESTIMATE.name, Odometry)
         self.publisher(T.ESTIMATOR_STATE.name, MotionEstimate)
-        self._positions: dict[int, PositionMeasurement] = {}
-        self._forces: dict[int, float] = {}
+        self.join = StampJoin(["position", "force"])
         self.subscription(T.MEAS_POSITION.name, PositionMeasurement, self.on_measurement)
         if self.wave:
             self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
@@ -65,17 +66,15 @@ class EstimatorNode(GraphNode):
         if not self.wave:
             self.process(msg, 0.0)
             return
-        self._positions[stamp_ns(msg.header.stamp)] = msg
-        self._drain()
+        self._drain(self.join.put("position", stamp_ns(msg.header.stamp), msg))
 
     def on_tensions(self, msg: LineStateArray) -> None:
-        self._forces[stamp_ns(msg.header.stamp)] = line_force_n(msg)
-        self._drain()
+        self._drain(self.join.put("force", stamp_ns(msg.header.stamp), line_force_n(msg)))
 
-    def _drain(self) -> None:
+    def _drain(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         """Steps in stamp order, each once both its position sample and its line tensions are in."""
-        for ns in sorted(set(self._positions) & set(self._forces)):
-            self.process(self._positions.pop(ns), self._forces.pop(ns))
+        for _, v in steps:
+            self.process(v["position"], v["force"])
 
     def process(self, msg: PositionMeasurement, force_n: float) -> None:
         est = self.core.step((msg.x_m, msg.y_m) if msg.valid else None, force_n)
