@@ -55,7 +55,7 @@ def test_mypy_finds_nothing():
 
 
 def test_colcon_sees_every_package_of_the_graph_with_its_dependencies():
-    r = run(str(BIN / "colcon"), "list", "--base-paths", "ros_ws/src")
+    r = run(str(BIN / "colcon"), "--log-base", os.devnull, "list", "--base-paths", "ros_ws/src")
     assert r.returncode == 0, r.stderr[-2000:]
     found = {line.split("\t")[0]: line.split("\t")[-1] for line in r.stdout.splitlines() if line.strip()}
     assert found == {
@@ -66,6 +66,14 @@ def test_colcon_sees_every_package_of_the_graph_with_its_dependencies():
     }
     # control_nodes builds on the runtime and the messages only, never on the simulator
     r = run(
-        str(BIN / "colcon"), "list", "--base-paths", "ros_ws/src", "--packages-up-to", "control_nodes", "--names-only"
+        str(BIN / "colcon"),
+        "--log-base",
+        os.devnull,
+        "list",
+        "--base-paths",
+        "ros_ws/src",
+        "--packages-up-to",
+        "control_nodes",
+        "--names-only",
     )
     assert set(r.stdout.split()) == {"hmr_msgs", "hmr_runtime", "control_nodes"}

@@ -48,6 +48,8 @@ class ClampValveNode(GraphNode):
         faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)
         if faulted and not self.core.fail_safe:
             self.get_logger().error(f"supervisor fault ({'; '.join(s.message for s in msg.status)}): valves closed")
+        if faulted:
+            self.core.trip()  # at once: the fault is latched whatever happens to this step's /clock
         self._fire(self.join.put("status", stamp_ns(msg.header.stamp), faulted))
 
     def _watch_supervisor(self) -> None:

@@ -73,8 +73,11 @@ class EstimatorNode(GraphNode):
 
     def _drain(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         """Steps in stamp order, each once both its position sample and its line tensions are in."""
+        dropped = self.join.dropped
         for _, v in steps:
             self.process(v["position"], v["force"])
+        if self.join.dropped > dropped:
+            self.get_logger().warning(f"{self.join.dropped - dropped} step(s) dropped incomplete (an input lost)")
 
     def process(self, msg: PositionMeasurement, force_n: float) -> None:
         est = self.core.step((msg.x_m, msg.y_m) if msg.valid else None, force_n)

@@ -2,7 +2,7 @@
 <!-- Keeps every DDS socket of the hmr graph on this host: UDPv4 bound to the loopback interface
      only. No shared-memory transport: Fast DDS 3.2 segfaulted at participant creation after our
      fault-injection tests had SIGKILLed nodes (stale /dev/shm port segments; cf. eProsima/Fast-DDS#6501);
-     UDP on lo costs ~10 % of lockstep speed here (docs/architecture.md, Benchmarks in detail). fastdds_loopback_shm.xml has SHM. Loaded through FASTDDS_DEFAULT_PROFILES_FILE by `hmr run` and the tests,
+     UDP on lo cost ~10 % of lockstep speed here when measured (docs/architecture.md, "DDS stays on this host"). fastdds_loopback_shm.xml has SHM. Loaded through FASTDDS_DEFAULT_PROFILES_FILE by `hmr run` and the tests,
      with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT so the rmw adds no transports of its own.
      To run the simulator and the control stack on two hosts, point FASTDDS_DEFAULT_PROFILES_FILE at
      a profile with a real interface instead (see docs/architecture.md, "DDS stays on this host"). -->
