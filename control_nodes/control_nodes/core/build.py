@@ -29,7 +29,7 @@ WAVE_KEYS = (
 
 
 def estimator_from_params(p: Mapping[str, Any]) -> RelativeMotionEstimator:
-    model = str(p.get("model", "constant_acceleration"))
+    model = str(p["model"])
     extra: dict[str, Any] = {k: float(p[k]) for k in WAVE_KEYS if model == "wave_force"}
     for k, cast in (("gate_nis", float), ("gate_max_consecutive", int)):
         if k in p:
@@ -39,7 +39,7 @@ def estimator_from_params(p: Mapping[str, Any]) -> RelativeMotionEstimator:
         measurement_sigma_m=float(p["measurement_sigma_m"]),
         jerk_psd_m2_s5=float(p["jerk_psd_m2_s5"]),
         model=model,
-        axis=str(p.get("axis", "surge")),
+        axis=str(p["axis"]),
         **extra,
     )
 
@@ -51,9 +51,9 @@ def allocator_from_params(p: Mapping[str, Any]) -> tuple[PidController, TensionA
         float(p["kd_n_s_m"]),
         float(p["integral_limit_n"]),
         float(p["setpoint_m"]),
-        virtual_mass_kg=float(p.get("virtual_mass_kg", 0.0)),
-        wave_feedforward_gain=float(p.get("wave_feedforward_gain", 0.0)),
-        force_limit_n=float(p.get("force_limit_n", float("inf"))),
+        virtual_mass_kg=float(p["virtual_mass_kg"]),
+        wave_feedforward_gain=float(p["wave_feedforward_gain"]),
+        force_limit_n=float(p["force_limit_n"]),
     )
     slots = [
         ActuatorSlot(a, int(d), float(p["actuator_max_tension_n"]))
@@ -62,13 +62,13 @@ def allocator_from_params(p: Mapping[str, Any]) -> tuple[PidController, TensionA
     return pid, TensionAllocator(
         slots,
         float(p["min_tension_n"]),
-        bias_tension_n=float(p.get("bias_tension_n", 0.0)),
-        max_rate_n_s=float(p.get("max_tension_rate_n_s", 0.0)),
+        bias_tension_n=float(p["bias_tension_n"]),
+        max_rate_n_s=float(p["max_tension_rate_n_s"]),
     )
 
 
 def force_controller_from_params(p: Mapping[str, Any]) -> ProportionalForceController | FeedforwardPIForceController:
-    kind = p.get("controller", "p")
+    kind = p["controller"]
     if kind == "p":
         return ProportionalForceController(float(p["kp_per_n"]))
     if kind == "ff_pi":

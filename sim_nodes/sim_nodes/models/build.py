@@ -45,9 +45,9 @@ def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
 
 
 def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant | LineTensionPlant:
-    if p.get("clamping"):
+    if p["clamping"]:
         return clamping_plant_from_params(p)
-    if p.get("actuator_model", "ideal") != "ideal":
+    if p["actuator_model"] != "ideal":
         return line_tension_plant_from_params(p)
     body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
     lines = standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"]))
@@ -91,7 +91,7 @@ def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
         else None
     )
     motion = velocity = None
-    if p.get("tracking"):
+    if p["tracking"]:
         amp, w = float(p["tracking_cargo_amplitude_m"]), float(p["tracking_frequency_rad_s"])
         motion, velocity = (lambda t: -amp * math.sin(w * t)), (lambda t: -amp * w * math.cos(w * t))
     return LineTensionPlant(
