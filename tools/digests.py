@@ -31,7 +31,8 @@ DIGESTS = REPO / "tests" / "digests.json"
 # Long enough to leave the start (ramps, valves opening, the clamp valves closing start), short
 # enough for make test: every shipped scenario in a few seconds of CPU.
 SHORT = ("duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2")
-# Topics whose payloads carry wall-clock facts (pids, wall times): not digested.
+# Topics whose payloads carry wall-clock or process facts by design: the rosout log and parameter
+# events (wall-time stamps), readiness announcements (process ids). Not digested, not compared.
 NON_DETERMINISTIC = {T.READY.name, "/rosout", "/parameter_events"}
 
 

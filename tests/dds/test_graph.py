@@ -24,9 +24,11 @@ from hmr_runtime import topics as T
 
 pytestmark = pytest.mark.dds
 SHORT_CONTROL = ("duration_s=20", "summary.settle_after_s=10", "excitation.ramp_s=10")
-# Topics whose payloads carry wall-clock or process facts by design: the rosout log (wall-time
-# stamps), parameter events (wall-time stamps), readiness announcements (process ids).
-NON_DETERMINISTIC = {"/rosout", "/parameter_events", T.READY.name}
+sys.path.insert(0, str(REPO / "tools"))
+import digests  # noqa: E402
+
+# Topics whose payloads carry wall-clock or process facts by design (one list: tools/digests.py).
+NON_DETERMINISTIC = digests.NON_DETERMINISTIC
 
 
 def payloads(bag):
@@ -474,9 +476,6 @@ def test_tension_tracking_through_the_graph_gives_the_study_s_answer(runs, mediu
     for key, value in study.items():
         assert ours[key] == value, key
 
-
-sys.path.insert(0, str(REPO / "tools"))
-import digests  # noqa: E402
 
 BAG_DIGESTS = json.loads(digests.DIGESTS.read_text())["bags"]
 
