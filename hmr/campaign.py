@@ -131,8 +131,7 @@ def plan(
                     )
                     for seed in range(1, seeds + 1):
                         sc = load(path, over + (f"seed={seed}",))
-                    key = f"{sc['system']}/{sc['actuators.medium']}" if sc["system"] == "line_tension" else sc["system"]
-                    cost = STEP_COST_S.get(key, STEP_COST_UNKNOWN_S)
+                    cost = STEP_COST_S.get(sc.system.cost_key(sc), STEP_COST_UNKNOWN_S)
                     cases.append(
                         Case(
                             len(cases),

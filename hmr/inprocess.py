@@ -65,18 +65,15 @@ def run(sc: Scenario) -> InProcessResult:
     if act:
         ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
         valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
-    clamps = (
-        [
-            ClampValveController(
-                open_diameter_m=float(specs[f"clamp_valve_{side}"].params["open_diameter_m"]),
-                close_start_s=float(specs[f"clamp_valve_{side}"].params["close_start_s"]),
-                close_end_s=float(specs[f"clamp_valve_{side}"].params["close_end_s"]),
-            )
-            for side in ("pos", "neg")
-        ]
-        if sc["system"] == "clamping"
-        else []
-    )
+    clamps = [
+        ClampValveController(
+            open_diameter_m=float(s.params["open_diameter_m"]),
+            close_start_s=float(s.params["close_start_s"]),
+            close_end_s=float(s.params["close_end_s"]),
+        )
+        for s in specs.values()
+        if s.module == "control_nodes.clamp_valve_node"
+    ]
     supervisor = ClampSupervisor(fault_at_s=float(specs["supervisor"].params["fault_at_s"])) if clamps else None
     n, dt = sc.n_steps, sc.dt_s
     dt_ns = int(round(dt * 1e9))

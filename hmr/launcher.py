@@ -76,14 +76,15 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
     """The scenario's nodes plus the recorder, with the plant's barrier and every start gate."""
     specs = node_specs(sc)
     plant = specs[0]
-    barrier = [[s.name, s.answer[0], s.answer[1]] for s in specs if s.answer is not None]
-    plant.params["fail_safe_nodes"] = ",".join(s.name for s in specs if s.fail_safe_on_loss)
-    barrier.append(["recorder", *RECORDER_PROGRESS])
-    for _, topic, tname in barrier:
-        if (topic, tname) not in plant.subscribes:
-            plant.subscribes.append(Topic(topic, tname))
+    # [node, topic, type, fail-safe on loss] per answer the plant waits for each step
+    answers = [(s.name, s.answer, s.fail_safe_on_loss) for s in specs if s.answer is not None]
+    answers.append(("recorder", RECORDER_PROGRESS, False))
+    barrier = [[name, topic.name, topic.type, fail_safe] for name, topic, fail_safe in answers]
+    for _, answer, _ in answers:
+        if answer not in plant.subscribes:
+            plant.subscribes.append(answer)
     plant.params["barrier_json"] = json.dumps(barrier)
-    plant.params["ready_nodes"] = ",".join([s.name for s in specs[1:]] + ["recorder"])
+    plant.params["ready_nodes"] = [s.name for s in specs[1:]] + ["recorder"]
     publishers: dict[str, list[Any]] = {}
     for s in specs:
         for topic, tname in s.publishes:

@@ -176,7 +176,7 @@ def report(
 
     fig, ax = plt.subplots(figsize=(10, 4.5))
     ax.plot(t, x, color="0.8", lw=0.5, label="relative motion x")
-    if with_reference and sc["system"] != "standard":
+    if with_reference and sc.system.compares_to_standard():
         tr, xr, label = reference(bag, sc, Path(against) if against else None)
         settled = tr >= sc["summary.settle_after_s"]
         ref_max = float(np.max(np.abs(xr[settled]))) if settled.any() else None
@@ -188,59 +188,12 @@ def report(
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"relative {sc['axis']} [m]")
     ax.grid(alpha=0.3)
-    if sc["system"] == "clamping":
-        dm = series(bag, T.DAMPER_STATES.name, {"d": lambda m: m.dampers[0].control_valve_diameter_m})
-        ax2 = ax.twinx()
-        ax2.plot(dm["t_s"], dm["d"] * 1e3, color="tab:green", lw=1.0, label="control valve diameter")
-        ax2.set_ylabel("control valve diameter [mm]", color="tab:green")
-        ax2.set_ylim(0, max(60.0, float(dm["d"].max()) * 1e3 * 1.2))
+    sc.system.report(bag, sc, out, written, ax)  # the system's own additions (hmr/systems/)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"{sc.name}: maximum response over one excitation period ({win:.1f} s)")
     _save(fig, out, "report_envelope.png", written)
 
-    if sc["system"] == "clamping":
-        _clamping_figures(bag, sc, out, written)
-    if sc.actuator_ids:
-        ids = sc.actuator_ids
-        ast = series(
-            bag, T.ACTUATOR_STATES.name, {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)}
-        )
-        sp = series(
-            bag, T.SETPOINTS.name, {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids}
-        )
-        fig, ax = plt.subplots(figsize=(10, 4))
-        for a in ids:
-            (line,) = ax.plot(ast["t_s"], ast[a] / 1e3, lw=0.8, label=f"{a} tension")
-            ax.plot(sp["t_s"], sp[a] / 1e3, lw=0.8, ls="--", color=line.get_color(), label=f"{a} setpoint")
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("actuator line tension [kN]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-        ax.set_title(f"{sc.name}: actuator tensions against their setpoints (cf. thesis Figures 5-19, 5-26)")
-        _save(fig, out, "report_tensions.png", written)
-        if sc["system"] == "line_tension":
-            f = {}
-            for i, a in enumerate(ids):
-                f[f"q_{a}"] = lambda m, i=i: m.actuators[i].flow_m3_s
-                f[f"p_{a}"] = lambda m, i=i: m.actuators[i].power_w
-                f[f"r_{a}"] = lambda m, i=i: m.actuators[i].stroke_m
-            st = series(bag, T.ACTUATOR_STATES.name, f)
-            fig, axs = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
-            for a in ids:
-                axs[0].plot(st["t_s"], st[f"r_{a}"], lw=0.8, label=a)
-                axs[1].plot(st["t_s"], st[f"q_{a}"], lw=0.8, label=a)
-                axs[2].plot(st["t_s"], st[f"p_{a}"] / 1e6, lw=0.8, label=a)
-            axs[0].set_ylabel("rod retraction [m]")
-            axs[1].set_ylabel("supply flow [m3/s]")
-            axs[2].set_ylabel("power [MW]")
-            axs[2].set_xlabel("t [s]")
-            for ax in axs:
-                ax.grid(alpha=0.3)
-                ax.legend(fontsize=7)
-            axs[0].set_title(
-                f"{sc.name}: stroke, flow and power (supply pressure x flow; cf. thesis Figures 5-22 .. 5-24)"
-            )
-            _save(fig, out, "report_actuator_flow_power.png", written)
+    sc.system.report_after(bag, sc, out, written)
 
     rows = table_rows(s, ref_max)
     fig, ax = plt.subplots(figsize=(8.5, 0.32 * len(rows) + 0.8))
@@ -260,7 +213,60 @@ def report(
     return {"figures": written, "rows": rows, "summary": s, "reference_settled_max_m": ref_max}
 
 
-def _clamping_figures(bag: Path, sc: Scenario, out: Path, written: list[Path]) -> None:
+def clamp_valve_axis(bag: Path, ax: Any) -> None:
+    """The control-valve diameter on a second axis of the envelope figure."""
+    dm = series(bag, T.DAMPER_STATES.name, {"d": lambda m: m.dampers[0].control_valve_diameter_m})
+    ax2 = ax.twinx()
+    ax2.plot(dm["t_s"], dm["d"] * 1e3, color="tab:green", lw=1.0, label="control valve diameter")
+    ax2.set_ylabel("control valve diameter [mm]", color="tab:green")
+    ax2.set_ylim(0, max(60.0, float(dm["d"].max()) * 1e3 * 1.2))
+
+
+def tension_figure(bag: Path, sc: Scenario, out: Path, written: list[Path]) -> None:
+    """report_tensions.png: the actuators' tensions against their setpoints."""
+    plt = _plt()
+    ids = sc.actuator_ids
+    ast = series(bag, T.ACTUATOR_STATES.name, {a: (lambda m, i=i: m.actuators[i].tension_n) for i, a in enumerate(ids)})
+    sp = series(bag, T.SETPOINTS.name, {a: (lambda m, a=a: m.tension_n[list(m.actuator_ids).index(a)]) for a in ids})
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for a in ids:
+        (line,) = ax.plot(ast["t_s"], ast[a] / 1e3, lw=0.8, label=f"{a} tension")
+        ax.plot(sp["t_s"], sp[a] / 1e3, lw=0.8, ls="--", color=line.get_color(), label=f"{a} setpoint")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("actuator line tension [kN]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(f"{sc.name}: actuator tensions against their setpoints (cf. thesis Figures 5-19, 5-26)")
+    _save(fig, out, "report_tensions.png", written)
+
+
+def flow_power_figure(bag: Path, sc: Scenario, out: Path, written: list[Path]) -> None:
+    """report_actuator_flow_power.png: the cylinders' stroke, supply flow and power."""
+    plt = _plt()
+    ids = sc.actuator_ids
+    f = {}
+    for i, a in enumerate(ids):
+        f[f"q_{a}"] = lambda m, i=i: m.actuators[i].flow_m3_s
+        f[f"p_{a}"] = lambda m, i=i: m.actuators[i].power_w
+        f[f"r_{a}"] = lambda m, i=i: m.actuators[i].stroke_m
+    st = series(bag, T.ACTUATOR_STATES.name, f)
+    fig, axs = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
+    for a in ids:
+        axs[0].plot(st["t_s"], st[f"r_{a}"], lw=0.8, label=a)
+        axs[1].plot(st["t_s"], st[f"q_{a}"], lw=0.8, label=a)
+        axs[2].plot(st["t_s"], st[f"p_{a}"] / 1e6, lw=0.8, label=a)
+    axs[0].set_ylabel("rod retraction [m]")
+    axs[1].set_ylabel("supply flow [m3/s]")
+    axs[2].set_ylabel("power [MW]")
+    axs[2].set_xlabel("t [s]")
+    for ax in axs:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axs[0].set_title(f"{sc.name}: stroke, flow and power (supply pressure x flow; cf. thesis Figures 5-22 .. 5-24)")
+    _save(fig, out, "report_actuator_flow_power.png", written)
+
+
+def clamping_figures(bag: Path, sc: Scenario, out: Path, written: list[Path]) -> None:
     plt = _plt()
     f = {}
     for i, side in enumerate(("pos", "neg")):

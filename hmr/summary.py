@@ -70,12 +70,6 @@ def compute(
     if sc["excitation.type"] == "regular" and w.any():
         omega = sc["excitation.frequency_rad_s"]
         out["settled_amplitude_at_excitation_m"] = harmonic_amplitude(t[w], x[w], omega)
-        if sc["system"] == "standard":
-            from sim_nodes.models.plant import steady_amplitude_m
-
-            out["closed_form_amplitude_m"] = steady_amplitude_m(
-                sc["excitation.amplitude_kn"] * 1e3, omega, sc.total_mass_kg, sc.damping_n_s_m, sc.line_stiffness_n_m
-            )
     lines = series(
         bag_dir,
         T.LINE_STATES.name,
@@ -106,59 +100,16 @@ def compute(
                 "min_tension_kn": float(ast[a].min() / 1e3),
                 "settled_max_tension_kn": float(ast[a][wa].max() / 1e3) if wa.any() else None,
             }
-        if sc["system"] == "line_tension":
-            act, out["actuator_system"] = _physical_actuators(bag_dir, sc, act, settle)
         out["actuators"] = act
         out["controller"] = {
             "settled_max_force_demand_kn": float(np.abs(sp["fd"][ws]).max() / 1e3) if ws.any() else None,
             "settled_max_force_allocated_kn": float(np.abs(sp["fa"][ws]).max() / 1e3) if ws.any() else None,
             "settled_saturated_fraction": float(sp["sat"][ws].mean()) if ws.any() else None,
         }
+    sc.system.summarize(Path(bag_dir), sc, out, t, x)  # the system's own keys (hmr/systems/)
     contract_keys(out, sc)
-    if sc["system"] != "standard" and not sc.tracking:
+    if sc.system.judges_estimator(sc):
         out["estimator"] = estimator_health(bag_dir, settle)
-    if sc["system"] == "clamping":
-        dm = series(
-            bag_dir,
-            T.DAMPER_STATES.name,
-            {
-                "f_pos": lambda m: m.dampers[0].contact_force_n,
-                "f_neg": lambda m: m.dampers[1].contact_force_n,
-                "p1": lambda m: max(d.p1_pa for d in m.dampers),
-                "relief": lambda m: max(d.relief_opening for d in m.dampers),
-                "diam": lambda m: m.dampers[0].control_valve_diameter_m,
-            },
-        )
-        f1 = np.maximum(dm["f_pos"], dm["f_neg"])
-        before = (t >= sc["excitation.ramp_s"]) & (t <= sc["clamping.close_end_s"])
-        out["clamping"] = {
-            "devices_per_side": sc["clamping.devices_per_side"],
-            "max_abs_while_closing_m": float(np.max(np.abs(x[before]))) if before.any() else None,
-            "peak_device_force_kn": float(f1.max() / 1e3),
-            "settled_peak_device_force_kn": float(f1[dm["t_s"] >= settle].max() / 1e3)
-            if (dm["t_s"] >= settle).any()
-            else None,
-            "peak_chamber1_pressure_bar": float(dm["p1"].max() / 1e5),
-            "relief_valve_opened": bool(dm["relief"].max() > 0.0),
-            "final_valve_diameter_m": float(dm["diam"][-1]),
-            "within_limit_from_s": within_limit_from_s(t, x),
-        }
-        out["clamping"]["supervisor_fault"] = supervisor_fault(bag_dir)
-        from sim_nodes.models.plant import steady_amplitude_m
-
-        if sc["excitation.type"] == "regular":
-            ref = steady_amplitude_m(
-                sc["excitation.amplitude_kn"] * 1e3,
-                sc["excitation.frequency_rad_s"],
-                sc.total_mass_kg,
-                sc.damping_n_s_m,
-                sc.line_stiffness_n_m,
-            )
-            out["clamping"]["standard_system_amplitude_m"] = ref
-            if out["clamping"]["max_abs_while_closing_m"] is not None:
-                out["clamping"]["change_while_closing_pct"] = 100.0 * (
-                    out["clamping"]["max_abs_while_closing_m"] / ref - 1.0
-                )
     if wall_s is not None:
         out["wall_s"] = round(wall_s, 2)
         out["real_time_factor"] = round(out["duration_s"] / wall_s, 2) if wall_s > 0 else None
@@ -178,7 +129,7 @@ def contract_keys(out: dict[str, Any], sc: Scenario) -> None:
     has no such thing)."""
     out["settled_max_abs_surge_m"] = out["settled_max_abs_m"] if sc["axis"] == "surge" else None
     acts = out.get("actuators") or {}
-    lines = sc["actuators.lines_per_actuator"] if sc["system"] == "line_tension" else 1
+    lines = sc.system.lines_per_actuator(sc)
     out["max_line_tension_kn"] = max((a["max_tension_kn"] for a in acts.values()), default=None)
     out["min_line_tension_kn"] = min((a["min_tension_kn"] for a in acts.values()), default=None)
     if acts:
@@ -290,7 +241,7 @@ def actuator_metrics(
     return out
 
 
-def _physical_actuators(
+def physical_actuators(
     bag_dir: str | Path, sc: Scenario, act: dict[str, Any], settle: float
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """actuator_metrics per actuator from the bag, and for the system (flows and powers summed)."""

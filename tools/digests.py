@@ -74,13 +74,12 @@ def sha(data: bytes) -> str:
 
 
 def short_overrides(path: Path) -> list[str]:
-    """SHORT, plus what a shortened run of this scenario needs to stay valid."""
+    """SHORT, plus what a shortened run of this scenario needs to stay valid (the clamp valves close
+    within it; a supervisor fault happens within it). Keys a system does not use change nothing."""
     full = scenario.load(path)
-    sets = list(SHORT)
-    if full["system"] == "clamping":
-        sets += ["clamping.close_start_s=1", "clamping.close_end_s=4"]
-        if full["supervisor.fault_at_s"] >= 0:
-            sets.append("supervisor.fault_at_s=5")
+    sets = [*SHORT, "clamping.close_start_s=1", "clamping.close_end_s=4"]
+    if full["supervisor.fault_at_s"] >= 0:
+        sets.append("supervisor.fault_at_s=5")
     return sets
 
 

@@ -11,27 +11,28 @@ from hmr_msgs.msg import LineStateArray, TensionSetpoints, ValveCommand
 from hmr_runtime import topics as T
 from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
+from hmr_runtime.params import FLOAT, STR, ParamSpec
 
 from .core.build import force_controller_from_params
 
-DEFAULTS = {
-    "actuator_id": "",
-    "dt_s": 0.02,
-    "controller": "p",
-    "kp_per_n": 0.0,
-    "medium": "hydraulic",
-    "annulus_area_m2": 0.0,
-    "line_stiffness_n_m": 0.0,
-    "supply_pa": 0.0,
-    "valve_max_area_m2": 0.0,
-    "valve_area_law": "diameter",
-    "valve_time_constant_s": 0.0,
+PARAMS: ParamSpec = {
+    "actuator_id": STR,
+    "dt_s": FLOAT,
+    "controller": STR,
+    "kp_per_n": FLOAT,
+    "medium": STR,
+    "annulus_area_m2": FLOAT,
+    "line_stiffness_n_m": FLOAT,
+    "supply_pa": FLOAT,
+    "valve_max_area_m2": FLOAT,
+    "valve_area_law": STR,
+    "valve_time_constant_s": FLOAT,
 }
 
 
 class ActuatorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("actuator", DEFAULTS)  # the launcher remaps the name to actuator_<id>
+        super().__init__("actuator", PARAMS)  # the launcher remaps the name to actuator_<id>
         self.aid = self.p["actuator_id"]
         if not self.aid:
             raise ValueError("parameter actuator_id is empty: which actuator does this controller drive?")

@@ -9,34 +9,35 @@ from hmr_msgs.msg import MotionEstimate, TensionSetpoints
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for
+from hmr_runtime.params import FLOAT, INTS, STR, STRS, ParamSpec
 
-from .core.build import allocator_from_params, ids
+from .core.build import allocator_from_params
 
-DEFAULTS = {
-    "dt_s": 0.02,
-    "axis": "surge",
-    "kp_n_m": 0.0,
-    "ki_n_m_s": 0.0,
-    "kd_n_s_m": 0.0,
-    "integral_limit_n": 0.0,
-    "setpoint_m": 0.0,
-    "virtual_mass_kg": 0.0,
-    "wave_feedforward_gain": 0.0,
-    "force_limit_n": 0.0,
-    "min_tension_n": 0.0,
-    "bias_tension_n": 0.0,
-    "max_tension_rate_n_s": 0.0,
-    "actuator_ids": "",
-    "actuator_directions": [0],
-    "actuator_max_tension_n": 0.0,
+PARAMS: ParamSpec = {
+    "dt_s": FLOAT,
+    "axis": STR,
+    "kp_n_m": FLOAT,
+    "ki_n_m_s": FLOAT,
+    "kd_n_s_m": FLOAT,
+    "integral_limit_n": FLOAT,
+    "setpoint_m": FLOAT,
+    "virtual_mass_kg": FLOAT,
+    "wave_feedforward_gain": FLOAT,
+    "force_limit_n": FLOAT,
+    "min_tension_n": FLOAT,
+    "bias_tension_n": FLOAT,
+    "max_tension_rate_n_s": FLOAT,
+    "actuator_ids": STRS,
+    "actuator_directions": INTS,
+    "actuator_max_tension_n": FLOAT,
 }
 
 
 class AllocatorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("allocator", DEFAULTS)
+        super().__init__("allocator", PARAMS)
         self.pid, self.allocator = allocator_from_params(self.p)
-        self.ids = ids(self.p["actuator_ids"])
+        self.ids = list(self.p["actuator_ids"])
         self.saturated = False
         self.publisher(T.SETPOINTS.name, TensionSetpoints)
         self.subscription(T.ESTIMATOR_STATE.name, MotionEstimate, self.on_estimate)

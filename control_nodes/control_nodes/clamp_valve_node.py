@@ -17,16 +17,17 @@ from rosgraph_msgs.msg import Clock
 from hmr_runtime import topics as T
 from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
+from hmr_runtime.params import FLOAT, STR, ParamSpec
 
 from .core.clamp_valve import ClampValveController
 
-DEFAULTS = {"side_id": "", "open_diameter_m": 0.05, "close_start_s": 100.0, "close_end_s": 700.0}
+PARAMS: ParamSpec = {"side_id": STR, "open_diameter_m": FLOAT, "close_start_s": FLOAT, "close_end_s": FLOAT}
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 
 
 class ClampValveNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("clamp_valve", DEFAULTS)  # the launcher remaps the name to clamp_valve_<side>
+        super().__init__("clamp_valve", PARAMS)  # the launcher remaps the name to clamp_valve_<side>
         self.side = self.p["side_id"]
         if not self.side:
             raise ValueError("parameter side_id is empty: which side's clamp valves is this?")

@@ -11,26 +11,27 @@ from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.params import FLOAT, STR, STRS, ParamSpec
 
-from .core.build import demand_from_params, ids
+from .core.build import demand_from_params
 
-DEFAULTS = {
-    "axis": "surge",
-    "actuator_ids": "",
-    "demand": "sinusoid",
-    "f_min_n": 0.0,
-    "f_amp_n": 0.0,
-    "f_peak_n": 0.0,
-    "omega_rad_s": 0.63,
+PARAMS: ParamSpec = {
+    "axis": STR,
+    "actuator_ids": STRS,
+    "demand": STR,
+    "f_min_n": FLOAT,
+    "f_amp_n": FLOAT,
+    "f_peak_n": FLOAT,
+    "omega_rad_s": FLOAT,
 }
 
 
 class DemandNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("tension_demand", DEFAULTS)
+        super().__init__("tension_demand", PARAMS)
         p = self.p
         self.core = demand_from_params(p)
-        self.ids = ids(p["actuator_ids"])
+        self.ids = list(p["actuator_ids"])
         if not self.ids:
             raise ValueError("parameter actuator_ids is empty: whose tension is demanded?")
         self.publisher(T.SETPOINTS.name, TensionSetpoints)

@@ -12,28 +12,29 @@ from nav_msgs.msg import Odometry
 from hmr_runtime import topics as T
 from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.params import FLOAT, INT, STR, ParamSpec
 
 from .core.build import estimator_from_params
 from .core.estimator import STATE_NAMES, Estimate
 
-DEFAULTS = {
-    "dt_s": 0.02,
-    "axis": "surge",
-    "model": "constant_acceleration",
-    "measurement_sigma_m": 0.01,
-    "jerk_psd_m2_s5": 1e-3,
-    "gate_nis": 25.0,
-    "gate_max_consecutive": 5,
+PARAMS: ParamSpec = {
+    "dt_s": FLOAT,
+    "axis": STR,
+    "model": STR,
+    "measurement_sigma_m": FLOAT,
+    "jerk_psd_m2_s5": FLOAT,
+    "gate_nis": FLOAT,
+    "gate_max_consecutive": INT,
 }
-WAVE_DEFAULTS = {
-    "mass_kg": 0.0,
-    "damping_n_s_m": 0.0,
-    "wave_frequency_rad_s": 0.0,
-    "wave_damping_ratio": 0.0,
-    "wave_force_sigma_n": 0.0,
-    "bias_force_psd_n2_s": 0.0,
-    "force_noise_n": 0.0,
-    "prediction_horizon_s": 0.0,
+WAVE_PARAMS: ParamSpec = {
+    "mass_kg": FLOAT,
+    "damping_n_s_m": FLOAT,
+    "wave_frequency_rad_s": FLOAT,
+    "wave_damping_ratio": FLOAT,
+    "wave_force_sigma_n": FLOAT,
+    "bias_force_psd_n2_s": FLOAT,
+    "force_noise_n": FLOAT,
+    "prediction_horizon_s": FLOAT,
 }
 ODOM_AXIS = {"surge": 0, "sway": 1}  # Odometry covariances: 6x6 row-major over (x, y, z, rot_x, rot_y, rot_z)
 
@@ -45,14 +46,10 @@ def line_force_n(msg: LineStateArray) -> float:
 
 class EstimatorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("estimator", DEFAULTS)
+        super().__init__("estimator", PARAMS)
         self.wave = self.p["model"] == "wave_force"
         if self.wave:
-            for k, v in WAVE_DEFAULTS.items():
-                if k not in self._parameter_overrides:
-                    raise ValueError(f"node estimator: parameter {k} not given (model wave_force)")
-                self.declare_parameter(k, v)
-                self.p[k] = self.get_parameter(k).value
+            self.declare_params(WAVE_PARAMS)
         self.core = estimator_from_params(self.p)
         self.state_names = list(STATE_NAMES[self.p["model"]])
         self.publisher(T.ESTIMATE.name, Odometry)

@@ -11,10 +11,11 @@ from hmr_msgs.msg import DamperStateArray
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.params import FLOAT, ParamSpec
 
 from .core.supervisor import ClampSupervisor
 
-DEFAULTS = {"fault_at_s": -1.0}
+PARAMS: ParamSpec = {"fault_at_s": FLOAT}
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "clamp_supervisor"
 
@@ -36,7 +37,7 @@ def status_message(sup: ClampSupervisor, stamp) -> DiagnosticArray:
 
 class SupervisorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("supervisor", DEFAULTS)
+        super().__init__("supervisor", PARAMS)
         self.core = ClampSupervisor(fault_at_s=float(self.p["fault_at_s"]))
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.DAMPER_STATES.name, DamperStateArray, self.on_dampers)

@@ -12,22 +12,23 @@ from rclpy.clock import Clock, ClockType
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for
+from hmr_runtime.params import FLOAT, STR, ParamSpec
 
 from .core.build import valve_from_params
 
-DEFAULTS = {
-    "dt_s": 0.02,
-    "valve_id": "",
-    "mode": "lockstep",
-    "time_constant_s": 0.05,
-    "rate_limit_per_s": 0.0,
-    "stale_timeout_s": 0.5,
+PARAMS: ParamSpec = {
+    "dt_s": FLOAT,
+    "valve_id": STR,
+    "mode": STR,
+    "time_constant_s": FLOAT,
+    "rate_limit_per_s": FLOAT,
+    "stale_timeout_s": FLOAT,
 }
 
 
 class ValveNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("valve", DEFAULTS)  # the launcher remaps the name to valve_<id>
+        super().__init__("valve", PARAMS)  # the launcher remaps the name to valve_<id>
         self.vid = self.p["valve_id"]
         if not self.vid:
             raise ValueError("parameter valve_id is empty: which valve is this?")

@@ -22,11 +22,18 @@ from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import STOP, GraphNode, install_stop_handlers, make_executor, message_type, stamp_ns
+from hmr_runtime.params import FLOAT, STR, ParamSpec
 
 from .bag import BagWriter, qos_dict
 
 PROGRESS_TOPIC = T.RECORDER_PROGRESS.name
-DEFAULTS = {"bag_dir": "", "topics_json": "{}", "compression": "zstd", "drain_quiet_s": 0.5, "drain_max_s": 20.0}
+PARAMS: ParamSpec = {
+    "bag_dir": STR,
+    "topics_json": STR,
+    "compression": STR,
+    "drain_quiet_s": FLOAT,
+    "drain_max_s": FLOAT,
+}
 
 
 def _sub_qos(durability: DurabilityPolicy) -> QoSProfile:
@@ -37,7 +44,7 @@ def _sub_qos(durability: DurabilityPolicy) -> QoSProfile:
 
 class RecorderNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("recorder", DEFAULTS)
+        super().__init__("recorder", PARAMS)
         if not self.p["bag_dir"]:
             raise ValueError("parameter bag_dir is empty: where should the bag go?")
         self.bag = BagWriter(Path(self.p["bag_dir"]), compression=self.p["compression"])

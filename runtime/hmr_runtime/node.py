@@ -29,6 +29,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
 
+from .params import STR, ParamSpec, check_given, ros_type
 from .topics import DATA_QOS, LATCHED_QOS, READY
 
 # Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
@@ -160,22 +161,17 @@ def to_stamp(ns: int) -> Time:
 
 
 class GraphNode(Node):
-    """Declares `defaults` as ROS parameters (values come from the launcher's params file), counts
-    what it publishes per topic, and runs the start gate on a wall-clock timer."""
+    """Declares `params` (name -> type, hmr_runtime.params) as ROS parameters, each required from
+    the launcher's params file with that type; counts what it publishes per topic, and runs the
+    start gate on a wall-clock timer."""
 
-    def __init__(self, name: str, defaults: dict[str, Any]) -> None:
+    def __init__(self, name: str, params: ParamSpec) -> None:
         # No parameter services: parameters come from the launcher's file and never change at run time,
         # and six services per node make every executor wait set (and so every callback) slower.
         super().__init__(name, start_parameter_services=False)
-        self.declare_parameter("expected_peers_json", "{}")
-        missing = sorted(k for k in defaults if k not in self._parameter_overrides)
-        if missing:
-            # A silently used default is how a node ends up on another time step than its peers.
-            raise ValueError(f"node {name}: parameters not given (use --params-file): {', '.join(missing)}")
-        for key, value in defaults.items():
-            self.declare_parameter(key, value)
-        self.p: dict[str, Any] = {k: self.get_parameter(k).value for k in defaults}
-        self._expected: dict[str, int] = json.loads(self.get_parameter("expected_peers_json").value)
+        self.p: dict[str, Any] = {}
+        self.declare_params({"expected_peers_json": STR, **params})
+        self._expected: dict[str, int] = json.loads(self.p.pop("expected_peers_json"))
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
         self.published: dict[str, int] = {}
@@ -184,6 +180,15 @@ class GraphNode(Node):
         self.published[READY.name] = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._gate_timer = self.create_timer(0.05, self._check_gate, clock=self._wall)
+
+    def declare_params(self, params: ParamSpec) -> None:
+        """Declare more required parameters (a node whose parameters depend on one of them, e.g. the
+        plant's on its plant_type); their values join self.p."""
+        # A silently used default is how a node ends up on another time step than its peers.
+        check_given(self.get_name(), params, self._parameter_overrides)
+        for key, ptype in params.items():
+            self.declare_parameter(key, ros_type(ptype))
+            self.p[key] = self.get_parameter(key).value
 
     # --- endpoints -------------------------------------------------------------------------
     def publisher(self, topic: str, msg_type: type, qos: QoSProfile = DATA_QOS) -> None:

@@ -28,9 +28,10 @@ from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import STOP, GraphNode, LeanExecutor, main_for, make_executor, message_type, stamp_ns, to_stamp
+from hmr_runtime.params import FLOAT, STR, STRS, ParamSpec
 from hmr_runtime.topics import LATCHED_QOS
 
-from .models.build import ids, plant_from_params
+from .models.build import plant_from_params, plant_params
 from .models.clamping import SIDES, ClampingPlant
 from .models.ideal_actuator import IdealTensionActuator
 from .models.line_actuator import LineTensionActuator
@@ -39,82 +40,44 @@ from .models.plant import Plant1Dof
 
 CLAMP_SIDE_IDS = ("pos", "neg")  # order of ClampingPlant.SIDES (+1, -1)
 
-DEFAULTS = {
-    "dt_s": 0.02,
-    "n_steps": 1,
-    "mode": "lockstep",
-    "axis": "sway",
-    "seed": 1,
-    "total_mass_kg": 1.0,
-    "damping_n_s_m": 0.0,
-    "line_stiffness_n_m": 0.0,
-    "line_pretension_n": 0.0,
-    "integrator": "RK45",
-    "excitation_type": "regular",
-    "excitation_amplitudes_n": [0.0],
-    "excitation_frequencies_rad_s": [1.0],
-    "excitation_ramp_s": 0.0,
-    "jonswap_hs_m": 2.0,
-    "jonswap_tp_s": 10.0,
-    "jonswap_gamma": 3.3,
-    "jonswap_force_per_wave_amplitude_n_m": 0.0,
-    "actuator_ids": "",
-    "actuator_directions": [0],
-    "actuator_max_tension_n": 0.0,
-    "actuator_max_tension_rate_n_s": 0.0,
-    "actuator_initial_tension_n": 0.0,
-    # the thesis's cylinders (system line_tension): medium, each actuator's line stiffness, the bank
-    "actuator_model": "ideal",
-    "actuator_line_stiffnesses_n_m": [0.0],
-    "bank_volume_m3": 0.0,
-    "bank_precharge_pa": 150e5,
-    "bank_pump_power_w": 5e6,
-    "bank_return_volume_m3": 0.0,
-    "bank_return_precharge_pa": 2e5,
-    "bank_pump_max_flow_m3_s": 1.0,
-    "tracking": False,
-    "tracking_cargo_amplitude_m": 0.0,
-    "tracking_frequency_rad_s": 0.63,
-    "lockstep_timeout_s": 20.0,
-    "startup_timeout_s": 60.0,
-    # Clamping system (system: clamping)
-    "clamping": False,
-    "clamp_devices_per_side": 1,
-    "clamp_relief_pa": 30e6,
-    "clamp_fender_precompression_m": 0.1,
-    "clamp_accumulator_precharge_pa": 4e5,
-    "clamp_piston_mass_kg": 5000.0,
-    "clamp_stale_timeout_s": 0.5,
-    # [[node, topic, type], ...] in chain order: the answers to wait for each step.
-    "barrier_json": "[]",
+# The plant node's own parameters; the plant's (by plant_type, models.build.PLANTS) join them.
+PARAMS: ParamSpec = {
+    "plant_type": STR,
+    "excitation_type": STR,
+    "lockstep_timeout_s": FLOAT,
+    "startup_timeout_s": FLOAT,
+    # [[node, topic, type, fail_safe], ...] in chain order: the answers to wait for each step.
+    # fail_safe: the node's loss is a designed fail-safe: once DDS reports its publisher gone, it
+    # leaves the barrier and its input takes its fail-safe value (clamp valves: closed).
+    "barrier_json": STR,
     # Nodes whose /hmr/ready must arrive before the first step.
-    "ready_nodes": "",
-    # Nodes whose loss is a designed fail-safe: once DDS reports their publisher gone, they leave
-    # the barrier and their input takes its fail-safe value (clamp valves: closed).
-    "fail_safe_nodes": "",
+    "ready_nodes": STRS,
 }
 
 
 class PlantNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("plant", DEFAULTS)
+        super().__init__("plant", PARAMS)
         p = self.p
+        self.declare_params({k: t for k, t in plant_params(p).items() if k not in p})
         self.core = plant_from_params(p)
         self.dt_ns = int(round(p["dt_s"] * 1e9))
         self.sway = p["axis"] == "sway"
-        self.actuator_ids = ids(p["actuator_ids"])
+        self.actuator_ids: list[str] = list(p.get("actuator_ids", []))
         self.publisher(T.CLOCK.name, Clock)
         self.publisher(T.RELATIVE_MOTION.name, Odometry)
         self.publisher(T.EXCITATION.name, WrenchStamped)
         self.publisher(T.LINE_STATES.name, LineStateArray)
         if self.actuator_ids:
             self.publisher(T.ACTUATOR_STATES.name, ActuatorStateArray)
-        self.clamping = bool(p["clamping"])
+        self.clamping = isinstance(self.core, ClampingPlant)
         if self.clamping:
             self.publisher(T.DAMPER_STATES.name, DamperStateArray)
         # side id -> (stamp ns, diameter m) of the last clamp command
         self.clamp_commands: dict[str, tuple[int, float]] = {}
-        self.barrier = [tuple(b) for b in json.loads(p["barrier_json"])]
+        barrier = json.loads(p["barrier_json"])
+        self.barrier = [(node, topic, tname) for node, topic, tname, _ in barrier]
+        self.fail_safe_nodes = {node for node, _, _, fail_safe in barrier if fail_safe}
         self.answers: dict[str, int] = {}
         self.openings: dict[str, tuple[int, float]] = {}
         for _node, topic, tname in self.barrier:
@@ -128,7 +91,6 @@ class PlantNode(GraphNode):
         self.ready_from: set[str] = set()
         self.create_subscription(DiagnosticStatus, T.READY.name, self._on_ready_msg, LATCHED_QOS)
         self.deadline_misses = 0
-        self.fail_safe_nodes = set(ids(p["fail_safe_nodes"]))
         self.lost: set[str] = set()
 
     # --- inputs ----------------------------------------------------------------------------
@@ -273,7 +235,7 @@ class PlantNode(GraphNode):
     def run(self) -> int:
         ex = make_executor()
         ex.add_node(self)
-        want_ready = set(ids(self.p["ready_nodes"]))
+        want_ready = set(self.p["ready_nodes"])
         t0 = time.monotonic()
         while not (self.ready and want_ready <= self.ready_from):
             if STOP.is_set():

@@ -10,23 +10,24 @@ from nav_msgs.msg import Odometry
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.params import BOOL, FLOAT, INT, ParamSpec
 
 from .models.build import sensors_from_params
 
-DEFAULTS = {
-    "dt_s": 0.02,
-    "seed": 1,
-    "position_noise_m": 0.0,
-    "position_decimation": 1,
-    "dropout_probability": 0.0,
-    "tension_noise_n": 0.0,
-    "actuated": False,
+PARAMS: ParamSpec = {
+    "dt_s": FLOAT,
+    "seed": INT,
+    "position_noise_m": FLOAT,
+    "position_decimation": INT,
+    "dropout_probability": FLOAT,
+    "tension_noise_n": FLOAT,
+    "actuated": BOOL,
 }
 
 
 class SensorsNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("sensors", DEFAULTS)
+        super().__init__("sensors", PARAMS)
         self.position, self.tension = sensors_from_params(self.p)
         self.dt_ns = int(round(self.p["dt_s"] * 1e9))
         self.publisher(T.MEAS_POSITION.name, PositionMeasurement)

@@ -11,11 +11,6 @@ from .demand import TensionDemand
 from .estimator import RelativeMotionEstimator
 from .valve import ValveDriver
 
-
-def ids(value: str) -> list[str]:
-    return [s for s in (part.strip() for part in value.split(",")) if s]
-
-
 WAVE_KEYS = (
     "mass_kg",
     "damping_n_s_m",
@@ -57,7 +52,7 @@ def allocator_from_params(p: Mapping[str, Any]) -> tuple[PidController, TensionA
     )
     slots = [
         ActuatorSlot(a, int(d), float(p["actuator_max_tension_n"]))
-        for a, d in zip(ids(p["actuator_ids"]), p["actuator_directions"], strict=True)
+        for a, d in zip(p["actuator_ids"], p["actuator_directions"], strict=True)
     ]
     return pid, TensionAllocator(
         slots,

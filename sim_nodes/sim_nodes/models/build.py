@@ -4,7 +4,8 @@ parameters; the in-process runner passes the same maps)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from .clamping import ClampingPlant
@@ -16,11 +17,6 @@ from .line_tension_plant import LineTensionPlant
 from .lines import standard_lines
 from .plant import BodyParameters, Plant1Dof
 from .sensors import PositionSensor, TensionSensor
-
-
-def ids(value: str) -> list[str]:
-    """'front_1,aft_1' -> ['front_1', 'aft_1'] ('' -> [])."""
-    return [s for s in (part.strip() for part in value.split(",")) if s]
 
 
 def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
@@ -44,15 +40,19 @@ def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
     raise ValueError(f"excitation_type {kind!r}: must be regular, bichromatic or jonswap")
 
 
-def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant | LineTensionPlant:
-    if p["clamping"]:
-        return clamping_plant_from_params(p)
-    if p["actuator_model"] != "ideal":
-        return line_tension_plant_from_params(p)
-    body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
+def _body(p: Mapping[str, Any]) -> BodyParameters:
+    return BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
+
+
+def rigid_plant_from_params(p: Mapping[str, Any]) -> Plant1Dof:
+    """The standard system: the cargo on its standard lines, nothing else."""
     lines = standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"]))
-    act_ids = ids(p["actuator_ids"])
-    directions = list(p["actuator_directions"]) if act_ids else []
+    return Plant1Dof(_body(p), excitation_from_params(p), lines, [], method=str(p["integrator"]))
+
+
+def ideal_actuators_plant_from_params(p: Mapping[str, Any]) -> Plant1Dof:
+    """The standard lines and one idealised tension actuator per actuator id (the stand-in)."""
+    lines = standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"]))
     actuators = [
         IdealTensionActuator(
             a,
@@ -61,18 +61,18 @@ def plant_from_params(p: Mapping[str, Any]) -> Plant1Dof | ClampingPlant | LineT
             float(p["actuator_max_tension_rate_n_s"]),
             float(p["actuator_initial_tension_n"]),
         )
-        for a, d in zip(act_ids, directions, strict=True)
+        for a, d in zip(p["actuator_ids"], p["actuator_directions"], strict=True)
     ]
-    return Plant1Dof(body, excitation_from_params(p), lines, actuators, method=str(p["integrator"]))
+    return Plant1Dof(_body(p), excitation_from_params(p), lines, actuators, method=str(p["integrator"]))
 
 
 def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
     """The thesis's cylinders (ch. 5): one per actuator id, on its own lines, F_min = the
     allocator's minimum tension; an optional pressure bank shared by all."""
-    body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
+    body = _body(p)
     medium = str(p["actuator_model"])
     ap = ActuatorParameters(medium=medium)
-    act_ids = ids(p["actuator_ids"])
+    act_ids = list(p["actuator_ids"])
     acts = [
         LineTensionActuator(ap, float(k), float(p["actuator_initial_tension_n"]), int(d))
         for k, d in zip(p["actuator_line_stiffnesses_n_m"], p["actuator_directions"], strict=True)
@@ -116,7 +116,7 @@ def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSe
 
 
 def clamping_plant_from_params(p: Mapping[str, Any]) -> ClampingPlant:
-    body = BodyParameters(mass_kg=float(p["total_mass_kg"]), added_mass_kg=0.0, damping_n_s_m=float(p["damping_n_s_m"]))
+    body = _body(p)
     relief = float(p["clamp_relief_pa"])
     damper = DamperParameters(
         relief_crack_pa=relief,
@@ -132,3 +132,101 @@ def clamping_plant_from_params(p: Mapping[str, Any]) -> ClampingPlant:
         int(p["clamp_devices_per_side"]),
         damper,
     )
+
+
+AnyPlant = Plant1Dof | ClampingPlant | LineTensionPlant
+
+# The parameters every plant takes (besides plant_type), by name and type.
+COMMON_PARAMS: dict[str, Any] = {
+    "dt_s": float,
+    "n_steps": int,
+    "mode": str,
+    "axis": str,
+    "seed": int,
+    "total_mass_kg": float,
+    "damping_n_s_m": float,
+    "line_stiffness_n_m": float,
+    "line_pretension_n": float,
+    "integrator": str,
+    "excitation_type": str,
+    "excitation_amplitudes_n": list[float],
+    "excitation_frequencies_rad_s": list[float],
+    "excitation_ramp_s": float,
+}
+JONSWAP_PARAMS: dict[str, Any] = {
+    "jonswap_hs_m": float,
+    "jonswap_tp_s": float,
+    "jonswap_gamma": float,
+    "jonswap_force_per_wave_amplitude_n_m": float,
+}
+ACTUATOR_PARAMS: dict[str, Any] = {
+    "actuator_ids": list[str],
+    "actuator_directions": list[int],
+    "actuator_model": str,  # 'ideal', or the cylinders' medium
+    "actuator_max_tension_n": float,
+    "actuator_max_tension_rate_n_s": float,
+    "actuator_initial_tension_n": float,
+}
+
+
+@dataclass(frozen=True)
+class PlantType:
+    """One kind of plant the plant node can run: its factory and the parameters it takes beyond
+    COMMON_PARAMS (JONSWAP_PARAMS join when excitation_type is jonswap)."""
+
+    factory: Callable[[Mapping[str, Any]], AnyPlant]
+    params: Mapping[str, Any]
+
+
+# plant_type -> PlantType. A new kind of plant: its model module, and one entry here.
+PLANTS: dict[str, PlantType] = {
+    "rigid": PlantType(rigid_plant_from_params, {}),
+    "ideal_actuators": PlantType(ideal_actuators_plant_from_params, ACTUATOR_PARAMS),
+    "line_tension": PlantType(
+        line_tension_plant_from_params,
+        {
+            **ACTUATOR_PARAMS,
+            "actuator_line_stiffnesses_n_m": list[float],
+            "bank_volume_m3": float,
+            "bank_precharge_pa": float,
+            "bank_pump_power_w": float,
+            "bank_pump_max_flow_m3_s": float,
+            "bank_return_volume_m3": float,
+            "bank_return_precharge_pa": float,
+            "tracking": bool,
+            "tracking_cargo_amplitude_m": float,
+            "tracking_frequency_rad_s": float,
+        },
+    ),
+    "clamping": PlantType(
+        clamping_plant_from_params,
+        {
+            "clamp_devices_per_side": int,
+            "clamp_relief_pa": float,
+            "clamp_fender_precompression_m": float,
+            "clamp_accumulator_precharge_pa": float,
+            "clamp_piston_mass_kg": float,
+            "clamp_stale_timeout_s": float,
+        },
+    ),
+}
+
+
+def plant_type(name: str) -> PlantType:
+    try:
+        return PLANTS[name]
+    except KeyError:
+        raise ValueError(f"plant_type {name!r}: must be one of {', '.join(PLANTS)}") from None
+
+
+def plant_params(p: Mapping[str, Any]) -> dict[str, Any]:
+    """Every parameter (name -> type) a plant of p's plant_type and excitation_type takes."""
+    return {
+        **COMMON_PARAMS,
+        **(JONSWAP_PARAMS if p["excitation_type"] == "jonswap" else {}),
+        **plant_type(p["plant_type"]).params,
+    }
+
+
+def plant_from_params(p: Mapping[str, Any]) -> AnyPlant:
+    return plant_type(str(p["plant_type"])).factory(p)

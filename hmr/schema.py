@@ -1,0 +1,99 @@
+"""The scenario schema's building blocks: the error, and the checkers every key is validated with.
+
+A schema entry is (checker, default, help); a default of None means "derived" (hmr.scenario)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+
+class ScenarioError(ValueError):
+    """A scenario key has a value that is not allowed."""
+
+
+Checker = Callable[[str, Any], Any]
+
+
+def _num(key: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"{key} = {v!r}: expected a number, got {type(v).__name__}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise ScenarioError(f"{key} = {v!r}: must be a finite number")
+    return f
+
+
+def number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False) -> Checker:
+    def check(key: str, v: Any) -> float:
+        f = _num(key, v)
+        if lo is not None and (f <= lo if lo_open else f < lo):
+            raise ScenarioError(
+                f"{key} = {v!r}: must be {'>' if lo_open else '>='} {lo:g}"
+                + (f" and <= {hi:g}" if hi is not None else "")
+            )
+        if hi is not None and f > hi:
+            raise ScenarioError(f"{key} = {v!r}: must be <= {hi:g}")
+        return f
+
+    return check
+
+
+def positive() -> Checker:
+    return number(0.0, lo_open=True)
+
+
+def non_negative() -> Checker:
+    return number(0.0)
+
+
+def integer(lo: int | None = None) -> Checker:
+    def check(key: str, v: Any) -> int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ScenarioError(f"{key} = {v!r}: expected an integer, got {type(v).__name__}")
+        if lo is not None and v < lo:
+            raise ScenarioError(f"{key} = {v!r}: must be >= {lo}")
+        return v
+
+    return check
+
+
+def choice(options: tuple[str, ...]) -> Checker:
+    def check(key: str, v: Any) -> str:
+        if not isinstance(v, str) or v not in options:
+            raise ScenarioError(f"{key} = {v!r}: must be one of {', '.join(options)}")
+        return v
+
+    return check
+
+
+def text() -> Checker:
+    def check(key: str, v: Any) -> str:
+        if not isinstance(v, str) or not v.replace("_", "").replace("-", "").isalnum():
+            raise ScenarioError(f"{key} = {v!r}: must be a name of letters, digits, '_' or '-'")
+        return v
+
+    return check
+
+
+def components() -> Checker:
+    def check(key: str, v: Any) -> list[dict[str, float]]:
+        if not isinstance(v, list):
+            raise ScenarioError(f"{key} = {v!r}: expected a list of {{amplitude_kn, frequency_rad_s}}")
+        out = []
+        for i, c in enumerate(v):
+            if not isinstance(c, dict) or set(c) != {"amplitude_kn", "frequency_rad_s"}:
+                raise ScenarioError(f"{key}[{i}] = {c!r}: expected exactly the keys amplitude_kn, frequency_rad_s")
+            out.append(
+                {
+                    "amplitude_kn": positive()(f"{key}[{i}].amplitude_kn", c["amplitude_kn"]),
+                    "frequency_rad_s": positive()(f"{key}[{i}].frequency_rad_s", c["frequency_rad_s"]),
+                }
+            )
+        return out
+
+    return check
+
+
+Entry = tuple[Checker, Any, str]

@@ -1,0 +1,219 @@
+"""Lee's active tension control on idealised actuators (thesis ch. 5 with a stand-in cylinder):
+the estimator's state -> a PID force demand -> tension allocation over front and aft actuators ->
+a force loop per actuator -> a valve driver per actuator. The stand-in's tension follows its valve
+opening at a rate (sim_nodes.models.ideal_actuator). The thesis's cylinders (line_tension) reuse
+this loop and this module's keys."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from hmr_runtime.topics import ESTIMATOR_STATE, MEAS_TENSIONS, SETPOINTS, Topic, valve_command, valve_state
+from sim_nodes.models.line_actuator import ActuatorParameters
+
+from ..schema import Entry, ScenarioError, integer, non_negative, number, positive
+from .base import NodeSpec, System
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+EA_DYNEEMA_N = 100e6  # Table 5-1
+
+SCHEMA: dict[str, Entry] = {
+    "controller.kp_kn_m": (non_negative(), 2000.0, "PID proportional gain"),
+    "controller.ki_kn_m_s": (non_negative(), 50.0, "PID integral gain"),
+    "controller.kd_kn_s_m": (non_negative(), 100000.0, "PID derivative gain (on estimated velocity)"),
+    "controller.integral_limit_kn": (non_negative(), 1000.0, "anti-windup clamp on the integral force"),
+    "controller.setpoint_m": (number(-1.0, 1.0), 0.0, "relative position set point"),
+    "controller.virtual_mass_t": (
+        non_negative(),
+        0.0,
+        "beyond Lee: acceleration feedback F = -m_v a (a virtual added mass)",
+    ),
+    "controller.wave_feedforward_gain": (
+        number(0.0, 1.0),
+        0.0,
+        "beyond Lee: feedforward of this fraction of the estimated (predicted) wave force; needs estimator.model = "
+        "wave_force",
+    ),
+    "controller.force_limit_kn": (
+        positive(),
+        None,
+        "output limit of the force demand (default: what the allocator can deliver, front or aft)",
+    ),
+    "allocator.min_tension_kn": (non_negative(), 100.0, "tension every actuator keeps on its lines (no slack)"),
+    "allocator.bias_tension_kn": (
+        non_negative(),
+        0.0,
+        "per actuator at zero demand above the minimum: the smooth front/aft hand-over (0: switch one side on)",
+    ),
+    "allocator.max_line_tension_kn": (
+        positive(),
+        1800.0,
+        "setpoint ceiling per line (the 2,000 kN SWL less a margin for the force loop's overshoot)",
+    ),
+    "allocator.max_tension_rate_kn_s": (
+        non_negative(),
+        0.0,
+        "setpoint rate limit per actuator, what valve and cylinder can follow (0: none)",
+    ),
+    "actuators.front": (integer(1), 2, "actuators pulling toward +axis"),
+    "actuators.aft": (integer(1), 2, "actuators pulling toward -axis"),
+    "actuators.max_tension_kn": (positive(), 4000.0, "per actuator (2 lines x 2,000 kN safe working load)"),
+    "actuators.max_tension_rate_kn_s": (positive(), 20000.0, "ideal stand-in: tension rate at full valve opening"),
+    "actuators.force_kp_per_kn": (positive(), 2.5e-4, "force loop P gain: valve fraction per kN of tension error"),
+    "valves.time_constant_s": (
+        non_negative(),
+        None,
+        "spool first-order lag (5-22); default 0.5 s for line_tension (the thesis's), 0.05 s for the stand-in",
+    ),
+    "valves.rate_limit_per_s": (non_negative(), 0.0, "spool rate limit, fraction of full opening per s (0: none)"),
+    "valves.stale_timeout_s": (positive(), 0.5, "realtime mode: a valve closes when its command is older than this"),
+}
+
+
+def direction(actuator_id: str) -> int:
+    """+1 for a front actuator (pulls toward +axis), -1 for an aft one."""
+    return 1 if actuator_id.startswith("front") else -1
+
+
+class LineTensionIdeal(System):
+    name = "line_tension_ideal"
+    help = "Lee's loop (Kalman filter + PID + tension allocation) on idealised actuators"
+    schema = SCHEMA
+    plant_type = "ideal_actuators"
+    actuated = True
+    valve_fail_safe = False  # the stand-in has no designed fail-safe for a lost valve driver
+
+    def actuator_ids(self, v: Mapping[str, Any]) -> list[str]:
+        return [f"front_{i + 1}" for i in range(v["actuators.front"])] + [
+            f"aft_{i + 1}" for i in range(v["actuators.aft"])
+        ]
+
+    def check(self, v: Mapping[str, Any]) -> None:
+        if v["allocator.min_tension_kn"] >= v["actuators.max_tension_kn"]:
+            raise ScenarioError(
+                f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be < actuators.max_tension_kn = "
+                f"{v['actuators.max_tension_kn']!r}"
+            )
+        if v["allocator.min_tension_kn"] >= v["actuators.lines_per_actuator"] * v["allocator.max_line_tension_kn"]:
+            raise ScenarioError(
+                f"allocator.min_tension_kn = {v['allocator.min_tension_kn']!r}: must be below "
+                "actuators.lines_per_actuator x allocator.max_line_tension_kn"
+            )
+
+    def line_stiffness_n_m(self, sc: Scenario, a: str) -> float:
+        v = sc.values
+        length = v["actuators.front_line_length_m"] if a.startswith("front") else v["actuators.aft_line_length_m"]
+        return v["actuators.lines_per_actuator"] * EA_DYNEEMA_N / length
+
+    # --- graph ------------------------------------------------------------------------------
+    def plant_params(self, sc: Scenario) -> dict[str, Any]:
+        v, act = sc.values, sc.actuator_ids
+        initial_kn = v["tracking.f_min_kn"] if sc.tracking else v["allocator.min_tension_kn"]
+        return {
+            "actuator_ids": act,
+            "actuator_directions": [direction(a) for a in act],
+            "actuator_model": "ideal",
+            "actuator_max_tension_n": v["actuators.max_tension_kn"] * 1e3,
+            "actuator_max_tension_rate_n_s": v["actuators.max_tension_rate_kn_s"] * 1e3,
+            "actuator_initial_tension_n": initial_kn * 1e3,
+        }
+
+    def plant_subscribes(self, sc: Scenario) -> list[Topic]:
+        return [valve_state(a) for a in sc.actuator_ids]
+
+    def force_loop_params(self, sc: Scenario, a: str) -> dict[str, Any]:
+        """The actuator node's force loop: the stand-in's P gain per N."""
+        return {"controller": "p", "kp_per_n": sc["actuators.force_kp_per_kn"] / 1e3}
+
+    def controller_node(self, sc: Scenario) -> NodeSpec:
+        """Lee's PID and tension allocator (the tension-tracking mode replaces it)."""
+        v, act = sc.values, sc.actuator_ids
+        max_act_n = (
+            min(v["actuators.max_tension_kn"], v["actuators.lines_per_actuator"] * v["allocator.max_line_tension_kn"])
+            * 1e3
+        )
+        return NodeSpec(
+            "allocator",
+            "control_nodes.allocator_node",
+            {
+                "dt_s": sc.dt_s,
+                "axis": v["axis"],
+                "kp_n_m": v["controller.kp_kn_m"] * 1e3,
+                "ki_n_m_s": v["controller.ki_kn_m_s"] * 1e3,
+                "kd_n_s_m": v["controller.kd_kn_s_m"] * 1e3,
+                "integral_limit_n": v["controller.integral_limit_kn"] * 1e3,
+                "setpoint_m": v["controller.setpoint_m"],
+                "virtual_mass_kg": v["controller.virtual_mass_t"] * 1e3,
+                "wave_feedforward_gain": v["controller.wave_feedforward_gain"],
+                "force_limit_n": v["controller.force_limit_kn"] * 1e3,
+                "min_tension_n": v["allocator.min_tension_kn"] * 1e3,
+                "bias_tension_n": v["allocator.bias_tension_kn"] * 1e3,
+                "max_tension_rate_n_s": v["allocator.max_tension_rate_kn_s"] * 1e3,
+                "actuator_ids": act,
+                "actuator_directions": [direction(a) for a in act],
+                "actuator_max_tension_n": max_act_n,
+            },
+            [SETPOINTS],
+            [ESTIMATOR_STATE],
+            answer=SETPOINTS,
+        )
+
+    def nodes(self, sc: Scenario) -> list[NodeSpec]:
+        v, act = sc.values, sc.actuator_ids
+        specs = [self.controller_node(sc)]
+        ap = ActuatorParameters(medium=v["actuators.medium"])
+        for a in act:
+            specs.append(
+                NodeSpec(
+                    f"actuator_{a}",
+                    "control_nodes.actuator_node",
+                    {
+                        "dt_s": sc.dt_s,
+                        "actuator_id": a,
+                        **self.force_loop_params(sc, a),
+                        # the controller's own model of its valve and cylinder (ff_pi), from the data sheet (Table E-1)
+                        "medium": v["actuators.medium"],
+                        "annulus_area_m2": ap.annulus_area_m2,
+                        "line_stiffness_n_m": self.line_stiffness_n_m(sc, a),
+                        "supply_pa": ap.supply_pa,
+                        "valve_max_area_m2": ap.valve_max_area_m2,
+                        "valve_area_law": ap.valve_area_law,
+                        "valve_time_constant_s": v["valves.time_constant_s"],
+                    },
+                    [valve_command(a)],
+                    [SETPOINTS, MEAS_TENSIONS],
+                    answer=valve_command(a),
+                )
+            )
+        for a in act:
+            specs.append(
+                NodeSpec(
+                    f"valve_{a}",
+                    "control_nodes.valve_node",
+                    {
+                        "dt_s": sc.dt_s,
+                        "valve_id": a,
+                        "mode": v["mode"],
+                        "time_constant_s": v["valves.time_constant_s"],
+                        "rate_limit_per_s": v["valves.rate_limit_per_s"],
+                        "stale_timeout_s": v["valves.stale_timeout_s"],
+                    },
+                    [valve_state(a)],
+                    [valve_command(a)],
+                    answer=valve_state(a),
+                    fail_safe_on_loss=self.valve_fail_safe,
+                )
+            )
+        return specs
+
+    # --- results ----------------------------------------------------------------------------
+    def report_after(self, bag_dir, sc, out_dir, written) -> None:
+        from ..report import tension_figure
+
+        tension_figure(bag_dir, sc, out_dir, written)
+
+
+SYSTEM = LineTensionIdeal()
