@@ -36,6 +36,13 @@ WAVE_PARAMS: ParamSpec = {
     "force_noise_n": FLOAT,
     "prediction_horizon_s": FLOAT,
 }
+
+
+def param_spec(p: dict) -> ParamSpec:
+    """Every parameter the estimator node takes for this model."""
+    return {**PARAMS, **(WAVE_PARAMS if p["model"] == "wave_force" else {})}
+
+
 ODOM_AXIS = {"surge": 0, "sway": 1}  # Odometry covariances: 6x6 row-major over (x, y, z, rot_x, rot_y, rot_z)
 
 

@@ -55,6 +55,11 @@ PARAMS: ParamSpec = {
 }
 
 
+def param_spec(p: dict) -> ParamSpec:
+    """Every parameter the plant node takes for these values of plant_type and excitation_type."""
+    return {**PARAMS, **plant_params(p)}
+
+
 class PlantNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("plant", PARAMS)

@@ -1,0 +1,99 @@
+"""The registry of systems (hmr/systems/) and the graph it declares, without DDS: no system switch
+outside the registry; every shipped scenario's node specs give each node exactly the parameters it
+declares, with the declared types; the start gate's peer counts follow from the specs."""
+
+import ast
+import importlib
+
+import pytest
+from conftest import REPO, SCENARIOS
+from rclpy.parameter import Parameter
+
+from hmr import graph, launcher, scenario, systems
+from hmr_runtime.params import ros_type
+
+SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.yaml"))
+NAMES = set(systems.REGISTRY)
+
+
+def _sources():
+    for d in ("runtime", "sim_nodes", "control_nodes", "hmr"):
+        for p in (REPO / d).rglob("*.py"):
+            if "systems" not in p.relative_to(REPO).parts and "build" not in p.parts:
+                yield p
+
+
+def test_no_system_switch_outside_the_registry():
+    """No comparison of a system value with a system's name (==, !=, in, startswith) outside
+    hmr/systems/ (a line named 'standard_*' or a summary key 'clamping' is not a system switch)."""
+    offenders = []
+    for p in _sources():
+        for node in ast.walk(ast.parse(p.read_text())):
+            consts = []
+            if isinstance(node, ast.Compare):
+                consts = [c for c in [node.left, *node.comparators] if isinstance(c, ast.Constant)]
+            elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "startswith":
+                consts = [a for a in node.args if isinstance(a, ast.Constant)]
+            named = any(isinstance(c.value, str) and (c.value in NAMES or c.value == "line_tension") for c in consts)
+            if named and "system" in ast.unparse(node):
+                offenders.append(f"{p.relative_to(REPO)}:{node.lineno}")
+    assert not offenders, offenders
+
+
+def test_every_registered_system_runs_a_shipped_scenario_and_owns_its_keys():
+    used = {scenario.load(SCENARIOS / n)["system"] for n in SHIPPED}
+    assert used == NAMES
+    assert set(systems.SCHEMA).isdisjoint(scenario.COMMON_SCHEMA)
+    assert set(scenario.SCHEMA) == set(scenario.COMMON_SCHEMA) | set(systems.SCHEMA)
+
+
+def test_an_unknown_system_is_named_with_the_choices():
+    with pytest.raises(scenario.ScenarioError, match="system = 'winches': must be one of standard, "):
+        scenario.validate({"system": "winches"})
+
+
+def _declared(spec):
+    mod = importlib.import_module(spec.module)
+    return mod.param_spec(spec.params) if hasattr(mod, "param_spec") else mod.PARAMS
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_node_specs_give_each_node_exactly_its_declared_typed_parameters(name, tmp_path):
+    specs, peers = launcher.graph_with_recorder(scenario.load(SCENARIOS / name), tmp_path)
+    for spec in specs:
+        declared = _declared(spec)
+        assert set(spec.params) == set(declared), (
+            f"{spec.name}: not declared {sorted(set(spec.params) - set(declared))}, "
+            f"not given {sorted(set(declared) - set(spec.params))}"
+        )
+        for k, v in spec.params.items():
+            got = Parameter.Type.from_parameter_value(v)
+            assert got == ros_type(declared[k]), f"{spec.name}.{k} = {v!r}: {got.name}, declared {declared[k]}"
+
+
+def test_a_wrongly_typed_parameter_is_named():
+    from hmr_runtime.params import check_given
+
+    given = {"dt_s": Parameter("dt_s", value=1), "n": Parameter("n", value=2)}
+    with pytest.raises(ValueError, match=r"dt_s \(expected double, got integer 1\)"):
+        check_given("plant", {"dt_s": float, "n": int}, given)
+    with pytest.raises(ValueError, match="parameters not given .*: seed"):
+        check_given("plant", {"dt_s": float, "seed": int}, given)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_expected_peers_follow_from_the_specs(name):
+    """Each endpoint's peer count is the number of nodes on the other end (+1 recorder for every
+    publisher; the plant also reads every answer)."""
+    specs = graph.node_specs(scenario.load(SCENARIOS / name))
+    peers = graph.expected_peers(specs)
+    for s in specs:
+        for t in s.publishes:
+            readers = {o.name for o in specs if o is not s and t in o.subscribes}
+            if s.answer == t and s.name != "plant":
+                readers.add("plant")
+            assert peers[s.name][t.name] == len(readers) + 1, (s.name, t.name)
+        for t in s.subscribes:
+            writers = [o.name for o in specs if o is not s and t in o.publishes]
+            assert writers, f"{s.name} subscribes {t.name}, which no node publishes"
+            assert peers[s.name][t.name] == len(writers), (s.name, t.name)
