@@ -15,6 +15,8 @@ from hmr_runtime.topics import (
     ESTIMATOR_STATE,
     EXCITATION,
     LINE_STATES,
+    LOCKSTEP_FAULT,
+    LOCKSTEP_PROGRESS,
     MEAS_POSITION,
     MEAS_TENSIONS,
     RELATIVE_MOTION,
@@ -41,7 +43,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         amps = [v["excitation.amplitude_kn"] * 1e3]
         freqs = [v["excitation.frequency_rad_s"]]
     plant_pub = (
-        [CLOCK, RELATIVE_MOTION, EXCITATION, LINE_STATES]
+        [CLOCK, RELATIVE_MOTION, EXCITATION, LINE_STATES, LOCKSTEP_PROGRESS, LOCKSTEP_FAULT]
         + ([ACTUATOR_STATES] if act else [])
         + ([DAMPER_STATES] if system.has_damper_states else [])
     )

@@ -8,27 +8,29 @@ from __future__ import annotations
 
 import json
 import os
-import queue
 import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
 import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
 
 from hmr_runtime.dds import DomainLease, ros_environment
-from hmr_runtime.topics import READY, RECORDER_PROGRESS, Topic
+from hmr_runtime.lockstep import FAULT
+from hmr_runtime.topics import LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
 from .graph import NodeSpec, expected_peers, node_specs
+from .monitor import Report, RunMonitor, fault_of
 from .scenario import Scenario
 
 RECORDER_MODULE = "hmr.recorder.node"
+ERROR = DiagnosticStatus.ERROR  # a byte
 _PR_SET_PDEATHSIG = 1
 
 
@@ -139,7 +141,8 @@ class Launcher:
         self.procs: list[NodeProcess] = []
         self.fail_safe_nodes: set[str] = set()
         self.lost: set[str] = set()
-        self.plant_lines: queue.Queue[str] = queue.Queue()
+        self.monitor: RunMonitor | None = None
+        self.fault: dict[str, Any] | None = None  # the stepper's fault report, if any
         self.interrupted = False
         self._decile = -1
         self.stepping_rtf: float | None = None
@@ -151,68 +154,55 @@ class Launcher:
         log = self.bag_dir / "logs" / f"{spec.name}.log"
         cmd = [self.python, "-m", spec.module, "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
         popen: subprocess.Popen[Any]
-        if spec.name == "plant":
-            popen = subprocess.Popen(
-                cmd,
-                env=env,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.STDOUT,
-                text=True,
-                start_new_session=True,
-                stdin=subprocess.DEVNULL,
-                preexec_fn=_die_with_launcher,
-            )
-            proc = NodeProcess(spec.name, popen, log, open(log, "w"))
-            threading.Thread(target=self._pump_plant, args=(proc,), daemon=True).start()
-        else:
-            f = open(log, "w")
-            popen = subprocess.Popen(
-                cmd,
-                env=env,
-                stdout=f,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-                stdin=subprocess.DEVNULL,
-                preexec_fn=_die_with_launcher,
-            )
-            proc = NodeProcess(spec.name, popen, log, f)
-        return proc
+        f = open(log, "w")
+        popen = subprocess.Popen(
+            cmd,
+            env=env,
+            stdout=f,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            stdin=subprocess.DEVNULL,
+            preexec_fn=_die_with_launcher,
+        )
+        return NodeProcess(spec.name, popen, log, f)
 
-    def _pump_plant(self, proc: NodeProcess) -> None:
-        assert proc.popen.stdout is not None and proc.log_file is not None
-        for line in proc.popen.stdout:
-            proc.log_file.write(line)
-            proc.log_file.flush()
-            self.plant_lines.put(line.rstrip("\n"))
-
-    # --- progress --------------------------------------------------------------------------
-    def _show(self, line: str) -> None:
-        if line.startswith("PROGRESS"):
-            kv = dict(item.split("=", 1) for item in line.split()[1:])
-            self.stepping_rtf = float(kv["rtf"])
-            step, of = int(kv["step"]), int(kv["of"])
-            text = (
-                f"  t = {float(kv['t_s']):8.1f} / {self.sc['duration_s']:.0f} s  ({100 * step / max(of, 1):3.0f} %) "
-                f" real-time factor {float(kv['rtf']):6.1f}"
-            )
-            if self.sc["mode"] == "realtime":
-                text += f"  deadline misses {kv['misses']}"
-            if self.quiet:
-                return
-            if self.out.isatty():
-                self.out.write("\r" + text)
-                if step >= of:
-                    self.out.write("\n")
-            elif (decile := 10 * step // max(of, 1)) > self._decile:
-                self._decile = decile
-                self.out.write(text + "\n")
-            self.out.flush()
-        elif self.quiet:
+    # --- progress (the stepper's reports, hmr.monitor) ---------------------------------------
+    def _take_reports(self) -> None:
+        if self.monitor is None:
             return
-        elif line.startswith("START"):
-            self.out.write(f"  graph up: {line.split('startup_s=')[1]} s to start and match every endpoint\n")
-        elif line.startswith("FAULT"):
-            self.out.write(f"  {line}\n")
+        for r in self.monitor.take():
+            if r.topic == LOCKSTEP_FAULT.name and r.level >= ERROR[0]:
+                self.fault = self.fault or fault_of(r)
+            if r.topic == LOCKSTEP_PROGRESS.name:
+                self._show_progress(r)
+            elif not self.quiet:
+                kind = "FAULT" if r.level >= ERROR[0] else "FAILSAFE"
+                self.out.write(f"\n  {kind} node={r.name}: {r.message}\n")
+
+    def _show_progress(self, r: Report) -> None:
+        kv = r.values
+        if r.message == "started":
+            if not self.quiet:
+                self.out.write(f"  graph up: {float(kv['startup_s']):.2f} s to start and match every endpoint\n")
+            return
+        self.stepping_rtf = float(kv["rtf"])
+        step, of = int(kv["step"]), int(kv["of"])
+        text = (
+            f"  t = {float(kv['t_s']):8.1f} / {self.sc['duration_s']:.0f} s  ({100 * step / max(of, 1):3.0f} %) "
+            f" real-time factor {float(kv['rtf']):6.1f}"
+        )
+        if self.sc["mode"] == "realtime":
+            text += f"  deadline misses {kv['misses']}"
+        if self.quiet:
+            return
+        if self.out.isatty():
+            self.out.write("\r" + text)
+            if step >= of:
+                self.out.write("\n")
+        elif (decile := 10 * step // max(of, 1)) > self._decile:
+            self._decile = decile
+            self.out.write(text + "\n")
+        self.out.flush()
 
     # --- stop ------------------------------------------------------------------------------
     def _stop(self, procs: list[NodeProcess], grace_s: float) -> None:
@@ -230,7 +220,7 @@ class Launcher:
                 p.signal_group(signal.SIGKILL)  # anything the node left in its group
         for p in procs:
             p.popen.wait()
-            if p.log_file is not None and p.name != "plant":
+            if p.log_file is not None:
                 p.log_file.close()
 
     def stop_all(self) -> None:
@@ -246,7 +236,7 @@ class Launcher:
         specs, peers = graph_with_recorder(self.sc, self.bag_dir)
         self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
         env = ros_environment(self.lease.domain_id)
-        env["HMR_RUN_DIR"] = str(self.bag_dir)
+        env["HMR_RUN_DIR"] = str(self.bag_dir)  # where each node writes its end-of-run counts (stats/)
         if not self.quiet:
             self.out.write(
                 f"hmr run {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
@@ -268,9 +258,12 @@ class Launcher:
             for spec in order:
                 self.procs.append(self._start(spec, peers[spec.name], env))
             (self.bag_dir / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.procs}, indent=1))
+            self.monitor = RunMonitor(self.lease.domain_id)
             result = self._watch()
         finally:
             self.stop_all()
+            if self.monitor is not None:
+                self.monitor.close()
             signal.signal(signal.SIGINT, old_int)
             signal.signal(signal.SIGTERM, old_term)
             self.lease.release()
@@ -287,11 +280,7 @@ class Launcher:
     def _watch(self) -> RunResult:
         plant = next(p for p in self.procs if p.name == "plant")
         while True:
-            try:
-                while True:
-                    self._show(self.plant_lines.get_nowait())
-            except queue.Empty:
-                pass
+            self._take_reports()
             if self.interrupted:
                 return RunResult(130, self.bag_dir, reason="interrupted (Ctrl-C): graph stopped, bag finalised")
             for p in self.procs:
@@ -314,17 +303,17 @@ class Launcher:
                 )
             rc = plant.popen.poll()
             if rc is not None:
-                time.sleep(0.1)
-                try:
-                    while True:
-                        self._show(self.plant_lines.get_nowait())
-                except queue.Empty:
-                    pass
+                # The plant waits for its readers' acknowledgements before it exits (GraphNode.flush):
+                # its last reports are here or on their way.
+                end = time.monotonic() + (2.0 if rc == FAULT else 0.2)
+                while time.monotonic() < end and not (rc == FAULT and self.fault):
+                    time.sleep(0.05)
+                    self._take_reports()
+                self._take_reports()
                 if rc == 0:
                     return RunResult(0, self.bag_dir, reason="completed")
-                fault_file = self.bag_dir / "fault.json"
-                if fault_file.is_file():
-                    fault = json.loads(fault_file.read_text())
+                if self.fault is not None:
+                    fault = self.fault
                     return RunResult(
                         1,
                         self.bag_dir,

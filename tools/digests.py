@@ -33,7 +33,7 @@ DIGESTS = REPO / "tests" / "digests.json"
 SHORT = ("duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2")
 # Topics whose payloads carry wall-clock or process facts by design: the rosout log and parameter
 # events (wall-time stamps), readiness announcements (process ids). Not digested, not compared.
-NON_DETERMINISTIC = {T.READY.name, "/rosout", "/parameter_events"}
+NON_DETERMINISTIC = {T.READY.name, T.LOCKSTEP_PROGRESS.name, "/rosout", "/parameter_events"}
 
 
 # One short run per system through the DDS graph (tests/dds/test_graph.py checks each bag).

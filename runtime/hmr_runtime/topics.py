@@ -63,6 +63,8 @@ SETPOINTS = Topic("/allocator/tension_setpoints", "hmr_msgs/msg/TensionSetpoints
 SUPERVISOR_STATUS = Topic("/supervisor/status", "diagnostic_msgs/msg/DiagnosticArray")
 RECORDER_PROGRESS = Topic("/recorder/progress", "rosgraph_msgs/msg/Clock")
 READY = Topic("/hmr/ready", "diagnostic_msgs/msg/DiagnosticStatus")
+LOCKSTEP_PROGRESS = Topic("/hmr/lockstep/progress", "diagnostic_msgs/msg/DiagnosticStatus")
+LOCKSTEP_FAULT = Topic("/hmr/lockstep/fault", "diagnostic_msgs/msg/DiagnosticStatus")
 
 VALVE_COMMAND = "/actuators/{id}/valve_command"
 VALVE_STATE = "/valves/{id}/state"
@@ -96,6 +98,20 @@ CONTRACT: tuple[Contract, ...] = (
     Contract(SUPERVISOR_STATUS, ("supervisor",), ("clamp_valve",), doc="clamping supervisor: ok / fault (latched)"),
     Contract(RECORDER_PROGRESS, ("recorder",), ("plant",), doc="the recorder's barrier answer"),
     Contract(READY, ("*",), ("plant",), latched=True, doc="start gate: a node's endpoints all matched"),
+    Contract(
+        LOCKSTEP_PROGRESS,
+        ("plant",),
+        (),
+        latched=True,
+        doc="the stepper's started / running / done, step, sim time, real-time factor (the launcher reads it)",
+    ),
+    Contract(
+        LOCKSTEP_FAULT,
+        ("plant",),
+        (),
+        latched=True,
+        doc="the stepper's faults (ERROR: the run stops; WARN: a fail-safe loss); the launcher reads it",
+    ),
     Contract(
         Topic(VALVE_COMMAND, "hmr_msgs/msg/ValveCommand"), ("actuator",), ("valve",), doc="signed opening command"
     ),

@@ -1,17 +1,14 @@
-"""Plant node: owns sim time. Integrates the HTV-cargo plant, publishes /clock and ground truth,
-and in lockstep waits for every node's answer to step k before integrating to k+1."""
+"""Plant node: the simulator. Integrates the HTV-cargo plant (models.build.PLANTS, by plant_type),
+publishes /clock and ground truth each step, and applies the valve openings / clamp-valve diameters
+it receives. The clock, the barrier, the start gate and the reports are hmr_runtime.lockstep's."""
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from hmr_msgs.msg import (
     ActuatorState,
@@ -27,9 +24,9 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
-from hmr_runtime.node import STOP, GraphNode, LeanExecutor, main_for, make_executor, message_type, stamp_ns, to_stamp
+from hmr_runtime.lockstep import Answer, Lockstep
+from hmr_runtime.node import GraphNode, main_for, message_type, stamp_ns, to_stamp
 from hmr_runtime.params import FLOAT, STR, STRS, ParamSpec
-from hmr_runtime.topics import LATCHED_QOS
 
 from .models.build import plant_from_params, plant_params
 from .models.clamping import SIDES, ClampingPlant
@@ -80,49 +77,44 @@ class PlantNode(GraphNode):
             self.publisher(T.DAMPER_STATES.name, DamperStateArray)
         # side id -> (stamp ns, diameter m) of the last clamp command
         self.clamp_commands: dict[str, tuple[int, float]] = {}
-        barrier = json.loads(p["barrier_json"])
-        self.barrier = [(node, topic, tname) for node, topic, tname, _ in barrier]
-        self.fail_safe_nodes = {node for node, _, _, fail_safe in barrier if fail_safe}
-        self.answers: dict[str, int] = {}
+        try:
+            barrier = [Answer(str(n), str(t), str(ty), bool(f)) for n, t, ty, f in json.loads(p["barrier_json"])]
+        except (ValueError, TypeError) as e:
+            raise ValueError(f"parameter barrier_json: expected [[node, topic, type, fail_safe], ...] ({e})") from None
         self.openings: dict[str, tuple[int, float]] = {}
-        for _node, topic, tname in self.barrier:
-            cls = message_type(tname)
+        self.stepper = Lockstep(
+            self,
+            barrier,
+            list(p["ready_nodes"]),
+            step_timeout_s=p["lockstep_timeout_s"],
+            startup_timeout_s=p["startup_timeout_s"],
+            dt_s=p["dt_s"],
+        )
+        self.stepper.on_lost = self._on_lost
+        for ans in barrier:
+            cls = message_type(ans.type)
             if cls is ValveState:
-                self.subscription(topic, cls, self._on_valve_state)
+                self.stepper.handle(ans.topic, self._on_valve_state)
             elif cls is ClampCommand:
-                self.subscription(topic, cls, self._on_clamp_command)
-            else:
-                self.subscription(topic, cls, self._answer_cb(topic, cls))
-        self.ready_from: set[str] = set()
-        self.create_subscription(DiagnosticStatus, T.READY.name, self._on_ready_msg, LATCHED_QOS)
-        self.deadline_misses = 0
-        self.lost: set[str] = set()
+                self.stepper.handle(ans.topic, self._on_clamp_command)
 
     # --- inputs ----------------------------------------------------------------------------
-    def _answer_cb(self, topic: str, cls: type):
-        if cls is Clock:
-
-            def cb(msg) -> None:
-                self.answers[topic] = stamp_ns(msg.clock)
-        else:
-
-            def cb(msg) -> None:
-                self.answers[topic] = stamp_ns(msg.header.stamp)
-
-        return cb
-
     def _on_valve_state(self, msg: ValveState) -> None:
-        ns = stamp_ns(msg.header.stamp)
-        self.answers[T.valve_state(msg.valve_id).name] = ns
-        self.openings[msg.valve_id] = (ns, msg.opening)
+        self.openings[msg.valve_id] = (stamp_ns(msg.header.stamp), msg.opening)
 
     def _on_clamp_command(self, msg: ClampCommand) -> None:
-        ns = stamp_ns(msg.header.stamp)
-        self.answers[T.clamp_command(msg.side_id).name] = ns
-        self.clamp_commands[msg.side_id] = (ns, msg.control_valve_diameter_m)
+        self.clamp_commands[msg.side_id] = (stamp_ns(msg.header.stamp), msg.control_valve_diameter_m)
 
-    def _on_ready_msg(self, msg: DiagnosticStatus) -> None:
-        self.ready_from.add(msg.name)
+    def _on_lost(self, node: str) -> str:
+        """A fail-safe node is gone (it left the barrier). A clamp valve node: its side's valves
+        close here (_inputs). The supervisor: the clamp valve nodes close their valves themselves."""
+        if node.startswith("clamp_valve_"):
+            self.clamp_commands[node[len("clamp_valve_") :]] = (-(1 << 62), 0.0)
+            return "its valves are closed from now on"
+        if node.startswith("valve_"):
+            self.openings[node[len("valve_") :]] = (1 << 62, 0.0)
+            return "its valve is closed from now on (a closed 3-way valve holds the line tension)"
+        return "the clamp valve nodes close their valves"
 
     # --- outputs ---------------------------------------------------------------------------
     def publish_state(self, t_ns: int) -> None:
@@ -228,150 +220,37 @@ class PlantNode(GraphNode):
                     )
             self.publish(T.ACTUATOR_STATES.name, arr)
 
-    # --- the loop ---------------------------------------------------------------------------
-    def fault(self, reason: str, node: str, **extra) -> int:
-        info = {"node": node, "reason": reason, **extra}
-        run_dir = os.environ.get("HMR_RUN_DIR")
-        if run_dir:
-            Path(run_dir, "fault.json").write_text(json.dumps(info, indent=1))
-        print(f"FAULT node={node}: {reason}", flush=True)
-        return 3
-
-    def run(self) -> int:
-        ex = make_executor()
-        ex.add_node(self)
-        want_ready = set(self.p["ready_nodes"])
-        t0 = time.monotonic()
-        while not (self.ready and want_ready <= self.ready_from):
-            if STOP.is_set():
-                return 130
-            ex.spin_once(timeout_sec=0.05)
-            if time.monotonic() - t0 > self.p["startup_timeout_s"]:
-                missing = sorted(want_ready - self.ready_from) + (["plant"] if not self.ready else [])
-                short = {t: f"{a}/{b}" for t, (a, b) in self.unmatched().items()}
-                return self.fault(
-                    f"start-up: no ready from {', '.join(missing)} within {self.p['startup_timeout_s']:g} s"
-                    + (f"; plant endpoints short of peers: {short}" if short else ""),
-                    missing[0] if missing else "plant",
-                )
-        print(f"START nodes={len(want_ready) + 1} startup_s={time.monotonic() - t0:.2f}", flush=True)
-        n = int(self.p["n_steps"])
-        if self.p["mode"] == "realtime":
-            return self._run_realtime(ex, n)
-        return self._run_lockstep(ex, n)
-
-    def _wait_barrier(self, ex: LeanExecutor, k: int, t_ns: int) -> int | None:
-        timeout = self.p["lockstep_timeout_s"]
-        t_start = time.monotonic()
-        while True:
-            missing = [b for b in self.barrier if self.answers.get(b[1], -1) < t_ns]
-            for b in missing:
-                if b[0] in self.fail_safe_nodes and self._subs[b[1]].get_publisher_count() == 0:
-                    self._lose(b, k)
-            missing = [b for b in self.barrier if self.answers.get(b[1], -1) < t_ns]
-            if not missing:
-                return None
-            if STOP.is_set():
-                print(f"STOPPED at step {k} (signal)", flush=True)
-                return 130
-            ex.spin_once(timeout_sec=0.5)
-            if time.monotonic() - t_start > timeout:
-                node, topic, _ = missing[0]
-                return self.fault(
-                    f"no answer on {topic} for step {k} (t = {t_ns / 1e9:.3f} s) within {timeout:g} s wall"
-                    + (f"; also waiting for {', '.join(m[0] for m in missing[1:])}" if len(missing) > 1 else ""),
-                    node,
-                    step=k,
-                    t_s=t_ns / 1e9,
-                    topic=topic,
-                    waiting_for=[m[0] for m in missing],
-                )
-
-    def _lose(self, entry: tuple, k: int) -> None:
-        """A fail-safe node is gone: drop it from the barrier. A clamp valve node: its side's valves
-        close here (_inputs). The supervisor: the clamp valve nodes close their valves themselves."""
-        node, topic, _ = entry
-        self.barrier = [b for b in self.barrier if b[0] != node]
-        self.lost.add(node)
-        if node.startswith("clamp_valve_"):
-            self.clamp_commands[node[len("clamp_valve_") :]] = (-(1 << 62), 0.0)
-            what = "its valves are closed from now on"
-        elif node.startswith("valve_"):
-            self.openings[node[len("valve_") :]] = (1 << 62, 0.0)
-            what = "its valve is closed from now on (a closed 3-way valve holds the line tension)"
-        else:
-            what = "the clamp valve nodes close their valves"
-        print(f"FAILSAFE node={node} lost at step {k}: publisher on {topic} gone; {what}", flush=True)
-
+    # --- stepping --------------------------------------------------------------------------
     def _inputs(self, t_ns: int) -> list[float]:
         """What the plant holds over the next step: valve openings, or clamp-valve diameters. A clamp
         command older than clamp_stale_timeout_s (a lost command stream; real-time mode) closes that
         side's valves - the device-side fail-safe that leaves the clamp stiff."""
+        lost = self.stepper.lost
         if self.clamping:
             stale_ns = int(self.p["clamp_stale_timeout_s"] * 1e9)
             out = []
             for sid in CLAMP_SIDE_IDS:
                 ns, d = self.clamp_commands.get(sid, (-(1 << 62), 0.0))
-                out.append(d if t_ns - ns <= stale_ns and f"clamp_valve_{sid}" not in self.lost else 0.0)
+                out.append(d if t_ns - ns <= stale_ns and f"clamp_valve_{sid}" not in lost else 0.0)
             return out
-        return [0.0 if f"valve_{a}" in self.lost else self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
+        return [0.0 if f"valve_{a}" in lost else self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
 
-    def _progress(self, k: int, n: int, wall0: float, last: list[float], final: bool = False) -> None:
-        now = time.monotonic()
-        if final or now - last[0] >= 1.0:
-            last[0] = now
-            sim = k * self.p["dt_s"]
-            rtf = sim / max(now - wall0, 1e-9)
-            print(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}", flush=True)
+    def _advance(self, k: int, t_ns: int) -> str | None:
+        self.core.step(self.p["dt_s"], self._inputs(t_ns))
+        if not all(math.isfinite(v) for v in self.core.y):
+            return f"plant state not finite at step {k}"
+        return None
 
-    def _run_lockstep(self, ex: LeanExecutor, n: int) -> int:
-        wall0 = time.monotonic()
-        last = [wall0]
-        for k in range(n + 1):
-            t_ns = k * self.dt_ns
-            self.publish_state(t_ns)
-            code = self._wait_barrier(ex, k, t_ns)
-            if code is not None:
-                return code
-            if k == n:
-                break
-            self.core.step(self.p["dt_s"], self._inputs(t_ns))
-            if not all(math.isfinite(v) for v in self.core.y):
-                return self.fault(f"plant state not finite at step {k}", "plant")
-            self._progress(k + 1, n, wall0, last)
-        self._progress(n, n, wall0, last, final=True)
-        print("DONE", flush=True)
-        return 0
+    def _late(self, t_ns: int) -> int:
+        """Real-time mode: the inputs of step t_ns that have not arrived (the last value is held)."""
+        late = [a for a in self.actuator_ids if self.openings.get(a, (-1, 0.0))[0] < t_ns]
+        late += [c for c in CLAMP_SIDE_IDS if self.clamping and self.clamp_commands.get(c, (-1, 0.0))[0] < t_ns]
+        return len(late)
 
-    def _run_realtime(self, ex: LeanExecutor, n: int) -> int:
-        """Steps on the wall clock; commands that are late are counted as deadline misses and the
-        last value is held."""
-        dt = self.p["dt_s"]
-        wall0 = time.monotonic()
-        last = [wall0]
-        for k in range(n + 1):
-            t_ns = k * self.dt_ns
-            self.publish_state(t_ns)
-            if k == n:
-                break
-            deadline = wall0 + (k + 1) * dt
-            while (rem := deadline - time.monotonic()) > 0:
-                ex.spin_once(timeout_sec=rem)
-            if STOP.is_set():
-                print(f"STOPPED at step {k} (signal)", flush=True)
-                return 130
-            late = [a for a in self.actuator_ids if self.openings.get(a, (-1, 0.0))[0] < t_ns]
-            late += [c for c in CLAMP_SIDE_IDS if self.clamping and self.clamp_commands.get(c, (-1, 0.0))[0] < t_ns]
-            self.deadline_misses += len(late)
-            self.core.step(dt, self._inputs(t_ns))
-            self._progress(k + 1, n, wall0, last)
-        # Let the last answers arrive before declaring the run done.
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
-        self._progress(n, n, wall0, last, final=True)
-        print(f"DONE deadline_misses={self.deadline_misses}", flush=True)
-        return 0
+    def run(self) -> int:
+        return self.stepper.run(
+            int(self.p["n_steps"]), self.p["mode"] == "realtime", self.publish_state, self._advance, self._late
+        )
 
 
 def main(args: list[str] | None = None) -> None:

@@ -15,12 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import HMR, REPO, wait_for
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
 from hmr import inprocess, scenario, summary
 from hmr.recorder.bag import read_raw, topic_counts
 from hmr_runtime import topics as T
+from hmr_runtime.lockstep import values
 
 pytestmark = pytest.mark.dds
 SHORT_CONTROL = ("duration_s=20", "summary.settle_after_s=10", "excitation.ramp_s=10")
@@ -106,6 +108,11 @@ def test_standard_sway_base_case_through_the_graph(runs):
     assert "amplitude at w" in out and "0.405" in out
 
 
+def lockstep_reports(bag, topic):
+    """The stepper's reports (hmr_runtime.lockstep) on `topic`, as recorded."""
+    return [deserialize_message(m.data, DiagnosticStatus) for m in read_raw(bag, {topic})]
+
+
 def test_killed_node_is_named_and_bag_kept(runs):
     p, bag = runs.start("line_tension_ideal_surge.yaml", "duration_s=600", name="kill")
     wait_for(
@@ -141,8 +148,12 @@ def test_node_that_stops_answering_is_named_within_the_timeout(runs):
             pass
     assert p.returncode == 1
     assert "allocator stopped answering" in err
-    fault = json.loads((bag / "fault.json").read_text())
+    fault = json.loads((bag / "summary.json").read_text())["exit"]["fault"]
     assert fault["node"] == "allocator" and fault["topic"] == T.SETPOINTS.name
+    # the stepper's fault report (the launcher's source) is in the bag too
+    (report,) = lockstep_reports(bag, T.LOCKSTEP_FAULT.name)
+    assert report.name == "allocator" and report.level == DiagnosticStatus.ERROR
+    assert "no answer on " + T.SETPOINTS.name in report.message and not (bag / "fault.json").exists()
 
 
 def test_realtime_mode_runs_on_the_wall_clock(runs):
@@ -156,11 +167,10 @@ def test_realtime_mode_runs_on_the_wall_clock(runs):
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["mode"] == "realtime" and s["recording"]["complete"]
-    log = (bag / "logs" / "plant.log").read_text()
-    assert "DONE deadline_misses=" in log
-    # paced by the wall clock: the plant's own real-time factor is 1 (lockstep runs this at 5-10x)
-    last = [line for line in log.splitlines() if line.startswith("PROGRESS")][-1]
-    assert float(dict(kv.split("=", 1) for kv in last.split()[1:])["rtf"]) <= 1.02
+    # paced by the wall clock: the stepper's own real-time factor is 1 (lockstep runs this at 5-10x)
+    last = lockstep_reports(bag, T.LOCKSTEP_PROGRESS.name)[-1]
+    assert last.message == "done" and "misses" in values(last)
+    assert float(values(last)["rtf"]) <= 1.02
 
 
 def test_player_replays_a_bag(runs, tmp_path):
@@ -213,6 +223,7 @@ import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from nav_msgs.msg import Odometry
 from hmr_runtime import topics as T
+from hmr_runtime.lockstep import values
 rclpy.init()
 n = rclpy.create_node('listener')
 count = [0]

@@ -1,0 +1,77 @@
+"""The launcher's ear on its run: a ROS node in the launcher's own process, on the run's domain,
+that takes the lockstep stepper's reports (/hmr/lockstep/progress, /hmr/lockstep/fault; see
+hmr_runtime.lockstep). It is not part of the graph's start gate; both topics are latched, so a
+report published before it matched is still delivered."""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from hmr_runtime.dds import ros_environment
+from hmr_runtime.lockstep import values
+from hmr_runtime.topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
+
+
+@dataclass(frozen=True)
+class Report:
+    topic: str  # LOCKSTEP_PROGRESS.name or LOCKSTEP_FAULT.name
+    level: int  # DiagnosticStatus level (OK, WARN, ERROR)
+    name: str  # progress: 'lockstep'; fault: the node
+    message: str  # progress: started / running / done; fault: the reason
+    values: dict[str, str]
+
+
+class RunMonitor:
+    def __init__(self, domain_id: int) -> None:
+        # This process's DDS participant keeps to the run's loopback profile, like the nodes.
+        for k, v in ros_environment(domain_id, {}).items():
+            if k != "PYTHONUNBUFFERED":
+                os.environ[k] = v
+        self.reports: queue.Queue[Report] = queue.Queue()
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("hmr_launcher", context=self.context, start_parameter_services=False)
+        for topic in (LOCKSTEP_PROGRESS.name, LOCKSTEP_FAULT.name):
+            self.node.create_subscription(DiagnosticStatus, topic, lambda m, t=topic: self._put(t, m), LATCHED_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _put(self, topic: str, m: DiagnosticStatus) -> None:
+        level = m.level if isinstance(m.level, int) else int.from_bytes(m.level, "little")
+        self.reports.put(Report(topic, level, m.name, m.message, values(m)))
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def take(self) -> list[Report]:
+        out: list[Report] = []
+        try:
+            while True:
+                out.append(self.reports.get_nowait())
+        except queue.Empty:
+            return out
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def fault_of(r: Report) -> dict[str, Any]:
+    """A fault report as the run result's fault: node, reason and the stepper's details."""
+    return {"node": r.name, "reason": r.message, **r.values}

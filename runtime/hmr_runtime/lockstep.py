@@ -1,0 +1,241 @@
+"""The lockstep stepper: the clock owner's side of the lockstep protocol, apart from what it steps.
+
+Each step k the owner publishes its state stamped k * dt; the stepper then waits until every node
+of the barrier has answered step k (a message stamped >= k * dt on its answer topic), and the owner
+advances to k + 1. Around it: the start gate (every node's /hmr/ready before step 0), a wall-clock
+timeout per step that names the node that did not answer, designed fail-safe losses (a node whose
+publisher leaves the graph drops out of the barrier; the owner's `on_lost` applies its fail-safe
+input), and reports on topics - /hmr/lockstep/progress (step, sim time, real-time factor) and
+/hmr/lockstep/fault (latched: a fault that stops the run, ERROR; a fail-safe loss, WARN) - which the
+launcher subscribes to and the recorder records. A human-readable line of each goes to stdout (the
+node's log); nothing reads those lines.
+
+The owner is the plant node in simulation; a hardware stand-in that publishes measured states takes
+the same stepper and keeps the clock, the barrier and the reports."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rosgraph_msgs.msg import Clock
+
+from .node import STOP, GraphNode, make_executor, message_type, stamp_ns
+from .topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY
+
+STOPPED = 130  # exit code: stopped by a signal
+FAULT = 3  # exit code: a node did not answer (or the owner's state went bad)
+
+
+@dataclass(frozen=True)
+class Answer:
+    """One entry of the barrier: node `node` answers each step on `topic` (type `type`)."""
+
+    node: str
+    topic: str
+    type: str
+    fail_safe_on_loss: bool = False
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    """The key/value pairs of a progress or fault report."""
+    return {kv.key: kv.value for kv in status.values}
+
+
+def report(level: bytes, name: str, message: str, **kv: Any) -> DiagnosticStatus:
+    return DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id="lockstep",
+        values=[KeyValue(key=k, value=str(v)) for k, v in kv.items()],
+    )
+
+
+class Lockstep:
+    """The barrier, start gate, timeouts, fail-safe losses and reports of one clock owner (`node`)."""
+
+    def __init__(
+        self,
+        node: GraphNode,
+        barrier: list[Answer],
+        ready_nodes: list[str],
+        *,
+        step_timeout_s: float,
+        startup_timeout_s: float,
+        dt_s: float,
+    ) -> None:
+        self.node = node
+        self.barrier = list(barrier)
+        self.want_ready = set(ready_nodes)
+        self.step_timeout_s = step_timeout_s
+        self.startup_timeout_s = startup_timeout_s
+        self.dt_s = dt_s
+        self.answers: dict[str, int] = {}  # topic -> stamp (ns) of the latest answer
+        self.lost: set[str] = set()
+        self.deadline_misses = 0
+        self.ready_from: set[str] = set()
+        self.on_lost: Callable[[str], str] = lambda node_name: "it leaves the barrier"
+        self._handlers: dict[str, Callable[[Any], None]] = {}
+        node.publisher(LOCKSTEP_PROGRESS.name, DiagnosticStatus, LATCHED_QOS)
+        node.publisher(LOCKSTEP_FAULT.name, DiagnosticStatus, LATCHED_QOS)
+        for a in self.barrier:
+            node.subscription(a.topic, message_type(a.type), self._answer_cb(a.topic, message_type(a.type)))
+        node.create_subscription(DiagnosticStatus, READY.name, lambda m: self.ready_from.add(m.name), LATCHED_QOS)
+        self.executor = make_executor()
+        self.executor.add_node(node)
+        self._wall0 = time.monotonic()
+        self._last_report = 0.0
+
+    # --- inputs ----------------------------------------------------------------------------
+    def handle(self, topic: str, handler: Callable[[Any], None]) -> None:
+        """Also pass each answer on `topic` to `handler` (the owner's use of its content)."""
+        self._handlers[topic] = handler
+
+    def _answer_cb(self, topic: str, cls: type) -> Callable[[Any], None]:
+        def stamp(msg: Any) -> Time:
+            return msg.clock if cls is Clock else msg.header.stamp
+
+        def cb(msg: Any) -> None:
+            self.answers[topic] = stamp_ns(stamp(msg))
+            handler = self._handlers.get(topic)
+            if handler is not None:
+                handler(msg)
+
+        return cb
+
+    # --- reports ---------------------------------------------------------------------------
+    def fault(self, reason: str, node: str, **extra: Any) -> int:
+        """Report a fault that stops the run (latched, so a late listener still gets it)."""
+        self.node.publish(LOCKSTEP_FAULT.name, report(DiagnosticStatus.ERROR, node, reason, **extra))
+        print(f"FAULT node={node}: {reason}", flush=True)
+        return FAULT
+
+    def progress(self, k: int, n: int, state: str = "running", *, force: bool = False) -> None:
+        """At most once a wall-clock second (and whenever forced): step k of n."""
+        now = time.monotonic()
+        if not force and now - self._last_report < 1.0:
+            return
+        self._last_report = now
+        sim = k * self.dt_s
+        rtf = sim / max(now - self._wall0, 1e-9)
+        kv = {"step": k, "of": n, "t_s": f"{sim:.3f}", "rtf": f"{rtf:.3f}", "misses": self.deadline_misses}
+        self.node.publish(LOCKSTEP_PROGRESS.name, report(DiagnosticStatus.OK, "lockstep", state, **kv))
+        print(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}", flush=True)
+
+    # --- the protocol ----------------------------------------------------------------------
+    def wait_ready(self) -> int | None:
+        """Spin until the owner's own gate and every ready_nodes' /hmr/ready; None, or an exit code."""
+        t0 = time.monotonic()
+        while not (self.node.ready and self.want_ready <= self.ready_from):
+            if STOP.is_set():
+                return STOPPED
+            self.executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - t0 > self.startup_timeout_s:
+                missing = sorted(self.want_ready - self.ready_from) + (
+                    [] if self.node.ready else [self.node.get_name()]
+                )
+                short = {t: f"{a}/{b}" for t, (a, b) in self.node.unmatched().items()}
+                return self.fault(
+                    f"start-up: no ready from {', '.join(missing)} within {self.startup_timeout_s:g} s"
+                    + (f"; {self.node.get_name()} endpoints short of peers: {short}" if short else ""),
+                    missing[0] if missing else self.node.get_name(),
+                )
+        startup = time.monotonic() - t0
+        self._wall0 = time.monotonic()
+        self.node.publish(
+            LOCKSTEP_PROGRESS.name,
+            report(
+                DiagnosticStatus.OK, "lockstep", "started", nodes=len(self.want_ready) + 1, startup_s=f"{startup:.3f}"
+            ),
+        )
+        print(f"START nodes={len(self.want_ready) + 1} startup_s={startup:.2f}", flush=True)
+        return None
+
+    def wait_step(self, k: int, t_ns: int) -> int | None:
+        """Spin until every barrier node has answered step k (stamp t_ns); None, or an exit code."""
+        t_start = time.monotonic()
+        while True:
+            missing = [a for a in self.barrier if self.answers.get(a.topic, -1) < t_ns]
+            for a in missing:
+                if a.fail_safe_on_loss and self.node._subs[a.topic].get_publisher_count() == 0:
+                    self._lose(a, k)
+            missing = [a for a in self.barrier if self.answers.get(a.topic, -1) < t_ns]
+            if not missing:
+                return None
+            if STOP.is_set():
+                print(f"STOPPED at step {k} (signal)", flush=True)
+                return STOPPED
+            self.executor.spin_once(timeout_sec=0.5)
+            if time.monotonic() - t_start > self.step_timeout_s:
+                first = missing[0]
+                return self.fault(
+                    f"no answer on {first.topic} for step {k} (t = {t_ns / 1e9:.3f} s) within "
+                    f"{self.step_timeout_s:g} s wall"
+                    + (f"; also waiting for {', '.join(m.node for m in missing[1:])}" if len(missing) > 1 else ""),
+                    first.node,
+                    step=k,
+                    t_s=t_ns / 1e9,
+                    topic=first.topic,
+                    waiting_for=",".join(m.node for m in missing),
+                )
+
+    def _lose(self, a: Answer, k: int) -> None:
+        self.barrier = [b for b in self.barrier if b.node != a.node]
+        self.lost.add(a.node)
+        what = self.on_lost(a.node)
+        msg = f"lost at step {k}: publisher on {a.topic} gone; {what}"
+        self.node.publish(LOCKSTEP_FAULT.name, report(DiagnosticStatus.WARN, a.node, msg, step=k, topic=a.topic))
+        print(f"FAILSAFE node={a.node} {msg}", flush=True)
+
+    def spin_until(self, deadline: float) -> None:
+        """Take messages until the wall-clock deadline (real-time mode)."""
+        while (rem := deadline - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=rem)
+
+    def run(
+        self,
+        n: int,
+        realtime: bool,
+        publish_state: Callable[[int], None],
+        advance: Callable[[int, int], str | None],
+        late: Callable[[int], int] = lambda t_ns: 0,
+    ) -> int:
+        """The whole run: the start gate, then steps 0..n. publish_state(t_ns) publishes the owner's
+        state of a step; advance(k, t_ns) moves it to step k + 1 (a returned text is a fault of the
+        owner); late(t_ns) counts the inputs of step t_ns that have not arrived (real-time mode)."""
+        code = self.wait_ready()
+        if code is not None:
+            return code
+        dt_ns = int(round(self.dt_s * 1e9))
+        name = self.node.get_name()
+        for k in range(n + 1):
+            t_ns = k * dt_ns
+            publish_state(t_ns)
+            if realtime:
+                if k == n:
+                    break
+                self.spin_until(self._wall0 + (k + 1) * self.dt_s)
+                if STOP.is_set():
+                    print(f"STOPPED at step {k} (signal)", flush=True)
+                    return STOPPED
+                self.deadline_misses += late(t_ns)
+            else:
+                code = self.wait_step(k, t_ns)
+                if code is not None:
+                    return code
+                if k == n:
+                    break
+            bad = advance(k, t_ns)
+            if bad is not None:
+                return self.fault(bad, name, step=k)
+            self.progress(k + 1, n)
+        if realtime:  # let the last answers arrive before declaring the run done
+            self.spin_until(time.monotonic() + 0.5)
+        self.progress(n, n, "done", force=True)
+        print("DONE" + (f" deadline_misses={self.deadline_misses}" if realtime else ""), flush=True)
+        return 0
