@@ -73,7 +73,8 @@ def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
             sent[t] = sent.get(t, 0) + n
     counts = topic_counts(bag1)
     for t, n in sent.items():
-        assert counts.get(t) == n, t
+        assert counts.get(t, 0) == n, t  # a topic never published (no fault: /hmr/lockstep/fault) has none
+    assert sent[T.LOCKSTEP_FAULT.name] == 0 and sent[T.LOCKSTEP_PROGRESS.name] >= 2  # started, done
     steps = int(round(20 * 20)) + 1
     assert counts[T.CLOCK.name] == steps and counts[T.valve_state("aft_2").name] == steps
 
