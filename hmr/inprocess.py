@@ -9,13 +9,13 @@ import numpy as np
 
 from control_nodes.core.build import (
     allocator_from_params,
+    clamp_valve_from_params,
     demand_from_params,
     estimator_from_params,
     force_controller_from_params,
+    supervisor_from_params,
     valve_from_params,
 )
-from control_nodes.core.clamp_valve import ClampValveController
-from control_nodes.core.supervisor import ClampSupervisor
 from sim_nodes.models.build import plant_from_params, sensors_from_params
 from sim_nodes.models.clamping import ClampingPlant
 from sim_nodes.models.line_tension_plant import LineTensionPlant
@@ -65,16 +65,8 @@ def run(sc: Scenario) -> InProcessResult:
     if act:
         ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
         valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
-    clamps = [
-        ClampValveController(
-            open_diameter_m=float(s.params["open_diameter_m"]),
-            close_start_s=float(s.params["close_start_s"]),
-            close_end_s=float(s.params["close_end_s"]),
-        )
-        for s in specs.values()
-        if s.module == "control_nodes.clamp_valve_node"
-    ]
-    supervisor = ClampSupervisor(fault_at_s=float(specs["supervisor"].params["fault_at_s"])) if clamps else None
+    clamps = [clamp_valve_from_params(s.params) for s in specs.values() if s.module == "control_nodes.clamp_valve_node"]
+    supervisor = supervisor_from_params(specs["supervisor"].params) if "supervisor" in specs else None
     n, dt = sc.n_steps, sc.dt_s
     dt_ns = int(round(dt * 1e9))
     sway = sc["axis"] == "sway"

@@ -11,23 +11,11 @@ from hmr_msgs.msg import LineStateArray, TensionSetpoints, ValveCommand
 from hmr_runtime import topics as T
 from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
-from hmr_runtime.params import FLOAT, STR, ParamSpec
+from hmr_runtime.params import STR, ParamSpec
 
-from .core.build import force_controller_from_params
+from .core.build import FORCE_LOOP_PARAMS, force_controller_from_params
 
-PARAMS: ParamSpec = {
-    "actuator_id": STR,
-    "dt_s": FLOAT,
-    "controller": STR,
-    "kp_per_n": FLOAT,
-    "medium": STR,
-    "annulus_area_m2": FLOAT,
-    "line_stiffness_n_m": FLOAT,
-    "supply_pa": FLOAT,
-    "valve_max_area_m2": FLOAT,
-    "valve_area_law": STR,
-    "valve_time_constant_s": FLOAT,
-}
+PARAMS: ParamSpec = {"actuator_id": STR, **FORCE_LOOP_PARAMS}
 
 
 class ActuatorNode(GraphNode):

@@ -9,28 +9,11 @@ from hmr_msgs.msg import MotionEstimate, TensionSetpoints
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for
-from hmr_runtime.params import FLOAT, INTS, STR, STRS, ParamSpec
+from hmr_runtime.params import ParamSpec
 
-from .core.build import allocator_from_params
+from .core.build import ALLOCATOR_PARAMS, allocator_from_params
 
-PARAMS: ParamSpec = {
-    "dt_s": FLOAT,
-    "axis": STR,
-    "kp_n_m": FLOAT,
-    "ki_n_m_s": FLOAT,
-    "kd_n_s_m": FLOAT,
-    "integral_limit_n": FLOAT,
-    "setpoint_m": FLOAT,
-    "virtual_mass_kg": FLOAT,
-    "wave_feedforward_gain": FLOAT,
-    "force_limit_n": FLOAT,
-    "min_tension_n": FLOAT,
-    "bias_tension_n": FLOAT,
-    "max_tension_rate_n_s": FLOAT,
-    "actuator_ids": STRS,
-    "actuator_directions": INTS,
-    "actuator_max_tension_n": FLOAT,
-}
+PARAMS: ParamSpec = ALLOCATOR_PARAMS
 
 
 class AllocatorNode(GraphNode):

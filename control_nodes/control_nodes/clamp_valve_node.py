@@ -17,11 +17,11 @@ from rosgraph_msgs.msg import Clock
 from hmr_runtime import topics as T
 from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
-from hmr_runtime.params import FLOAT, STR, ParamSpec
+from hmr_runtime.params import STR, ParamSpec
 
-from .core.clamp_valve import ClampValveController
+from .core.build import CLAMP_VALVE_PARAMS, clamp_valve_from_params
 
-PARAMS: ParamSpec = {"side_id": STR, "open_diameter_m": FLOAT, "close_start_s": FLOAT, "close_end_s": FLOAT}
+PARAMS: ParamSpec = {"side_id": STR, **CLAMP_VALVE_PARAMS}
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 
 
@@ -31,9 +31,7 @@ class ClampValveNode(GraphNode):
         self.side = self.p["side_id"]
         if not self.side:
             raise ValueError("parameter side_id is empty: which side's clamp valves is this?")
-        self.core = ClampValveController(
-            float(self.p["open_diameter_m"]), float(self.p["close_start_s"]), float(self.p["close_end_s"])
-        )
+        self.core = clamp_valve_from_params(self.p)
         self.topic = T.clamp_command(self.side).name
         self.publisher(self.topic, ClampCommand)
         self.join = StampJoin(["clock", "status"])  # a step: its /clock and the supervisor's status (faulted?)

@@ -11,19 +11,11 @@ from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import FLOAT, STR, STRS, ParamSpec
+from hmr_runtime.params import STR, STRS, ParamSpec
 
-from .core.build import demand_from_params
+from .core.build import DEMAND_PARAMS, demand_from_params
 
-PARAMS: ParamSpec = {
-    "axis": STR,
-    "actuator_ids": STRS,
-    "demand": STR,
-    "f_min_n": FLOAT,
-    "f_amp_n": FLOAT,
-    "f_peak_n": FLOAT,
-    "omega_rad_s": FLOAT,
-}
+PARAMS: ParamSpec = {"axis": STR, "actuator_ids": STRS, **DEMAND_PARAMS}
 
 
 class DemandNode(GraphNode):

@@ -12,35 +12,15 @@ from nav_msgs.msg import Odometry
 from hmr_runtime import topics as T
 from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import FLOAT, INT, STR, ParamSpec
+from hmr_runtime.params import ParamSpec
 
-from .core.build import estimator_from_params
+from .core.build import ESTIMATOR_PARAMS, WAVE_PARAMS, estimator_from_params, estimator_params
 from .core.estimator import STATE_NAMES, Estimate
-
-PARAMS: ParamSpec = {
-    "dt_s": FLOAT,
-    "axis": STR,
-    "model": STR,
-    "measurement_sigma_m": FLOAT,
-    "jerk_psd_m2_s5": FLOAT,
-    "gate_nis": FLOAT,
-    "gate_max_consecutive": INT,
-}
-WAVE_PARAMS: ParamSpec = {
-    "mass_kg": FLOAT,
-    "damping_n_s_m": FLOAT,
-    "wave_frequency_rad_s": FLOAT,
-    "wave_damping_ratio": FLOAT,
-    "wave_force_sigma_n": FLOAT,
-    "bias_force_psd_n2_s": FLOAT,
-    "force_noise_n": FLOAT,
-    "prediction_horizon_s": FLOAT,
-}
 
 
 def param_spec(p: dict) -> ParamSpec:
     """Every parameter the estimator node takes for this model."""
-    return {**PARAMS, **(WAVE_PARAMS if p["model"] == "wave_force" else {})}
+    return estimator_params(p)
 
 
 ODOM_AXIS = {"surge": 0, "sway": 1}  # Odometry covariances: 6x6 row-major over (x, y, z, rot_x, rot_y, rot_z)
@@ -53,10 +33,10 @@ def line_force_n(msg: LineStateArray) -> float:
 
 class EstimatorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("estimator", PARAMS)
+        super().__init__("estimator", ESTIMATOR_PARAMS)
         self.wave = self.p["model"] == "wave_force"
         if self.wave:
-            self.declare_params(WAVE_PARAMS)
+            self.declare_params(WAVE_PARAMS)  # the controller's own model of its cargo and sea
         self.core = estimator_from_params(self.p)
         self.state_names = list(STATE_NAMES[self.p["model"]])
         self.publisher(T.ESTIMATE.name, Odometry)

@@ -11,11 +11,12 @@ from hmr_msgs.msg import DamperStateArray
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import FLOAT, ParamSpec
+from hmr_runtime.params import ParamSpec
 
+from .core.build import SUPERVISOR_PARAMS, supervisor_from_params
 from .core.supervisor import ClampSupervisor
 
-PARAMS: ParamSpec = {"fault_at_s": FLOAT}
+PARAMS: ParamSpec = SUPERVISOR_PARAMS
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "clamp_supervisor"
 
@@ -38,7 +39,7 @@ def status_message(sup: ClampSupervisor, stamp) -> DiagnosticArray:
 class SupervisorNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("supervisor", PARAMS)
-        self.core = ClampSupervisor(fault_at_s=float(self.p["fault_at_s"]))
+        self.core = supervisor_from_params(self.p)
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.DAMPER_STATES.name, DamperStateArray, self.on_dampers)
 

@@ -14,16 +14,9 @@ from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for
 from hmr_runtime.params import FLOAT, STR, ParamSpec
 
-from .core.build import valve_from_params
+from .core.build import VALVE_PARAMS, valve_from_params
 
-PARAMS: ParamSpec = {
-    "dt_s": FLOAT,
-    "valve_id": STR,
-    "mode": STR,
-    "time_constant_s": FLOAT,
-    "rate_limit_per_s": FLOAT,
-    "stale_timeout_s": FLOAT,
-}
+PARAMS: ParamSpec = {"dt_s": FLOAT, "valve_id": STR, "mode": STR, **VALVE_PARAMS, "stale_timeout_s": FLOAT}
 
 
 class ValveNode(GraphNode):

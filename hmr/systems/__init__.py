@@ -1,18 +1,25 @@
 """The registry of motion reduction systems: one module per system, each with one `System`.
 
-To add a system: write hmr/systems/<name>.py with a System subclass and SYSTEM = <instance>, and
-list it in MODULES below (see README "How to extend")."""
+Every module of this package that defines SYSTEM (a `System` instance) is a system: to add one,
+write hmr/systems/<name>.py (see README "How to extend"). Modules are taken in MODULE_ORDER, then
+any others alphabetically (the order of the scenario keys they own)."""
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..schema import Entry, ScenarioError
-from . import clamping, line_tension, line_tension_ideal, standard
 from .base import NodeSpec, System
 
-MODULES = (standard, line_tension_ideal, line_tension, clamping)
+MODULE_ORDER = ("standard", "line_tension_ideal", "line_tension", "clamping")
+_names = sorted(
+    {m.name for m in pkgutil.iter_modules(__path__)} - {"base"},
+    key=lambda n: (n not in MODULE_ORDER, MODULE_ORDER.index(n) if n in MODULE_ORDER else 0, n),
+)
+MODULES = tuple(m for m in (importlib.import_module(f"{__name__}.{n}") for n in _names) if hasattr(m, "SYSTEM"))
 
 REGISTRY: dict[str, System] = {m.SYSTEM.name: m.SYSTEM for m in MODULES}
 

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from control_nodes.core import build as core_build
 from hmr_runtime.topics import CLOCK, SETPOINTS
 from sim_nodes.models.line_actuator import ActuatorParameters
 
@@ -19,7 +20,7 @@ if TYPE_CHECKING:
     from ..scenario import Scenario
 
 MEDIA = ("hydraulic", "pneumatic")
-FORCE_CONTROLLERS = ("p", "ff_pi")  # control_nodes.core.build.FORCE_CONTROLLERS
+FORCE_CONTROLLERS = tuple(core_build.FORCE_CONTROLLERS)  # the registry of force loops
 DEMANDS = ("none", "sinusoid", "thesis")
 
 SCHEMA: dict[str, Entry] = {
@@ -34,7 +35,8 @@ SCHEMA: dict[str, Entry] = {
     "actuators.controller": (
         choice(FORCE_CONTROLLERS),
         "p",
-        "line_tension force loop: p (thesis 5-4) or ff_pi (feedforward + PI + spool lead)",
+        "line_tension force loop (control_nodes.core.build.FORCE_CONTROLLERS): p (thesis 5-4), ff_pi (feedforward "
+        "+ PI + spool lead)",
     ),
     "actuators.force_kp_m_per_n": (
         positive(),

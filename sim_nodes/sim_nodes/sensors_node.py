@@ -10,19 +10,11 @@ from nav_msgs.msg import Odometry
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import BOOL, FLOAT, INT, ParamSpec
+from hmr_runtime.params import BOOL, FLOAT, ParamSpec
 
-from .models.build import sensors_from_params
+from .models.build import SENSORS_PARAMS, sensors_from_params
 
-PARAMS: ParamSpec = {
-    "dt_s": FLOAT,
-    "seed": INT,
-    "position_noise_m": FLOAT,
-    "position_decimation": INT,
-    "dropout_probability": FLOAT,
-    "tension_noise_n": FLOAT,
-    "actuated": BOOL,
-}
+PARAMS: ParamSpec = {"dt_s": FLOAT, **SENSORS_PARAMS, "actuated": BOOL}
 
 
 class SensorsNode(GraphNode):

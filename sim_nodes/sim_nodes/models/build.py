@@ -106,6 +106,15 @@ def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
     )
 
 
+SENSORS_PARAMS: dict[str, Any] = {
+    "seed": int,
+    "position_noise_m": float,
+    "position_decimation": int,
+    "dropout_probability": float,
+    "tension_noise_n": float,
+}
+
+
 def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:
     return (
         PositionSensor(
