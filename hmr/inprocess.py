@@ -17,8 +17,7 @@ from control_nodes.core.build import (
     valve_from_params,
 )
 from sim_nodes.models.build import plant_from_params, sensors_from_params
-from sim_nodes.models.clamping import ClampingPlant
-from sim_nodes.models.line_tension_plant import LineTensionPlant
+from sim_nodes.models.interface import ActuatedPlant, ClampedPlant, PhysicalActuators
 
 from .graph import node_specs
 from .scenario import Scenario
@@ -84,22 +83,26 @@ def run(sc: Scenario) -> InProcessResult:
     )
     est_cols = {k: np.full(n + 1, np.nan) for k in ("a", "fw", "fwp", "nis")}
     saturated = False
+    # what this plant offers (sim_nodes.models.interface), checked once
+    actuated = plant if isinstance(plant, ActuatedPlant) else None
+    physical = plant if isinstance(plant, PhysicalActuators) else None
+    clamped = plant if isinstance(plant, ClampedPlant) else None
     for k in range(n + 1):
         x, v = plant.position_m, plant.velocity_m_s
         # t: the step's stamp, as the plant node publishes it (k * dt in integer ns)
         out["t"][k], out["x"][k], out["v"][k] = k * dt_ns / 1e9, x, v
         excitation[k] = plant.external_force_n()
-        if act and not isinstance(plant, ClampingPlant):
-            tens[k] = plant.actuator_tensions_n
-        if isinstance(plant, LineTensionPlant):
-            outs = plant.actuator_outputs()
+        if act and actuated is not None:
+            tens[k] = actuated.actuator_tensions_n
+        if physical is not None:
+            outs = physical.actuator_outputs()
             phys["r"][k] = [o.retraction_m for o in outs]
             phys["q"][k] = [o.supply_flow_m3_s for o in outs]
             phys["pw"][k] = [o.power_w for o in outs]
             phys["e"][k] = [o.energy_j for o in outs]
-            supply[k] = plant.supply_pa()
-        if isinstance(plant, ClampingPlant):
-            contact[k] = [plant.side_state(i).contact_force_n for i in range(len(clamps))]
+            supply[k] = physical.supply_pa()
+        if clamped is not None:
+            contact[k] = [clamped.side_state(i).contact_force_n for i in range(len(clamps))]
         s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
         if act:
             # The sensors node measures every line of /sim/line_states: standard lines first, then
@@ -139,10 +142,10 @@ def run(sc: Scenario) -> InProcessResult:
             opens[k] = openings
         if k == n:
             break
-        if isinstance(plant, ClampingPlant) and supervisor is not None:
+        if clamped is not None and supervisor is not None:
             # the supervisor and the clamp valve nodes answer step k: the stamp is the plant's k * dt_ns
             t_s = k * int(round(dt * 1e9)) / 1e9
-            sides = [plant.side_state(i) for i in range(len(clamps))]  # (as the plant node publishes them)
+            sides = [clamped.side_state(i) for i in range(len(clamps))]  # (as the plant node publishes them)
             if supervisor.check(
                 t_s,
                 [

@@ -97,3 +97,18 @@ def test_expected_peers_follow_from_the_specs(name):
             writers = [o.name for o in specs if o is not s and t in o.publishes]
             assert writers, f"{s.name} subscribes {t.name}, which no node publishes"
             assert peers[s.name][t.name] == len(writers), (s.name, t.name)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_plant_offers_the_interface_the_plant_node_reads(name):
+    """sim_nodes.models.interface: what the plant node and the in-process loop read of a plant."""
+    from sim_nodes.models import interface as I
+    from sim_nodes.models.build import plant_from_params
+
+    sc = scenario.load(SCENARIOS / name)
+    plant = plant_from_params(graph.node_specs(sc)[0].params)
+    assert isinstance(plant, I.Plant)
+    assert isinstance(plant, I.ClampedPlant) == (sc.system.has_damper_states)
+    if sc.actuator_ids:
+        assert isinstance(plant, I.ActuatedPlant) and len(plant.actuators) == len(sc.actuator_ids)
+        assert isinstance(plant, I.PhysicalActuators) == (sc.system.plant_type == "line_tension")

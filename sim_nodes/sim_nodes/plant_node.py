@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -29,11 +30,8 @@ from hmr_runtime.node import GraphNode, main_for, message_type, stamp_ns, to_sta
 from hmr_runtime.params import FLOAT, STR, STRS, ParamSpec
 
 from .models.build import plant_from_params, plant_params
-from .models.clamping import SIDES, ClampingPlant
-from .models.ideal_actuator import IdealTensionActuator
-from .models.line_actuator import LineTensionActuator
-from .models.line_tension_plant import LineTensionPlant
-from .models.plant import Plant1Dof
+from .models.clamping import SIDES
+from .models.interface import ActuatedPlant, ClampedPlant, PhysicalActuators
 
 CLAMP_SIDE_IDS = ("pos", "neg")  # order of ClampingPlant.SIDES (+1, -1)
 
@@ -72,7 +70,12 @@ class PlantNode(GraphNode):
         self.publisher(T.LINE_STATES.name, LineStateArray)
         if self.actuator_ids:
             self.publisher(T.ACTUATOR_STATES.name, ActuatorStateArray)
-        self.clamping = isinstance(self.core, ClampingPlant)
+        # What this plant offers (models.interface; checked once: the protocols test by attribute)
+        core = self.core
+        self.actuated: ActuatedPlant | None = core if isinstance(core, ActuatedPlant) else None
+        self.physical: PhysicalActuators | None = core if isinstance(core, PhysicalActuators) else None
+        self.clamped: ClampedPlant | None = core if isinstance(core, ClampedPlant) else None
+        self.clamping = self.clamped is not None
         if self.clamping:
             self.publisher(T.DAMPER_STATES.name, DamperStateArray)
         # side id -> (stamp ns, diameter m) of the last clamp command
@@ -155,9 +158,9 @@ class PlantNode(GraphNode):
                 )
             )
         tensions: np.ndarray = np.zeros(0)
-        actuators: list[IdealTensionActuator | LineTensionActuator] = []
-        if not isinstance(core, ClampingPlant):
-            tensions, actuators = core.actuator_tensions_n, list(core.actuators)
+        actuators: list[Any] = []
+        if self.actuated is not None:
+            tensions, actuators = self.actuated.actuator_tensions_n, list(self.actuated.actuators)
         for aid, act, t in zip(self.actuator_ids, actuators, tensions, strict=True):
             lines.lines.append(
                 LineState(
@@ -169,11 +172,12 @@ class PlantNode(GraphNode):
                 )
             )
         self.publish(T.LINE_STATES.name, lines)
-        if isinstance(core, ClampingPlant):
+        if self.clamped is not None:
+            clamped = self.clamped
             arr = DamperStateArray()
             arr.header.stamp = stamp
             for i, (side, sid) in enumerate(zip(SIDES, CLAMP_SIDE_IDS, strict=True)):
-                st = core.side_state(i)
+                st = clamped.side_state(i)
                 arr.dampers.append(
                     DamperState(
                         device_id=sid,
@@ -187,23 +191,17 @@ class PlantNode(GraphNode):
                         device_force_n=st.device_force_n,
                         contact=st.in_contact,
                         relief_opening=st.relief_opening,
-                        control_valve_diameter_m=float(core.diameters[i]),
+                        control_valve_diameter_m=float(clamped.diameters[i]),
                     )
                 )
             self.publish(T.DAMPER_STATES.name, arr)
         if self.actuator_ids:
             arr = ActuatorStateArray()
             arr.header.stamp = stamp
-            if isinstance(core, Plant1Dof):  # the idealised stand-in
-                for act, t, o in zip(core.actuators, tensions, core.openings, strict=True):
-                    arr.actuators.append(
-                        ActuatorState(
-                            actuator_id=act.actuator_id, model="ideal", tension_n=float(t), valve_opening=float(o)
-                        )
-                    )
-            elif isinstance(core, LineTensionPlant):
-                ps = core.supply_pa()
-                for aid, out, o in zip(self.actuator_ids, core.actuator_outputs(), core.openings, strict=True):
+            if self.physical is not None:
+                phys = self.physical
+                ps = phys.supply_pa()
+                for aid, out, o in zip(self.actuator_ids, phys.actuator_outputs(), phys.openings, strict=True):
                     arr.actuators.append(
                         ActuatorState(
                             actuator_id=aid,
@@ -216,6 +214,13 @@ class PlantNode(GraphNode):
                             energy_j=out.energy_j,
                             chamber_pressure_pa=out.p2_pa,
                             supply_pressure_pa=ps,
+                        )
+                    )
+            elif self.actuated is not None:  # the idealised stand-in: tension and opening only
+                for aid, t, o in zip(self.actuator_ids, tensions, self.actuated.openings, strict=True):
+                    arr.actuators.append(
+                        ActuatorState(
+                            actuator_id=aid, model=self.p["actuator_model"], tension_n=float(t), valve_opening=float(o)
                         )
                     )
             self.publish(T.ACTUATOR_STATES.name, arr)
