@@ -12,6 +12,7 @@ from .allocator import ActuatorSlot, PidController, TensionAllocator
 from .clamp_valve import ClampValveController
 from .demand import TensionDemand
 from .estimator import RelativeMotionEstimator
+from .lead_controller import LeadForceController
 from .supervisor import ClampSupervisor
 from .valve import ValveDriver
 
@@ -144,6 +145,9 @@ def _ff_pi(p: Mapping[str, Any]) -> FeedforwardPIForceController:
 FORCE_CONTROLLERS: dict[str, Callable[[Mapping[str, Any]], ForceController]] = {
     "p": lambda p: ProportionalForceController(float(p["kp_per_n"])),  # thesis 5-3, 5-4
     "ff_pi": _ff_pi,  # feedforward through the valve model + PI + spool lead
+    "lead": lambda p: LeadForceController(
+        float(p["kp_per_n"]), float(p["valve_time_constant_s"]), float(p["dt_s"])
+    ),  # an example: P with a lead that cancels the spool lag
 }
 
 
