@@ -108,6 +108,7 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
         },
         [RECORDER_PROGRESS],
         [Topic(t, v[0]) for t, v in publishers.items()],
+        executable="recorder_node",
     )
     return specs + [recorder], peers
 
@@ -152,7 +153,11 @@ class Launcher:
         params = self.bag_dir / "params" / f"{spec.name}.yaml"
         write_params(spec, peers, params)
         log = self.bag_dir / "logs" / f"{spec.name}.log"
-        cmd = [self.python, "-m", spec.module, "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
+        # Started the ROS way: its package's console script, ROS arguments after --ros-args.
+        exe = Path(self.python).parent / spec.executable
+        if not exe.is_file():
+            raise FileNotFoundError(f"node {spec.name}: no console script {exe} (is its package installed?)")
+        cmd = [str(exe), "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
         popen: subprocess.Popen[Any]
         f = open(log, "w")
         popen = subprocess.Popen(

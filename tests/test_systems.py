@@ -112,3 +112,15 @@ def test_every_plant_offers_the_interface_the_plant_node_reads(name):
     if sc.actuator_ids:
         assert isinstance(plant, I.ActuatedPlant) and len(plant.actuators) == len(sc.actuator_ids)
         assert isinstance(plant, I.PhysicalActuators) == (sc.system.plant_type == "line_tension")
+
+
+@pytest.mark.parametrize("name", ["clamping_base_5.yaml", "line_tension_tracking_hydraulic.yaml", "standard_sway.yaml"])
+def test_every_node_is_started_by_its_package_s_console_script(name, tmp_path):
+    """The launcher starts each node the ROS way: the console script its package declares
+    (setup.py / pyproject entry points), `<module>:main`."""
+    from importlib.metadata import entry_points
+
+    scripts = {e.name: e.value for e in entry_points(group="console_scripts")}
+    specs, _ = launcher.graph_with_recorder(scenario.load(SCENARIOS / name), tmp_path)
+    for spec in specs:
+        assert scripts.get(spec.executable) == f"{spec.module}:main", spec.name

@@ -36,6 +36,13 @@ class NodeSpec:
     # the clamp supervisor: the clamp valves close).
     # The run goes on without it; the plant drops it from the barrier once DDS reports it gone.
     fail_safe_on_loss: bool = False
+    # The console script its package installs (`<module>:main`, setup.py entry_points); the
+    # launcher starts the node by it. Default: the module's last part (sim_nodes.plant_node -> plant_node).
+    executable: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.executable:
+            self.executable = self.module.rsplit(".", 1)[-1]
 
 
 class System:
