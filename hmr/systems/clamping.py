@@ -55,12 +55,12 @@ class Clamping(System):
     def plant_params(self, sc: Scenario) -> dict[str, Any]:
         v = sc.values
         return {
-            "clamp_devices_per_side": v["clamping.devices_per_side"],
-            "clamp_relief_pa": v["clamping.relief_bar"] * 1e5,
-            "clamp_fender_precompression_m": v["clamping.fender_precompression_m"],
-            "clamp_accumulator_precharge_pa": v["clamping.accumulator_precharge_bar"] * 1e5,
-            "clamp_piston_mass_kg": v["clamping.piston_mass_t"] * 1e3,
-            "clamp_stale_timeout_s": v["valves.stale_timeout_s"],
+            "devices_per_side": v["clamping.devices_per_side"],
+            "relief_pa": v["clamping.relief_bar"] * 1e5,
+            "fender_precompression_m": v["clamping.fender_precompression_m"],
+            "accumulator_precharge_pa": v["clamping.accumulator_precharge_bar"] * 1e5,
+            "piston_mass_kg": v["clamping.piston_mass_t"] * 1e3,
+            "stale_timeout_s": v["valves.stale_timeout_s"],
         }
 
     def plant_subscribes(self, sc: Scenario) -> list[Topic]:

@@ -182,7 +182,7 @@ class PlantNode(GraphNode):
                     DamperState(
                         device_id=sid,
                         side=side,
-                        devices=int(self.p["clamp_devices_per_side"]),
+                        devices=int(self.p["devices_per_side"]),
                         p1_pa=st.p1_pa,
                         p2_pa=st.p2_pa,
                         piston_position_m=st.u_m,
@@ -228,11 +228,11 @@ class PlantNode(GraphNode):
     # --- stepping --------------------------------------------------------------------------
     def _inputs(self, t_ns: int) -> list[float]:
         """What the plant holds over the next step: valve openings, or clamp-valve diameters. A clamp
-        command older than clamp_stale_timeout_s (a lost command stream; real-time mode) closes that
+        command older than stale_timeout_s (a lost command stream; real-time mode) closes that
         side's valves - the device-side fail-safe that leaves the clamp stiff."""
         lost = self.stepper.lost
         if self.clamping:
-            stale_ns = int(self.p["clamp_stale_timeout_s"] * 1e9)
+            stale_ns = int(self.p["stale_timeout_s"] * 1e9)
             out = []
             for sid in CLAMP_SIDE_IDS:
                 ns, d = self.clamp_commands.get(sid, (-(1 << 62), 0.0))

@@ -126,19 +126,19 @@ def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSe
 
 def clamping_plant_from_params(p: Mapping[str, Any]) -> ClampingPlant:
     body = _body(p)
-    relief = float(p["clamp_relief_pa"])
+    relief = float(p["relief_pa"])
     damper = DamperParameters(
         relief_crack_pa=relief,
         relief_full_pa=relief + 5e6,
-        fender_precompression_m=float(p["clamp_fender_precompression_m"]),
-        accumulator_precharge_pa=float(p["clamp_accumulator_precharge_pa"]),
-        piston_mass_kg=float(p["clamp_piston_mass_kg"]),
+        fender_precompression_m=float(p["fender_precompression_m"]),
+        accumulator_precharge_pa=float(p["accumulator_precharge_pa"]),
+        piston_mass_kg=float(p["piston_mass_kg"]),
     )
     return ClampingPlant(
         body,
         excitation_from_params(p),
         standard_lines(float(p["line_stiffness_n_m"]), float(p["line_pretension_n"])),
-        int(p["clamp_devices_per_side"]),
+        int(p["devices_per_side"]),
         damper,
     )
 
@@ -210,12 +210,12 @@ PLANTS: dict[str, PlantType] = {
     "clamping": PlantType(
         clamping_plant_from_params,
         {
-            "clamp_devices_per_side": int,
-            "clamp_relief_pa": float,
-            "clamp_fender_precompression_m": float,
-            "clamp_accumulator_precharge_pa": float,
-            "clamp_piston_mass_kg": float,
-            "clamp_stale_timeout_s": float,
+            "devices_per_side": int,
+            "relief_pa": float,
+            "fender_precompression_m": float,
+            "accumulator_precharge_pa": float,
+            "piston_mass_kg": float,
+            "stale_timeout_s": float,
         },
     ),
 }
