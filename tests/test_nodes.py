@@ -1,0 +1,129 @@
+"""Every node's fire/answer rule with fake I/O (tests/fakeio.py: no DDS): the graph of a scenario,
+each node its real class and callbacks, messages routed by topic (CDR round trip) in publish order,
+the plant stepped by hand. Every node of the barrier answers each step exactly once, stamped with
+the step; and the motion is bit for bit the in-process loop's, for every shipped scenario."""
+
+import importlib
+import json
+import sys
+
+import numpy as np
+import pytest
+from conftest import REPO, SCENARIOS
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fakeio import fake_ros
+from rosgraph_msgs.msg import Clock
+
+from hmr import inprocess, launcher, scenario
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, stamp_ns, to_stamp
+
+sys.path.insert(0, str(REPO / "tools"))
+import digests  # noqa: E402
+
+SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.yaml"))
+
+
+def node_class(module: str) -> type:
+    mod = importlib.import_module(module)
+    return next(
+        v for v in vars(mod).values() if isinstance(v, type) and issubclass(v, GraphNode) and v.__module__ == module
+    )
+
+
+def build(io, sc, tmp_path):
+    specs, peers = launcher.graph_with_recorder(sc, tmp_path)
+    nodes = {}
+    for spec in specs:
+        if spec.name != "recorder":  # the recorder writes bags: tested in test_recording.py and over DDS
+            params = {**spec.params, "expected_peers_json": json.dumps(peers[spec.name])}
+            nodes[spec.name] = io.make(node_class(spec.module), params)
+    return specs, nodes
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_loop(name, tmp_path):
+    sc = scenario.load(SCENARIOS / name, digests.short_overrides(SCENARIOS / name))
+    with fake_ros() as io:
+        specs, nodes = build(io, sc, tmp_path)
+        plant = nodes["plant"]
+        barrier = [a for a in plant.stepper.barrier if a.node != "recorder"]
+        assert {a.node for a in barrier} == {s.name for s in specs if s.answer is not None and s.name != "plant"}
+        dt_ns = int(round(sc.dt_s * 1e9))
+        for k in range(sc.n_steps + 1):
+            t_ns = k * dt_ns
+            plant.publish_state(t_ns)
+            io.route()
+            late = [a.node for a in barrier if plant.stepper.answers.get(a.topic) != t_ns]
+            assert not late, f"step {k}: no answer stamped {t_ns} ns from {late}"
+            if k < sc.n_steps:
+                assert plant._advance(k, t_ns) is None
+        for a in barrier:  # one answer per step, no more
+            assert len(io.sent[a.topic]) == sc.n_steps + 1, a.node
+        assert not [log for log in io.logs if log[1] in ("error", "warning")], io.logs
+        axis = "y" if sc["axis"] == "sway" else "x"
+        x = np.array([getattr(m.pose.pose.position, axis) for m in io.sent[T.RELATIVE_MOTION.name]])
+    ref = inprocess.run(sc)
+    assert np.array_equal(x, ref.x_m)
+
+
+def status(t_ns: int, level: bytes) -> DiagnosticArray:
+    out = DiagnosticArray(status=[DiagnosticStatus(level=level, name="clamp_supervisor", message="m")])
+    out.header.stamp = to_stamp(t_ns)
+    return out
+
+
+def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_closes_it_for_good(tmp_path):
+    sc = scenario.load(SCENARIOS / "clamping_base_5.yaml")
+    with fake_ros() as io:
+        specs, _ = launcher.graph_with_recorder(sc, tmp_path)
+        spec = next(s for s in specs if s.name == "clamp_valve_pos")
+        valve = io.make(node_class(spec.module), {**spec.params, "expected_peers_json": "{}"})
+        topic = T.clamp_command("pos").name
+        io.deliver(T.SUPERVISOR_STATUS.name, status(0, DiagnosticStatus.OK))
+        assert topic not in io.sent  # the status alone: not yet
+        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(0)))
+        (first,) = io.sent[topic]
+        assert stamp_ns(first.header.stamp) == 0 and first.control_valve_diameter_m == 0.05 and not first.fail_safe
+        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(20_000_000)))  # the other order
+        assert len(io.sent[topic]) == 1
+        io.deliver(T.SUPERVISOR_STATUS.name, status(20_000_000, DiagnosticStatus.ERROR))
+        second = io.sent[topic][1]
+        assert stamp_ns(second.header.stamp) == 20_000_000 and second.control_valve_diameter_m == 0.0
+        assert second.fail_safe and valve.core.fail_safe
+        for k in (2, 3):  # latched: closed whatever the supervisor says next
+            io.deliver(T.SUPERVISOR_STATUS.name, status(k * 20_000_000, DiagnosticStatus.OK))
+            io.deliver(T.CLOCK.name, Clock(clock=to_stamp(k * 20_000_000)))
+        assert [m.control_valve_diameter_m for m in io.sent[topic][2:]] == [0.0, 0.0]
+
+
+def test_a_clamp_valve_whose_supervisor_is_gone_closes_and_answers_the_clock_alone(tmp_path):
+    sc = scenario.load(SCENARIOS / "clamping_base_5.yaml")
+    with fake_ros() as io:
+        specs, _ = launcher.graph_with_recorder(sc, tmp_path)
+        spec = next(s for s in specs if s.name == "clamp_valve_neg")
+        valve = io.make(node_class(spec.module), {**spec.params, "expected_peers_json": "{}"})
+        valve.ready = True
+        topic = T.clamp_command("neg").name
+        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(0)))
+        assert topic not in io.sent  # waits for the supervisor's status of the step
+        io.peers[T.SUPERVISOR_STATUS.name] = 0  # its publisher left the graph
+        io.fire_timers()
+        (out,) = io.sent[topic]
+        assert stamp_ns(out.header.stamp) == 0 and out.control_valve_diameter_m == 0.0 and out.fail_safe
+        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(20_000_000)))
+        assert len(io.sent[topic]) == 2
+
+
+def test_the_plant_closes_the_valve_of_a_lost_fail_safe_node(tmp_path):
+    sc = scenario.load(SCENARIOS / "closed_loop_beyond_lee_hydraulic.yaml")
+    with fake_ros() as io:
+        _, nodes = build(io, sc, tmp_path)
+        plant = nodes["plant"]
+        plant.publish_state(0)
+        io.route()
+        assert plant._inputs(0) == [plant.openings[a][1] for a in plant.actuator_ids]
+        plant.stepper.lost.add("valve_front_1")
+        assert "closed" in plant._on_lost("valve_front_1")
+        others = [plant.openings[a][1] for a in plant.actuator_ids[1:]]
+        assert plant.actuator_ids[0] == "front_1" and plant._inputs(0) == [0.0, *others]
