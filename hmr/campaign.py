@@ -35,16 +35,6 @@ LIMIT_M = 0.15  # SPEC 1: relative horizontal motion within +-0.15 m
 Z_95 = 1.959963984540054
 # Keys the campaign sets per run; a --set of one of them would be silently overwritten.
 CAMPAIGN_KEYS = ("seed", "excitation.type", "excitation.hs_m", "excitation.tp_s", "excitation.gamma")
-# Wall time per exchange step of the in-process loop [s], measured on the 2-core development
-# machine (JONSWAP, one run per core); only for the estimate printed before a campaign starts.
-STEP_COST_S = {
-    "standard": 0.42e-3,
-    "line_tension_ideal": 0.55e-3,
-    "line_tension/hydraulic": 0.85e-3,
-    "line_tension/pneumatic": 3.3e-3,
-    "clamping": 7.0e-3,
-}
-STEP_COST_UNKNOWN_S = 1.0e-3
 RUN_OVERHEAD_S = 0.3
 
 
@@ -131,7 +121,7 @@ def plan(
                     )
                     for seed in range(1, seeds + 1):
                         sc = load(path, over + (f"seed={seed}",))
-                    cost = STEP_COST_S.get(sc.system.cost_key(sc), STEP_COST_UNKNOWN_S)
+                    cost = sc.system.step_cost_s(sc)
                     cases.append(
                         Case(
                             len(cases),

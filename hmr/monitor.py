@@ -20,6 +20,9 @@ from hmr_runtime.dds import ros_environment
 from hmr_runtime.lockstep import values
 from hmr_runtime.topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
 
+ENV_KEYS = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_DEFAULT_PROFILES_FILE", "RMW_IMPLEMENTATION")
+ENV_DROPPED = ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
+
 
 @dataclass(frozen=True)
 class Report:
@@ -32,14 +35,24 @@ class Report:
 
 class RunMonitor:
     def __init__(self, domain_id: int) -> None:
-        # This process's DDS participant keeps to the run's loopback profile, like the nodes.
-        for k, v in ros_environment(domain_id, {}).items():
-            if k != "PYTHONUNBUFFERED":
-                os.environ[k] = v
+        # This process's DDS participant keeps to the run's loopback profile, like the nodes' (the
+        # profile and RMW are read from the environment when the participant is created); the
+        # domain is passed to rclpy.init. The environment is restored in close().
+        wanted = ros_environment(domain_id)
+        self._saved_env = {k: os.environ.get(k) for k in (*ENV_KEYS, *ENV_DROPPED)}
+        for k in ENV_KEYS:
+            os.environ[k] = wanted[k]
+        for k in ENV_DROPPED:
+            os.environ.pop(k, None)
         self.reports: queue.Queue[Report] = queue.Queue()
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("hmr_launcher", context=self.context, start_parameter_services=False)
+        try:
+            self.node = rclpy.create_node("hmr_launcher", context=self.context, start_parameter_services=False)
+        except Exception:
+            rclpy.try_shutdown(context=self.context)
+            self._restore_env()
+            raise
         for topic in (LOCKSTEP_PROGRESS.name, LOCKSTEP_FAULT.name):
             self.node.create_subscription(DiagnosticStatus, topic, lambda m, t=topic: self._put(t, m), LATCHED_QOS)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -64,14 +77,33 @@ class RunMonitor:
         except queue.Empty:
             return out
 
+    def _restore_env(self) -> None:
+        for k, v in self._saved_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5.0)
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+        self._restore_env()
 
 
 def fault_of(r: Report) -> dict[str, Any]:
-    """A fault report as the run result's fault: node, reason and the stepper's details."""
-    return {"node": r.name, "reason": r.message, **r.values}
+    """A fault report as the run result's fault: node, reason and the stepper's details, typed
+    again (step: int, t_s: float, waiting_for: a list of nodes, the rest text)."""
+    out: dict[str, Any] = {"node": r.name, "reason": r.message}
+    for k, v in r.values.items():
+        if k == "step":
+            out[k] = int(v)
+        elif k == "t_s":
+            out[k] = float(v)
+        elif k == "waiting_for":
+            out[k] = [n for n in v.split(",") if n]
+        else:
+            out[k] = v
+    return out

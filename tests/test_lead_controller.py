@@ -27,8 +27,9 @@ def test_a_ramping_error_gets_the_lead_and_the_command_saturates():
 
 
 def test_it_is_a_scenario_choice_and_cancelling_the_spool_lag_tracks_lee_s_setpoints_closer():
-    """Lee's loop on the four hydraulic cylinders (0.5 s spool): the lead's zero cancels the spool's
-    pole, so the cylinders follow the allocator's setpoints with a smaller error than P's."""
+    """Lee's loop on the four hydraulic cylinders (0.5 s spool): with the lead the cylinders follow
+    the allocator's setpoints with less than half P's error (measured 89 vs 281 kN RMS; both loops
+    mostly saturated, the lead switching ahead of the error), and the motion stays in the limit."""
     assert "lead" in FORCE_CONTROLLERS
     err = {}
     for c in ("p", "lead"):

@@ -123,7 +123,7 @@ def test_the_plant_closes_the_valve_of_a_lost_fail_safe_node(tmp_path):
         plant.publish_state(0)
         io.route()
         assert plant._inputs(0) == [plant.openings[a][1] for a in plant.actuator_ids]
-        plant.stepper.lost.add("valve_front_1")
-        assert "closed" in plant._on_lost("valve_front_1")
+        (lost,) = [a for a in plant.stepper.barrier if a.node == "valve_front_1"]
+        assert lost.fail_safe_on_loss and "closed" in plant._on_lost(lost)
         others = [plant.openings[a][1] for a in plant.actuator_ids[1:]]
         assert plant.actuator_ids[0] == "front_1" and plant._inputs(0) == [0.0, *others]

@@ -111,7 +111,8 @@ def test_every_plant_offers_the_interface_the_plant_node_reads(name):
     assert isinstance(plant, I.ClampedPlant) == (sc.system.has_damper_states)
     if sc.actuator_ids:
         assert isinstance(plant, I.ActuatedPlant) and len(plant.actuators) == len(sc.actuator_ids)
-        assert isinstance(plant, I.PhysicalActuators) == (sc.system.plant_type == "line_tension")
+        if isinstance(plant, I.PhysicalActuators):  # what the plant node publishes per actuator
+            assert len(plant.actuator_outputs()) == len(sc.actuator_ids) and plant.supply_pa() > 0
 
 
 @pytest.mark.parametrize("name", ["clamping_base_5.yaml", "line_tension_tracking_hydraulic.yaml", "standard_sway.yaml"])

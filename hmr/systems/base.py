@@ -103,6 +103,9 @@ class System:
     def report_after(self, bag_dir: Path, sc: Scenario, out_dir: Path, written: list[Path]) -> None:
         """Figures after the common ones (the actuators' tensions)."""
 
-    def cost_key(self, sc: Scenario) -> str:
-        """The campaign's key of its CPU-seconds-per-step table."""
-        return self.name
+    # Wall time per exchange step of the in-process loop [s], measured on the 2-core development
+    # machine (JONSWAP, one run per core); only for the estimate a campaign prints before it starts.
+    step_cost: float = 1.0e-3
+
+    def step_cost_s(self, sc: Scenario) -> float:
+        return self.step_cost

@@ -51,6 +51,7 @@ class Clamping(System):
     schema = SCHEMA
     plant_type = "clamping"
     has_damper_states = True
+    step_cost = 7.0e-3
 
     def plant_params(self, sc: Scenario) -> dict[str, Any]:
         v = sc.values

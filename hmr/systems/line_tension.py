@@ -122,6 +122,7 @@ class LineTension(LineTensionIdeal):
     def force_loop_params(self, sc: Scenario, a: str) -> dict[str, Any]:
         ap = ActuatorParameters(medium=sc["actuators.medium"])
         return {
+            **super().force_loop_params(sc, a),
             "controller": sc["actuators.controller"],
             "kp_per_n": sc["actuators.force_kp_m_per_n"] / ap.valve_max_diameter_m,
         }
@@ -164,8 +165,8 @@ class LineTension(LineTensionIdeal):
         super().report_after(bag_dir, sc, out_dir, written)
         flow_power_figure(bag_dir, sc, out_dir, written)
 
-    def cost_key(self, sc: Scenario) -> str:
-        return f"{self.name}/{sc['actuators.medium']}"
+    def step_cost_s(self, sc: Scenario) -> float:
+        return {"hydraulic": 0.85e-3, "pneumatic": 3.3e-3}[sc["actuators.medium"]]
 
 
 SYSTEM = LineTension()

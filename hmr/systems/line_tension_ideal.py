@@ -85,6 +85,7 @@ class LineTensionIdeal(System):
     plant_type = "ideal_actuators"
     actuated = True
     valve_fail_safe = False  # the stand-in has no designed fail-safe for a lost valve driver
+    step_cost = 0.55e-3
 
     def actuator_ids(self, v: Mapping[str, Any]) -> list[str]:
         return [f"front_{i + 1}" for i in range(v["actuators.front"])] + [
@@ -125,7 +126,7 @@ class LineTensionIdeal(System):
         return [valve_state(a) for a in sc.actuator_ids]
 
     def force_loop_params(self, sc: Scenario, a: str) -> dict[str, Any]:
-        """The actuator node's force loop: the stand-in's P gain per N."""
+        """The actuator node's force loop: the stand-in's P gain per N (line_tension adds to these)."""
         return {"controller": "p", "kp_per_n": sc["actuators.force_kp_per_kn"] / 1e3}
 
     def controller_node(self, sc: Scenario) -> NodeSpec:

@@ -15,6 +15,7 @@ if TYPE_CHECKING:
 class Standard(System):
     name = "standard"
     help = "lines and winches only (thesis 2.6)"
+    step_cost = 0.42e-3
 
     def judges_estimator(self, sc: Scenario) -> bool:
         return False

@@ -22,12 +22,14 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
 from .node import STOP, GraphNode, make_executor, message_type, stamp_ns
 from .topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY
 
 STOPPED = 130  # exit code: stopped by a signal
+FAULT_ACK_S = 2  # how long a fault report waits for its readers' acknowledgement
 FAULT = 3  # exit code: a node did not answer (or the owner's state went bad)
 
 
@@ -79,7 +81,8 @@ class Lockstep:
         self.lost: set[str] = set()
         self.deadline_misses = 0
         self.ready_from: set[str] = set()
-        self.on_lost: Callable[[str], str] = lambda node_name: "it leaves the barrier"
+        # the owner's fail-safe for a lost node's input; returns what it did, for the report
+        self.on_lost: Callable[[Answer], str] = lambda lost: "it leaves the barrier"
         self._handlers: dict[str, Callable[[Any], None]] = {}
         node.publisher(LOCKSTEP_PROGRESS.name, DiagnosticStatus, LATCHED_QOS)
         node.publisher(LOCKSTEP_FAULT.name, DiagnosticStatus, LATCHED_QOS)
@@ -110,9 +113,12 @@ class Lockstep:
 
     # --- reports ---------------------------------------------------------------------------
     def fault(self, reason: str, node: str, **extra: Any) -> int:
-        """Report a fault that stops the run (latched, so a late listener still gets it)."""
+        """Report a fault that stops the run (latched, so a late listener still gets it), and wait
+        (bounded, on its own budget) until every reader has it: the owner exits right after, and a
+        hung node holding up the other topics must not cost the report."""
         self.node.publish(LOCKSTEP_FAULT.name, report(DiagnosticStatus.ERROR, node, reason, **extra))
         print(f"FAULT node={node}: {reason}", flush=True)
+        self.node._pubs[LOCKSTEP_FAULT.name].wait_for_all_acked(Duration(seconds=FAULT_ACK_S))
         return FAULT
 
     def progress(self, k: int, n: int, state: str = "running", *, force: bool = False) -> None:
@@ -187,7 +193,7 @@ class Lockstep:
     def _lose(self, a: Answer, k: int) -> None:
         self.barrier = [b for b in self.barrier if b.node != a.node]
         self.lost.add(a.node)
-        what = self.on_lost(a.node)
+        what = self.on_lost(a)
         msg = f"lost at step {k}: publisher on {a.topic} gone; {what}"
         self.node.publish(LOCKSTEP_FAULT.name, report(DiagnosticStatus.WARN, a.node, msg, step=k, topic=a.topic))
         print(f"FAILSAFE node={a.node} {msg}", flush=True)

@@ -94,6 +94,10 @@ class PlantNode(GraphNode):
             dt_s=p["dt_s"],
         )
         self.stepper.on_lost = self._on_lost
+        # the inputs fed by answer topics (what closes when their node is lost)
+        self.valve_of = {T.valve_state(a).name: a for a in self.actuator_ids}
+        self.side_of = {T.clamp_command(s).name: s for s in CLAMP_SIDE_IDS} if self.clamping else {}
+        self.closed: set[str] = set()  # actuator ids / clamp sides held at their fail-safe input
         for ans in barrier:
             cls = message_type(ans.type)
             if cls is ValveState:
@@ -108,16 +112,17 @@ class PlantNode(GraphNode):
     def _on_clamp_command(self, msg: ClampCommand) -> None:
         self.clamp_commands[msg.side_id] = (stamp_ns(msg.header.stamp), msg.control_valve_diameter_m)
 
-    def _on_lost(self, node: str) -> str:
-        """A fail-safe node is gone (it left the barrier). A clamp valve node: its side's valves
-        close here (_inputs). The supervisor: the clamp valve nodes close their valves themselves."""
-        if node.startswith("clamp_valve_"):
-            self.clamp_commands[node[len("clamp_valve_") :]] = (-(1 << 62), 0.0)
+    def _on_lost(self, lost: Answer) -> str:
+        """A fail-safe node is gone (it left the barrier): the input its answer topic fed takes its
+        fail-safe value here (_inputs). A node that feeds no input of the plant (the supervisor):
+        its subscribers apply their own fail-safe (the clamp valve nodes close their valves)."""
+        if lost.topic in self.side_of:
+            self.closed.add(self.side_of[lost.topic])
             return "its valves are closed from now on"
-        if node.startswith("valve_"):
-            self.openings[node[len("valve_") :]] = (1 << 62, 0.0)
+        if lost.topic in self.valve_of:
+            self.closed.add(self.valve_of[lost.topic])
             return "its valve is closed from now on (a closed 3-way valve holds the line tension)"
-        return "the clamp valve nodes close their valves"
+        return "it feeds no input of the plant: its subscribers apply their own fail-safe"
 
     # --- outputs ---------------------------------------------------------------------------
     def publish_state(self, t_ns: int) -> None:
@@ -230,15 +235,15 @@ class PlantNode(GraphNode):
         """What the plant holds over the next step: valve openings, or clamp-valve diameters. A clamp
         command older than stale_timeout_s (a lost command stream; real-time mode) closes that
         side's valves - the device-side fail-safe that leaves the clamp stiff."""
-        lost = self.stepper.lost
+        closed = self.closed
         if self.clamping:
             stale_ns = int(self.p["stale_timeout_s"] * 1e9)
             out = []
             for sid in CLAMP_SIDE_IDS:
                 ns, d = self.clamp_commands.get(sid, (-(1 << 62), 0.0))
-                out.append(d if t_ns - ns <= stale_ns and f"clamp_valve_{sid}" not in lost else 0.0)
+                out.append(d if t_ns - ns <= stale_ns and sid not in closed else 0.0)
             return out
-        return [0.0 if f"valve_{a}" in lost else self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
+        return [0.0 if a in closed else self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
 
     def _advance(self, k: int, t_ns: int) -> str | None:
         self.core.step(self.p["dt_s"], self._inputs(t_ns))
@@ -250,7 +255,7 @@ class PlantNode(GraphNode):
         """Real-time mode: the inputs of step t_ns that have not arrived (the last value is held)."""
         late = [a for a in self.actuator_ids if self.openings.get(a, (-1, 0.0))[0] < t_ns]
         late += [c for c in CLAMP_SIDE_IDS if self.clamping and self.clamp_commands.get(c, (-1, 0.0))[0] < t_ns]
-        return len(late)
+        return len([x for x in late if x not in self.closed])
 
     def run(self) -> int:
         return self.stepper.run(

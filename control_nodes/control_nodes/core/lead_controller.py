@@ -2,9 +2,12 @@
 entry in core/build.py FORCE_CONTROLLERS). Not used by any shipped scenario.
 
 P with a lead on the spool: u = Kp (e + tau de/dt), e = F_r - F_p, tau the spool's time constant
-(5-22). The zero at -1/tau cancels the spool's first-order lag 1/(1 + tau s), so the opening
-follows Kp e as if the spool were instant (below the loop's rate); de/dt is a backward difference
-over the loop's dt. Saturates at +-1 like the thesis's P loop (5-3, 5-4)."""
+(5-22), de/dt a backward difference over the loop's dt (unfiltered, on the error: a setpoint step
+kicks it). Saturates at +-1 like the thesis's P loop (5-3, 5-4). In the small-signal range the
+zero at -1/tau cancels the spool's first-order lag 1/(1 + tau s). With the thesis's Kp in Lee's
+loop on the hydraulic cylinders it is not in that range: its command sits at +-1 on most steps
+(~95 % in a 60 s in-process run, P's ~98 %), so there it acts as a relay that switches ahead of
+the error, and the spool smooths the chatter (free in the model: valves.rate_limit_per_s = 0)."""
 
 from __future__ import annotations
 
