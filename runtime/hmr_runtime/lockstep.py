@@ -70,6 +70,7 @@ class Lockstep:
         step_timeout_s: float,
         startup_timeout_s: float,
         dt_s: float,
+        executor: Any = None,
     ) -> None:
         self.node = node
         self.barrier = list(barrier)
@@ -89,7 +90,7 @@ class Lockstep:
         for a in self.barrier:
             node.subscription(a.topic, message_type(a.type), self._answer_cb(a.topic, message_type(a.type)))
         node.create_subscription(DiagnosticStatus, READY.name, lambda m: self.ready_from.add(m.name), LATCHED_QOS)
-        self.executor = make_executor()
+        self.executor = executor if executor is not None else make_executor()  # tests pass a fake one
         self.executor.add_node(node)
         self._wall0 = time.monotonic()
         self._last_report = 0.0
@@ -178,6 +179,10 @@ class Lockstep:
                 return STOPPED
             self.executor.spin_once(timeout_sec=0.5)
             if time.monotonic() - t_start > self.step_timeout_s:
+                # name who is still missing after the last spin, not before it
+                missing = [a for a in self.barrier if self.answers.get(a.topic, -1) < t_ns]
+                if not missing:
+                    return None
                 first = missing[0]
                 return self.fault(
                     f"no answer on {first.topic} for step {k} (t = {t_ns / 1e9:.3f} s) within "
