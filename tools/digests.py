@@ -8,6 +8,8 @@
     python tools/digests.py                  # check the in-process digests against tests/digests.json
     python tools/digests.py --update         # rewrite them from the current code (say so in the commit)
     python tools/digests.py --update-bags    # run BAG_CASES through the DDS graph, rewrite their bag digests
+    python tools/digests.py --check-shipped  # every shipped scenario (shortened) through the DDS graph against
+                                             # its stored bag digest (~6 min on 2 cores; not in make test)
 
 Exact equality, on purpose: the cores are deterministic, and "no figure changes" means bits."""
 
@@ -48,9 +50,14 @@ BAG_CASES = {
 
 def run_bag(case: str, bag_dir: Path) -> None:
     """One BAG_CASES run through the graph in lockstep, recorded to bag_dir."""
+    name, sets = BAG_CASES[case]
+    run_scenario(name, sets, bag_dir)
+
+
+def run_scenario(name: str, sets: tuple[str, ...] | list[str], bag_dir: Path) -> None:
+    """A shipped scenario with --set overrides through the graph in lockstep, recorded to bag_dir."""
     import subprocess
 
-    name, sets = BAG_CASES[case]
     cmd = [
         sys.executable,
         "-m",
@@ -66,7 +73,7 @@ def run_bag(case: str, bag_dir: Path) -> None:
         cmd += ["--set", x]
     r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
     if r.returncode != 0:
-        raise RuntimeError(f"{case}: hmr run exited {r.returncode}: {r.stderr[-2000:]}")
+        raise RuntimeError(f"{name}: hmr run exited {r.returncode}: {r.stderr[-2000:]}")
 
 
 def sha(data: bytes) -> str:
@@ -111,8 +118,28 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--update", action="store_true", help="rewrite the in-process digests in tests/digests.json")
     ap.add_argument("--update-bags", action="store_true", help="run BAG_CASES through the graph, rewrite their digests")
+    ap.add_argument(
+        "--check-shipped",
+        action="store_true",
+        help="run every shipped scenario (shortened) through the graph, compare with its stored bag digest",
+    )
     a = ap.parse_args()
     stored = json.loads(DIGESTS.read_text()) if DIGESTS.exists() else {}
+    if a.check_shipped:
+        import tempfile
+
+        want = stored["bags_shipped"]["digests"]
+        bad = []
+        with tempfile.TemporaryDirectory() as d:
+            for p in sorted(SCENARIOS.glob("*.yaml")):
+                run_scenario(p.name, short_overrides(p), Path(d) / p.stem)
+                got = bag_digest(Path(d) / p.stem)
+                ok = got == want.get(p.name)
+                print(f"{p.name}: {len(got)} topics, {'identical' if ok else 'DIFFERENT'}", flush=True)
+                if not ok:
+                    bad.append(p.name)
+        print(f"{len(want)} stored, {len(bad)} differing: {', '.join(bad) or 'none'}")
+        return 1 if bad or len(want) != len(list(SCENARIOS.glob("*.yaml"))) else 0
     if a.update_bags:
         import tempfile
 
