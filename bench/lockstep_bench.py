@@ -27,15 +27,16 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+from hmr import graph, scenario  # noqa: E402
 from hmr_runtime.dds import DomainLease, ros_environment  # noqa: E402
 from hmr_runtime.node import EXECUTORS  # noqa: E402
 
-# plant -> sensors -> estimator -> allocator -> actuator -> valve -> plant
-CHAIN_DEPTH = {
-    "standard": 3,
-    "line_tension_ideal": 6,
-    "line_tension": 6,
-}  # standard: plant -> sensors -> estimator -> plant
+
+def depth_of(name: str) -> int:
+    """Hops of one step of this scenario's graph (hmr.graph.chain_depth)."""
+    return graph.chain_depth(graph.node_specs(scenario.load(REPO / "ros_ws" / "scenarios" / name)))
+
+
 # The complete system (issue 8: the four physical actuators with Lee's PID or the controller beyond
 # Lee, 20 Hz, 13 processes): target at least 3x faster than real time on 2 cores.
 COMPLETE_SYSTEM = (
@@ -170,16 +171,16 @@ def main() -> None:
         f"  round trip median {hop['rtt_median_us']:.0f} us (p90 {hop['rtt_p90_us']:.0f} us) -> hop "
         f"{hop['hop_median_us']:.0f} us"
     )
+    cases = [("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)] + [
+        (c, 120.0) for c in COMPLETE_SYSTEM
+    ]
     ring = {}
     for executor in EXECUTORS:
-        for depth in sorted(set(CHAIN_DEPTH.values())):
+        for depth in sorted({depth_of(c) for c, _ in cases}):
             print(f"ring of {depth} processes, one message per step, executor {executor} ...", flush=True)
             ring[(executor, depth)] = ring_steps_per_s(depth, executor)
             print(f"  {ring[(executor, depth)]:.0f} steps/s", flush=True)
     runs = []
-    cases = [("standard_surge.yaml", 60.0), ("line_tension_ideal_surge.yaml", 60.0)] + [
-        (c, 120.0) for c in COMPLETE_SYSTEM
-    ]
     only = sys.argv[1:]
     for scen, dur in cases:
         if only and not any(o in scen for o in only):
@@ -188,7 +189,7 @@ def main() -> None:
         for executor in EXECUTORS:
             print(f"lockstep run {scen}, {dur:.0f} s sim, executor {executor} ...", flush=True)
             r = lockstep_run(scen, dur, executor)
-            depth = CHAIN_DEPTH[r["system"]]
+            depth = depth_of(scen)
             r["chain_depth_hops"] = depth
             r["latency_bound_steps_per_s"] = 1e6 / (hop["hop_median_us"] * depth)
             r["achieved_over_bound"] = r["steps_per_s"] / r["latency_bound_steps_per_s"]

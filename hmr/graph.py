@@ -139,6 +139,18 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
     return specs + system.nodes(sc)
 
 
+def chain_depth(specs: list[NodeSpec]) -> int:
+    """Hops of one lockstep step: the longest chain of answers from the plant's state back to the
+    plant (plant -> sensors -> estimator -> plant: 3; Lee's loop: plant -> sensors -> estimator ->
+    allocator -> actuator -> valve -> plant: 6)."""
+    plant = specs[0]
+    depth = {plant.name: 0}
+    for s in specs[1:]:  # chain order: a node's inputs come from nodes before it
+        feeders = [o for o in specs if o.name in depth and any(t in o.publishes for t in s.subscribes)]
+        depth[s.name] = 1 + max(depth[o.name] for o in feeders)
+    return 1 + max(depth[s.name] for s in specs if s.answer is not None and s.name != plant.name)
+
+
 def expected_peers(specs: list[NodeSpec], *, recorder: bool = True) -> dict[str, dict[str, int]]:
     """For each node: topic -> number of matched peers its endpoint on that topic must see before
     the run starts (subscribers for its publishers, publishers for its subscriptions). The recorder
