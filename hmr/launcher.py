@@ -295,9 +295,8 @@ class Launcher:
                     self.lost.add(p.name)
                     if not self.quiet:
                         self.out.write(
-                            f"\n  node {p.name} died (exit code {p.popen.returncode}): a designed fail-safe, "
-                            f"{'its' if p.name.startswith('clamp_valve_') else 'the clamp'} valves close and the run "
-                            "goes on\n"
+                            f"\n  node {p.name} died (exit code {p.popen.returncode}): a designed fail-safe, the run "
+                            "goes on (the stepper reports what closes)\n"
                         )
                     continue
                 return RunResult(

@@ -46,18 +46,18 @@ class RunMonitor:
             os.environ.pop(k, None)
         self.reports: queue.Queue[Report] = queue.Queue()
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self._stop = threading.Event()
         try:
+            rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
             self.node = rclpy.create_node("hmr_launcher", context=self.context, start_parameter_services=False)
+            for topic in (LOCKSTEP_PROGRESS.name, LOCKSTEP_FAULT.name):
+                self.node.create_subscription(DiagnosticStatus, topic, lambda m, t=topic: self._put(t, m), LATCHED_QOS)
+            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor.add_node(self.node)
         except Exception:
             rclpy.try_shutdown(context=self.context)
             self._restore_env()
             raise
-        for topic in (LOCKSTEP_PROGRESS.name, LOCKSTEP_FAULT.name):
-            self.node.create_subscription(DiagnosticStatus, topic, lambda m, t=topic: self._put(t, m), LATCHED_QOS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 

@@ -80,12 +80,20 @@ class FakeRos:
         for s in [s for s in self.subs if s.topic == topic and s.node is not sender]:
             s.callback(deserialize_message(data, s.cls))
 
-    def route(self) -> None:
-        """Deliver what was published, in publish order, until nothing more is."""
+    def route(self, rng: Any = None) -> None:
+        """Deliver what was published, until nothing more is: in publish order, or (rng, a
+        numpy Generator) each round of pending messages and each message's subscribers shuffled,
+        as DDS gives no order across topics and writers."""
         while self.outbox:
-            sender, topic, _, data = self.outbox.popleft()
-            for s in [s for s in self.subs if s.topic == topic and s.node is not sender]:
-                s.callback(deserialize_message(data, s.cls))
+            batch = [self.outbox.popleft() for _ in range(len(self.outbox))]
+            if rng is not None:
+                batch = [batch[i] for i in rng.permutation(len(batch))]
+            for sender, topic, _, data in batch:
+                subs = [s for s in self.subs if s.topic == topic and s.node is not sender]
+                if rng is not None:
+                    subs = [subs[i] for i in rng.permutation(len(subs))]
+                for s in subs:
+                    s.callback(deserialize_message(data, s.cls))
 
     def fire_timers(self) -> None:
         for t in list(self.timers):

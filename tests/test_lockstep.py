@@ -124,6 +124,21 @@ def test_a_lost_fail_safe_node_leaves_the_barrier_and_the_owner_applies_its_fail
         assert w.level == DiagnosticStatus.WARN and w.name == "echo1" and "its valve is closed" in w.message
 
 
+def test_in_real_time_a_lost_fail_safe_node_is_dropped_too():
+    with fake_ros() as io:
+        owner, echoes, st = setup(io, fail_safe=(True, False), step_timeout_s=5.0, startup_timeout_s=5.0, dt_s=0.001)
+        lost = []
+        st.on_lost = lambda a: lost.append(a.node) or "its valve is closed"
+
+        def advance(k, t_ns):
+            if k == 1:  # its publisher leaves the graph during step 1
+                io.peers["/echo0"] = 0
+
+        ready(io, owner, ["echo0", "echo1"])
+        code = st.run(4, True, lambda t: owner.publish(T.CLOCK.name, Clock(clock=to_stamp(t))), advance)
+        assert code == 0 and lost == ["echo0"] and [a.node for a in st.barrier] == ["echo1"]
+
+
 def test_a_lost_node_without_a_fail_safe_is_a_fault_not_a_loss():
     with fake_ros() as io:
         owner, echoes, st = setup(io, step_timeout_s=0.0, startup_timeout_s=5.0, dt_s=0.1)

@@ -43,6 +43,19 @@ def build(io, sc, tmp_path):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_loop(name, tmp_path):
+    run_fake_graph(name, tmp_path, rng=None)
+
+
+@pytest.mark.parametrize(
+    "name", ["closed_loop_beyond_lee_pneumatic.yaml", "clamping_base_5.yaml", "line_tension_tracking_hydraulic.yaml"]
+)
+def test_in_any_delivery_order_the_graph_computes_the_same(name, tmp_path):
+    """Messages of a round and each message's subscribers shuffled (seeded): DDS orders nothing across
+    topics, and the two-input nodes key their inputs by stamp."""
+    run_fake_graph(name, tmp_path, rng=np.random.default_rng(7))
+
+
+def run_fake_graph(name, tmp_path, rng):
     sc = scenario.load(SCENARIOS / name, digests.short_overrides(SCENARIOS / name))
     with fake_ros() as io:
         specs, nodes = build(io, sc, tmp_path)
@@ -53,7 +66,7 @@ def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_loo
         for k in range(sc.n_steps + 1):
             t_ns = k * dt_ns
             plant.publish_state(t_ns)
-            io.route()
+            io.route(rng)
             late = [a.node for a in barrier if plant.stepper.answers.get(a.topic) != t_ns]
             assert not late, f"step {k}: no answer stamped {t_ns} ns from {late}"
             if k < sc.n_steps:
@@ -63,8 +76,18 @@ def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_loo
         assert not [log for log in io.logs if log[1] in ("error", "warning")], io.logs
         axis = "y" if sc["axis"] == "sway" else "x"
         x = np.array([getattr(m.pose.pose.position, axis) for m in io.sent[T.RELATIVE_MOTION.name]])
+        tensions = [[a.tension_n for a in m.actuators] for m in io.sent.get(T.ACTUATOR_STATES.name, [])]
+        diameters = (
+            [[m.control_valve_diameter_m for m in io.sent[T.clamp_command(side).name]] for side in ("pos", "neg")]
+            if sc.system.has_damper_states
+            else []
+        )
     ref = inprocess.run(sc)
     assert np.array_equal(x, ref.x_m)
+    if sc.actuator_ids:
+        assert np.array_equal(np.array(tensions), ref.tensions_n)
+    if diameters:  # the clamp valves' commands of steps 0 .. n-1 (the last step is not stepped)
+        assert np.array_equal(np.array(diameters).T[:-1], ref.clamp_diameters_m[:-1])
 
 
 def status(t_ns: int, level: bytes) -> DiagnosticArray:

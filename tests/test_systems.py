@@ -115,7 +115,15 @@ def test_every_plant_offers_the_interface_the_plant_node_reads(name):
             assert len(plant.actuator_outputs()) == len(sc.actuator_ids) and plant.supply_pa() > 0
 
 
-@pytest.mark.parametrize("name", ["clamping_base_5.yaml", "line_tension_tracking_hydraulic.yaml", "standard_sway.yaml"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "clamping_base_5.yaml",
+        "line_tension_tracking_hydraulic.yaml",
+        "standard_sway.yaml",
+        "closed_loop_lee_hydraulic.yaml",
+    ],
+)
 def test_every_node_is_started_by_its_package_s_console_script(name, tmp_path):
     """The launcher starts each node the ROS way: the console script its package declares
     (setup.py / pyproject entry points), `<module>:main`."""

@@ -8,7 +8,7 @@ publisher leaves the graph drops out of the barrier; the owner's `on_lost` appli
 input), and reports on topics - /hmr/lockstep/progress (step, sim time, real-time factor) and
 /hmr/lockstep/fault (latched: a fault that stops the run, ERROR; a fail-safe loss, WARN) - which the
 launcher subscribes to and the recorder records. A human-readable line of each goes to stdout (the
-node's log); nothing reads those lines.
+node's log), for people; the launcher and the tests read the topics.
 
 The owner is the plant node in simulation; a hardware stand-in that publishes measured states takes
 the same stepper and keeps the clock, the barrier and the reports."""
@@ -163,14 +163,19 @@ class Lockstep:
         print(f"START nodes={len(self.want_ready) + 1} startup_s={startup:.2f}", flush=True)
         return None
 
+    def drop_lost(self, k: int, t_ns: int | None = None) -> None:
+        """Drop every fail-safe node whose publisher has left the graph (and, with t_ns, that has not
+        answered step k yet): the owner's on_lost applies its fail-safe."""
+        for a in list(self.barrier):
+            if a.fail_safe_on_loss and (t_ns is None or self.answers.get(a.topic, -1) < t_ns):
+                if self.node._subs[a.topic].get_publisher_count() == 0:
+                    self._lose(a, k)
+
     def wait_step(self, k: int, t_ns: int) -> int | None:
         """Spin until every barrier node has answered step k (stamp t_ns); None, or an exit code."""
         t_start = time.monotonic()
         while True:
-            missing = [a for a in self.barrier if self.answers.get(a.topic, -1) < t_ns]
-            for a in missing:
-                if a.fail_safe_on_loss and self.node._subs[a.topic].get_publisher_count() == 0:
-                    self._lose(a, k)
+            self.drop_lost(k, t_ns)
             missing = [a for a in self.barrier if self.answers.get(a.topic, -1) < t_ns]
             if not missing:
                 return None
@@ -179,7 +184,8 @@ class Lockstep:
                 return STOPPED
             self.executor.spin_once(timeout_sec=0.5)
             if time.monotonic() - t_start > self.step_timeout_s:
-                # name who is still missing after the last spin, not before it
+                # name who is still missing after the last spin, not before it (or was lost in it)
+                self.drop_lost(k, t_ns)
                 missing = [a for a in self.barrier if self.answers.get(a.topic, -1) < t_ns]
                 if not missing:
                     return None
@@ -234,6 +240,7 @@ class Lockstep:
                 if STOP.is_set():
                     print(f"STOPPED at step {k} (signal)", flush=True)
                     return STOPPED
+                self.drop_lost(k)  # real time too: a lost valve driver's valve closes
                 self.deadline_misses += late(t_ns)
             else:
                 code = self.wait_step(k, t_ns)

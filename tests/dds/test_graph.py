@@ -343,9 +343,9 @@ def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the
     assert "FAULT at 25.00 s" in rc.stdout and f"{s['clamping']['peak_device_force_kn']:.0f} kN" in rc.stdout
 
 
-def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> tuple[Path, str]:
+def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> tuple[Path, DiagnosticStatus]:
     """Start a run, SIGKILL `node` once the plant steps, and expect the run to go on to the end (a
-    designed fail-safe); returns the bag and the plant's log."""
+    designed fail-safe); returns the bag and the stepper's report of the loss (WARN, in the bag)."""
     p, bag = runs.start(scenario_file, *sets, name=name)
     wait_for(
         lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(),
@@ -356,13 +356,13 @@ def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> 
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     assert f"{node} died" in err
-    log = (bag / "logs" / "plant.log").read_text()
-    assert f"FAILSAFE node={node}" in log
-    return bag, log
+    (lost,) = [r for r in lockstep_reports(bag, T.LOCKSTEP_FAULT.name) if r.name == node]
+    assert lost.level == DiagnosticStatus.WARN and "lost at step" in lost.message
+    return bag, lost
 
 
 def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
-    bag, log = kill_mid_run(
+    bag, lost = kill_mid_run(
         runs,
         "clamping_base_5.yaml",
         "clamp_valve_pos",
@@ -373,7 +373,7 @@ def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(ru
         "excitation.ramp_s=10",
         name="clampkill",
     )
-    lost_step = int(log.split("FAILSAFE node=clamp_valve_pos lost at step ")[1].split(":")[0])
+    lost_step = int(values(lost)["step"])
     d = summary.series(
         bag,
         T.DAMPER_STATES.name,
@@ -445,7 +445,7 @@ def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop
 
 
 def test_killed_valve_node_of_a_physical_actuator_leaves_its_valve_closed_and_the_run_goes_on(runs):
-    bag, log = kill_mid_run(
+    bag, lost = kill_mid_run(
         runs,
         "line_tension_surge_hydraulic.yaml",
         "valve_front_1",
@@ -454,7 +454,7 @@ def test_killed_valve_node_of_a_physical_actuator_leaves_its_valve_closed_and_th
         "summary.settle_after_s=15",
         name="valvekill",
     )
-    lost_step = int(log.split("FAILSAFE node=valve_front_1 lost at step ")[1].split(":")[0])
+    lost_step = int(values(lost)["step"])
     st = summary.series(
         bag,
         T.ACTUATOR_STATES.name,
