@@ -43,7 +43,7 @@ def build(io, sc, tmp_path):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_loop(name, tmp_path):
-    run_fake_graph(name, tmp_path, rng=None)
+    check_fake_graph(name, tmp_path, rng=None)
 
 
 @pytest.mark.parametrize(
@@ -52,10 +52,10 @@ def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_loo
 def test_in_any_delivery_order_the_graph_computes_the_same(name, tmp_path):
     """Messages of a round and each message's subscribers shuffled (seeded): DDS orders nothing across
     topics, and the two-input nodes key their inputs by stamp."""
-    run_fake_graph(name, tmp_path, rng=np.random.default_rng(7))
+    check_fake_graph(name, tmp_path, rng=np.random.default_rng(7))
 
 
-def run_fake_graph(name, tmp_path, rng):
+def check_fake_graph(name, tmp_path, rng):
     sc = scenario.load(SCENARIOS / name, digests.short_overrides(SCENARIOS / name))
     with fake_ros() as io:
         specs, nodes = build(io, sc, tmp_path)
