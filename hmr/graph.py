@@ -26,7 +26,7 @@ from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_ampli
 from .scenario import Scenario
 from .systems import NodeSpec
 
-__all__ = ["NodeSpec", "expected_peers", "node_specs"]
+__all__ = ["NodeSpec", "chain_depth", "expected_peers", "node_specs"]
 
 
 def node_specs(sc: Scenario) -> list[NodeSpec]:

@@ -76,8 +76,14 @@ class FakeRos:
         return cls()
 
     def deliver(self, topic: str, msg: Any, sender: Any = None) -> None:
-        data = serialize_message(msg)
-        for s in [s for s in self.subs if s.topic == topic and s.node is not sender]:
+        """Deliver msg on topic now (to every subscriber but the sender)."""
+        self._deliver(topic, serialize_message(msg), sender)
+
+    def _deliver(self, topic: str, data: bytes, sender: Any, rng: Any = None) -> None:
+        subs = [s for s in self.subs if s.topic == topic and s.node is not sender]
+        if rng is not None:
+            subs = [subs[i] for i in rng.permutation(len(subs))]
+        for s in subs:
             s.callback(deserialize_message(data, s.cls))
 
     def route(self, rng: Any = None) -> None:
@@ -89,11 +95,7 @@ class FakeRos:
             if rng is not None:
                 batch = [batch[i] for i in rng.permutation(len(batch))]
             for sender, topic, _, data in batch:
-                subs = [s for s in self.subs if s.topic == topic and s.node is not sender]
-                if rng is not None:
-                    subs = [subs[i] for i in rng.permutation(len(subs))]
-                for s in subs:
-                    s.callback(deserialize_message(data, s.cls))
+                self._deliver(topic, data, sender, rng)
 
     def fire_timers(self) -> None:
         for t in list(self.timers):
