@@ -166,7 +166,7 @@ def run_metrics(sc: Any, r: Any) -> dict[str, float | None]:
 
 
 def run_one(scenario_path: str, overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
-    """Load and run one scenario through the in-process loop; a small dict of metrics (never the arrays).
+    """Load and run one scenario through the in-process run; a small dict of metrics (never the arrays).
     A run that raises returns {'error': ...} instead of taking the campaign down."""
     from .inprocess import run as run_inprocess  # (the first run in a worker imports the cores: not timed)
 

@@ -361,7 +361,7 @@ def cmd_study_tradeoff(args: argparse.Namespace) -> int:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    """Monte Carlo campaign of irregular seas through the in-process loop, on Dask (hmr/campaign.py)."""
+    """Monte Carlo campaign of irregular seas through the in-process run, on Dask (hmr/campaign.py)."""
     from .campaign import main as campaign_main
 
     return campaign_main(args)

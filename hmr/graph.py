@@ -5,6 +5,7 @@ every node's start gate counts its peers from it."""
 
 from __future__ import annotations
 
+import json
 import math
 
 from hmr_runtime.topics import (
@@ -20,13 +21,14 @@ from hmr_runtime.topics import (
     MEAS_POSITION,
     MEAS_TENSIONS,
     RELATIVE_MOTION,
+    Topic,
 )
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 
 from .scenario import Scenario
 from .systems import NodeSpec
 
-__all__ = ["NodeSpec", "chain_depth", "expected_peers", "node_specs"]
+__all__ = ["NodeSpec", "chain_depth", "close_barrier", "expected_peers", "node_specs"]
 
 
 def node_specs(sc: Scenario) -> list[NodeSpec]:
@@ -137,6 +139,19 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
             )
         )
     return specs + system.nodes(sc)
+
+
+def close_barrier(specs: list[NodeSpec], extra: tuple[tuple[str, Topic, bool], ...] = ()) -> None:
+    """Give the plant (specs[0]) its lockstep barrier: every node's answer (and the extra answers,
+    (node, topic, fail-safe on loss): the recorder's), subscribed to, and the nodes whose /hmr/ready
+    it waits for."""
+    plant = specs[0]
+    answers = [(s.name, s.answer, s.fail_safe_on_loss) for s in specs if s.answer is not None] + list(extra)
+    for _, answer, _ in answers:
+        if answer not in plant.subscribes:
+            plant.subscribes.append(answer)
+    plant.params["barrier_json"] = json.dumps([[n, t.name, t.type, f] for n, t, f in answers])
+    plant.params["ready_nodes"] = [s.name for s in specs[1:]] + [n for n, _, _ in extra]
 
 
 def chain_depth(specs: list[NodeSpec]) -> int:

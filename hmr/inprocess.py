@@ -1,26 +1,29 @@
-"""The whole loop in one process, calling the same cores in the same order as the DDS graph does
-in lockstep. For fast studies, and as the reference the DDS runs are checked against."""
+"""The whole graph in one process: the scenario's node specs (hmr.graph, as the launcher starts
+them over DDS), each node its real class, on the in-memory transport (hmr_runtime.memory: no DDS,
+no CDR, no recorder), stepped in lockstep by the plant's own stepper; the result read back from
+the messages the nodes published. For fast studies, and as the reference the DDS runs are checked
+against (bit for bit: the same nodes compute the same messages)."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 
-from control_nodes.core.build import (
-    allocator_from_params,
-    clamp_valve_from_params,
-    demand_from_params,
-    estimator_from_params,
-    force_controller_from_params,
-    supervisor_from_params,
-    valve_from_params,
-)
-from sim_nodes.models.build import plant_from_params, sensors_from_params
-from sim_nodes.models.interface import ActuatedPlant, ClampedPlant, PhysicalActuators
+from hmr_runtime import topics as T
+from hmr_runtime.lockstep import values
+from hmr_runtime.memory import MemoryBus, node_class
+from hmr_runtime.node import stamp_ns
 
-from .graph import node_specs
+from .graph import close_barrier, expected_peers, node_specs
 from .scenario import Scenario
+
+
+class InProcessFault(RuntimeError):
+    """The in-process graph stopped: a node did not answer a step, or the plant's state went bad."""
 
 
 @dataclass
@@ -53,132 +56,98 @@ class InProcessResult:
 
 
 def run(sc: Scenario) -> InProcessResult:
-    specs = {s.name: s for s in node_specs(sc)}
-    plant = plant_from_params(specs["plant"].params)
-    pos_sensor, tension_sensor = sensors_from_params(specs["sensors"].params)
-    estimator = estimator_from_params(specs["estimator"].params) if "estimator" in specs else None
+    """Run the scenario's graph in this process (always in lockstep, whatever sc's mode)."""
+    specs = node_specs(sc)
+    close_barrier(specs)
+    peers = expected_peers(specs, recorder=False)
+    bus = MemoryBus()
+    nodes = {}
+    for s in specs:
+        params = {**s.params, "expected_peers_json": json.dumps(peers[s.name])}
+        if "mode" in params:
+            params["mode"] = "lockstep"
+        if s.name == "plant":  # nothing arrives later in memory: what one spin does not bring never comes
+            params["lockstep_timeout_s"] = params["startup_timeout_s"] = 0.0
+        nodes[s.name] = bus.make(node_class(s.module), params, name=s.name)
+    plant = nodes["plant"]
+    plant.stepper.echo = lambda line: None  # its progress lines are for a node's log
+    if plant.run() != 0:
+        (fault,) = [f for f in bus.sent.get(T.LOCKSTEP_FAULT.name, []) if f.level == DiagnosticStatus.ERROR][-1:] or [
+            None
+        ]
+        raise InProcessFault(f"{fault.name}: {fault.message} {values(fault)}" if fault else "stopped")
+    return result_of(sc, bus.sent)
+
+
+def _column(msgs: list[Any], get: Any, n: int, rows: int | None = None) -> np.ndarray:
+    """n values, get(m) of the first `rows` (default n) messages, the rest 0."""
+    out = np.zeros(n)
+    got = [get(m) for m in msgs[: n if rows is None else rows]]
+    out[: len(got)] = got
+    return out
+
+
+def result_of(sc: Scenario, sent: dict[str, list[Any]]) -> InProcessResult:
+    """The result arrays from the messages of a run (topic -> messages in publish order): steps 0..n
+    of the plant's state; the answers of the steps the plant applied (0..n-1; the last row, a step
+    no step follows, stays 0)."""
+    n = sc.n_steps + 1
     act = sc.actuator_ids
-    demand = demand_from_params(specs["tension_demand"].params) if sc.tracking else None
-    if act and demand is None:
-        pid, allocator = allocator_from_params(specs["allocator"].params)
-    if act:
-        ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
-        valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
-    clamps = [clamp_valve_from_params(s.params) for s in specs.values() if s.module == "control_nodes.clamp_valve_node"]
-    supervisor = supervisor_from_params(specs["supervisor"].params) if "supervisor" in specs else None
-    n, dt = sc.n_steps, sc.dt_s
-    dt_ns = int(round(dt * 1e9))
-    sway = sc["axis"] == "sway"
-    out = {k: np.zeros(n + 1) for k in ("t", "x", "v", "xe", "ve", "fd")}
-    tens = np.zeros((n + 1, len(act)))
-    opens = np.zeros((n + 1, len(act)))
-    diams = np.zeros((n + 1, 2))
-    contact = np.zeros((n + 1, 2))
-    phys = {k: np.zeros((n + 1, len(act))) for k in ("sp", "r", "q", "pw", "e")}
-    supply = np.zeros(n + 1)
-    excitation = np.zeros(n + 1)
-    wave_model = estimator is not None and estimator.model == "wave_force"
-    line_dirs = np.array(
-        [line.direction for line in plant.lines] + [sc.actuator_direction(a) for a in act], dtype=float
+    axis = "y" if sc["axis"] == "sway" else "x"
+    motion = sent[T.RELATIVE_MOTION.name]
+    t = np.array([stamp_ns(m.header.stamp) / 1e9 for m in motion])
+    x = np.array([getattr(m.pose.pose.position, axis) for m in motion])
+    v = np.array([getattr(m.twist.twist.linear, axis) for m in motion])
+    wave = np.array([getattr(m.wrench.force, axis) for m in sent[T.EXCITATION.name]])
+    est = sent.get(T.ESTIMATOR_STATE.name, [])
+    nan = np.full(n, np.nan)
+    xe, ve = _column(est, lambda m: m.position_m, n), _column(est, lambda m: m.velocity_m_s, n)
+    a_est, fw, fwp, nis = (
+        (
+            np.array([m.acceleration_m_s2 for m in est]),
+            np.array([m.wave_force_n for m in est]),
+            np.array([m.wave_force_predicted_n for m in est]),
+            np.array([m.nis for m in est]),
+        )
+        if est
+        else (nan, nan.copy(), nan.copy(), nan.copy())
     )
-    est_cols = {k: np.full(n + 1, np.nan) for k in ("a", "fw", "fwp", "nis")}
-    saturated = False
-    # what this plant offers (sim_nodes.models.interface), checked once
-    actuated = plant if isinstance(plant, ActuatedPlant) else None
-    physical = plant if isinstance(plant, PhysicalActuators) else None
-    clamped = plant if isinstance(plant, ClampedPlant) else None
-    for k in range(n + 1):
-        x, v = plant.position_m, plant.velocity_m_s
-        # t: the step's stamp, as the plant node publishes it (k * dt in integer ns)
-        out["t"][k], out["x"][k], out["v"][k] = k * dt_ns / 1e9, x, v
-        excitation[k] = plant.external_force_n()
-        if act and actuated is not None:
-            tens[k] = actuated.actuator_tensions_n
-        if physical is not None:
-            outs = physical.actuator_outputs()
-            phys["r"][k] = [o.retraction_m for o in outs]
-            phys["q"][k] = [o.supply_flow_m3_s for o in outs]
-            phys["pw"][k] = [o.power_w for o in outs]
-            phys["e"][k] = [o.energy_j for o in outs]
-            supply[k] = physical.supply_pa()
-        if clamped is not None:
-            contact[k] = [clamped.side_state(i).contact_force_n for i in range(len(clamps))]
-        s = pos_sensor.sample(k, 0.0 if sway else x, x if sway else 0.0)
-        if act:
-            # The sensors node measures every line of /sim/line_states: standard lines first, then
-            # the actuators' (the noise draw depends on the position in that list).
-            all_lines = [line.tension_n(x) for line in plant.lines] + list(plant.actuator_tensions_n)  # type: ignore[union-attr]
-            measured_all = tension_sensor.sample(k, all_lines)
-            measured = measured_all[len(plant.lines) :]
-        if estimator is not None:
-            line_force = float(np.dot(line_dirs, measured_all)) if wave_model else 0.0
-            est = estimator.step((s.x_m, s.y_m) if s.valid else None, line_force)
-            ea = est.axis
-            xe, ve = ea.x_m, ea.v_m_s
-            out["xe"][k], out["ve"][k] = xe, ve
-            est_cols["a"][k], est_cols["fw"][k], est_cols["fwp"][k], est_cols["nis"][k] = (
-                ea.a_m_s2,
-                ea.wave_force_n,
-                ea.wave_force_predicted_n,
-                ea.nis,
-            )
-        openings = []
-        if act:
-            if demand is not None:  # the demand node answers /clock: the stamp is the plant's k * dt_ns
-                fd = demand.tension_n(k * int(round(dt * 1e9)) / 1e9)
-                setpoints = [fd] * len(act)
-            else:
-                fd = pid.force_n(xe, ve, dt, saturated, ea.a_m_s2, ea.wave_force_predicted_n)
-                alloc = allocator.allocate(fd, dt)
-                saturated = alloc.saturated
-                setpoints = [float(t) for t in alloc.tensions_n]
-            out["fd"][k] = fd
-            phys["sp"][k] = setpoints
-            if k == n:
-                break
-            for i in range(len(act)):
-                valves[i].set_command(ctrls[i].command(setpoints[i], float(measured[i])))
-                openings.append(valves[i].advance(dt))
-            opens[k] = openings
-        if k == n:
-            break
-        if clamped is not None and supervisor is not None:
-            # the supervisor and the clamp valve nodes answer step k: the stamp is the plant's k * dt_ns
-            t_s = k * int(round(dt * 1e9)) / 1e9
-            sides = [clamped.side_state(i) for i in range(len(clamps))]  # (as the plant node publishes them)
-            if supervisor.check(
-                t_s,
-                [
-                    (sid, st.p1_pa, st.p2_pa, st.u_m, st.device_force_n)
-                    for sid, st in zip(("pos", "neg"), sides, strict=True)
-                ],
-            ):
-                for c in clamps:
-                    c.trip()
-            diams[k] = [c.diameter_m(t_s) for c in clamps]
-            plant.step(dt, list(diams[k]))
-        else:
-            plant.step(dt, openings)
+    k = len(act)
+    states = sent.get(T.ACTUATOR_STATES.name, [])
+
+    def per_actuator(get: Any) -> np.ndarray:
+        return np.array([[get(a) for a in m.actuators] for m in states]).reshape(n, k) if k else np.zeros((n, 0))
+
+    setpoints = sent.get(T.SETPOINTS.name, [])
+    openings = np.zeros((n, k))
+    for i, a in enumerate(act):
+        openings[:, i] = _column(sent[T.valve_state(a).name], lambda m: m.opening, n, n - 1)
+    diameters = np.zeros((n, 2))
+    contact = np.zeros((n, 2))
+    if sc.system.has_damper_states:
+        for i, side in enumerate(("pos", "neg")):
+            diameters[:, i] = _column(sent[T.clamp_command(side).name], lambda m: m.control_valve_diameter_m, n, n - 1)
+        contact = np.array([[d.contact_force_n for d in m.dampers] for m in sent[T.DAMPER_STATES.name]])
     return InProcessResult(
-        out["t"],
-        out["x"],
-        out["v"],
-        out["xe"],
-        out["ve"],
-        out["fd"],
-        tens,
-        opens,
-        diams,
+        t,
+        x,
+        v,
+        xe,
+        ve,
+        _column(setpoints, lambda m: m.force_demand_n, n),
+        per_actuator(lambda a: a.tension_n),
+        openings,
+        diameters,
         contact,
-        phys["sp"],
-        phys["r"],
-        phys["q"],
-        phys["pw"],
-        phys["e"],
-        supply,
-        est_cols["a"],
-        est_cols["fw"],
-        est_cols["fwp"],
-        est_cols["nis"],
-        excitation,
+        np.array([list(m.tension_n) for m in setpoints]).reshape(n, k) if k else np.zeros((n, 0)),
+        per_actuator(lambda a: a.stroke_m),
+        per_actuator(lambda a: a.flow_m3_s),
+        per_actuator(lambda a: a.power_w),
+        per_actuator(lambda a: a.energy_j),
+        _column(states, lambda m: m.actuators[0].supply_pressure_pa, n) if k else np.zeros(n),
+        a_est,
+        fw,
+        fwp,
+        nis,
+        wave,
     )

@@ -25,7 +25,7 @@ from hmr_runtime.lockstep import FAULT
 from hmr_runtime.topics import LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
-from .graph import NodeSpec, expected_peers, node_specs
+from .graph import NodeSpec, close_barrier, expected_peers, node_specs
 from .monitor import Report, RunMonitor, fault_of
 from .scenario import Scenario
 
@@ -77,16 +77,7 @@ class RunResult:
 def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], dict[str, dict[str, int]]]:
     """The scenario's nodes plus the recorder, with the plant's barrier and every start gate."""
     specs = node_specs(sc)
-    plant = specs[0]
-    # [node, topic, type, fail-safe on loss] per answer the plant waits for each step
-    answers = [(s.name, s.answer, s.fail_safe_on_loss) for s in specs if s.answer is not None]
-    answers.append(("recorder", RECORDER_PROGRESS, False))
-    barrier = [[name, topic.name, topic.type, fail_safe] for name, topic, fail_safe in answers]
-    for _, answer, _ in answers:
-        if answer not in plant.subscribes:
-            plant.subscribes.append(answer)
-    plant.params["barrier_json"] = json.dumps(barrier)
-    plant.params["ready_nodes"] = [s.name for s in specs[1:]] + ["recorder"]
+    close_barrier(specs, (("recorder", RECORDER_PROGRESS, False),))
     publishers: dict[str, list[Any]] = {}
     for s in specs:
         for topic, tname in s.publishes:

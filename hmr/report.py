@@ -11,7 +11,7 @@
 
 The standard-system reference is another bag (`--against`, e.g. the same scenario run with
 `--set system=standard`) or, by default, the bag's own scenario run with `system=standard` by the
-in-process loop (hmr/inprocess.py: the same cores as the graph, so the same figures)."""
+in-process run (hmr/inprocess.py: the graph's nodes in one process, so the same figures)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`hmr campaign`: a Monte Carlo campaign of JONSWAP seas through the in-process loop, on Dask and
+"""`hmr campaign`: a Monte Carlo campaign of JONSWAP seas through the in-process run, on Dask and
 without it; the statistics follow from the runs, bad input stops before anything runs."""
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 tension actuators) on the surge base case, in-process (the same cores and order as the graph):
 Lee's PID and the controller beyond Lee against the issue's targets, at every step; the beyond-Lee
 motion against its linear closed form; the JONSWAP force scaling; and a shortened base case over
-DDS in lockstep, bit-identical to the in-process loop and within the target."""
+DDS in lockstep, bit-identical to the in-process run and within the target."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Behaviour is preserved (issue 9): every shipped scenario, shortened, through the in-process loop
+"""Behaviour is preserved (issue 9): every shipped scenario, shortened, through the in-process run
 gives exactly the arrays it gave when tests/digests.json was written (`tools/digests.py --update`,
 run before a refactor and only re-run, said in the commit, when a figure is meant to change). The
 DDS graph's bags are checked against digests in tests/dds/test_graph.py."""

@@ -97,6 +97,16 @@ def test_the_start_gate_waits_for_every_ready_and_names_who_is_missing():
         assert f.level == DiagnosticStatus.ERROR and f.name == "echo1" and "no ready from echo1" in f.message
 
 
+def test_a_ready_that_arrives_in_the_last_spin_before_the_timeout_is_no_fault():
+    with fake_ros() as io:
+        owner, _, st = setup(
+            io, step_timeout_s=5.0, startup_timeout_s=0.0, dt_s=0.1, on_spin=lambda k: ready(io, owner, ["echo1"])
+        )
+        ready(io, owner, ["echo0"])
+        assert st.wait_ready() is None and st.executor.spins == 1
+        assert not reports(io, T.LOCKSTEP_FAULT.name)
+
+
 def test_a_node_that_does_not_answer_is_named_with_its_topic_and_the_step():
     with fake_ros() as io:
         owner, echoes, st = setup(io, step_timeout_s=0.0, startup_timeout_s=5.0, dt_s=0.1)

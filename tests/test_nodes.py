@@ -1,9 +1,9 @@
 """Every node's fire/answer rule with fake I/O (tests/fakeio.py: no DDS): the graph of a scenario,
 each node its real class and callbacks, messages routed by topic (CDR round trip) in publish order,
 the plant stepped by hand. Every node of the barrier answers each step exactly once, stamped with
-the step; and the motion is bit for bit the in-process loop's, for every shipped scenario."""
+the step; and the motion is bit for bit the in-process run's (hmr/inprocess.py: the same nodes on
+the bus without CDR, stepped by the plant's own stepper), for every shipped scenario."""
 
-import importlib
 import json
 import sys
 
@@ -16,19 +16,13 @@ from rosgraph_msgs.msg import Clock
 
 from hmr import inprocess, launcher, scenario
 from hmr_runtime import topics as T
-from hmr_runtime.node import GraphNode, stamp_ns, to_stamp
+from hmr_runtime.memory import node_class
+from hmr_runtime.node import stamp_ns, to_stamp
 
 sys.path.insert(0, str(REPO / "tools"))
 import digests  # noqa: E402
 
 SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.yaml"))
-
-
-def node_class(module: str) -> type:
-    mod = importlib.import_module(module)
-    return next(
-        v for v in vars(mod).values() if isinstance(v, type) and issubclass(v, GraphNode) and v.__module__ == module
-    )
 
 
 def build(io, sc, tmp_path):
@@ -37,7 +31,7 @@ def build(io, sc, tmp_path):
     for spec in specs:
         if spec.name != "recorder":  # the recorder writes bags: tested in test_recording.py and over DDS
             params = {**spec.params, "expected_peers_json": json.dumps(peers[spec.name])}
-            nodes[spec.name] = io.make(node_class(spec.module), params)
+            nodes[spec.name] = io.make(node_class(spec.module), params, name=spec.name)
     return specs, nodes
 
 
@@ -150,3 +144,14 @@ def test_the_plant_closes_the_valve_of_a_lost_fail_safe_node(tmp_path):
         assert lost.fail_safe_on_loss and "closed" in plant._on_lost(lost)
         others = [plant.openings[a][1] for a in plant.actuator_ids[1:]]
         assert plant.actuator_ids[0] == "front_1" and plant._inputs(0) == [0.0, *others]
+
+
+def test_the_in_process_run_names_the_node_that_does_not_answer(monkeypatch):
+    """In memory a step that one spin does not complete never completes: the run stops at once with
+    the stepper's fault (the node, its topic, the step), not a wall-clock timeout later."""
+    from control_nodes.valve_node import ValveNode
+
+    monkeypatch.setattr(ValveNode, "on_command", lambda self, msg: None)
+    sc = scenario.load(SCENARIOS / "closed_loop_lee_hydraulic.yaml", ["duration_s=20", "summary.settle_after_s=10"])
+    with pytest.raises(inprocess.InProcessFault, match=r"valve_front_1: no answer on /valves/front_1/state for step 0"):
+        inprocess.run(sc)

@@ -101,7 +101,7 @@ def test_expected_peers_follow_from_the_specs(name):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_plant_offers_the_interface_the_plant_node_reads(name):
-    """sim_nodes.models.interface: what the plant node and the in-process loop read of a plant."""
+    """sim_nodes.models.interface: what the plant node and the in-process run read of a plant."""
     from sim_nodes.models import interface as I
     from sim_nodes.models.build import plant_from_params
 

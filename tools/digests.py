@@ -1,7 +1,7 @@
 """Digests of what the shipped scenarios compute, so a refactor can show it changed nothing.
 
 - in-process: every shipped scenario, shortened to SHORT (a few seconds of sim time), through the
-  in-process loop; a sha256 of each of its result arrays (positions, tensions, openings, ...);
+  in-process run; a sha256 of each of its result arrays (positions, tensions, openings, ...);
 - bags: a sha256 per topic over the deterministic payloads of a bag, in publish order (what the
   DDS tests record is checked against these too: tests/dds/test_graph.py).
 

@@ -1,7 +1,7 @@
 """Tension-tracking study (thesis 5.4, 5.5; SPEC 4): one line tension actuator on its lines follows
 a demanded tension, open loop in tension (the cargo held or moved along a given motion). Each case
 is the tracking scenario (ros_ws/scenarios/line_tension_tracking_<medium>.yaml) with the case's
-overrides, run by the in-process loop (hmr/inprocess.py): the same cores, in the same order, as
+overrides, run in process (hmr/inprocess.py): the same nodes as
 the DDS graph - the tension demand, the actuator node's force loop, the valve node's spool, the
 plant - so one case through the graph gives the same numbers (tested).
 

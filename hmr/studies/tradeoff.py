@@ -1,6 +1,6 @@
 """Trade-off of the complete system (issue 8): settled motion against peak line tension and peak
 power over a gain sweep, for Lee's PID (Kd) and the controller beyond Lee (wave-force feedforward
-gain g), through the in-process loop (the same cores and order as the graph)."""
+gain g), through the in-process run (the graph's nodes in one process)."""
 
 from __future__ import annotations
 

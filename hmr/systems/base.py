@@ -103,7 +103,7 @@ class System:
     def report_after(self, bag_dir: Path, sc: Scenario, out_dir: Path, written: list[Path]) -> None:
         """Figures after the common ones (the actuators' tensions)."""
 
-    # Wall time per exchange step of the in-process loop [s], measured on the 2-core development
+    # Wall time per exchange step of the in-process run [s], measured on the 2-core development
     # machine (JONSWAP, one run per core); only for the estimate a campaign prints before it starts.
     step_cost: float = 1.0e-3
 

@@ -166,7 +166,9 @@ class LineTension(LineTensionIdeal):
         flow_power_figure(bag_dir, sc, out_dir, written)
 
     def step_cost_s(self, sc: Scenario) -> float:
-        return {"hydraulic": 0.85e-3, "pneumatic": 3.3e-3}[sc["actuators.medium"]]
+        return {"hydraulic": 1.05e-3, "pneumatic": 2.1e-3}[
+            sc["actuators.medium"]
+        ]  # the in-memory graph, two runs at once
 
 
 SYSTEM = LineTension()

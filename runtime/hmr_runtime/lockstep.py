@@ -85,6 +85,7 @@ class Lockstep:
         # the owner's fail-safe for a lost node's input; returns what it did, for the report
         self.on_lost: Callable[[Answer], str] = lambda lost: "it leaves the barrier"
         self._handlers: dict[str, Callable[[Any], None]] = {}
+        self.echo: Callable[[str], None] = lambda line: print(line, flush=True)  # the human-readable lines
         node.publisher(LOCKSTEP_PROGRESS.name, DiagnosticStatus, LATCHED_QOS)
         node.publisher(LOCKSTEP_FAULT.name, DiagnosticStatus, LATCHED_QOS)
         for a in self.barrier:
@@ -118,7 +119,7 @@ class Lockstep:
         (bounded, on its own budget) until every reader has it: the owner exits right after, and a
         hung node holding up the other topics must not cost the report."""
         self.node.publish(LOCKSTEP_FAULT.name, report(DiagnosticStatus.ERROR, node, reason, **extra))
-        print(f"FAULT node={node}: {reason}", flush=True)
+        self.echo(f"FAULT node={node}: {reason}")
         self.node._pubs[LOCKSTEP_FAULT.name].wait_for_all_acked(Duration(seconds=FAULT_ACK_S))
         return FAULT
 
@@ -132,17 +133,21 @@ class Lockstep:
         rtf = sim / max(now - self._wall0, 1e-9)
         kv = {"step": k, "of": n, "t_s": f"{sim:.3f}", "rtf": f"{rtf:.3f}", "misses": self.deadline_misses}
         self.node.publish(LOCKSTEP_PROGRESS.name, report(DiagnosticStatus.OK, "lockstep", state, **kv))
-        print(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}", flush=True)
+        self.echo(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}")
 
     # --- the protocol ----------------------------------------------------------------------
     def wait_ready(self) -> int | None:
         """Spin until the owner's own gate and every ready_nodes' /hmr/ready; None, or an exit code."""
         t0 = time.monotonic()
-        while not (self.node.ready and self.want_ready <= self.ready_from):
+
+        def all_ready() -> bool:
+            return self.node.ready and self.want_ready <= self.ready_from
+
+        while not all_ready():
             if STOP.is_set():
                 return STOPPED
             self.executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() - t0 > self.startup_timeout_s:
+            if not all_ready() and time.monotonic() - t0 > self.startup_timeout_s:  # (as of after the spin)
                 missing = sorted(self.want_ready - self.ready_from) + (
                     [] if self.node.ready else [self.node.get_name()]
                 )
@@ -160,7 +165,7 @@ class Lockstep:
                 DiagnosticStatus.OK, "lockstep", "started", nodes=len(self.want_ready) + 1, startup_s=f"{startup:.3f}"
             ),
         )
-        print(f"START nodes={len(self.want_ready) + 1} startup_s={startup:.2f}", flush=True)
+        self.echo(f"START nodes={len(self.want_ready) + 1} startup_s={startup:.2f}")
         return None
 
     def drop_lost(self, k: int, t_ns: int | None = None) -> None:
@@ -180,7 +185,7 @@ class Lockstep:
             if not missing:
                 return None
             if STOP.is_set():
-                print(f"STOPPED at step {k} (signal)", flush=True)
+                self.echo(f"STOPPED at step {k} (signal)")
                 return STOPPED
             self.executor.spin_once(timeout_sec=0.5)
             if time.monotonic() - t_start > self.step_timeout_s:
@@ -207,7 +212,7 @@ class Lockstep:
         what = self.on_lost(a)
         msg = f"lost at step {k}: publisher on {a.topic} gone; {what}"
         self.node.publish(LOCKSTEP_FAULT.name, report(DiagnosticStatus.WARN, a.node, msg, step=k, topic=a.topic))
-        print(f"FAILSAFE node={a.node} {msg}", flush=True)
+        self.echo(f"FAILSAFE node={a.node} {msg}")
 
     def spin_until(self, deadline: float) -> None:
         """Take messages until the wall-clock deadline (real-time mode)."""
@@ -238,7 +243,7 @@ class Lockstep:
                     break
                 self.spin_until(self._wall0 + (k + 1) * self.dt_s)
                 if STOP.is_set():
-                    print(f"STOPPED at step {k} (signal)", flush=True)
+                    self.echo(f"STOPPED at step {k} (signal)")
                     return STOPPED
                 self.drop_lost(k)  # real time too: a lost valve driver's valve closes
                 self.deadline_misses += late(t_ns)
@@ -255,5 +260,5 @@ class Lockstep:
         if realtime:  # let the last answers arrive before declaring the run done
             self.spin_until(time.monotonic() + 0.5)
         self.progress(n, n, "done", force=True)
-        print("DONE" + (f" deadline_misses={self.deadline_misses}" if realtime else ""), flush=True)
+        self.echo("DONE" + (f" deadline_misses={self.deadline_misses}" if realtime else ""))
         return 0

@@ -26,9 +26,11 @@ from rclpy.exceptions import TimerCancelledError
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
 
+from . import memory
 from .params import STR, ParamSpec, check_given, ros_type
 from .topics import DATA_QOS, LATCHED_QOS, READY
 
@@ -127,7 +129,11 @@ EXECUTORS = ("lean", "rclpy")
 
 def make_executor() -> Any:
     """The executor every hmr node spins: LeanExecutor; HMR_EXECUTOR=rclpy gives rclpy's
-    SingleThreadedExecutor instead (the bench measures both in one run)."""
+    SingleThreadedExecutor instead (the bench measures both in one run). In an in-memory graph
+    (hmr_runtime.memory): its bus."""
+    bus = memory.current()
+    if bus is not None:
+        return bus
     kind = os.environ.get("HMR_EXECUTOR", "lean")
     if kind not in EXECUTORS:
         raise ValueError(f"HMR_EXECUTOR={kind!r}: must be one of {', '.join(EXECUTORS)}")
@@ -163,12 +169,21 @@ def to_stamp(ns: int) -> Time:
 class GraphNode(Node):
     """Declares `params` (name -> type, hmr_runtime.params) as ROS parameters, each required from
     the launcher's params file with that type; counts what it publishes per topic, and runs the
-    start gate on a wall-clock timer."""
+    start gate on a wall-clock timer.
+
+    Made inside an in-memory bus (hmr_runtime.memory.MemoryBus.make), the node is no rclpy node:
+    no context, no DDS; the rclpy calls below go to the bus instead (a call to any other rclpy
+    Node method fails loudly: the node would need DDS)."""
 
     def __init__(self, name: str, params: ParamSpec) -> None:
-        # No parameter services: parameters come from the launcher's file and never change at run time,
-        # and six services per node make every executor wait set (and so every callback) slower.
-        super().__init__(name, start_parameter_services=False)
+        self._bus = memory.current()
+        if self._bus is None:
+            # No parameter services: parameters come from the launcher's file and never change at run
+            # time, and six services per node make every executor wait set (and so every callback) slower.
+            super().__init__(name, start_parameter_services=False)
+        else:
+            self._bus_name, self._parameter_overrides = self._bus.attach(self, name)
+            self._bus_values: dict[str, Any] = {}
         self.p: dict[str, Any] = {}
         self.declare_params({"expected_peers_json": STR, **params})
         self._expected: dict[str, int] = json.loads(self.p.pop("expected_peers_json"))
@@ -189,6 +204,46 @@ class GraphNode(Node):
         for key, ptype in params.items():
             self.declare_parameter(key, ros_type(ptype))
             self.p[key] = self.get_parameter(key).value
+
+    # --- the rclpy Node calls, in an in-memory bus ------------------------------------------
+    def get_name(self) -> str:
+        return super().get_name() if self._bus is None else self._bus_name
+
+    def get_logger(self) -> Any:
+        return super().get_logger() if self._bus is None else self._bus.logger(self._bus_name)
+
+    def declare_parameter(self, name: str, *args: Any, **kw: Any) -> Any:
+        if self._bus is None:
+            return super().declare_parameter(name, *args, **kw)
+        self._bus_values[name] = self._parameter_overrides[name].value
+        return self.get_parameter(name)
+
+    def get_parameter(self, name: str) -> Any:
+        if self._bus is None:
+            return super().get_parameter(name)
+        return Parameter(name, value=self._bus_values[name])
+
+    # (positional: msg_type, topic, [callback,] qos, as the rclpy calls; *args keeps mypy's override check)
+    def create_publisher(self, *args: Any, **kw: Any) -> Any:
+        if self._bus is None:
+            return super().create_publisher(*args, **kw)
+        msg_type, topic = args[:2]
+        return self._bus.publisher(self, msg_type, topic)
+
+    def create_subscription(self, *args: Any, **kw: Any) -> Any:
+        if self._bus is None:
+            return super().create_subscription(*args, **kw)
+        msg_type, topic, callback = args[:3]
+        return self._bus.subscription(self, msg_type, topic, callback)
+
+    def create_timer(self, *args: Any, **kw: Any) -> Any:
+        if self._bus is None:
+            return super().create_timer(*args, **kw)
+        return self._bus.timer(args[1])
+
+    def destroy_node(self) -> None:
+        if self._bus is None:
+            super().destroy_node()
 
     # --- endpoints -------------------------------------------------------------------------
     def publisher(self, topic: str, msg_type: type, qos: QoSProfile = DATA_QOS) -> None:

@@ -1,5 +1,5 @@
 """Issue 8 end to end: a shortened surge base case through the complete system over DDS in lockstep
-meets the target, and is bit-identical to the in-process loop."""
+meets the target, and is bit-identical to the in-process run."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""What the plant node and the in-process loop read of a plant: small protocols, checked by
+"""What the plant node and the in-process run read of a plant: small protocols, checked by
 attribute (the way ros2_control separates a hardware interface from its controllers). A new plant
 that offers them needs no change in sim_nodes/plant_node.py or hmr/inprocess.py."""
 
