@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+from typing import TYPE_CHECKING
 
 from hmr_runtime.topics import (
     ACTUATOR_STATES,
@@ -25,10 +26,104 @@ from hmr_runtime.topics import (
 )
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 
-from .scenario import Scenario
+from .schema import Entry, choice, components, integer, non_negative, number, positive
 from .systems import NodeSpec
 
-__all__ = ["NodeSpec", "chain_depth", "close_barrier", "expected_peers", "node_specs"]
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = ["SCHEMA", "NodeSpec", "chain_depth", "close_barrier", "expected_peers", "node_specs"]
+
+ESTIMATOR_MODELS = ("constant_acceleration", "wave_force")
+EXCITATIONS = ("regular", "bichromatic", "jonswap")
+
+# The scenario keys of the nodes every run has - the plant's sea and body, the sensors, the
+# estimator, the stepper - each becoming a node parameter in node_specs below (a system's keys
+# are in its module, hmr/systems/). Dotted key -> (checker, default, help); None: derived
+# (hmr.scenario._derive).
+SCHEMA: dict[str, Entry] = {
+    "excitation.type": (choice(EXCITATIONS), "regular", "wave force model"),
+    "excitation.amplitude_kn": (
+        positive(),
+        25000.0,
+        "regular force amplitude F0; JONSWAP: the design force of the design sea state (Hs 2 m, Tp 10 s, gamma 3.3), "
+        "which fixes the hull's force transfer for every sea state",
+    ),
+    "excitation.frequency_rad_s": (positive(), 0.63, "regular force frequency"),
+    "excitation.ramp_s": (non_negative(), 100.0, "half-cosine ramp-up of the force"),
+    "excitation.components": (components(), [], "bichromatic: list of {amplitude_kn, frequency_rad_s}"),
+    "excitation.hs_m": (positive(), 2.0, "JONSWAP significant wave height"),
+    "excitation.tp_s": (positive(), 10.0, "JONSWAP peak period"),
+    "excitation.gamma": (number(1.0, 10.0), 3.3, "JONSWAP peak enhancement"),
+    "plant.mass_t": (positive(), 78500.0, "cargo mass (Table 2-2)"),
+    "plant.added_mass_t": (non_negative(), None, "added mass (Table 2-3; default by axis)"),
+    "plant.damping_t_s": (non_negative(), None, "linear damping (Table 2-3; default by axis)"),
+    "plant.line_stiffness_kn_m": (non_negative(), None, "standard lines' stiffness (2.6; default by axis)"),
+    "plant.line_pretension_kn": (non_negative(), 1000.0, "pretension of each of the two opposing line groups"),
+    "plant.integrator": (choice(("RK45", "DOP853", "LSODA", "Radau", "BDF")), "RK45", "scipy solve_ivp method"),
+    "sensors.position_noise_m": (non_negative(), 0.002, "relative position noise (1 sigma)"),
+    "sensors.position_rate_hz": (positive(), 10.0, "position sample rate (divides exchange_rate_hz)"),
+    "sensors.dropout_probability": (number(0.0, 1.0), 0.0, "probability a position sample is lost"),
+    "sensors.tension_noise_kn": (non_negative(), 1.0, "load-cell noise (1 sigma)"),
+    "estimator.measurement_sigma_m": (
+        positive(),
+        None,
+        "R of the filter (default: sensors.position_noise_m, at least 1 mm)",
+    ),
+    "estimator.model": (
+        choice(ESTIMATOR_MODELS),
+        "constant_acceleration",
+        "Kalman process model: constant_acceleration (white jerk) or wave_force (the cargo's equation of motion with "
+        "the measured line forces, a wave-force oscillator and a slow bias; needs actuated lines)",
+    ),
+    "estimator.jerk_psd_m2_s5": (
+        positive(),
+        1e-3,
+        "constant_acceleration: white-jerk spectral density (continuous time, so independent of the exchange rate)",
+    ),
+    "estimator.wave_frequency_rad_s": (
+        positive(),
+        None,
+        "wave_force: the oscillator's frequency (default: the regular excitation's, the largest bichromatic "
+        "component's, or 2 pi / Tp)",
+    ),
+    "estimator.wave_damping_ratio": (
+        number(0.0, 1.0, lo_open=True),
+        0.05,
+        "wave_force: the oscillator's damping ratio (its bandwidth)",
+    ),
+    "estimator.wave_force_sigma_kn": (
+        positive(),
+        2000.0,
+        "wave_force: stationary std of the modelled wave force (sets its process noise)",
+    ),
+    "estimator.bias_force_sigma_kn_sqrt_s": (
+        positive(),
+        10.0,
+        "wave_force: random-walk intensity of the slow bias force [kN/sqrt(s)]",
+    ),
+    "estimator.prediction_horizon_s": (
+        non_negative(),
+        None,
+        "wave_force: how far ahead the wave force is predicted (default: the valve time constant)",
+    ),
+    "estimator.gate_nis": (
+        positive(),
+        25.0,
+        "innovation gate: a sample whose NIS exceeds this is rejected as an outlier (25 = 5 sigma)",
+    ),
+    "estimator.gate_max_consecutive": (
+        integer(1),
+        5,
+        "after this many rejections in a row the next sample is taken (a real jump)",
+    ),
+    "lockstep.timeout_s": (
+        positive(),
+        20.0,
+        "wall time a node may take to answer one step before it is named as faulty",
+    ),
+    "lockstep.startup_timeout_s": (positive(), 60.0, "wall time for every node to start and match its peers"),
+}
 
 
 def node_specs(sc: Scenario) -> list[NodeSpec]:

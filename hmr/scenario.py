@@ -13,7 +13,8 @@ from typing import Any
 
 import yaml
 
-from . import systems
+from . import graph, systems
+from .graph import ESTIMATOR_MODELS, EXCITATIONS  # noqa: F401  (public names here too)
 from .schema import (  # noqa: F401  (ScenarioError and the checkers are this module's public names too)
     Checker,
     Entry,
@@ -28,9 +29,7 @@ from .schema import (  # noqa: F401  (ScenarioError and the checkers are this mo
 )
 from .systems.line_tension_ideal import direction
 
-ESTIMATOR_MODELS = ("constant_acceleration", "wave_force")
 AXES = ("surge", "sway")
-EXCITATIONS = ("regular", "bichromatic", "jonswap")
 MODES = ("lockstep", "realtime")
 
 # SPEC section 2 (thesis Tables 2-2, 2-3, section 2.6).
@@ -39,8 +38,9 @@ AXIS_DEFAULTS = {
     "sway": {"added_mass_t": 80000.0, "damping_t_s": 131.4, "line_stiffness_kn_m": 1150.0},
 }
 
-# The keys every run has (the body, the sea, the sensors, the estimator, timing); each system
-# module adds its own (hmr/systems/). Dotted key -> (checker, default, help); None: derived.
+# The run's own keys (what runs, for how long, how often, which seed; the summary's window). The
+# keys of the nodes every run has are declared beside those nodes (hmr.graph.SCHEMA), each
+# system's in its module (hmr/systems/). Dotted key -> (checker, default, help); None: derived.
 COMMON_SCHEMA: dict[str, Entry] = {
     "name": (text(), None, "run name (default: the file's stem)"),
     "description": (lambda k, v: str(v), "", "free text"),
@@ -50,95 +50,16 @@ COMMON_SCHEMA: dict[str, Entry] = {
     "seed": (integer(0), 1, "seed of every random draw (sensor noise, dropouts, JONSWAP phases)"),
     "mode": (choice(MODES), "lockstep", "lockstep: deterministic, as fast as it goes; realtime: wall clock"),
     "exchange_rate_hz": (positive(), 50.0, "plant <-> graph exchange rate (internal steps are adaptive)"),
-    "excitation.type": (choice(EXCITATIONS), "regular", "wave force model"),
-    "excitation.amplitude_kn": (
-        positive(),
-        25000.0,
-        "regular force amplitude F0; JONSWAP: the design force of the design sea state (Hs 2 m, Tp 10 s, gamma 3.3), "
-        "which fixes the hull's force transfer for every sea state",
-    ),
-    "excitation.frequency_rad_s": (positive(), 0.63, "regular force frequency"),
-    "excitation.ramp_s": (non_negative(), 100.0, "half-cosine ramp-up of the force"),
-    "excitation.components": (components(), [], "bichromatic: list of {amplitude_kn, frequency_rad_s}"),
-    "excitation.hs_m": (positive(), 2.0, "JONSWAP significant wave height"),
-    "excitation.tp_s": (positive(), 10.0, "JONSWAP peak period"),
-    "excitation.gamma": (number(1.0, 10.0), 3.3, "JONSWAP peak enhancement"),
-    "plant.mass_t": (positive(), 78500.0, "cargo mass (Table 2-2)"),
-    "plant.added_mass_t": (non_negative(), None, "added mass (Table 2-3; default by axis)"),
-    "plant.damping_t_s": (non_negative(), None, "linear damping (Table 2-3; default by axis)"),
-    "plant.line_stiffness_kn_m": (non_negative(), None, "standard lines' stiffness (2.6; default by axis)"),
-    "plant.line_pretension_kn": (non_negative(), 1000.0, "pretension of each of the two opposing line groups"),
-    "plant.integrator": (choice(("RK45", "DOP853", "LSODA", "Radau", "BDF")), "RK45", "scipy solve_ivp method"),
-    "sensors.position_noise_m": (non_negative(), 0.002, "relative position noise (1 sigma)"),
-    "sensors.position_rate_hz": (positive(), 10.0, "position sample rate (divides exchange_rate_hz)"),
-    "sensors.dropout_probability": (number(0.0, 1.0), 0.0, "probability a position sample is lost"),
-    "sensors.tension_noise_kn": (non_negative(), 1.0, "load-cell noise (1 sigma)"),
-    "estimator.measurement_sigma_m": (
-        positive(),
-        None,
-        "R of the filter (default: sensors.position_noise_m, at least 1 mm)",
-    ),
-    "estimator.model": (
-        choice(ESTIMATOR_MODELS),
-        "constant_acceleration",
-        "Kalman process model: constant_acceleration (white jerk) or wave_force (the cargo's equation of motion with "
-        "the measured line forces, a wave-force oscillator and a slow bias; needs actuated lines)",
-    ),
-    "estimator.jerk_psd_m2_s5": (
-        positive(),
-        1e-3,
-        "constant_acceleration: white-jerk spectral density (continuous time, so independent of the exchange rate)",
-    ),
-    "estimator.wave_frequency_rad_s": (
-        positive(),
-        None,
-        "wave_force: the oscillator's frequency (default: the regular excitation's, the largest bichromatic "
-        "component's, or 2 pi / Tp)",
-    ),
-    "estimator.wave_damping_ratio": (
-        number(0.0, 1.0, lo_open=True),
-        0.05,
-        "wave_force: the oscillator's damping ratio (its bandwidth)",
-    ),
-    "estimator.wave_force_sigma_kn": (
-        positive(),
-        2000.0,
-        "wave_force: stationary std of the modelled wave force (sets its process noise)",
-    ),
-    "estimator.bias_force_sigma_kn_sqrt_s": (
-        positive(),
-        10.0,
-        "wave_force: random-walk intensity of the slow bias force [kN/sqrt(s)]",
-    ),
-    "estimator.prediction_horizon_s": (
-        non_negative(),
-        None,
-        "wave_force: how far ahead the wave force is predicted (default: the valve time constant)",
-    ),
-    "estimator.gate_nis": (
-        positive(),
-        25.0,
-        "innovation gate: a sample whose NIS exceeds this is rejected as an outlier (25 = 5 sigma)",
-    ),
-    "estimator.gate_max_consecutive": (
-        integer(1),
-        5,
-        "after this many rejections in a row the next sample is taken (a real jump)",
-    ),
     "summary.settle_after_s": (
         non_negative(),
         None,
         "start of the settled window (default: ramp + 100 s, at most half the run)",
     ),
-    "lockstep.timeout_s": (
-        positive(),
-        20.0,
-        "wall time a node may take to answer one step before it is named as faulty",
-    ),
-    "lockstep.startup_timeout_s": (positive(), 60.0, "wall time for every node to start and match its peers"),
 }
 
-SCHEMA: dict[str, Entry] = {**COMMON_SCHEMA, **systems.SCHEMA}
+# Every key: the run's (above), the common nodes' (hmr.graph: plant, sensors, estimator, stepper,
+# beside the parameters they become), each system's (hmr/systems/).
+SCHEMA: dict[str, Entry] = {**COMMON_SCHEMA, **graph.SCHEMA, **systems.SCHEMA}
 
 
 def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:

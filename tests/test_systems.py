@@ -43,8 +43,10 @@ def test_no_system_switch_outside_the_registry():
 def test_every_registered_system_runs_a_shipped_scenario_and_owns_its_keys():
     used = {scenario.load(SCENARIOS / n)["system"] for n in SHIPPED}
     assert used == NAMES
-    assert set(systems.SCHEMA).isdisjoint(scenario.COMMON_SCHEMA)
-    assert set(scenario.SCHEMA) == set(scenario.COMMON_SCHEMA) | set(systems.SCHEMA)
+    # the run's keys, the common nodes' (hmr.graph) and the systems': each key has one owner
+    owners = [set(scenario.COMMON_SCHEMA), set(graph.SCHEMA), set(systems.SCHEMA)]
+    assert sum(map(len, owners)) == len(set().union(*owners))
+    assert set(scenario.SCHEMA) == set().union(*owners)
 
 
 def test_an_unknown_system_is_named_with_the_choices():
