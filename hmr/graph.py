@@ -5,7 +5,6 @@ every node's start gate counts its peers from it."""
 
 from __future__ import annotations
 
-import json
 import math
 from typing import TYPE_CHECKING
 
@@ -245,7 +244,12 @@ def close_barrier(specs: list[NodeSpec], extra: tuple[tuple[str, Topic, bool], .
     for _, answer, _ in answers:
         if answer not in plant.subscribes:
             plant.subscribes.append(answer)
-    plant.params["barrier_json"] = json.dumps([[n, t.name, t.type, f] for n, t, f in answers])
+    plant.params.update(
+        barrier_nodes=[n for n, _, _ in answers],
+        barrier_topics=[t.name for _, t, _ in answers],
+        barrier_types=[t.type for _, t, _ in answers],
+        barrier_fail_safe=[bool(f) for _, _, f in answers],
+    )
     plant.params["ready_nodes"] = [s.name for s in specs[1:]] + [n for n, _, _ in extra]
 
 

@@ -6,7 +6,6 @@ against (bit for bit: the same nodes compute the same messages)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,7 +15,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from hmr_runtime import topics as T
 from hmr_runtime.lockstep import values
 from hmr_runtime.memory import MemoryBus, node_class
-from hmr_runtime.node import stamp_ns
+from hmr_runtime.node import peer_params, stamp_ns
 
 from .graph import close_barrier, expected_peers, node_specs
 from .scenario import Scenario
@@ -63,7 +62,7 @@ def run(sc: Scenario) -> InProcessResult:
     bus = MemoryBus()
     nodes = {}
     for s in specs:
-        params = {**s.params, "expected_peers_json": json.dumps(peers[s.name])}
+        params = {**s.params, **peer_params(peers[s.name])}
         if "mode" in params:
             params["mode"] = "lockstep"
         if s.name == "plant":  # nothing arrives later in memory: what one spin does not bring never comes

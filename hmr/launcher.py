@@ -22,6 +22,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 
 from hmr_runtime.dds import DomainLease, ros_environment
 from hmr_runtime.lockstep import FAULT
+from hmr_runtime.node import peer_params
 from hmr_runtime.topics import LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
@@ -92,7 +93,9 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
         RECORDER_MODULE,
         {
             "bag_dir": str(bag_dir),
-            "topics_json": json.dumps(publishers),
+            "topics": list(publishers),
+            "topic_types": [v[0] for v in publishers.values()],
+            "topic_publishers": [v[1] for v in publishers.values()],
             "compression": "zstd",
             "drain_quiet_s": 0.5,
             "drain_max_s": 20.0,
@@ -109,7 +112,7 @@ def write_params(spec: NodeSpec, peers: dict[str, int], path: Path) -> None:
     # Reactive nodes take time from their inputs' stamps (sim time), never from a clock, so they do not
     # subscribe to /clock: one Python callback less per node per step (the 13-process graph steps 1.5x faster).
     params["use_sim_time"] = False
-    params["expected_peers_json"] = json.dumps(peers)
+    params.update(peer_params(peers))
     path.write_text(yaml.safe_dump({spec.name: {"ros__parameters": params}}, sort_keys=False))
 
 

@@ -9,7 +9,7 @@ from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.lockstep import FAULT, Answer, Lockstep, values
-from hmr_runtime.node import GraphNode, stamp_ns, to_stamp
+from hmr_runtime.node import GraphNode, peer_params, stamp_ns, to_stamp
 
 
 class RoutingExecutor:
@@ -51,8 +51,8 @@ class Echo(GraphNode):
 
 
 def setup(io, n_echo=2, fail_safe=(False, False), **kw):
-    owner = io.make(Owner, {"expected_peers_json": "{}"})
-    echoes = [io.make(Echo, {"expected_peers_json": "{}", "answer_topic": f"/echo{i}"}) for i in range(n_echo)]
+    owner = io.make(Owner, peer_params({T.CLOCK.name: 0}))
+    echoes = [io.make(Echo, {**peer_params({T.CLOCK.name: 0}), "answer_topic": f"/echo{i}"}) for i in range(n_echo)]
     barrier = [Answer(f"echo{i}", f"/echo{i}", T.CLOCK.type, fail_safe[i]) for i in range(n_echo)]
     ex = RoutingExecutor(io, kw.pop("on_spin", None))
     st = Lockstep(owner, barrier, ["echo0", "echo1"][:n_echo], executor=ex, **kw)

@@ -4,7 +4,6 @@ the plant stepped by hand. Every node of the barrier answers each step exactly o
 the step; and the motion is bit for bit the in-process run's (hmr/inprocess.py: the same nodes on
 the bus without CDR, stepped by the plant's own stepper), for every shipped scenario."""
 
-import json
 import sys
 
 import numpy as np
@@ -17,7 +16,7 @@ from rosgraph_msgs.msg import Clock
 from hmr import inprocess, launcher, scenario
 from hmr_runtime import topics as T
 from hmr_runtime.memory import node_class
-from hmr_runtime.node import stamp_ns, to_stamp
+from hmr_runtime.node import peer_params, stamp_ns, to_stamp
 
 sys.path.insert(0, str(REPO / "tools"))
 import digests  # noqa: E402
@@ -30,7 +29,7 @@ def build(io, sc, tmp_path):
     nodes = {}
     for spec in specs:
         if spec.name != "recorder":  # the recorder writes bags: tested in test_recording.py and over DDS
-            params = {**spec.params, "expected_peers_json": json.dumps(peers[spec.name])}
+            params = {**spec.params, **peer_params(peers[spec.name])}
             nodes[spec.name] = io.make(node_class(spec.module), params, name=spec.name)
     return specs, nodes
 
@@ -95,7 +94,7 @@ def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_clo
     with fake_ros() as io:
         specs, _ = launcher.graph_with_recorder(sc, tmp_path)
         spec = next(s for s in specs if s.name == "clamp_valve_pos")
-        valve = io.make(node_class(spec.module), {**spec.params, "expected_peers_json": "{}"})
+        valve = io.make(node_class(spec.module), {**spec.params, **peer_params({T.CLOCK.name: 0})})
         topic = T.clamp_command("pos").name
         io.deliver(T.SUPERVISOR_STATUS.name, status(0, DiagnosticStatus.OK))
         assert topic not in io.sent  # the status alone: not yet
@@ -119,7 +118,7 @@ def test_a_clamp_valve_whose_supervisor_is_gone_closes_and_answers_the_clock_alo
     with fake_ros() as io:
         specs, _ = launcher.graph_with_recorder(sc, tmp_path)
         spec = next(s for s in specs if s.name == "clamp_valve_neg")
-        valve = io.make(node_class(spec.module), {**spec.params, "expected_peers_json": "{}"})
+        valve = io.make(node_class(spec.module), {**spec.params, **peer_params({T.CLOCK.name: 0})})
         valve.ready = True
         topic = T.clamp_command("neg").name
         io.deliver(T.CLOCK.name, Clock(clock=to_stamp(0)))

@@ -8,7 +8,6 @@ flight, then finalises the bag (summary, indexes, metadata.yaml)."""
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -22,14 +21,17 @@ from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import STOP, GraphNode, install_stop_handlers, make_executor, message_type, stamp_ns
-from hmr_runtime.params import FLOAT, STR, ParamSpec
+from hmr_runtime.params import FLOAT, INTS, STR, STRS, ParamSpec, records
 
 from .bag import BagWriter, qos_dict
 
 PROGRESS_TOPIC = T.RECORDER_PROGRESS.name
 PARAMS: ParamSpec = {
     "bag_dir": STR,
-    "topics_json": STR,
+    # every topic to record: name, type, and how many publishers the graph will have on it
+    "topics": STRS,
+    "topic_types": STRS,
+    "topic_publishers": INTS,
     "compression": STR,
     "drain_quiet_s": FLOAT,
     "drain_max_s": FLOAT,
@@ -49,7 +51,9 @@ class RecorderNode(GraphNode):
             raise ValueError("parameter bag_dir is empty: where should the bag go?")
         self.bag = BagWriter(Path(self.p["bag_dir"]), compression=self.p["compression"])
         # topic -> [type, number of publishers the graph will have]
-        self.expected_topics: dict[str, list[Any]] = json.loads(self.p["topics_json"])
+        self.expected_topics: dict[str, list[Any]] = {
+            t: [ty, n] for t, ty, n in records(self.get_name(), self.p, "topics", "topic_types", "topic_publishers")
+        }
         self.sim_ns = 0
         self.last_rx = time.monotonic()
         self.received: dict[str, int] = {}

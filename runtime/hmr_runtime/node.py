@@ -1,7 +1,7 @@
 """GraphNode: the base of every hmr node - parameters, counted publishers, the start gate.
 
 The start gate: a node announces itself on /hmr/ready only once each of its endpoints has matched
-the number of peers the launcher told it to expect (parameter `expected_peers_json`), so the plant
+the number of peers the launcher told it to expect (parameters `peer_topics`, `peer_counts`), so the plant
 starts stepping only when every publisher/subscriber pair of the graph is connected - never after
 a fixed sleep (late joiners would miss the first messages)."""
 
@@ -31,7 +31,7 @@ from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
 
 from . import memory
-from .params import STR, ParamSpec, check_given, ros_type
+from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .topics import DATA_QOS, LATCHED_QOS, READY
 
 # Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
@@ -166,6 +166,15 @@ def to_stamp(ns: int) -> Time:
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
+# The start gate's table: topic -> matched peers to wait for (every node has at least one endpoint).
+PEER_PARAMS: ParamSpec = {"peer_topics": STRS, "peer_counts": INTS}
+
+
+def peer_params(peers: dict[str, int]) -> dict[str, Any]:
+    """The start gate's parameters of a node expecting `peers` (topic -> matched peers)."""
+    return {"peer_topics": list(peers), "peer_counts": [int(n) for n in peers.values()]}
+
+
 class GraphNode(Node):
     """Declares `params` (name -> type, hmr_runtime.params) as ROS parameters, each required from
     the launcher's params file with that type; counts what it publishes per topic, and runs the
@@ -185,8 +194,10 @@ class GraphNode(Node):
             self._bus_name, self._parameter_overrides = self._bus.attach(self, name)
             self._bus_values: dict[str, Any] = {}
         self.p: dict[str, Any] = {}
-        self.declare_params({"expected_peers_json": STR, **params})
-        self._expected: dict[str, int] = json.loads(self.p.pop("expected_peers_json"))
+        self.declare_params({**PEER_PARAMS, **params})
+        self._expected: dict[str, int] = dict(records(self.get_name(), self.p, *PEER_PARAMS))
+        for key in PEER_PARAMS:
+            del self.p[key]
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
         self.published: dict[str, int] = {}

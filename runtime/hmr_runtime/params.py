@@ -17,6 +17,7 @@ BOOL: Any = bool
 FLOATS: Any = list[float]
 INTS: Any = list[int]
 STRS: Any = list[str]
+BOOLS: Any = list[bool]
 
 ParamSpec = Mapping[str, Any]
 
@@ -28,6 +29,7 @@ ROS_TYPES = {
     FLOATS: Parameter.Type.DOUBLE_ARRAY,
     INTS: Parameter.Type.INTEGER_ARRAY,
     STRS: Parameter.Type.STRING_ARRAY,
+    BOOLS: Parameter.Type.BOOL_ARRAY,
 }
 
 
@@ -35,7 +37,19 @@ def ros_type(t: Any) -> Parameter.Type:
     try:
         return ROS_TYPES[t]
     except KeyError:
-        raise ValueError(f"parameter type {t!r}: must be one of float, int, str, bool, list[float|int|str]") from None
+        raise ValueError(
+            f"parameter type {t!r}: must be one of float, int, str, bool, list[float|int|str|bool]"
+        ) from None
+
+
+def records(node: str, p: Mapping[str, Any], *keys: str) -> list[tuple[Any, ...]]:
+    """Parallel array parameters as records: records(name, p, "a", "b") -> [(a0, b0), ...]. ROS
+    parameters have no list of records (and a params file cannot type an empty array), so a table
+    travels as one array per column; the error names the columns that differ in length."""
+    lengths = {k: len(p[k]) for k in keys}
+    if len(set(lengths.values())) != 1:
+        raise ValueError(f"node {node}: parameters {', '.join(keys)} must have one entry each per row, got {lengths}")
+    return list(zip(*(p[k] for k in keys), strict=True))
 
 
 def check_given(node: str, spec: ParamSpec, given: Mapping[str, Parameter]) -> None:

@@ -4,7 +4,6 @@ it receives. The clock, the barrier, the start gate and the reports are hmr_runt
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from typing import Any
@@ -27,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 from hmr_runtime import topics as T
 from hmr_runtime.lockstep import Answer, Lockstep
 from hmr_runtime.node import GraphNode, main_for, message_type, stamp_ns, to_stamp
-from hmr_runtime.params import FLOAT, STR, STRS, ParamSpec
+from hmr_runtime.params import BOOLS, FLOAT, STR, STRS, ParamSpec, records
 
 from .models.build import plant_from_params, plant_params
 from .models.clamping import SIDES
@@ -41,13 +40,19 @@ PARAMS: ParamSpec = {
     "excitation_type": STR,
     "lockstep_timeout_s": FLOAT,
     "startup_timeout_s": FLOAT,
-    # [[node, topic, type, fail_safe], ...] in chain order: the answers to wait for each step.
-    # fail_safe: the node's loss is a designed fail-safe: once DDS reports its publisher gone, it
-    # leaves the barrier and its input takes its fail-safe value (clamp valves: closed).
-    "barrier_json": STR,
+    # The barrier, one entry per answer to wait for each step, in chain order: the node, its answer
+    # topic and type, and whether its loss is a designed fail-safe (once DDS reports its publisher
+    # gone, it leaves the barrier and its input takes its fail-safe value: clamp valves closed).
+    "barrier_nodes": STRS,
+    "barrier_topics": STRS,
+    "barrier_types": STRS,
+    "barrier_fail_safe": BOOLS,
     # Nodes whose /hmr/ready must arrive before the first step.
     "ready_nodes": STRS,
 }
+
+
+BARRIER_PARAMS = ("barrier_nodes", "barrier_topics", "barrier_types", "barrier_fail_safe")
 
 
 def param_spec(p: dict) -> ParamSpec:
@@ -80,10 +85,7 @@ class PlantNode(GraphNode):
             self.publisher(T.DAMPER_STATES.name, DamperStateArray)
         # side id -> (stamp ns, diameter m) of the last clamp command
         self.clamp_commands: dict[str, tuple[int, float]] = {}
-        try:
-            barrier = [Answer(str(n), str(t), str(ty), bool(f)) for n, t, ty, f in json.loads(p["barrier_json"])]
-        except (ValueError, TypeError) as e:
-            raise ValueError(f"parameter barrier_json: expected [[node, topic, type, fail_safe], ...] ({e})") from None
+        barrier = [Answer(*row) for row in records(self.get_name(), p, *BARRIER_PARAMS)]
         self.openings: dict[str, tuple[int, float]] = {}
         self.stepper = Lockstep(
             self,
