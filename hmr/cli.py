@@ -20,7 +20,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .launcher import Launcher, prepare_bag_dir
+    from .bagdir import BagDirError, claim
+    from .launcher import Launcher
     from .summary import format_summary
 
     overrides = list(args.set or [])
@@ -29,11 +30,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     sc = load(args.scenario, overrides)  # validated before any process starts
     bag = Path(args.bag) if args.bag else REPO / "bags" / sc.name
     try:
-        prepare_bag_dir(bag, args.overwrite)
-    except FileExistsError as e:
+        lock = claim(bag, args.overwrite)  # held until the run is over: no other run can take this bag
+    except BagDirError as e:
         print(f"hmr run: {e}", file=sys.stderr)
         return 2
-    result = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id).run()
+    try:
+        result = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id).run()
+    finally:
+        lock.release()
     if result.summary is not None:
         print(format_summary(result.summary))
         print(f"bag                 {bag}  (summary.json, logs/, params/)")

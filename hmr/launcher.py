@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -325,11 +324,3 @@ class Launcher:
                     reason=f"node plant died (exit code {rc}); last lines of {plant.log}:\n{plant.tail()}",
                 )
             time.sleep(0.05)
-
-
-def prepare_bag_dir(path: Path, overwrite: bool) -> None:
-    if path.exists() and any(path.iterdir()):
-        if not overwrite:
-            raise FileExistsError(f"{path} exists and is not empty (use --overwrite to replace it)")
-        shutil.rmtree(path)
-    path.mkdir(parents=True, exist_ok=True)
