@@ -68,8 +68,8 @@ def claim(path: str | Path, overwrite: bool) -> RunLock:
     if not path.exists() or not any(path.iterdir()):
         try:
             path.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise BagDirError(f"{path}: cannot create the bag directory ({e.strerror})") from None
+        except OSError as err:
+            raise BagDirError(f"{path}: cannot create the bag directory ({err.strerror})") from None
         return RunLock(path)
     if not overwrite:
         raise BagDirError(f"{path} exists and is not empty (use --overwrite to replace an hmr bag)")
@@ -80,11 +80,11 @@ def claim(path: str | Path, overwrite: bool) -> RunLock:
         )
         raise BagDirError(f"{path} is not an hmr bag ({what}): --overwrite replaces only a bag; nothing was deleted")
     lock = RunLock(path)  # refuses a bag a live run holds
-    for e in path.iterdir():
-        if e.name == RUN_LOCK:
+    for entry in path.iterdir():
+        if entry.name == RUN_LOCK:
             continue
-        if e.is_dir() and not e.is_symlink():
-            shutil.rmtree(e)  # (does not follow links inside)
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)  # (does not follow links inside)
         else:
-            e.unlink()
+            entry.unlink()
     return lock
