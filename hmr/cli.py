@@ -11,6 +11,18 @@ from typing import Any
 from .scenario import ScenarioError, load
 
 REPO = Path(__file__).resolve().parents[1]
+MAX_DOMAIN_ID = 232  # Fast DDS: 7400 + 250 * 232 + offsets stays below 65536
+
+
+def domain_id(text: str) -> int:
+    """--domain-id: an integer Fast DDS can map to UDP ports (7400 + 250 * id + offsets < 65536)."""
+    try:
+        d = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer 0..{MAX_DOMAIN_ID}") from None
+    if not 0 <= d <= MAX_DOMAIN_ID:
+        raise argparse.ArgumentTypeError(f"{d}: must be 0..{MAX_DOMAIN_ID} (Fast DDS maps it to UDP ports)")
+    return d
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -20,6 +32,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from hmr_runtime.dds import DomainInUse
+
     from .bagdir import BagDirError, claim
     from .launcher import Launcher
     from .summary import format_summary
@@ -35,7 +49,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"hmr run: {e}", file=sys.stderr)
         return 2
     try:
-        result = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id).run()
+        try:
+            launcher = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id)
+        except DomainInUse as e:
+            print(f"hmr run: {e}", file=sys.stderr)
+            return 2
+        result = launcher.run()
     finally:
         lock.release()
     if result.summary is not None:
@@ -381,7 +400,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
     r.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
-    r.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
+    r.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
     r.set_defaults(func=cmd_run)
     c = sub.add_parser("check", help="validate a scenario and print it with every default filled in")
     c.add_argument("scenario")
@@ -407,7 +426,9 @@ def parser() -> argparse.ArgumentParser:
         metavar="TOPIC",
         help="wait until TOPIC has a subscriber before playing (repeatable)",
     )
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)")
+    p.add_argument(
+        "--domain-id", type=domain_id, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)"
+    )
     p.set_defaults(func=cmd_play)
     rp = sub.add_parser("report", help="thesis-style figures (PNG) and a summary table from a bag")
     rp.add_argument("bag")

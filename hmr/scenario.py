@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from . import graph, systems
+from . import graph, safeyaml, systems
 from .graph import ESTIMATOR_MODELS, EXCITATIONS  # noqa: F401  (public names here too)
 from .schema import (  # noqa: F401  (ScenarioError and the checkers are this module's public names too)
     Checker,
@@ -30,6 +30,8 @@ from .schema import (  # noqa: F401  (ScenarioError and the checkers are this mo
 from .systems.line_tension_ideal import direction
 
 AXES = ("surge", "sway")
+MAX_STEPS = 10_000_000  # exchange steps of one run (about 2 days of sim time at 50 Hz)
+SEED_MAX = 2**63 - 1  # the nodes' seed parameter is a ROS int64
 MODES = ("lockstep", "realtime")
 
 # SPEC section 2 (thesis Tables 2-2, 2-3, section 2.6).
@@ -46,10 +48,14 @@ COMMON_SCHEMA: dict[str, Entry] = {
     "description": (lambda k, v: str(v), "", "free text"),
     "system": (choice(tuple(systems.REGISTRY)), "standard", "which motion reduction system (hmr/systems/)"),
     "axis": (choice(AXES), "sway", "the one degree of freedom"),
-    "duration_s": (positive(), 600.0, "simulated time"),
-    "seed": (integer(0), 1, "seed of every random draw (sensor noise, dropouts, JONSWAP phases)"),
+    "duration_s": (number(0.0, 1e6, lo_open=True), 600.0, "simulated time"),
+    "seed": (integer(0, SEED_MAX), 1, "seed of every random draw (sensor noise, dropouts, JONSWAP phases)"),
     "mode": (choice(MODES), "lockstep", "lockstep: deterministic, as fast as it goes; realtime: wall clock"),
-    "exchange_rate_hz": (positive(), 50.0, "plant <-> graph exchange rate (internal steps are adaptive)"),
+    "exchange_rate_hz": (
+        number(0.0, 1000.0, lo_open=True),
+        50.0,
+        "plant <-> graph exchange rate (internal steps are adaptive)",
+    ),
     "summary.settle_after_s": (
         non_negative(),
         None,
@@ -81,9 +87,9 @@ def parse_override(item: str) -> tuple[str, Any]:
         raise ScenarioError(f"--set {item!r}: expected dotted.key=value")
     key, raw = item.split("=", 1)
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"--set {key}={raw!r}: not a YAML value ({e})") from None
+        value = safeyaml.loads(raw) if raw.strip() else ""
+    except safeyaml.SafeYAMLError as e:
+        raise ScenarioError(f"--set {key}={raw!r}: {e}") from None
     return key.strip(), value
 
 
@@ -237,6 +243,11 @@ def _check_consistency(v: dict[str, Any]) -> None:
         )
     if v["duration_s"] * v["exchange_rate_hz"] < 2:
         raise ScenarioError(f"duration_s = {v['duration_s']!r}: shorter than two exchange steps")
+    if v["duration_s"] * v["exchange_rate_hz"] > MAX_STEPS:
+        raise ScenarioError(
+            f"duration_s = {v['duration_s']!r} at exchange_rate_hz = {v['exchange_rate_hz']!r}: more than "
+            f"{MAX_STEPS:.0e} exchange steps (split the run)"
+        )
     for check in systems.SECTION_CHECKS:
         check(v)
     system.check(v)
@@ -247,9 +258,11 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scena
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
     try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{path}: not valid YAML ({e})") from None
+        raw = safeyaml.load_file(path)
+    except safeyaml.SafeYAMLError as e:
+        raise ScenarioError(f"{path}: {e}") from None
+    if raw is None:
+        raise ScenarioError(f"{path}: empty; a scenario is a mapping of keys (at least `system: ...`)")
     if not isinstance(raw, dict):
         raise ScenarioError(f"{path}: a scenario is a mapping of keys, got {type(raw).__name__}")
     flat = _flatten(raw)

@@ -48,12 +48,14 @@ def non_negative() -> Checker:
     return number(0.0)
 
 
-def integer(lo: int | None = None) -> Checker:
+def integer(lo: int | None = None, hi: int | None = None) -> Checker:
     def check(key: str, v: Any) -> int:
         if isinstance(v, bool) or not isinstance(v, int):
             raise ScenarioError(f"{key} = {v!r}: expected an integer, got {type(v).__name__}")
         if lo is not None and v < lo:
-            raise ScenarioError(f"{key} = {v!r}: must be >= {lo}")
+            raise ScenarioError(f"{key} = {v!r}: must be >= {lo}" + (f" and <= {hi}" if hi is not None else ""))
+        if hi is not None and v > hi:
+            raise ScenarioError(f"{key} = {v!r}: must be <= {hi}")
         return v
 
     return check

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 CLAMP_SIDES = ("pos", "neg")  # the + side and the - side of the cargo
 
 SCHEMA: dict[str, Entry] = {
-    "clamping.devices_per_side": (integer(1), 5, "damping devices on each side of the cargo"),
+    "clamping.devices_per_side": (integer(1, 100), 5, "damping devices on each side of the cargo"),
     "clamping.open_diameter_m": (positive(), 0.05, "control-valve diameter while open (Table D-1)"),
     "clamping.close_start_s": (non_negative(), 100.0, "the control valves start closing (Figure 4-19)"),
     "clamping.close_end_s": (positive(), 700.0, "the control valves are closed (linear in diameter)"),

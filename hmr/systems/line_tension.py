@@ -29,7 +29,7 @@ SCHEMA: dict[str, Entry] = {
         "hydraulic",
         "line_tension: cylinder medium (hydraulic: Tellus S2 V32; pneumatic: nitrogen)",
     ),
-    "actuators.lines_per_actuator": (integer(1), 2, "line_tension: Dyneema lines per actuator (EA 100,000 kN each)"),
+    "actuators.lines_per_actuator": (integer(1, 8), 2, "line_tension: Dyneema lines per actuator (EA 100,000 kN each)"),
     "actuators.front_line_length_m": (positive(), 58.0, "line_tension: line length of the front actuators (Table 5-2)"),
     "actuators.aft_line_length_m": (positive(), 35.0, "line_tension: line length of the aft actuators (Table 5-2)"),
     "actuators.controller": (

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
 
 EA_DYNEEMA_N = 100e6  # Table 5-1
 
+MAX_ACTUATORS_PER_SIDE = 8
 SCHEMA: dict[str, Entry] = {
     "controller.kp_kn_m": (non_negative(), 2000.0, "PID proportional gain"),
     "controller.ki_kn_m_s": (non_negative(), 50.0, "PID integral gain"),
@@ -58,8 +59,9 @@ SCHEMA: dict[str, Entry] = {
         0.0,
         "setpoint rate limit per actuator, what valve and cylinder can follow (0: none)",
     ),
-    "actuators.front": (integer(1), 2, "actuators pulling toward +axis"),
-    "actuators.aft": (integer(1), 2, "actuators pulling toward -axis"),
+    # (each actuator is two processes: its controller and its valve driver)
+    "actuators.front": (integer(1, MAX_ACTUATORS_PER_SIDE), 2, "actuators pulling toward +axis"),
+    "actuators.aft": (integer(1, MAX_ACTUATORS_PER_SIDE), 2, "actuators pulling toward -axis"),
     "actuators.max_tension_kn": (positive(), 4000.0, "per actuator (2 lines x 2,000 kN safe working load)"),
     "actuators.max_tension_rate_kn_s": (positive(), 20000.0, "ideal stand-in: tension rate at full valve opening"),
     "actuators.force_kp_per_kn": (positive(), 2.5e-4, "force loop P gain: valve fraction per kN of tension error"),

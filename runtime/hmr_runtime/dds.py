@@ -14,6 +14,10 @@ LOCK_DIR = Path(os.environ.get("HMR_DOMAIN_LOCK_DIR", "/tmp/hmr-domain-locks"))
 DOMAIN_RANGE = range(20, 200)
 
 
+class DomainInUse(RuntimeError):
+    """The ROS_DOMAIN_ID asked for is held by another run on this host."""
+
+
 class DomainLease:
     """Holds ROS_DOMAIN_ID `domain_id` for as long as this object (and its process) lives: an
     exclusive flock on a file per id, so concurrent runs and tests on this host never share a
@@ -37,6 +41,8 @@ class DomainLease:
             self.domain_id = d
             self._file = f
             return
+        if preferred is not None:
+            raise DomainInUse(f"ROS_DOMAIN_ID {preferred} is in use by another run on this host (lock {LOCK_DIR})")
         raise RuntimeError(f"no free ROS_DOMAIN_ID in {candidates[0]}..{candidates[-1]} (lock files in {LOCK_DIR})")
 
     def release(self) -> None:
