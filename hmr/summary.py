@@ -330,10 +330,14 @@ def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, An
     """Per-topic counts in the bag against what each publisher says it sent."""
     bag = topic_counts(bag_dir)
     sent: dict[str, int] = {}
+    rejected: dict[str, dict[str, int]] = {}  # node -> topic -> inputs it refused
     if stats_dir is not None and stats_dir.is_dir():
         for f in sorted(stats_dir.glob("*.json")):
-            for topic, n in json.loads(f.read_text())["published"].items():
+            stats = json.loads(f.read_text())
+            for topic, n in stats["published"].items():
                 sent[topic] = sent.get(topic, 0) + n
+            if stats.get("rejected"):
+                rejected[stats["node"]] = stats["rejected"]
     mismatched = {t: {"sent": n, "in_bag": bag.get(t, 0)} for t, n in sent.items() if bag.get(t, 0) != n}
     return {
         "topics": len(bag),
@@ -341,6 +345,7 @@ def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, An
         "checked_topics": len(sent),
         "complete": bool(sent) and not mismatched,
         "mismatched": mismatched,
+        "rejected_inputs": rejected,
     }
 
 
@@ -460,4 +465,10 @@ def format_summary(s: dict[str, Any]) -> str:
         f"recording           {r['messages']} messages on {r['topics']} topics; "
         + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}")
     )
+    for node, topics in r.get("rejected_inputs", {}).items():
+        rows.append(
+            f"REJECTED inputs     {node}: "
+            + ", ".join(f"{n} on {t}" for t, n in topics.items())
+            + " (not applied: wrong id, a future step, out of range)"
+        )
     return "\n".join(rows)

@@ -4,6 +4,7 @@ the plant stepped by hand. Every node of the barrier answers each step exactly o
 the step; and the motion is bit for bit the in-process run's (hmr/inprocess.py: the same nodes on
 the bus without CDR, stepped by the plant's own stepper), for every shipped scenario."""
 
+import json
 import sys
 
 import numpy as np
@@ -58,6 +59,7 @@ def check_fake_graph(name, tmp_path, rng):
         dt_ns = int(round(sc.dt_s * 1e9))
         for k in range(sc.n_steps + 1):
             t_ns = k * dt_ns
+            plant.stepper.now_ns = t_ns  # (as its run loop does before it publishes step k)
             plant.publish_state(t_ns)
             io.route(rng)
             late = [a.node for a in barrier if plant.stepper.answers.get(a.topic) != t_ns]
@@ -136,6 +138,7 @@ def test_the_plant_closes_the_valve_of_a_lost_fail_safe_node(tmp_path):
     with fake_ros() as io:
         _, nodes = build(io, sc, tmp_path)
         plant = nodes["plant"]
+        plant.stepper.now_ns = 0
         plant.publish_state(0)
         io.route()
         assert plant._inputs(0) == [plant.openings[a][1] for a in plant.actuator_ids]
@@ -154,3 +157,82 @@ def test_the_in_process_run_names_the_node_that_does_not_answer(monkeypatch):
     sc = scenario.load(SCENARIOS / "closed_loop_lee_hydraulic.yaml", ["duration_s=20", "summary.settle_after_s=10"])
     with pytest.raises(inprocess.InProcessFault, match=r"valve_front_1: no answer on /valves/front_1/state for step 0"):
         inprocess.run(sc)
+
+
+# --- the plant enforces its safe states itself (issue 10 item 2) -----------------------------
+
+
+def valve_state(aid, t_ns, opening, fail_safe=False):
+    from hmr_msgs.msg import ValveState
+
+    m = ValveState(valve_id=aid, command=opening, opening=opening, fail_safe=fail_safe)
+    m.header.stamp = to_stamp(t_ns)
+    return m
+
+
+def clamp_command(side, t_ns, diameter, fail_safe=False):
+    from hmr_msgs.msg import ClampCommand
+
+    m = ClampCommand(side_id=side, control_valve_diameter_m=diameter, fail_safe=fail_safe)
+    m.header.stamp = to_stamp(t_ns)
+    return m
+
+
+def stepped_plant(io, name, tmp_path):
+    """The graph of a scenario on fake I/O, step 0 published and answered by every node."""
+    sc = scenario.load(SCENARIOS / name)
+    _, nodes = build(io, sc, tmp_path)
+    plant = nodes["plant"]
+    plant.stepper.now_ns = 0
+    plant.publish_state(0)
+    io.route()
+    return plant
+
+
+def test_the_plant_takes_a_valve_state_only_from_its_own_topic_and_counts_the_rest(tmp_path, monkeypatch):
+    with fake_ros() as io:
+        plant = stepped_plant(io, "closed_loop_beyond_lee_hydraulic.yaml", tmp_path)
+        before = plant._inputs(0)
+        topic = T.valve_state("front_1").name
+        io.deliver(topic, valve_state("aft_1", 0, 0.9))  # another valve's id on front_1's topic
+        io.deliver(topic, valve_state("front_1", 0, 7.0))  # beyond fully open
+        io.deliver(topic, valve_state("front_1", 0, float("nan")))
+        assert plant._inputs(0) == before
+        assert plant.stepper.rejected == {topic: 3}
+        monkeypatch.setenv("HMR_RUN_DIR", str(tmp_path))
+        plant.write_stats()
+        assert json.loads((tmp_path / "stats" / "plant.json").read_text())["rejected"] == {topic: 3}
+        (warn,) = io.sent[T.LOCKSTEP_FAULT.name]  # the first rejection is reported, all are counted
+        assert warn.level == DiagnosticStatus.WARN and topic in warn.message
+
+
+def test_an_answer_stamped_for_a_step_that_has_not_happened_neither_counts_nor_applies(tmp_path):
+    with fake_ros() as io:
+        plant = stepped_plant(io, "closed_loop_beyond_lee_hydraulic.yaml", tmp_path)
+        topic = T.valve_state("front_1").name
+        future = 10**18
+        io.deliver(topic, valve_state("front_1", future, 1.0))
+        assert plant.stepper.answers[topic] == 0  # the barrier still waits for step 1 from the real valve
+        assert plant.openings["front_1"][0] == 0 and plant.stepper.rejected == {topic: 1}
+
+
+def test_a_valve_driver_s_fail_safe_is_latched_in_the_plant(tmp_path):
+    with fake_ros() as io:
+        plant = stepped_plant(io, "closed_loop_beyond_lee_hydraulic.yaml", tmp_path)
+        topic = T.valve_state("front_1").name
+        io.deliver(topic, valve_state("front_1", 0, 0.0, fail_safe=True))
+        io.deliver(topic, valve_state("front_1", 0, 1.0))  # whatever arrives next
+        assert plant._inputs(0)[0] == 0.0 and "front_1" in plant.closed
+
+
+def test_a_clamp_side_closed_by_its_fail_safe_stays_closed_whatever_arrives(tmp_path):
+    """The issue's finding: after the supervisor's latched fault a forged publisher held one side
+    50 mm open for the rest of the run."""
+    with fake_ros() as io:
+        plant = stepped_plant(io, "clamping_base_5.yaml", tmp_path)
+        topic = T.clamp_command("pos").name
+        io.deliver(topic, clamp_command("pos", 0, 0.0, fail_safe=True))
+        for d in (0.05, 0.05):
+            io.deliver(topic, clamp_command("pos", 0, d))
+        io.deliver(topic, clamp_command("neg", 0, 0.05))  # the other side's id on this side's topic
+        assert plant._inputs(0)[0] == 0.0 and plant.stepper.rejected == {topic: 1}

@@ -79,6 +79,11 @@ class Lockstep:
         self.startup_timeout_s = startup_timeout_s
         self.dt_s = dt_s
         self.answers: dict[str, int] = {}  # topic -> stamp (ns) of the latest answer
+        # The step the owner has published last (ns): an answer stamped later is for a step that has
+        # not happened - a forgery or a broken node - and is rejected: it neither counts for the
+        # barrier nor reaches the owner's handler.
+        self.now_ns = -1
+        self.rejected: dict[str, int] = {}  # topic -> answers rejected (stamped in the future)
         self.lost: set[str] = set()
         self.deadline_misses = 0
         self.ready_from: set[str] = set()
@@ -106,12 +111,27 @@ class Lockstep:
             return msg.clock if cls is Clock else msg.header.stamp
 
         def cb(msg: Any) -> None:
-            self.answers[topic] = stamp_ns(stamp(msg))
+            ns = stamp_ns(stamp(msg))
+            if ns > self.now_ns:
+                self.reject(topic, f"stamped {ns / 1e9:.3f} s, after the current step ({self.now_ns / 1e9:.3f} s)")
+                return
+            self.answers[topic] = max(ns, self.answers.get(topic, -1))
             handler = self._handlers.get(topic)
             if handler is not None:
                 handler(msg)
 
         return cb
+
+    def reject(self, topic: str, why: str) -> None:
+        """Count a rejected input on topic; its first rejection is reported (WARN on the fault topic)."""
+        n = self.rejected.get(topic, 0) + 1
+        self.rejected[topic] = n
+        if n == 1:
+            msg = f"rejected a message on {topic}: {why} (every rejection is counted in the run's summary)"
+            self.node.publish(
+                LOCKSTEP_FAULT.name, report(DiagnosticStatus.WARN, self.node.get_name(), msg, topic=topic)
+            )
+            self.echo(f"REJECTED {topic}: {why}")
 
     # --- reports ---------------------------------------------------------------------------
     def fault(self, reason: str, node: str, **extra: Any) -> int:
@@ -179,6 +199,7 @@ class Lockstep:
     def wait_step(self, k: int, t_ns: int) -> int | None:
         """Spin until every barrier node has answered step k (stamp t_ns); None, or an exit code."""
         t_start = time.monotonic()
+        self.now_ns = max(self.now_ns, t_ns)
         while True:
             self.drop_lost(k, t_ns)
             missing = [a for a in self.barrier if self.answers.get(a.topic, -1) < t_ns]
@@ -237,6 +258,7 @@ class Lockstep:
         name = self.node.get_name()
         for k in range(n + 1):
             t_ns = k * dt_ns
+            self.now_ns = t_ns
             publish_state(t_ns)
             if realtime:
                 if k == n:

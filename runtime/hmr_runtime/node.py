@@ -201,6 +201,7 @@ class GraphNode(Node):
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
         self.published: dict[str, int] = {}
+        self.rejected: dict[str, int] = {}  # topic -> inputs refused (a node that checks its inputs fills it)
         self.ready = False
         self._ready_pub = self.create_publisher(DiagnosticStatus, READY.name, LATCHED_QOS)
         self.published[READY.name] = 0
@@ -314,7 +315,7 @@ class GraphNode(Node):
         d = Path(run_dir) / "stats"
         d.mkdir(parents=True, exist_ok=True)
         (d / f"{self.get_name()}.json").write_text(
-            json.dumps({"node": self.get_name(), "published": self.published}, indent=1)
+            json.dumps({"node": self.get_name(), "published": self.published, "rejected": self.rejected}, indent=1)
         )
 
     def flush(self, timeout_s: float = 2.0) -> None:

@@ -96,6 +96,7 @@ class PlantNode(GraphNode):
             dt_s=p["dt_s"],
         )
         self.stepper.on_lost = self._on_lost
+        self.rejected = self.stepper.rejected  # (in its end-of-run stats)
         # the inputs fed by answer topics (what closes when their node is lost)
         self.valve_of = {T.valve_state(a).name: a for a in self.actuator_ids}
         self.side_of = {T.clamp_command(s).name: s for s in CLAMP_SIDE_IDS} if self.clamping else {}
@@ -103,16 +104,47 @@ class PlantNode(GraphNode):
         for ans in barrier:
             cls = message_type(ans.type)
             if cls is ValveState:
-                self.stepper.handle(ans.topic, self._on_valve_state)
+                self.stepper.handle(ans.topic, self._valve_state_handler(ans.topic))
             elif cls is ClampCommand:
-                self.stepper.handle(ans.topic, self._on_clamp_command)
+                self.stepper.handle(ans.topic, self._clamp_command_handler(ans.topic))
 
     # --- inputs ----------------------------------------------------------------------------
-    def _on_valve_state(self, msg: ValveState) -> None:
-        self.openings[msg.valve_id] = (stamp_ns(msg.header.stamp), msg.opening)
+    # The plant enforces its safe states itself, whatever arrives: an input is taken only from the
+    # topic of its own id (a message naming another id is rejected), never from a step that has not
+    # happened (the stepper rejects those), and once a driver reports its fail-safe the input is
+    # latched at its fail-safe value (closed) for the rest of the run. Rejections are counted
+    # (self.stepper.rejected -> stats/plant.json -> the summary).
+    def _valve_state_handler(self, topic: str) -> Any:
+        aid = self.valve_of[topic]
 
-    def _on_clamp_command(self, msg: ClampCommand) -> None:
-        self.clamp_commands[msg.side_id] = (stamp_ns(msg.header.stamp), msg.control_valve_diameter_m)
+        def on_valve_state(msg: ValveState) -> None:
+            if msg.valve_id != aid:
+                self.stepper.reject(topic, f"valve_id {msg.valve_id!r} on the topic of valve {aid!r}")
+                return
+            if not -1.0 <= msg.opening <= 1.0:  # (also NaN): a valve opens at most fully either way
+                self.stepper.reject(topic, f"opening {msg.opening!r} outside -1 .. 1")
+                return
+            if msg.fail_safe:
+                self.closed.add(aid)  # latched: its valve stays closed whatever arrives next
+            self.openings[aid] = (stamp_ns(msg.header.stamp), msg.opening)
+
+        return on_valve_state
+
+    def _clamp_command_handler(self, topic: str) -> Any:
+        side = self.side_of[topic]
+
+        def on_clamp_command(msg: ClampCommand) -> None:
+            if msg.side_id != side:
+                self.stepper.reject(topic, f"side_id {msg.side_id!r} on the topic of side {side!r}")
+                return
+            if not 0.0 <= msg.control_valve_diameter_m < math.inf:  # (also NaN)
+                self.stepper.reject(topic, f"diameter {msg.control_valve_diameter_m!r} m is not a diameter")
+                return
+            if msg.fail_safe:
+                self.closed.add(side)  # latched: this side's valves stay closed whatever arrives next
+            self.clamp_commands[side] = (stamp_ns(msg.header.stamp), msg.control_valve_diameter_m)
+
+        return on_clamp_command
 
     def _on_lost(self, lost: Answer) -> str:
         """A fail-safe node is gone (it left the barrier): the input its answer topic fed takes its
