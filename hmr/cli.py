@@ -66,10 +66,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_summary(args: argparse.Namespace) -> int:
-    from .summary import compute, format_summary
+    from .summary import check_matches, compute, format_summary
 
     bag = Path(args.bag)
     sc = load(bag / "scenario.yaml")
+    check_matches(bag, sc)
     s = compute(bag, sc, stats_dir=bag / "stats")
     print(json.dumps(s, indent=1) if args.json else format_summary(s))
     return 0
@@ -562,13 +563,30 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
+BAG_COMMANDS = ("summary", "report", "play")
+
+
 def main(argv: list[str] | None = None) -> int:
+    from .recorder.bag import BagError
+
     args = parser().parse_args(argv)
     try:
         return args.func(args)
     except ScenarioError as e:
         print(f"hmr: invalid scenario: {e}", file=sys.stderr)
         return 2
+    except BagError as e:
+        print(f"hmr {args.command}: {e}", file=sys.stderr)
+        return 2
+    except Exception as e:  # noqa: BLE001 - a bag whose content its scenario does not explain
+        if args.command not in BAG_COMMANDS:
+            raise
+        print(
+            f"hmr {args.command}: {args.bag}: cannot be read as its scenario.yaml describes it "
+            f"({type(e).__name__}: {e})",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

@@ -56,6 +56,11 @@ class InProcessResult:
 
 def run(sc: Scenario) -> InProcessResult:
     """Run the scenario's graph in this process (always in lockstep, whatever sc's mode)."""
+    return result_of(sc, run_graph(sc))
+
+
+def run_graph(sc: Scenario) -> dict[str, list[Any]]:
+    """Run the scenario's graph in this process; every message published, by topic, in order."""
     specs = node_specs(sc)
     close_barrier(specs)
     peers = expected_peers(specs, recorder=False)
@@ -75,7 +80,7 @@ def run(sc: Scenario) -> InProcessResult:
             None
         ]
         raise InProcessFault(f"{fault.name}: {fault.message} {values(fault)}" if fault else "stopped")
-    return result_of(sc, bus.sent)
+    return bus.sent
 
 
 def _column(msgs: list[Any], get: Any, n: int, rows: int | None = None) -> np.ndarray:

@@ -12,7 +12,7 @@ from typing import Any
 from hmr_runtime import topics as T
 from hmr_runtime.dds import DomainLease, ros_environment
 
-from .recorder.bag import mcap_path, read_raw
+from .recorder.bag import check_readable, mcap_path, read_raw
 
 
 def play(
@@ -35,7 +35,7 @@ def play(
     then `delay_s` more passes so the subscriber's side of the match completes too."""
     if rate <= 0.0:
         raise ValueError(f"--rate {rate}: must be > 0")
-    mcap_path(bag_dir)  # a clear error before anything starts
+    check_readable(bag_dir)  # a clear error before anything starts (the whole bag read once)
     lease = None
     if domain_id is None and "ROS_DOMAIN_ID" not in os.environ:
         lease = DomainLease()

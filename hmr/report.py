@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +27,7 @@ import numpy as np
 from hmr_runtime import topics as T
 
 from .scenario import Scenario, load
-from .summary import LIMIT_M, compute, series
+from .summary import LIMIT_M, check_matches, compute, series
 
 
 def envelope_window_s(sc: Scenario) -> float:
@@ -158,8 +160,27 @@ def report(
     if not (bag / "scenario.yaml").is_file():
         raise FileNotFoundError(f"{bag}: not an hmr bag directory (no scenario.yaml)")
     sc = load(bag / "scenario.yaml")
-    out = Path(out_dir) if out_dir else bag / "report"
-    out.mkdir(parents=True, exist_ok=True)
+    check_matches(bag, sc)
+    final = Path(out_dir) if out_dir else bag / "report"
+    # Figures go to a partial directory first and move into `final` only when every one is made: a
+    # report that fails leaves the bag (and the output directory) as they were.
+    out = final.parent / f".{final.name}.partial-{os.getpid()}"
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    try:
+        result = _write(bag, sc, out, against, with_reference)
+        final.mkdir(parents=True, exist_ok=True)
+        moved = []
+        for f in result["figures"]:
+            (final / f.name).unlink(missing_ok=True)
+            moved.append(f.rename(final / f.name))
+        result["figures"] = moved
+        return result
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def _write(bag: Path, sc: Scenario, out: Path, against: str | Path | None, with_reference: bool) -> dict[str, Any]:
     s = (
         json.loads((bag / "summary.json").read_text())
         if (bag / "summary.json").is_file()

@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message
 from hmr_runtime import topics as T
 from hmr_runtime.node import message_type, stamp_ns
 
-from .recorder.bag import read_raw, topic_counts
+from .recorder.bag import BagError, check_readable, read_raw, topic_counts
 from .scenario import Scenario
 
 LIMIT_M = 0.15  # thesis 2.6: half a cribbing beam
@@ -24,8 +24,11 @@ def series(bag_dir: str | Path, topic: str, fields: dict[str, Any]) -> dict[str,
     cols: dict[str, list[float]] = {"t_s": [], **{k: [] for k in fields}}
     cls: type | None = None
     for m in read_raw(bag_dir, {topic}):
-        cls = cls or message_type(m.type)
-        msg: Any = deserialize_message(m.data, cls)
+        try:
+            cls = cls or message_type(m.type)
+            msg: Any = deserialize_message(m.data, cls)
+        except Exception as e:  # noqa: BLE001 - a payload that is not its schema's
+            raise BagError(f"{bag_dir}: a message on {topic} cannot be decoded as {m.type} ({e})") from None
         cols["t_s"].append(stamp_ns(msg.header.stamp) / 1e9)
         for k, f in fields.items():
             cols[k].append(f(msg))
@@ -38,6 +41,22 @@ def harmonic_amplitude(t: np.ndarray, x: np.ndarray, omega: float) -> float:
     a = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
     c, *_ = np.linalg.lstsq(a, x, rcond=None)
     return float(np.hypot(c[0], c[1]))
+
+
+def check_matches(bag_dir: str | Path, sc: Scenario) -> None:
+    """The bag is readable and was recorded from sc's graph: every data topic sc's nodes publish
+    has messages in it (BagError otherwise: a bag cut off, or another run's scenario.yaml)."""
+    from .graph import node_specs
+
+    check_readable(bag_dir)
+    counts = topic_counts(bag_dir)
+    want = {t.name for s in node_specs(sc) for t in s.publishes} - {T.LOCKSTEP_FAULT.name}
+    missing = sorted(t for t in want if not counts.get(t))
+    if missing:
+        raise BagError(
+            f"{bag_dir}: no messages on {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''}, which the "
+            f"graph of its scenario.yaml (system {sc['system']}) publishes: a bag cut off, or another run's scenario"
+        )
 
 
 def compute(

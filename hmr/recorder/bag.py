@@ -156,12 +156,41 @@ class BagWriter:
         (self.directory / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
 
 
+class BagError(ValueError):
+    """A bag that cannot be read: missing, empty, truncated, corrupted or not an MCAP file."""
+
+
 def mcap_path(bag_dir: str | Path) -> Path:
     bag_dir = Path(bag_dir)
-    files = sorted(bag_dir.glob("*.mcap"))
+    files = sorted(bag_dir.glob("*.mcap")) if bag_dir.is_dir() else []
     if not files:
-        raise FileNotFoundError(f"{bag_dir}: no .mcap file (is it a bag directory?)")
+        raise BagError(f"{bag_dir}: no .mcap file (is it a bag directory?)")
     return files[0]
+
+
+def _unreadable(path: Path, e: BaseException) -> BagError:
+    size = path.stat().st_size if path.exists() else 0
+    return BagError(
+        f"{path} ({size} bytes) cannot be read: {type(e).__name__}: {e or 'truncated'} "
+        "(a recording cut off, corrupted or not an MCAP file)"
+    )
+
+
+def check_readable(bag_dir: str | Path) -> None:
+    """Read the whole bag once (chunk CRCs checked, nothing deserialized): a BagError now rather
+    than halfway through a summary or a playback."""
+    path = mcap_path(bag_dir)
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            if reader.get_summary() is None:
+                raise BagError(f"{path}: no MCAP summary (an unfinished recording?)")
+            for _ in reader.iter_messages():
+                pass
+    except BagError:
+        raise
+    except Exception as e:  # noqa: BLE001 - every way a foreign or broken file fails the reader
+        raise _unreadable(path, e) from None
 
 
 @dataclass(frozen=True)
@@ -173,18 +202,28 @@ class BagMessage:
 
 
 def read_raw(bag_dir: str | Path, topics: set[str] | None = None) -> Iterator[BagMessage]:
-    """Every message of the bag in log-time order, still serialized."""
-    with open(mcap_path(bag_dir), "rb") as f:
+    """Every message of the bag in log-time order, still serialized (BagError if it cannot be read)."""
+    path = mcap_path(bag_dir)
+    with open(path, "rb") as f:
         reader = make_reader(f)
-        for schema, channel, message in reader.iter_messages(
-            topics=list(topics) if topics else None, log_time_order=True
-        ):
+        it = reader.iter_messages(topics=list(topics) if topics else None, log_time_order=True)
+        while True:
+            try:
+                schema, channel, message = next(it)
+            except StopIteration:
+                return
+            except Exception as e:  # noqa: BLE001 - every way a foreign or broken file fails the reader
+                raise _unreadable(path, e) from None
             yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, message.data)
 
 
 def topic_counts(bag_dir: str | Path) -> dict[str, int]:
-    with open(mcap_path(bag_dir), "rb") as f:
-        summary = make_reader(f).get_summary()
+    path = mcap_path(bag_dir)
+    try:
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+    except Exception as e:  # noqa: BLE001 - every way a foreign or broken file fails the reader
+        raise _unreadable(path, e) from None
     if summary is None or summary.statistics is None:
-        raise ValueError(f"{bag_dir}: MCAP has no summary statistics (not finalised?)")
+        raise BagError(f"{bag_dir}: MCAP has no summary statistics (not finalised?)")
     return {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
