@@ -1,8 +1,10 @@
 """The whole graph in one process: the scenario's node specs (hmr.graph, as the launcher starts
 them over DDS), each node its real class, on the in-memory transport (hmr_runtime.memory: no DDS,
-no CDR, no recorder), stepped in lockstep by the plant's own stepper; the result read back from
-the messages the nodes published. For fast studies, and as the reference the DDS runs are checked
-against (bit for bit: the same nodes compute the same messages)."""
+no CDR, no recorder), stepped in lockstep by the plant's own stepper; the result read from the
+messages the nodes publish, as they are published (Columns: no message is kept). For fast
+studies, and as the reference the DDS runs are checked against (bit for bit, every column: the
+same nodes compute the same messages). tests/reference_loop.py keeps the hand-written loop this
+replaced, as an independent check of every array."""
 
 from __future__ import annotations
 
@@ -56,15 +58,32 @@ class InProcessResult:
 
 def run(sc: Scenario) -> InProcessResult:
     """Run the scenario's graph in this process (always in lockstep, whatever sc's mode)."""
-    return result_of(sc, run_graph(sc))
+    cols = Columns(sc)
+    _run(sc, MemoryBus(keep=False, tap=cols.on))
+    return cols.result()
 
 
 def run_graph(sc: Scenario) -> dict[str, list[Any]]:
     """Run the scenario's graph in this process; every message published, by topic, in order."""
+    bus = MemoryBus()
+    _run(sc, bus)
+    return bus.sent
+
+
+def _run(sc: Scenario, bus: MemoryBus) -> None:
     specs = node_specs(sc)
     close_barrier(specs)
     peers = expected_peers(specs, recorder=False)
-    bus = MemoryBus()
+    faults: list[DiagnosticStatus] = []
+    tap = bus.tap
+
+    def on(topic: str, msg: Any) -> None:
+        if topic == T.LOCKSTEP_FAULT.name and msg.level == DiagnosticStatus.ERROR:
+            faults.append(msg)
+        if tap is not None:
+            tap(topic, msg)
+
+    bus.tap = on
     nodes = {}
     for s in specs:
         params = {**s.params, **peer_params(peers[s.name])}
@@ -75,83 +94,127 @@ def run_graph(sc: Scenario) -> dict[str, list[Any]]:
         nodes[s.name] = bus.make(node_class(s.module), params, name=s.name)
     plant = nodes["plant"]
     plant.stepper.echo = lambda line: None  # its progress lines are for a node's log
-    if plant.run() != 0:
-        (fault,) = [f for f in bus.sent.get(T.LOCKSTEP_FAULT.name, []) if f.level == DiagnosticStatus.ERROR][-1:] or [
-            None
-        ]
-        raise InProcessFault(f"{fault.name}: {fault.message} {values(fault)}" if fault else "stopped")
-    return bus.sent
+    try:
+        if plant.run() != 0:
+            f = faults[-1] if faults else None
+            raise InProcessFault(f"{f.name}: {f.message} {values(f)}" if f else "stopped")
+    finally:
+        bus.close()  # (the nodes and the bus refer to each other: freed now, not by the cycle collector)
 
 
-def _column(msgs: list[Any], get: Any, n: int, rows: int | None = None) -> np.ndarray:
-    """n values, get(m) of the first `rows` (default n) messages, the rest 0."""
-    out = np.zeros(n)
-    got = [get(m) for m in msgs[: n if rows is None else rows]]
-    out[: len(got)] = got
-    return out
+class Columns:
+    """The result arrays of a run, filled from its messages one at a time (`on(topic, msg)`, in
+    any order: each message's row is its stamp's step). Steps 0..n of the plant's state; the
+    answers of the steps the plant applied (0..n-1; the last row, a step no step follows, stays 0).
+    It reads the topic contract's topics (hmr_runtime.topics), whatever node publishes them."""
+
+    def __init__(self, sc: Scenario) -> None:
+        n = self.n = sc.n_steps + 1
+        self.dt_ns = int(round(sc.dt_s * 1e9))
+        self.axis = "y" if sc["axis"] == "sway" else "x"
+        act = sc.actuator_ids
+        k = len(act)
+        z1 = lambda: np.zeros(n)  # noqa: E731
+        z2 = lambda m: np.zeros((n, m))  # noqa: E731
+        nan = lambda: np.full(n, np.nan)  # noqa: E731
+        self.t, self.x, self.v, self.wave = z1(), z1(), z1(), z1()
+        self.xe, self.ve, self.fd, self.supply = z1(), z1(), z1(), z1()
+        self.a, self.fw, self.fwp, self.nis = nan(), nan(), nan(), nan()
+        self.tens, self.sp, self.stroke, self.flow, self.power, self.energy = (z2(k) for _ in range(6))
+        self.openings, self.diameters, self.contact = z2(k), z2(2), z2(2)
+        self.handlers: dict[str, Any] = {
+            T.RELATIVE_MOTION.name: self._motion,
+            T.EXCITATION.name: self._excitation,
+            T.ESTIMATOR_STATE.name: self._estimate,
+            T.ACTUATOR_STATES.name: self._actuators,
+            T.SETPOINTS.name: self._setpoints,
+            T.DAMPER_STATES.name: self._dampers,
+        }
+        for i, a in enumerate(act):
+            self.handlers[T.valve_state(a).name] = lambda m, i=i: self._applied(self.openings, i, m, m.opening)
+        for i, side in enumerate(("pos", "neg")):
+            self.handlers[T.clamp_command(side).name] = lambda m, i=i: self._applied(
+                self.diameters, i, m, m.control_valve_diameter_m
+            )
+
+    def on(self, topic: str, msg: Any) -> None:
+        h = self.handlers.get(topic)
+        if h is not None:
+            h(msg)
+
+    def _row(self, msg: Any) -> int:
+        ns = stamp_ns(msg.header.stamp)
+        k, rest = divmod(ns, self.dt_ns)
+        if rest or not 0 <= k < self.n:
+            raise ValueError(
+                f"a message stamped {ns} ns is on no step of this run (dt {self.dt_ns} ns, {self.n} steps)"
+            )
+        return k
+
+    def _motion(self, m: Any) -> None:
+        k = self._row(m)
+        self.t[k] = stamp_ns(m.header.stamp) / 1e9
+        self.x[k], self.v[k] = getattr(m.pose.pose.position, self.axis), getattr(m.twist.twist.linear, self.axis)
+
+    def _excitation(self, m: Any) -> None:
+        self.wave[self._row(m)] = getattr(m.wrench.force, self.axis)
+
+    def _estimate(self, m: Any) -> None:
+        k = self._row(m)
+        self.xe[k], self.ve[k], self.a[k] = m.position_m, m.velocity_m_s, m.acceleration_m_s2
+        self.fw[k], self.fwp[k], self.nis[k] = m.wave_force_n, m.wave_force_predicted_n, m.nis
+
+    def _actuators(self, m: Any) -> None:
+        k = self._row(m)
+        for i, a in enumerate(m.actuators):
+            self.tens[k, i], self.stroke[k, i], self.flow[k, i] = a.tension_n, a.stroke_m, a.flow_m3_s
+            self.power[k, i], self.energy[k, i] = a.power_w, a.energy_j
+        if m.actuators:
+            self.supply[k] = m.actuators[0].supply_pressure_pa
+
+    def _setpoints(self, m: Any) -> None:
+        k = self._row(m)
+        self.fd[k] = m.force_demand_n
+        self.sp[k] = list(m.tension_n)
+
+    def _dampers(self, m: Any) -> None:
+        self.contact[self._row(m)] = [d.contact_force_n for d in m.dampers]
+
+    def _applied(self, arr: np.ndarray, i: int, m: Any, value: float) -> None:
+        k = self._row(m)
+        if k < self.n - 1:
+            arr[k, i] = value
+
+    def result(self) -> InProcessResult:
+        return InProcessResult(
+            self.t,
+            self.x,
+            self.v,
+            self.xe,
+            self.ve,
+            self.fd,
+            self.tens,
+            self.openings,
+            self.diameters,
+            self.contact,
+            self.sp,
+            self.stroke,
+            self.flow,
+            self.power,
+            self.energy,
+            self.supply,
+            self.a,
+            self.fw,
+            self.fwp,
+            self.nis,
+            self.wave,
+        )
 
 
 def result_of(sc: Scenario, sent: dict[str, list[Any]]) -> InProcessResult:
-    """The result arrays from the messages of a run (topic -> messages in publish order): steps 0..n
-    of the plant's state; the answers of the steps the plant applied (0..n-1; the last row, a step
-    no step follows, stays 0)."""
-    n = sc.n_steps + 1
-    act = sc.actuator_ids
-    axis = "y" if sc["axis"] == "sway" else "x"
-    motion = sent[T.RELATIVE_MOTION.name]
-    t = np.array([stamp_ns(m.header.stamp) / 1e9 for m in motion])
-    x = np.array([getattr(m.pose.pose.position, axis) for m in motion])
-    v = np.array([getattr(m.twist.twist.linear, axis) for m in motion])
-    wave = np.array([getattr(m.wrench.force, axis) for m in sent[T.EXCITATION.name]])
-    est = sent.get(T.ESTIMATOR_STATE.name, [])
-    nan = np.full(n, np.nan)
-    xe, ve = _column(est, lambda m: m.position_m, n), _column(est, lambda m: m.velocity_m_s, n)
-    a_est, fw, fwp, nis = (
-        (
-            np.array([m.acceleration_m_s2 for m in est]),
-            np.array([m.wave_force_n for m in est]),
-            np.array([m.wave_force_predicted_n for m in est]),
-            np.array([m.nis for m in est]),
-        )
-        if est
-        else (nan, nan.copy(), nan.copy(), nan.copy())
-    )
-    k = len(act)
-    states = sent.get(T.ACTUATOR_STATES.name, [])
-
-    def per_actuator(get: Any) -> np.ndarray:
-        return np.array([[get(a) for a in m.actuators] for m in states]).reshape(n, k) if k else np.zeros((n, 0))
-
-    setpoints = sent.get(T.SETPOINTS.name, [])
-    openings = np.zeros((n, k))
-    for i, a in enumerate(act):
-        openings[:, i] = _column(sent[T.valve_state(a).name], lambda m: m.opening, n, n - 1)
-    diameters = np.zeros((n, 2))
-    contact = np.zeros((n, 2))
-    if sc.system.has_damper_states:
-        for i, side in enumerate(("pos", "neg")):
-            diameters[:, i] = _column(sent[T.clamp_command(side).name], lambda m: m.control_valve_diameter_m, n, n - 1)
-        contact = np.array([[d.contact_force_n for d in m.dampers] for m in sent[T.DAMPER_STATES.name]])
-    return InProcessResult(
-        t,
-        x,
-        v,
-        xe,
-        ve,
-        _column(setpoints, lambda m: m.force_demand_n, n),
-        per_actuator(lambda a: a.tension_n),
-        openings,
-        diameters,
-        contact,
-        np.array([list(m.tension_n) for m in setpoints]).reshape(n, k) if k else np.zeros((n, 0)),
-        per_actuator(lambda a: a.stroke_m),
-        per_actuator(lambda a: a.flow_m3_s),
-        per_actuator(lambda a: a.power_w),
-        per_actuator(lambda a: a.energy_j),
-        _column(states, lambda m: m.actuators[0].supply_pressure_pa, n) if k else np.zeros(n),
-        a_est,
-        fw,
-        fwp,
-        nis,
-        wave,
-    )
+    """The result arrays from a run's messages (topic -> messages: run_graph's, or a bag's)."""
+    cols = Columns(sc)
+    for topic, msgs in sent.items():
+        for m in msgs:
+            cols.on(topic, m)
+    return cols.result()

@@ -36,7 +36,7 @@ def build(io, sc, tmp_path):
 
 
 @pytest.mark.parametrize("name", SHIPPED)
-def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_loop(name, tmp_path):
+def test_the_graph_with_fake_io_answers_every_step_and_equals_the_in_process_run(name, tmp_path):
     check_fake_graph(name, tmp_path, rng=None)
 
 

@@ -14,7 +14,9 @@ Delivery: spin_once delivers every message published so far, round by round in p
 every subscriber of its topic but its sender, until nothing more is pending (DDS gives no order
 across topics and writers; the lockstep nodes key their inputs by stamp, so none is needed).
 Timers do not run on the wall clock here: a spin that finds nothing to deliver fires every timer
-once (the start gates, the watchdogs) - time only passes while the graph waits. Matched-peer
+once - time only passes while the graph waits. In a lockstep run that is the start-up (the start
+gates); once stepping, every spin has a state to deliver, so the wall-clock watchdogs never fire
+(nothing can be lost in memory). Matched-peer
 counts are the endpoints made in the bus (a test may override a topic's count in `peers`).
 
 With cdr=True every delivered message is serialized and deserialized per subscriber, as over DDS
@@ -111,9 +113,11 @@ class MemoryLogger:
 class MemoryBus:
     """The transport and the executor of an in-memory graph (see the module's docstring)."""
 
-    def __init__(self, *, cdr: bool = False) -> None:
+    def __init__(self, *, cdr: bool = False, keep: bool = True, tap: Callable[[str, Any], None] | None = None) -> None:
         self.cdr = cdr
-        self.sent: dict[str, list[Any]] = {}  # topic -> every message published on it, in order
+        self.keep = keep  # keep every published message in `sent` (a long run: hundreds of MB)
+        self.tap = tap  # called with (topic, msg) for every message published
+        self.sent: dict[str, list[Any]] = {}  # topic -> every message published on it, in order (keep)
         self.logs: list[tuple[str, str, str]] = []  # (node, level, text)
         self.peers: dict[str, int] = {}  # topic -> matched-peer count to report instead of the real one
         self.nodes: list[Any] = []
@@ -165,7 +169,10 @@ class MemoryBus:
 
     # --- delivery --------------------------------------------------------------------------
     def _publish(self, pub: MemoryPublisher, msg: Any) -> None:
-        self.sent.setdefault(pub.topic, []).append(msg)
+        if self.keep:
+            self.sent.setdefault(pub.topic, []).append(msg)
+        if self.tap is not None:
+            self.tap(pub.topic, msg)
         self._outbox.append((pub, serialize_message(msg) if self.cdr else msg))
 
     def _deliver(self, topic: str, payload: Any, sender: Any, rng: Any = None) -> None:
@@ -198,6 +205,14 @@ class MemoryBus:
         for t in list(self._timers):
             if not t.cancelled:
                 t.callback()
+
+    def close(self) -> None:
+        """Drop the nodes and their endpoints (they and the bus refer to each other)."""
+        self.nodes.clear()
+        self._pubs.clear()
+        self._subs.clear()
+        self._timers.clear()
+        self._outbox.clear()
 
     # --- the executor interface (hmr_runtime.node.make_executor gives the bus in a bus) -----
     def add_node(self, node: Any) -> None:

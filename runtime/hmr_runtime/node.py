@@ -227,7 +227,8 @@ class GraphNode(Node):
     def declare_parameter(self, name: str, *args: Any, **kw: Any) -> Any:
         if self._bus is None:
             return super().declare_parameter(name, *args, **kw)
-        self._bus_values[name] = self._parameter_overrides[name].value
+        value = self._parameter_overrides[name].value
+        self._bus_values[name] = list(value) if isinstance(value, list) else value  # (a copy, as from a file)
         return self.get_parameter(name)
 
     def get_parameter(self, name: str) -> Any:

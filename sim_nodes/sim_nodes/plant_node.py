@@ -103,10 +103,13 @@ class PlantNode(GraphNode):
         self.closed: set[str] = set()  # actuator ids / clamp sides held at their fail-safe input
         for ans in barrier:
             cls = message_type(ans.type)
-            if cls is ValveState:
-                self.stepper.handle(ans.topic, self._valve_state_handler(ans.topic))
+            if cls is ValveState:  # a valve opens at most fully either way
+                on = self._input_handler(ans.topic, self.valve_of[ans.topic], "valve_id", "opening", -1.0, 1.0)
+                self.stepper.handle(ans.topic, on)
             elif cls is ClampCommand:
-                self.stepper.handle(ans.topic, self._clamp_command_handler(ans.topic))
+                side = self.side_of[ans.topic]
+                on = self._input_handler(ans.topic, side, "side_id", "control_valve_diameter_m", 0.0, 1.0)  # [m]
+                self.stepper.handle(ans.topic, on)
 
     # --- inputs ----------------------------------------------------------------------------
     # The plant enforces its safe states itself, whatever arrives: an input is taken only from the
@@ -114,37 +117,23 @@ class PlantNode(GraphNode):
     # happened (the stepper rejects those), and once a driver reports its fail-safe the input is
     # latched at its fail-safe value (closed) for the rest of the run. Rejections are counted
     # (self.stepper.rejected -> stats/plant.json -> the summary).
-    def _valve_state_handler(self, topic: str) -> Any:
-        aid = self.valve_of[topic]
+    def _input_handler(self, topic: str, own_id: str, id_field: str, value_field: str, lo: float, hi: float) -> Any:
+        """The handler of one input's answer topic: a message naming own_id, its value in lo..hi."""
+        store = self.clamp_commands if self.clamping else self.openings
 
-        def on_valve_state(msg: ValveState) -> None:
-            if msg.valve_id != aid:
-                self.stepper.reject(topic, f"valve_id {msg.valve_id!r} on the topic of valve {aid!r}")
+        def on_input(msg: Any) -> None:
+            mid, value = getattr(msg, id_field), getattr(msg, value_field)
+            if mid != own_id:
+                self.stepper.reject(topic, f"{id_field} {mid!r} on the topic of {own_id!r}")
                 return
-            if not -1.0 <= msg.opening <= 1.0:  # (also NaN): a valve opens at most fully either way
-                self.stepper.reject(topic, f"opening {msg.opening!r} outside -1 .. 1")
-                return
-            if msg.fail_safe:
-                self.closed.add(aid)  # latched: its valve stays closed whatever arrives next
-            self.openings[aid] = (stamp_ns(msg.header.stamp), msg.opening)
-
-        return on_valve_state
-
-    def _clamp_command_handler(self, topic: str) -> Any:
-        side = self.side_of[topic]
-
-        def on_clamp_command(msg: ClampCommand) -> None:
-            if msg.side_id != side:
-                self.stepper.reject(topic, f"side_id {msg.side_id!r} on the topic of side {side!r}")
-                return
-            if not 0.0 <= msg.control_valve_diameter_m < math.inf:  # (also NaN)
-                self.stepper.reject(topic, f"diameter {msg.control_valve_diameter_m!r} m is not a diameter")
+            if not lo <= value <= hi:  # (also NaN)
+                self.stepper.reject(topic, f"{value_field} {value!r} outside {lo:g} .. {hi:g}")
                 return
             if msg.fail_safe:
-                self.closed.add(side)  # latched: this side's valves stay closed whatever arrives next
-            self.clamp_commands[side] = (stamp_ns(msg.header.stamp), msg.control_valve_diameter_m)
+                self.closed.add(own_id)  # latched: this input stays closed whatever arrives next
+            store[own_id] = (stamp_ns(msg.header.stamp), value)
 
-        return on_clamp_command
+        return on_input
 
     def _on_lost(self, lost: Answer) -> str:
         """A fail-safe node is gone (it left the barrier): the input its answer topic fed takes its

@@ -23,6 +23,7 @@ from hmr import inprocess, scenario, summary
 from hmr.recorder.bag import read_raw, topic_counts
 from hmr_runtime import topics as T
 from hmr_runtime.lockstep import values
+from hmr_runtime.node import message_type
 
 pytestmark = pytest.mark.dds
 SHORT_CONTROL = ("duration_s=20", "summary.settle_after_s=10", "excitation.ramp_s=10")
@@ -501,3 +502,11 @@ def test_graph_bag_is_bit_identical_to_its_recorded_digest(case, tmp_path):
     assert now == BAG_DIGESTS[case], sorted(
         t for t in set(now) | set(BAG_DIGESTS[case]) if now.get(t) != BAG_DIGESTS[case].get(t)
     )
+    # and the DDS graph computes what the in-process run does, every result column bit for bit
+    sc = scenario.load(tmp_path / case / "scenario.yaml")
+    cols = inprocess.Columns(sc)
+    for m in read_raw(tmp_path / case, set(cols.handlers)):
+        cols.on(m.topic, deserialize_message(m.data, message_type(m.type)))
+    got, ref = cols.result(), inprocess.run(sc)
+    for k, a in ref.__dict__.items():
+        assert np.array_equal(getattr(got, k), a, equal_nan=True), f"{case}: {k} differs between DDS and in-process"
