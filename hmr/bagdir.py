@@ -11,6 +11,7 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
+import stat
 from pathlib import Path
 from typing import IO
 
@@ -31,19 +32,29 @@ class RunLock:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path) / RUN_LOCK
-        f: IO[str] = open(self.path, "a+")
+        try:  # never through a link (another user's link would have us write where it points)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+        except OSError as e:
+            raise BagDirError(f"{self.path}: cannot be the run lock ({e.strerror})") from None
+        f: IO[str] = os.fdopen(fd, "r+")
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            f.close()
+            raise BagDirError(f"{self.path}: the run lock is not a regular file")
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            f.seek(0)
             holder = f.read().strip() or "?"
             f.close()
             raise BagDirError(f"{path} is in use by a live run (pid {holder}); choose another --bag") from None
-        f.seek(0)
         f.truncate()
         f.write(f"{os.getpid()}\n")
         f.flush()
         self._file: IO[str] | None = f
+
+    def fileno(self) -> int:
+        if self._file is None:
+            raise ValueError("the run lock is released")
+        return self._file.fileno()
 
     def release(self) -> None:
         if self._file is not None:
@@ -52,15 +63,25 @@ class RunLock:
 
 
 def foreign_entries(path: Path) -> list[str]:
-    """Names in path that no run writes."""
+    """Names in path that no run writes (a report cut off leaves .report.partial-<pid>)."""
     return sorted(
-        e.name for e in path.iterdir() if e.name not in RUN_ENTRIES | {RUN_LOCK} and not e.name.endswith(".mcap")
+        e.name
+        for e in path.iterdir()
+        if e.name not in RUN_ENTRIES | {RUN_LOCK}
+        and not e.name.endswith(".mcap")
+        and not e.name.startswith(".report.partial-")
     )
 
 
 def claim(path: str | Path, overwrite: bool) -> RunLock:
     """The run's bag directory, created or (overwrite) emptied, with its run lock held."""
-    path = Path(path)
+    try:
+        return _claim(Path(path), overwrite)
+    except OSError as e:
+        raise BagDirError(f"{path}: cannot be used as the bag directory ({e.strerror or e})") from None
+
+
+def _claim(path: Path, overwrite: bool) -> RunLock:
     if path.is_symlink():
         raise BagDirError(f"{path} is a symbolic link: give the directory itself as --bag")
     if path.exists() and not path.is_dir():
@@ -74,7 +95,10 @@ def claim(path: str | Path, overwrite: bool) -> RunLock:
     if not overwrite:
         raise BagDirError(f"{path} exists and is not empty (use --overwrite to replace an hmr bag)")
     foreign = foreign_entries(path)
-    if foreign or not ((path / "scenario.yaml").is_file() or (path / RUN_LOCK).is_file()):
+    lock_file = path / RUN_LOCK
+    if lock_file.is_symlink() or (path / "scenario.yaml").is_symlink():
+        raise BagDirError(f"{path} is not an hmr bag (its {RUN_LOCK} or scenario.yaml is a link): nothing was deleted")
+    if foreign or not ((path / "scenario.yaml").is_file() or lock_file.is_file()):
         what = (
             f"it holds {', '.join(foreign[:5])}{' ...' if len(foreign) > 5 else ''}" if foreign else "no scenario.yaml"
         )

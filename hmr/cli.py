@@ -44,16 +44,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     sc = load(args.scenario, overrides)  # validated before any process starts
     bag = Path(args.bag) if args.bag else REPO / "bags" / sc.name
     try:
-        lock = claim(bag, args.overwrite)  # held until the run is over: no other run can take this bag
-    except BagDirError as e:
+        launcher = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id)  # (takes the domain first)
+    except DomainInUse as e:
         print(f"hmr run: {e}", file=sys.stderr)
         return 2
     try:
-        try:
-            launcher = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id)
-        except DomainInUse as e:
-            print(f"hmr run: {e}", file=sys.stderr)
-            return 2
+        lock = claim(bag, args.overwrite)  # held until the run is over: no other run can take this bag
+    except BagDirError as e:
+        launcher.lease.release()
+        print(f"hmr run: {e}", file=sys.stderr)
+        return 2
+    try:
+        launcher.hold_fds = (lock.fileno(),)  # every node holds the bag's lock too, until it exits
         result = launcher.run()
     finally:
         lock.release()
@@ -581,11 +583,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # noqa: BLE001 - a bag whose content its scenario does not explain
         if args.command not in BAG_COMMANDS:
             raise
-        print(
-            f"hmr {args.command}: {args.bag}: cannot be read as its scenario.yaml describes it "
-            f"({type(e).__name__}: {e})",
-            file=sys.stderr,
-        )
+        print(f"hmr {args.command}: {args.bag}: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
 
 

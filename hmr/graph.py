@@ -54,7 +54,7 @@ SCHEMA: dict[str, Entry] = {
     "excitation.hs_m": (number(0.0, 25.0, lo_open=True), 2.0, "JONSWAP significant wave height"),
     "excitation.tp_s": (number(1.0, 40.0), 10.0, "JONSWAP peak period"),
     "excitation.gamma": (number(1.0, 10.0), 3.3, "JONSWAP peak enhancement"),
-    "plant.mass_t": (positive(), 78500.0, "cargo mass (Table 2-2)"),
+    "plant.mass_t": (number(1.0, 1e7), 78500.0, "cargo mass (Table 2-2)"),
     "plant.added_mass_t": (non_negative(), None, "added mass (Table 2-3; default by axis)"),
     "plant.damping_t_s": (non_negative(), None, "linear damping (Table 2-3; default by axis)"),
     "plant.line_stiffness_kn_m": (non_negative(), None, "standard lines' stiffness (2.6; default by axis)"),
@@ -117,11 +117,15 @@ SCHEMA: dict[str, Entry] = {
         "after this many rejections in a row the next sample is taken (a real jump)",
     ),
     "lockstep.timeout_s": (
-        positive(),
+        number(0.0, 3600.0, lo_open=True),
         20.0,
         "wall time a node may take to answer one step before it is named as faulty",
     ),
-    "lockstep.startup_timeout_s": (positive(), 60.0, "wall time for every node to start and match its peers"),
+    "lockstep.startup_timeout_s": (
+        number(0.0, 3600.0, lo_open=True),
+        60.0,
+        "wall time for every node to start and match its peers",
+    ),
 }
 
 

@@ -132,6 +132,7 @@ class Launcher:
         self.out = progress_stream
         self.python = python
         self.lease = DomainLease(domain_id)
+        self.hold_fds: tuple[int, ...] = ()  # descriptors every node inherits (the bag's run lock)
         self.procs: list[NodeProcess] = []
         self.fail_safe_nodes: set[str] = set()
         self.lost: set[str] = set()
@@ -161,6 +162,7 @@ class Launcher:
             start_new_session=True,
             stdin=subprocess.DEVNULL,
             preexec_fn=_die_with_launcher,
+            pass_fds=self.hold_fds,
         )
         return NodeProcess(spec.name, popen, log, f)
 

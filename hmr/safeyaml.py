@@ -49,11 +49,19 @@ class _Loader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"),
-)
+_EXP_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXP_FLOAT, list("-+0123456789"))
+
+
+class _Dumper(yaml.SafeDumper):
+    """Writes what _Loader reads back the same: a string that looks like an exponent number is quoted."""
+
+
+_Dumper.add_implicit_resolver("tag:yaml.org,2002:float", _EXP_FLOAT, list("-+0123456789"))
+
+
+def dumps(data: Any) -> str:
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False)
 
 
 def loads(text: str) -> Any:
@@ -66,6 +74,8 @@ def loads(text: str) -> Any:
         raise
     except yaml.YAMLError as e:
         raise SafeYAMLError(f"not valid YAML ({e})") from None
+    except ValueError as e:  # e.g. an integer of more digits than Python converts
+        raise SafeYAMLError(f"not a usable value ({e})") from None
     except RecursionError:
         raise SafeYAMLError(f"nested deeper than {MAX_DEPTH} levels") from None
 

@@ -11,8 +11,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from . import graph, safeyaml, systems
 from .graph import ESTIMATOR_MODELS, EXCITATIONS  # noqa: F401  (public names here too)
 from .schema import (  # noqa: F401  (ScenarioError and the checkers are this module's public names too)
@@ -74,10 +72,11 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         if not isinstance(k, str):
             raise ScenarioError(f"{prefix}{k!r}: keys must be strings")
         key = f"{prefix}{k}"
-        if isinstance(v, dict) and key not in SCHEMA:
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
+        inner = _flatten(v, key + ".") if isinstance(v, dict) and key not in SCHEMA else {key: v}
+        for k in inner:
+            if k in out:
+                raise ScenarioError(f"{k}: given twice (nested and dotted)")
+        out.update(inner)
     return out
 
 
@@ -153,7 +152,7 @@ class Scenario:
             for p in parts[:-1]:
                 node = node.setdefault(p, {})
             node[parts[-1]] = v
-        return yaml.safe_dump(nested, sort_keys=False)
+        return safeyaml.dumps(nested)  # (read back the same by safeyaml.loads)
 
 
 def validate(raw: dict[str, Any], *, source: str = "<dict>", default_name: str = "run") -> Scenario:

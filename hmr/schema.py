@@ -19,7 +19,10 @@ Checker = Callable[[str, Any], Any]
 def _num(key: str, v: Any) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ScenarioError(f"{key} = {v!r}: expected a number, got {type(v).__name__}")
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:
+        raise ScenarioError(f"{key} = {str(v)[:20]}...: too large a number") from None
     if not math.isfinite(f):
         raise ScenarioError(f"{key} = {v!r}: must be a finite number")
     return f
@@ -72,8 +75,8 @@ def choice(options: tuple[str, ...]) -> Checker:
 
 def text() -> Checker:
     def check(key: str, v: Any) -> str:
-        if not isinstance(v, str) or not v.replace("_", "").replace("-", "").isalnum():
-            raise ScenarioError(f"{key} = {v!r}: must be a name of letters, digits, '_' or '-'")
+        if not isinstance(v, str) or not v.replace("_", "").replace("-", "").isalnum() or len(v) > 100:
+            raise ScenarioError(f"{key} = {str(v)[:40]!r}: must be a name of at most 100 letters, digits, '_' or '-'")
         return v
 
     return check

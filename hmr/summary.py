@@ -50,12 +50,14 @@ def check_matches(bag_dir: str | Path, sc: Scenario) -> None:
 
     check_readable(bag_dir)
     counts = topic_counts(bag_dir)
-    want = {t.name for s in node_specs(sc) for t in s.publishes} - {T.LOCKSTEP_FAULT.name}
+    # (the stepper's reports are not asked for: older bags have none)
+    want = {t.name for s in node_specs(sc) for t in s.publishes} - {T.LOCKSTEP_FAULT.name, T.LOCKSTEP_PROGRESS.name}
     missing = sorted(t for t in want if not counts.get(t))
     if missing:
         raise BagError(
             f"{bag_dir}: no messages on {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''}, which the "
-            f"graph of its scenario.yaml (system {sc['system']}) publishes: a bag cut off, or another run's scenario"
+            f"graph of its scenario.yaml (system {sc['system']}) publishes: "
+            "another run's scenario, a bag cut off, or a run that stopped before they were published"
         )
 
 

@@ -123,3 +123,63 @@ def test_a_run_lock_is_released_with_its_holder(tmp_path):
     lock = RunLock(d)
     lock.release()
     RunLock(d).release()  # free again
+
+
+def test_a_lock_file_that_is_a_link_is_never_written_through(tmp_path):
+    """Another user's link as the run lock would have the run write its pid where it points."""
+    target = tmp_path / "chapter5.tex"
+    target.write_text("precious")
+    d = tmp_path / "bag"
+    d.mkdir()
+    (d / RUN_LOCK).symlink_to(target)
+    r = hmr_run(d, "--overwrite")
+    assert r.returncode == 2 and "link" in r.stderr
+    assert target.read_text() == "precious" and (d / RUN_LOCK).is_symlink()
+    with pytest.raises(BagDirError, match="cannot be the run lock"):
+        RunLock(d)
+    assert target.read_text() == "precious"
+
+
+def test_a_run_refused_for_its_domain_leaves_the_bag_it_would_have_replaced(tmp_path):
+    from hmr_runtime.dds import DomainLease
+
+    d = fake_bag(tmp_path / "bag")
+    before = sorted(p.name for p in d.rglob("*"))
+    lease = DomainLease()  # as another live run holds it
+    try:
+        r = hmr_run(d, "--overwrite", "--domain-id", str(lease.domain_id))
+        assert r.returncode == 2 and "in use" in r.stderr
+    finally:
+        lease.release()
+    assert sorted(p.name for p in d.rglob("*")) == before
+
+
+def test_the_launcher_passes_the_run_lock_to_every_node(tmp_path, monkeypatch):
+    """Nodes outlive a killed launcher for a moment (they stop on its death signal): while any of
+    them runs, the bag's lock is held, so no other run can empty the directory under them."""
+    import subprocess as sp
+
+    from hmr import launcher, scenario
+
+    seen = []
+
+    class Popen:
+        def __init__(self, cmd, **kw):
+            seen.append(kw.get("pass_fds"))
+            raise RuntimeError("stop here")  # (nothing is started)
+
+    d = tmp_path / "bag"
+    lock = claim(d, overwrite=False)
+    fd = lock.fileno()
+    for sub in ("params", "logs"):
+        (d / sub).mkdir()
+    try:
+        run = launcher.Launcher(scenario.load(SCENARIOS / "standard_sway.yaml"), d, quiet=True)
+        run.hold_fds = (fd,)
+        monkeypatch.setattr(sp, "Popen", Popen)
+        with pytest.raises(RuntimeError, match="stop here"):
+            run._start(launcher.graph_with_recorder(run.sc, d)[0][0], {}, {})
+        run.lease.release()
+    finally:
+        lock.release()
+    assert seen == [(fd,)]

@@ -236,3 +236,17 @@ def test_a_clamp_side_closed_by_its_fail_safe_stays_closed_whatever_arrives(tmp_
             io.deliver(topic, clamp_command("pos", 0, d))
         io.deliver(topic, clamp_command("neg", 0, 0.05))  # the other side's id on this side's topic
         assert plant._inputs(0)[0] == 0.0 and plant.stepper.rejected == {topic: 1}
+
+
+def test_an_input_stamped_before_the_one_it_would_replace_is_refused(tmp_path):
+    with fake_ros() as io:
+        plant = stepped_plant(io, "closed_loop_beyond_lee_hydraulic.yaml", tmp_path)
+        dt_ns = plant.dt_ns
+        assert plant._advance(0, 0) is None
+        plant.stepper.now_ns = dt_ns
+        plant.publish_state(dt_ns)
+        io.route()
+        kept = plant.openings["front_1"]
+        topic = T.valve_state("front_1").name
+        io.deliver(topic, valve_state("front_1", 0, 1.0))  # an old step's stamp (a replay)
+        assert plant.openings["front_1"] == kept and kept[0] == dt_ns and plant.stepper.rejected == {topic: 1}

@@ -22,7 +22,7 @@ CLAMP_SIDES = ("pos", "neg")  # the + side and the - side of the cargo
 
 SCHEMA: dict[str, Entry] = {
     "clamping.devices_per_side": (integer(1, 100), 5, "damping devices on each side of the cargo"),
-    "clamping.open_diameter_m": (positive(), 0.05, "control-valve diameter while open (Table D-1)"),
+    "clamping.open_diameter_m": (number(0.0, 1.0, lo_open=True), 0.05, "control-valve diameter while open (Table D-1)"),
     "clamping.close_start_s": (non_negative(), 100.0, "the control valves start closing (Figure 4-19)"),
     "clamping.close_end_s": (positive(), 700.0, "the control valves are closed (linear in diameter)"),
     "clamping.relief_bar": (positive(), 300.0, "relief valve chamber 1 -> 2 opens at (fully open 50 bar above)"),

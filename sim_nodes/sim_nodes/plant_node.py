@@ -129,9 +129,13 @@ class PlantNode(GraphNode):
             if not lo <= value <= hi:  # (also NaN)
                 self.stepper.reject(topic, f"{value_field} {value!r} outside {lo:g} .. {hi:g}")
                 return
+            ns = stamp_ns(msg.header.stamp)
+            if ns < store.get(own_id, (-1, 0.0))[0]:
+                self.stepper.reject(topic, f"stamped {ns / 1e9:.3f} s, before the input it would replace")
+                return
             if msg.fail_safe:
                 self.closed.add(own_id)  # latched: this input stays closed whatever arrives next
-            store[own_id] = (stamp_ns(msg.header.stamp), value)
+            store[own_id] = (ns, value)
 
         return on_input
 
