@@ -121,8 +121,13 @@ def test_a_run_lock_is_released_with_its_holder(tmp_path):
     d = tmp_path / "bag"
     d.mkdir()
     lock = RunLock(d)
+    assert (d / RUN_LOCK).read_text().strip() == str(os.getpid())
+    with pytest.raises(BagDirError, match="in use by a live run"):
+        RunLock(d)
     lock.release()
-    RunLock(d).release()  # free again
+    again = RunLock(d)  # free again
+    again.release()
+    assert (d / RUN_LOCK).is_file()
 
 
 def test_a_lock_file_that_is_a_link_is_never_written_through(tmp_path):

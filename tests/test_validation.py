@@ -122,9 +122,11 @@ documents = st.dictionaries(st.sampled_from(KEYS), values, max_size=6)
 @given(doc=documents)
 def test_any_document_gives_a_scenario_or_a_scenario_error(doc):
     try:
-        scenario.validate(doc)
-    except ScenarioError:
-        pass
+        sc = scenario.validate(doc)
+    except ScenarioError as e:
+        assert str(e)  # it says what is wrong
+    else:
+        assert isinstance(sc, scenario.Scenario) and set(sc.values) == set(scenario.SCHEMA)
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -133,18 +135,22 @@ def test_any_file_gives_a_scenario_or_a_scenario_error(tmp_path_factory, text):
     f = tmp_path_factory.mktemp("h") / "s.yaml"
     f.write_text(text, encoding="utf-8", errors="surrogatepass")
     try:
-        scenario.load(f)
-    except ScenarioError:
-        pass
+        sc = scenario.load(f)
+    except ScenarioError as e:
+        assert str(e)  # it says what is wrong
+    else:
+        assert isinstance(sc, scenario.Scenario)
 
 
 @settings(max_examples=300, deadline=None)
 @given(key=st.sampled_from(KEYS), raw=st.text(max_size=40))
 def test_any_set_value_gives_a_scenario_or_a_scenario_error(key, raw):
     try:
-        scenario.load(STANDARD, [f"{key}={raw}"])
-    except ScenarioError:
-        pass
+        sc = scenario.load(STANDARD, [f"{key}={raw}"])
+    except ScenarioError as e:
+        assert str(e)  # it says what is wrong
+    else:
+        assert isinstance(sc, scenario.Scenario)
 
 
 @pytest.mark.parametrize(
