@@ -82,6 +82,14 @@ BOMB = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
         (DEEP.encode(), f"deeper than {MAX_DEPTH}"),
         (BOMB.encode(), "aliases"),
         (b"system: [unclosed\n", "not valid YAML"),
+        # found by a review after the first pass
+        (b"plant:\n  mass_t: 1" + b"0" * 400 + b"\n", "too large"),
+        (b"seed: " + b"9" * 5000 + b"\n", "not a usable value"),
+        (b"name: " + b"a" * 200 + b"\n", "at most 100"),
+        (b"plant:\n  mass_t: 5\nplant.mass_t: 6\n", "given twice"),
+        (b"plant:\n  mass_t: 1.0e-300\n", "plant.mass_t"),
+        (b"lockstep:\n  timeout_s: 1.0e300\n", "lockstep.timeout_s"),
+        (b"system: clamping\nclamping:\n  open_diameter_m: 1.5\n", "clamping.open_diameter_m"),
     ],
 )
 def test_malformed_files_are_refused_with_exit_2_and_no_traceback(tmp_path, content, problem):
@@ -151,26 +159,6 @@ def test_any_set_value_gives_a_scenario_or_a_scenario_error(key, raw):
         assert str(e)  # it says what is wrong
     else:
         assert isinstance(sc, scenario.Scenario)
-
-
-@pytest.mark.parametrize(
-    "content,problem",
-    [
-        (b"plant:\n  mass_t: 1" + b"0" * 400 + b"\n", "too large"),
-        (b"seed: " + b"9" * 5000 + b"\n", "not a usable value"),
-        (b"name: " + b"a" * 200 + b"\n", "at most 100"),
-        (b"plant:\n  mass_t: 5\nplant.mass_t: 6\n", "given twice"),
-        (b"plant:\n  mass_t: 1.0e-300\n", "plant.mass_t"),
-        (b"lockstep:\n  timeout_s: 1.0e300\n", "lockstep.timeout_s"),
-        (b"system: clamping\nclamping:\n  open_diameter_m: 1.5\n", "clamping.open_diameter_m"),
-    ],
-)
-def test_what_a_review_found_after_the_first_pass_is_refused_too(tmp_path, content, problem):
-    f = tmp_path / "s.yaml"
-    f.write_bytes(content)
-    r = hmr("check", str(f))
-    assert r.returncode == 2, (r.stdout[-300:], r.stderr[-1500:])
-    assert problem in r.stderr and "Traceback" not in r.stderr
 
 
 def test_a_name_that_looks_like_a_number_survives_the_round_trip_through_the_bag(tmp_path):
