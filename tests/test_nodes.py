@@ -91,12 +91,17 @@ def status(t_ns: int, level: bytes) -> DiagnosticArray:
     return out
 
 
-def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_closes_it_for_good(tmp_path):
+def clamp_valve(io, side, tmp_path):
+    """One clamp valve node of the clamping base case, alone on fake I/O (its start gate expects nothing)."""
     sc = scenario.load(SCENARIOS / "clamping_base_5.yaml")
+    specs, _ = launcher.graph_with_recorder(sc, tmp_path)
+    spec = next(s for s in specs if s.name == f"clamp_valve_{side}")
+    return io.make(node_class(spec.module), {**spec.params, **peer_params({T.CLOCK.name: 0})})
+
+
+def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_closes_it_for_good(tmp_path):
     with fake_ros() as io:
-        specs, _ = launcher.graph_with_recorder(sc, tmp_path)
-        spec = next(s for s in specs if s.name == "clamp_valve_pos")
-        valve = io.make(node_class(spec.module), {**spec.params, **peer_params({T.CLOCK.name: 0})})
+        valve = clamp_valve(io, "pos", tmp_path)
         topic = T.clamp_command("pos").name
         io.deliver(T.SUPERVISOR_STATUS.name, status(0, DiagnosticStatus.OK))
         assert topic not in io.sent  # the status alone: not yet
@@ -116,11 +121,8 @@ def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_clo
 
 
 def test_a_clamp_valve_whose_supervisor_is_gone_closes_and_answers_the_clock_alone(tmp_path):
-    sc = scenario.load(SCENARIOS / "clamping_base_5.yaml")
     with fake_ros() as io:
-        specs, _ = launcher.graph_with_recorder(sc, tmp_path)
-        spec = next(s for s in specs if s.name == "clamp_valve_neg")
-        valve = io.make(node_class(spec.module), {**spec.params, **peer_params({T.CLOCK.name: 0})})
+        valve = clamp_valve(io, "neg", tmp_path)
         valve.ready = True
         topic = T.clamp_command("neg").name
         io.deliver(T.CLOCK.name, Clock(clock=to_stamp(0)))
