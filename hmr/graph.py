@@ -121,6 +121,11 @@ SCHEMA: dict[str, Entry] = {
         20.0,
         "wall time a node may take to answer one step before it is named as faulty",
     ),
+    "lockstep.step_budget_s": (
+        number(0.0, 3600.0, lo_open=True),
+        20.0,
+        "wall time the plant's own step may take before it is a named fault (a watchdog in the plant)",
+    ),
     "lockstep.startup_timeout_s": (
         number(0.0, 3600.0, lo_open=True),
         60.0,
@@ -165,6 +170,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "excitation_ramp_s": v["excitation.ramp_s"],
         "lockstep_timeout_s": v["lockstep.timeout_s"],
         "startup_timeout_s": v["lockstep.startup_timeout_s"],
+        "step_budget_s": v["lockstep.step_budget_s"],
     }
     if v["excitation.type"] == "jonswap":
         plant_params.update(

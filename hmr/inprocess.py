@@ -91,6 +91,7 @@ def _run(sc: Scenario, bus: MemoryBus) -> None:
             params["mode"] = "lockstep"
         if s.name == "plant":  # nothing arrives later in memory: what one spin does not bring never comes
             params["lockstep_timeout_s"] = params["startup_timeout_s"] = 0.0
+            params["step_budget_s"] = 0.0  # (no watchdog: an in-process run does not depend on the wall clock)
         nodes[s.name] = bus.make(node_class(s.module), params, name=s.name)
     plant = nodes["plant"]
     plant.stepper.echo = lambda line: None  # its progress lines are for a node's log

@@ -19,7 +19,7 @@ from typing import IO, Any
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from hmr_runtime.dds import DomainLease, ros_environment
+from hmr_runtime.dds import LEASE_MARGIN_S, DomainLease, profile_with_lease, ros_environment
 from hmr_runtime.lockstep import FAULT
 from hmr_runtime.node import peer_params
 from hmr_runtime.topics import LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
@@ -34,12 +34,21 @@ ERROR = DiagnosticStatus.ERROR  # a byte
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_launcher() -> None:
-    """In the child before exec: get SIGTERM if the launcher dies, however it dies, so no node
-    outlives its run (each node has its own session, so a terminal's Ctrl-C does not reach it)."""
-    import ctypes
+def _die_with(launcher_pid: int, sig: int) -> Any:
+    """The preexec_fn of a node: in the child before exec, ask the kernel for signal `sig` when the
+    launcher dies, however it dies, so no node outlives its run (each node has its own session,
+    so a terminal's Ctrl-C does not reach it). SIGKILL for every node but the recorder: a node
+    stopped (SIGSTOP) or busy in a step takes no other signal; the recorder gets SIGTERM, to
+    finalise its bag, and exits by itself within its stop grace (hmr_runtime.node.STOP_GRACE_S)."""
 
-    ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    def preexec() -> None:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, sig)
+        if os.getppid() != launcher_pid:  # the launcher died before the request was made
+            os.kill(os.getpid(), sig)
+
+    return preexec
 
 
 @dataclass
@@ -161,7 +170,7 @@ class Launcher:
             stderr=subprocess.STDOUT,
             start_new_session=True,
             stdin=subprocess.DEVNULL,
-            preexec_fn=_die_with_launcher,
+            preexec_fn=_die_with(os.getpid(), signal.SIGTERM if spec.name == "recorder" else signal.SIGKILL),
             pass_fds=self.hold_fds,
         )
         return NodeProcess(spec.name, popen, log, f)
@@ -235,7 +244,11 @@ class Launcher:
         (self.bag_dir / "scenario.yaml").write_text(self.sc.to_yaml())
         specs, peers = graph_with_recorder(self.sc, self.bag_dir)
         self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
-        env = ros_environment(self.lease.domain_id)
+        # the run's DDS profile: its participants' lease outlasts the lockstep timeout (hmr_runtime.dds)
+        profile = profile_with_lease(
+            self.bag_dir / "params" / "fastdds.xml", float(self.sc["lockstep.timeout_s"]) + LEASE_MARGIN_S
+        )
+        env = ros_environment(self.lease.domain_id, profile=profile)
         env["HMR_RUN_DIR"] = str(self.bag_dir)  # where each node writes its end-of-run counts (stats/)
         if not self.quiet:
             self.out.write(
@@ -258,7 +271,7 @@ class Launcher:
             for spec in order:
                 self.procs.append(self._start(spec, peers[spec.name], env))
             (self.bag_dir / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.procs}, indent=1))
-            self.monitor = RunMonitor(self.lease.domain_id)
+            self.monitor = RunMonitor(self.lease.domain_id, profile)
             result = self._watch()
         finally:
             self.stop_all()
@@ -317,7 +330,9 @@ class Launcher:
                         1,
                         self.bag_dir,
                         fault=fault,
-                        reason=f"node {fault['node']} stopped answering: {fault['reason']}",
+                        reason=f"node {fault['node']} "
+                        + ("stopped answering" if "topic" in fault else "faulted")
+                        + f": {fault['reason']}",
                     )
                 return RunResult(
                     1,

@@ -9,6 +9,7 @@ import os
 import queue
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -16,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from hmr_runtime.dds import ros_environment
+from hmr_runtime.dds import PROFILE, ros_environment
 from hmr_runtime.lockstep import values
 from hmr_runtime.topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
 
@@ -34,11 +35,11 @@ class Report:
 
 
 class RunMonitor:
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, profile: Path = PROFILE) -> None:
         # This process's DDS participant keeps to the run's loopback profile, like the nodes' (the
         # profile and RMW are read from the environment when the participant is created); the
         # domain is passed to rclpy.init. The environment is restored in close().
-        wanted = ros_environment(domain_id)
+        wanted = ros_environment(domain_id, profile=profile)
         self._saved_env = {k: os.environ.get(k) for k in (*ENV_KEYS, *ENV_DROPPED)}
         for k in ENV_KEYS:
             os.environ[k] = wanted[k]

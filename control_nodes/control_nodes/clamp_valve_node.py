@@ -2,7 +2,7 @@
 damping devices, one command per step of sim time. It answers step k once both the /clock of k
 and the supervisor's status of k have arrived (whatever their order, so lockstep runs repeat
 exactly). Fail-safe, closed and latched: on a faulted supervisor status, and when the supervisor's
-publisher is gone (then it answers /clock alone)."""
+publisher is gone or, on this host, its process has ended (then it answers /clock alone)."""
 
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ from .core.build import CLAMP_VALVE_PARAMS, clamp_valve_from_params
 
 PARAMS: ParamSpec = {"side_id": STR, **CLAMP_VALVE_PARAMS}
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
+(SUPERVISOR,) = T.contract_for(STATUS_TOPIC).publisher  # (its node name: one per run)
 
 
 class ClampValveNode(GraphNode):
@@ -36,6 +37,7 @@ class ClampValveNode(GraphNode):
         self.publisher(self.topic, ClampCommand)
         self.join = StampJoin(["clock", "status"])  # a step: its /clock and the supervisor's status (faulted?)
         self.supervisor_lost = False
+        self.peers = self.watch_peer_processes()
         self.subscription(T.CLOCK.name, Clock, self.on_clock)
         self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
         self.create_timer(0.2, self._watch_supervisor, clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -52,11 +54,14 @@ class ClampValveNode(GraphNode):
         self._fire(self.join.put("status", stamp_ns(msg.header.stamp), faulted))
 
     def _watch_supervisor(self) -> None:
-        if self.ready and not self.supervisor_lost and self._subs[STATUS_TOPIC].get_publisher_count() == 0:
+        if not self.ready or self.supervisor_lost:
+            return
+        if self._subs[STATUS_TOPIC].get_publisher_count() == 0 or self.peers.gone(SUPERVISOR):
             self.supervisor_lost = True
             self.core.trip()
             self.get_logger().error(
-                "supervisor gone (its publisher left the graph): valves closed; answering /clock alone"
+                "supervisor gone (its publisher left the graph or its process ended): valves closed; "
+                "answering /clock alone"
             )
             self._fire(self.join.require(["clock"]))
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import fcntl
+import math
 import os
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import IO
 
@@ -51,14 +53,47 @@ class DomainLease:
             self._file = None
 
 
-def ros_environment(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
-    """Environment for a node process: loopback-only DDS on `domain_id`."""
+# A paused process (SIGSTOP, a GC pause, a VM stall) sends no DDS announcements; once its
+# participant lease runs out its peers drop it, and what it publishes when it resumes is lost
+# while they rediscover it. So a run's lease outlasts its lockstep timeout by this margin: a
+# pause the stepper tolerates is one DDS tolerates too. (A node that dies on this host is seen at
+# once by the stepper, from its process, not from the lease: hmr_runtime.lockstep.)
+LEASE_MARGIN_S = 5.0
+_NS = "http://www.eprosima.com"
+
+
+def profile_with_lease(path: Path, lease_s: float, base: Path = PROFILE) -> Path:
+    """Write to `path` the Fast DDS profile `base` with every participant's lease duration set to
+    lease_s (rounded up to whole seconds) and its announcement period to a third of it (at most
+    3 s, the Fast DDS default): the profile of one run (`hmr run` writes it to BAG/params/)."""
+    ET.register_namespace("", _NS)
+    tree = ET.parse(base)
+    lease = max(1, math.ceil(lease_s))
+    found = 0
+    for disc in tree.getroot().iter(f"{{{_NS}}}discovery_config"):
+        for tag, value in (("leaseDuration", lease), ("leaseAnnouncement", max(1, min(3, lease // 3)))):
+            el = disc.find(f"{{{_NS}}}{tag}")
+            if el is None:
+                el = ET.SubElement(disc, f"{{{_NS}}}{tag}")
+            for child in list(el):
+                el.remove(child)
+            ET.SubElement(el, f"{{{_NS}}}sec").text = str(value)
+        found += 1
+    if not found:
+        raise ValueError(f"{base}: no participant discovery_config to set the lease duration in")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tree.write(path, encoding="UTF-8", xml_declaration=True)
+    return path
+
+
+def ros_environment(domain_id: int, base: dict[str, str] | None = None, profile: Path = PROFILE) -> dict[str, str]:
+    """Environment for a node process: loopback-only DDS on `domain_id` (Fast DDS profile `profile`)."""
     env = dict(os.environ if base is None else base)
     env.update(
         {
             "ROS_DOMAIN_ID": str(domain_id),
             "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
-            "FASTDDS_DEFAULT_PROFILES_FILE": str(PROFILE),
+            "FASTDDS_DEFAULT_PROFILES_FILE": str(profile),
             "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
             "PYTHONUNBUFFERED": "1",
         }

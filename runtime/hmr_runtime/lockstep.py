@@ -15,8 +15,11 @@ the same stepper and keeps the clock, the barrier and the reports."""
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,7 +29,7 @@ from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
 from .node import STOP, GraphNode, make_executor, message_type, stamp_ns
-from .topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY
+from .topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
 
 STOPPED = 130  # exit code: stopped by a signal
 FAULT_ACK_S = 2  # how long a fault report waits for its readers' acknowledgement
@@ -41,6 +44,13 @@ class Answer:
     topic: str
     type: str
     fail_safe_on_loss: bool = False
+
+
+class StepOverrun(Exception):
+    """Raised (by SIGALRM) in the owner's step when it has run past its budget."""
+
+
+PROCESS_CHECK_S = 0.25  # how often (wall) the stepper looks at the fail-safe nodes' processes
 
 
 def values(status: DiagnosticStatus) -> dict[str, str]:
@@ -70,6 +80,7 @@ class Lockstep:
         step_timeout_s: float,
         startup_timeout_s: float,
         dt_s: float,
+        step_budget_s: float = 0.0,
         executor: Any = None,
     ) -> None:
         self.node = node
@@ -78,6 +89,7 @@ class Lockstep:
         self.step_timeout_s = step_timeout_s
         self.startup_timeout_s = startup_timeout_s
         self.dt_s = dt_s
+        self.step_budget_s = step_budget_s  # wall time the owner's own step may take (0: unbounded)
         self.answers: dict[str, int] = {}  # topic -> stamp (ns) of the latest answer
         # The step the owner has published last (ns): an answer stamped later is for a step that has
         # not happened - a forgery or a broken node - and is rejected: it neither counts for the
@@ -86,7 +98,12 @@ class Lockstep:
         self.rejected: dict[str, int] = {}  # topic -> answers rejected (stamped in the future)
         self.lost: set[str] = set()
         self.deadline_misses = 0
-        self.ready_from: set[str] = set()
+        # Who has announced itself (/hmr/ready), and the process of each on this host: a fail-safe
+        # node whose process has ended is lost at once, not after its DDS lease (which outlasts the
+        # step timeout, so that a paused node is not lost: hmr_runtime.dds)
+        self.peers = node.watch_peer_processes()
+        self.ready_from = self.peers.ready
+        self._next_process_check = 0.0
         # the owner's fail-safe for a lost node's input; returns what it did, for the report
         self.on_lost: Callable[[Answer], str] = lambda lost: "it leaves the barrier"
         self._handlers: dict[str, Callable[[Any], None]] = {}
@@ -95,7 +112,6 @@ class Lockstep:
         node.publisher(LOCKSTEP_FAULT.name, DiagnosticStatus, LATCHED_QOS)
         for a in self.barrier:
             node.subscription(a.topic, message_type(a.type), self._answer_cb(a.topic, message_type(a.type)))
-        node.create_subscription(DiagnosticStatus, READY.name, lambda m: self.ready_from.add(m.name), LATCHED_QOS)
         self.executor = executor if executor is not None else make_executor()  # tests pass a fake one
         self.executor.add_node(node)
         self._wall0 = time.monotonic()
@@ -189,11 +205,16 @@ class Lockstep:
         return None
 
     def drop_lost(self, k: int, t_ns: int | None = None) -> None:
-        """Drop every fail-safe node whose publisher has left the graph (and, with t_ns, that has not
-        answered step k yet): the owner's on_lost applies its fail-safe."""
+        """Drop every fail-safe node whose publisher has left the graph or whose process on this
+        host has ended (and, with t_ns, that has not answered step k yet): the owner's on_lost
+        applies its fail-safe."""
+        now = time.monotonic()
+        look = now >= self._next_process_check
+        if look:
+            self._next_process_check = now + PROCESS_CHECK_S
         for a in list(self.barrier):
             if a.fail_safe_on_loss and (t_ns is None or self.answers.get(a.topic, -1) < t_ns):
-                if self.node._subs[a.topic].get_publisher_count() == 0:
+                if self.node._subs[a.topic].get_publisher_count() == 0 or (look and self.peers.gone(a.node)):
                     self._lose(a, k)
 
     def wait_step(self, k: int, t_ns: int) -> int | None:
@@ -235,6 +256,27 @@ class Lockstep:
         self.node.publish(LOCKSTEP_FAULT.name, report(DiagnosticStatus.WARN, a.node, msg, step=k, topic=a.topic))
         self.echo(f"FAILSAFE node={a.node} {msg}")
 
+    @contextmanager
+    def _budget(self) -> Iterator[None]:
+        """Bound the owner's own step to step_budget_s of wall time: past it, SIGALRM raises
+        StepOverrun inside the step (in the main thread of a node process; an in-memory graph has
+        no budget)."""
+        budget = self.step_budget_s
+        if budget <= 0 or threading.current_thread() is not threading.main_thread():
+            yield
+            return
+
+        def overrun(signum: int, frame: Any) -> None:
+            raise StepOverrun()
+
+        old = signal.signal(signal.SIGALRM, overrun)
+        signal.setitimer(signal.ITIMER_REAL, budget)
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            signal.signal(signal.SIGALRM, old)
+
     def spin_until(self, deadline: float) -> None:
         """Take messages until the wall-clock deadline (real-time mode)."""
         while (rem := deadline - time.monotonic()) > 0:
@@ -275,7 +317,14 @@ class Lockstep:
                     return code
                 if k == n:
                     break
-            bad = advance(k, t_ns)
+            try:
+                with self._budget():
+                    bad = advance(k, t_ns)
+            except StepOverrun:
+                bad = (
+                    f"step {k} (t = {t_ns / 1e9:.3f} s) of {name} took longer than its budget of "
+                    f"{self.step_budget_s:g} s wall (lockstep.step_budget_s)"
+                )
             if bad is not None:
                 return self.fault(bad, name, step=k)
             self.progress(k + 1, n)

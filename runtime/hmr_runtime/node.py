@@ -11,6 +11,7 @@ import importlib
 import json
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -37,10 +38,19 @@ from .topics import DATA_QOS, LATCHED_QOS, READY
 # Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
 # steps), never in the middle of a publish: what a node counts as sent is what it sent.
 STOP = threading.Event()
+# A node that has not exited this long after its first SIGINT/SIGTERM (busy in a step, hung in a
+# call) exits anyway: no node outlives its launcher, which may be dead already (the recorder gets
+# SIGTERM when it dies: hmr.launcher). Longer than the recorder's drain (20 s) and bag finalisation.
+STOP_GRACE_S = 45.0
+HARD_EXIT = 137
 
 
-def install_stop_handlers() -> None:
+def install_stop_handlers(grace_s: float = STOP_GRACE_S) -> None:
     def on_signal(signum: int, frame: Any) -> None:
+        if not STOP.is_set():
+            timer = threading.Timer(grace_s, os._exit, args=(HARD_EXIT,))
+            timer.daemon = True
+            timer.start()
         STOP.set()
 
     signal.signal(signal.SIGINT, on_signal)
@@ -164,6 +174,38 @@ def stamp_ns(stamp: Time) -> int:
 
 def to_stamp(ns: int) -> Time:
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def process_gone(pid: int) -> bool:
+    """Has process pid of this host ended (gone, or a zombie not yet reaped)? A stopped (paused)
+    process has not."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            state = f.read().rsplit(b")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state in (b"Z", b"X")
+
+
+class PeerProcesses:
+    """The nodes that have announced themselves on /hmr/ready, and the process id of each that runs
+    on this host (the announcement's hardware_id and host): on one host the end of a peer's
+    process is a fact at once, where DDS would only drop its participant after the lease."""
+
+    def __init__(self) -> None:
+        self.ready: set[str] = set()
+        self.pids: dict[str, int] = {}
+
+    def on_ready(self, msg: DiagnosticStatus) -> None:
+        self.ready.add(msg.name)
+        host = next((kv.value for kv in msg.values if kv.key == "host"), None)
+        if host == socket.gethostname() and msg.hardware_id.isdigit() and int(msg.hardware_id) != os.getpid():
+            self.pids[msg.name] = int(msg.hardware_id)
+
+    def gone(self, name: str) -> bool:
+        """Has the process of node `name` (announced on this host) ended?"""
+        pid = self.pids.get(name)
+        return pid is not None and process_gone(pid)
 
 
 # The start gate's table: topic -> matched peers to wait for (every node has at least one endpoint).
@@ -298,8 +340,11 @@ class GraphNode(Node):
             level=DiagnosticStatus.OK,
             name=self.get_name(),
             message="ready",
-            hardware_id=str(os.getpid()),
-            values=[KeyValue(key="endpoints", value=str(len(self._expected)))],
+            hardware_id=str(os.getpid()),  # (the stepper watches a fail-safe node's process on its host)
+            values=[
+                KeyValue(key="endpoints", value=str(len(self._expected))),
+                KeyValue(key="host", value=socket.gethostname()),
+            ],
         )
         self._ready_pub.publish(status)
         self.published[READY.name] += 1
@@ -307,6 +352,12 @@ class GraphNode(Node):
 
     def on_ready(self) -> None:
         """Hook: called once, when every endpoint has its peers."""
+
+    def watch_peer_processes(self) -> PeerProcesses:
+        """Subscribe to /hmr/ready: who has announced itself, and on this host, its process."""
+        peers = PeerProcesses()
+        self.create_subscription(DiagnosticStatus, READY.name, peers.on_ready, LATCHED_QOS)
+        return peers
 
     # --- end of run ------------------------------------------------------------------------
     def write_stats(self) -> None:

@@ -40,6 +40,7 @@ PARAMS: ParamSpec = {
     "excitation_type": STR,
     "lockstep_timeout_s": FLOAT,
     "startup_timeout_s": FLOAT,
+    "step_budget_s": FLOAT,  # wall time its own step may take (0: no watchdog)
     # The barrier, one entry per answer to wait for each step, in chain order: the node, its answer
     # topic and type, and whether its loss is a designed fail-safe (once DDS reports its publisher
     # gone, it leaves the barrier and its input takes its fail-safe value: clamp valves closed).
@@ -94,6 +95,7 @@ class PlantNode(GraphNode):
             step_timeout_s=p["lockstep_timeout_s"],
             startup_timeout_s=p["startup_timeout_s"],
             dt_s=p["dt_s"],
+            step_budget_s=p["step_budget_s"],
         )
         self.stepper.on_lost = self._on_lost
         self.rejected = self.stepper.rejected  # (in its end-of-run stats)

@@ -1,0 +1,107 @@
+"""Issue 10 item 5 over DDS: pauses shorter than lockstep.timeout_s lose nothing, the plant's own
+step has a budget, and no node outlives its launcher.
+
+Each test reproduced its finding on the code before the fix (a node paused 8 s was dropped by its
+5 s DDS lease; a plant that stopped answering its launcher's SIGTERM outlived it)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import wait_for
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.serialization import deserialize_message
+
+from hmr import inprocess, scenario, summary
+from hmr.recorder.bag import read_raw, topic_counts
+from hmr_runtime import topics as T
+
+pytestmark = pytest.mark.dds
+
+
+def stepping(bag: Path) -> bool:
+    log = bag / "logs" / "plant.log"
+    return log.is_file() and "PROGRESS" in log.read_text()
+
+
+def reports(bag: Path) -> list[DiagnosticStatus]:
+    return [deserialize_message(m.data, DiagnosticStatus) for m in read_raw(bag, {T.LOCKSTEP_FAULT.name})]
+
+
+PAUSE_S = 8.0  # longer than the 5 s DDS lease of before, shorter than lockstep.timeout_s (20 s)
+
+
+@pytest.mark.parametrize(
+    "scenario_file, node, sets",
+    [
+        # a node of the chain (its loss is a fault), and a valve driver (its loss is a designed fail-safe)
+        ("line_tension_ideal_surge.yaml", "allocator", ("duration_s=60", "summary.settle_after_s=30")),
+        (
+            "line_tension_surge_hydraulic.yaml",
+            "valve_front_1",
+            ("duration_s=16", "excitation.ramp_s=4", "summary.settle_after_s=10"),
+        ),
+    ],
+)
+def test_a_node_paused_for_less_than_the_lockstep_timeout_carries_on_with_nothing_lost(runs, scenario_file, node, sets):
+    p, bag = runs.start(scenario_file, *sets, "lockstep.timeout_s=20", name="pause")
+    wait_for(lambda: stepping(bag), 120, "the run to step")
+    pid = json.loads((bag / "pids.json").read_text())[node]
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(PAUSE_S)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert "<sec>25</sec>" in (bag / "params" / "fastdds.xml").read_text()  # the run's lease: timeout + 5 s
+    assert [r.message for r in reports(bag)] == []  # no fault, no fail-safe loss, no rejection
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["recording"]["complete"], s["recording"]
+    # nothing lost: the run is the run without the pause, bit for bit
+    ref = inprocess.run(scenario.load(bag / "scenario.yaml"))
+    x = summary.series(bag, T.RELATIVE_MOTION.name, {"x": lambda m: m.pose.pose.position.x})["x"]
+    assert np.array_equal(x, ref.x_m)
+
+
+def test_a_plant_step_over_its_budget_is_a_named_fault(runs):
+    rc, out, err, bag = runs.run(
+        "line_tension_ideal_surge.yaml", "duration_s=10", "summary.settle_after_s=5", "lockstep.step_budget_s=1e-6"
+    )
+    assert rc == 1, err
+    assert "plant" in err and "lockstep.step_budget_s" in err
+    fault = json.loads((bag / "summary.json").read_text())["exit"]["fault"]
+    assert fault["node"] == "plant" and "budget" in fault["reason"]
+    (r,) = reports(bag)
+    assert r.level == DiagnosticStatus.ERROR and "1e-06 s" in r.message
+
+
+def alive(pid: int) -> bool:
+    """Is pid a live process (not a zombie: an orphan is reaped by init)?"""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+def test_every_node_dies_with_its_launcher_whatever_it_is_doing(runs):
+    """SIGKILL the launcher (`hmr run`) mid-run with the plant stopped (SIGSTOP: it can take no
+    signal but SIGKILL) and a valve node paused likewise: every node process is gone within the
+    bound, and the bag the recorder finalised is readable."""
+    p, bag = runs.start("line_tension_surge_hydraulic.yaml", "duration_s=600", name="orphans")
+    wait_for(lambda: stepping(bag), 120, "the run to step")
+    pids = json.loads((bag / "pids.json").read_text())
+    for name in ("plant", "valve_front_1"):
+        os.kill(pids[name], signal.SIGSTOP)
+    launcher = p.pid
+    os.kill(launcher, signal.SIGKILL)
+    p.wait()
+    wait_for(lambda: not any(alive(pid) for pid in pids.values()), 60, "every node to die with its launcher")
+    assert topic_counts(bag)[T.CLOCK.name] > 0  # the recorder finalised its bag on the way out
