@@ -18,7 +18,18 @@ from typing import IO
 RUN_LOCK = ".hmr-run.lock"
 # What a run writes into its directory (the launcher, the nodes, the recorder, `hmr report`).
 RUN_ENTRIES = frozenset(
-    {"scenario.yaml", "metadata.yaml", "summary.json", "pids.json", "params", "logs", "stats", "profile", "report"}
+    {
+        "scenario.yaml",
+        "metadata.yaml",
+        "summary.json",
+        "pids.json",
+        "params",
+        "logs",
+        "stats",
+        "profile",
+        "report",
+        ".hmr-auth-key",  # (the run's secret, hmr_runtime.auth.KEY_FILE: left behind by a killed launcher)
+    }
 )
 
 

@@ -19,9 +19,10 @@ from typing import IO, Any
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 
+from hmr_runtime import auth
 from hmr_runtime.dds import LEASE_MARGIN_S, DomainLease, profile_with_lease, ros_environment
 from hmr_runtime.lockstep import FAULT
-from hmr_runtime.node import peer_params
+from hmr_runtime.node import AUTH_PARAM, peer_params
 from hmr_runtime.topics import LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
@@ -115,8 +116,10 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
     return specs + [recorder], peers
 
 
-def write_params(spec: NodeSpec, peers: dict[str, int], path: Path) -> None:
+def write_params(spec: NodeSpec, peers: dict[str, int], path: Path, key_file: Path | None = None) -> None:
     params = dict(spec.params)
+    if key_file is not None:
+        params[AUTH_PARAM] = str(key_file)  # (where the secret is: the secret itself is in no parameter)
     # Reactive nodes take time from their inputs' stamps (sim time), never from a clock, so they do not
     # subscribe to /clock: one Python callback less per node per step (the 13-process graph steps 1.5x faster).
     params["use_sim_time"] = False
@@ -142,6 +145,7 @@ class Launcher:
         self.python = python
         self.lease = DomainLease(domain_id)
         self.hold_fds: tuple[int, ...] = ()  # descriptors every node inherits (the bag's run lock)
+        self.key_file: Path | None = None  # the run's secret (hmr_runtime.auth), while it runs
         self.procs: list[NodeProcess] = []
         self.fail_safe_nodes: set[str] = set()
         self.lost: set[str] = set()
@@ -154,7 +158,7 @@ class Launcher:
     # --- start -----------------------------------------------------------------------------
     def _start(self, spec: NodeSpec, peers: dict[str, int], env: dict[str, str]) -> NodeProcess:
         params = self.bag_dir / "params" / f"{spec.name}.yaml"
-        write_params(spec, peers, params)
+        write_params(spec, peers, params, self.key_file)
         log = self.bag_dir / "logs" / f"{spec.name}.log"
         # Started the ROS way: its package's console script, ROS arguments after --ros-args.
         exe = Path(self.python).parent / spec.executable
@@ -242,6 +246,9 @@ class Launcher:
         for sub in ("params", "logs"):
             (self.bag_dir / sub).mkdir(parents=True, exist_ok=True)
         (self.bag_dir / "scenario.yaml").write_text(self.sc.to_yaml())
+        key = self.bag_dir / auth.KEY_FILE
+        key.unlink(missing_ok=True)  # (a killed launcher's)
+        self.key_file = auth.create_key_file(key)
         specs, peers = graph_with_recorder(self.sc, self.bag_dir)
         self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
         # the run's DDS profile: its participants' lease outlasts the lockstep timeout (hmr_runtime.dds)
@@ -275,6 +282,7 @@ class Launcher:
             result = self._watch()
         finally:
             self.stop_all()
+            key.unlink(missing_ok=True)  # every node has read it at start; no one needs it now
             if self.monitor is not None:
                 self.monitor.close()
             signal.signal(signal.SIGINT, old_int)

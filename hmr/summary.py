@@ -490,6 +490,7 @@ def format_summary(s: dict[str, Any]) -> str:
         rows.append(
             f"REJECTED inputs     {node}: "
             + ", ".join(f"{n} on {t}" for t, n in topics.items())
-            + " (not applied: wrong id, a future step, out of range)"
+            + " (not taken: failed authentication, a replay, a wrong id, a future step, out of range;"
+            + " the node's log names the first of each)"
         )
     return "\n".join(rows)

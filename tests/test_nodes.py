@@ -17,7 +17,7 @@ from rosgraph_msgs.msg import Clock
 from hmr import inprocess, launcher, scenario
 from hmr_runtime import topics as T
 from hmr_runtime.memory import node_class
-from hmr_runtime.node import peer_params, stamp_ns, to_stamp
+from hmr_runtime.node import AUTH_PARAM, peer_params, stamp_ns, to_stamp
 
 sys.path.insert(0, str(REPO / "tools"))
 import digests  # noqa: E402
@@ -25,12 +25,14 @@ import digests  # noqa: E402
 SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.yaml"))
 
 
-def build(io, sc, tmp_path):
+def build(io, sc, tmp_path, key_file=None):
     specs, peers = launcher.graph_with_recorder(sc, tmp_path)
     nodes = {}
     for spec in specs:
         if spec.name != "recorder":  # the recorder writes bags: tested in test_recording.py and over DDS
             params = {**spec.params, **peer_params(peers[spec.name])}
+            if key_file is not None:  # every message signed and checked (hmr_runtime.auth)
+                params[AUTH_PARAM] = str(key_file)
             nodes[spec.name] = io.make(node_class(spec.module), params, name=spec.name)
     return specs, nodes
 
@@ -49,10 +51,10 @@ def test_in_any_delivery_order_the_graph_computes_the_same(name, tmp_path):
     check_fake_graph(name, tmp_path, rng=np.random.default_rng(7))
 
 
-def check_fake_graph(name, tmp_path, rng):
+def check_fake_graph(name, tmp_path, rng, key_file=None):
     sc = scenario.load(SCENARIOS / name, digests.short_overrides(SCENARIOS / name))
     with fake_ros() as io:
-        specs, nodes = build(io, sc, tmp_path)
+        specs, nodes = build(io, sc, tmp_path, key_file)
         plant = nodes["plant"]
         barrier = [a for a in plant.stepper.barrier if a.node != "recorder"]
         assert {a.node for a in barrier} == {s.name for s in specs if s.answer is not None and s.name != "plant"}
@@ -69,6 +71,7 @@ def check_fake_graph(name, tmp_path, rng):
         for a in barrier:  # one answer per step, no more
             assert len(io.sent[a.topic]) == sc.n_steps + 1, a.node
         assert not [log for log in io.logs if log[1] in ("error", "warning")], io.logs
+        assert {n: node.rejected for n, node in nodes.items() if node.rejected} == {}
         axis = "y" if sc["axis"] == "sway" else "x"
         x = np.array([getattr(m.pose.pose.position, axis) for m in io.sent[T.RELATIVE_MOTION.name]])
         tensions = [[a.tension_n for a in m.actuators] for m in io.sent.get(T.ACTUATOR_STATES.name, [])]

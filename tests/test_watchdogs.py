@@ -1,6 +1,6 @@
 """Issue 10 item 5 without DDS: the run's DDS lease outlasts its lockstep timeout, a fail-safe node
 whose process has ended is lost at once while a paused one is not, and the owner's own step has a
-budget (the DDS side: tests/dds/test_watchdogs.py)."""
+budget (the DDS side: tests/dds/test_dds_watchdogs.py)."""
 
 from __future__ import annotations
 

@@ -10,6 +10,7 @@
     python tools/digests.py --update-bags    # run BAG_CASES through the DDS graph, rewrite their bag digests
     python tools/digests.py --check-shipped  # every shipped scenario (shortened) through the DDS graph against
                                              # its stored bag digest (~6 min on 2 cores; not in make test)
+    python tools/digests.py --update-shipped # the same runs, rewrite those digests (say so in the commit)
 
 Exact equality, on purpose: the cores are deterministic, and "no figure changes" means bits."""
 
@@ -99,14 +100,26 @@ def inprocess_digest(path: Path) -> dict[str, str]:
     return out
 
 
+def canonical(type_name: str, data: bytes) -> bytes:
+    """A payload as compared between runs: an authenticated message (hmr_runtime.auth) with its MAC
+    zeroed - it is keyed by each run's own secret, so it differs from run to run by design; its
+    sequence number and every other byte are kept (the signer zeroes the CDR's padding)."""
+    from hmr_runtime import auth
+
+    if auth.authenticated(type_name):
+        return data[: auth.MAC_AT.start] + bytes(32) + data[auth.MAC_AT.stop :]
+    return data
+
+
 def bag_digest(bag_dir: Path) -> dict[str, str]:
-    """topic -> sha256 over its payloads in the order they were written (one publisher per topic)."""
+    """topic -> sha256 over its payloads (canonical()) in the order they were written (one publisher per topic)."""
     from hmr.recorder.bag import read_raw
 
     h: dict[str, hashlib._Hash] = {}
     for m in read_raw(bag_dir):
         if m.topic not in NON_DETERMINISTIC:
-            h.setdefault(m.topic, hashlib.sha256()).update(len(m.data).to_bytes(4, "little") + m.data)
+            data = canonical(m.type, m.data)
+            h.setdefault(m.topic, hashlib.sha256()).update(len(data).to_bytes(4, "little") + data)
     return {t: d.hexdigest()[:16] for t, d in sorted(h.items())}
 
 
@@ -118,6 +131,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--update", action="store_true", help="rewrite the in-process digests in tests/digests.json")
     ap.add_argument("--update-bags", action="store_true", help="run BAG_CASES through the graph, rewrite their digests")
+    ap.add_argument(
+        "--update-shipped",
+        action="store_true",
+        help="run every shipped scenario (shortened) through the graph, rewrite their bag digests",
+    )
     ap.add_argument(
         "--check-shipped",
         action="store_true",
@@ -140,6 +158,24 @@ def main() -> int:
                     bad.append(p.name)
         print(f"{len(want)} stored, {len(bad)} differing: {', '.join(bad) or 'none'}")
         return 1 if bad or len(want) != len(list(SCENARIOS.glob("*.yaml"))) else 0
+    if a.update_shipped:
+        import subprocess
+        import tempfile
+
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=REPO)
+        shipped = {}
+        with tempfile.TemporaryDirectory() as d:
+            for p in sorted(SCENARIOS.glob("*.yaml")):
+                print(f"running {p.name} through the graph ...", flush=True)
+                run_scenario(p.name, short_overrides(p), Path(d) / p.stem)
+                shipped[p.name] = bag_digest(Path(d) / p.stem)
+        stored["bags_shipped"] = {
+            "recorded_at": f"{rev.stdout.strip() or '?'} (+ working tree), through the DDS graph with short_overrides",
+            "digests": shipped,
+        }
+        DIGESTS.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+        print(f"written {DIGESTS.relative_to(REPO)}: {len(shipped)} shipped bags")
+        return 0
     if a.update_bags:
         import tempfile
 

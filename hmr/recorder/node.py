@@ -4,7 +4,11 @@ Log time is sim time: the latest /clock this recorder has seen (the /clock messa
 at its own value). It subscribes to the graph's topics up front and to any other topic that
 appears. In lockstep it answers each /clock on /recorder/progress, so the plant never runs ahead
 of the recording - which is why nothing is lost. On SIGINT/SIGTERM it drains what is still in
-flight, then finalises the bag (summary, indexes, metadata.yaml)."""
+flight, then finalises the bag (summary, indexes, metadata.yaml).
+
+It records what the run's nodes take: a message of an authenticated type (hmr_runtime.auth) that
+fails its check - a forgery, a replay - is not written to its topic but counted (self.rejected, in
+the run's summary), so a forger leaves the bag as it would have been."""
 
 from __future__ import annotations
 
@@ -19,6 +23,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from hmr_runtime import auth
 from hmr_runtime import topics as T
 from hmr_runtime.node import STOP, GraphNode, install_stop_handlers, make_executor, message_type, stamp_ns
 from hmr_runtime.params import FLOAT, INTS, STR, STRS, ParamSpec, records
@@ -57,6 +62,8 @@ class RecorderNode(GraphNode):
         self.sim_ns = 0
         self.last_rx = time.monotonic()
         self.received: dict[str, int] = {}
+        # topic -> the check of an authenticated topic's serialized messages (None: not authenticated)
+        self._checks: dict[str, Any] = {}
         self._types: dict[str, str] = {PROGRESS_TOPIC: T.RECORDER_PROGRESS.type}
         self.publisher(PROGRESS_TOPIC, Clock)
         self.bag.add_topic(PROGRESS_TOPIC, T.RECORDER_PROGRESS.type, [qos_dict(self._pubs[PROGRESS_TOPIC].qos_profile)])
@@ -77,6 +84,11 @@ class RecorderNode(GraphNode):
         qos = _sub_qos(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         cls = message_type(tname)
         is_clock = topic == T.CLOCK.name
+        if self._key is not None and auth.authenticated(tname):
+            self._checks[topic] = auth.Verifier(self._key, topic).check
+        elif self._key is not None and topic == T.READY.name:
+            status_check = auth.StatusVerifier(self._key, topic).check
+            self._checks[topic] = lambda data: status_check(deserialize_message(data, cls))
         self._subs[topic] = self.create_subscription(
             cls, topic, lambda data, t=topic, c=is_clock: self._on_raw(t, data, c), qos, raw=True
         )
@@ -97,6 +109,10 @@ class RecorderNode(GraphNode):
 
     def _on_raw(self, topic: str, data: bytes, is_clock: bool) -> None:
         self.last_rx = time.monotonic()
+        check = self._checks.get(topic)
+        if check is not None and (why := check(data)) is not None:
+            self.reject_input(topic, why)
+            return
         self._ensure_topic(topic)
         if is_clock:
             clock = deserialize_message(data, Clock)

@@ -1,6 +1,8 @@
 # The Kalman estimate of the relative motion along the controlled axis (control_nodes estimator),
 # everything a motion controller needs, with the filter's health. header.stamp is the sim time
 # of the measurement step it belongs to.
+# Its authentication (hmr_msgs/Auth: first, at a fixed place in the CDR).
+hmr_msgs/Auth auth
 std_msgs/Header header
 # "surge" or "sway"; the process model: "constant_acceleration" or "wave_force".
 string axis

@@ -1,5 +1,7 @@
 # Output of the tension allocator (Lee's active tension control): the force the PID asks for and
 # the line tensions allocated to the actuators to produce it. header.stamp is sim time.
+# Its authentication (hmr_msgs/Auth: first, at a fixed place in the CDR).
+hmr_msgs/Auth auth
 std_msgs/Header header
 # Axis the controller acts on: "surge" or "sway".
 string axis

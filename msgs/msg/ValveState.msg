@@ -1,4 +1,6 @@
 # What a valve (driver + spool) reports back. header.stamp is the sim time of the command step.
+# Its authentication (hmr_msgs/Auth: first, at a fixed place in the CDR).
+hmr_msgs/Auth auth
 std_msgs/Header header
 string valve_id
 # Last command received, fraction of full opening [-1, 1].

@@ -60,6 +60,7 @@ class MemoryPublisher:
         self.bus, self.node, self.topic, self.cls = bus, node, topic, cls
 
     def publish(self, msg: Any) -> None:
+        """msg, or a message already serialized (an authenticated one: hmr_runtime.auth)."""
         self.bus._publish(self, msg)
 
     def get_subscription_count(self) -> int:
@@ -70,8 +71,11 @@ class MemoryPublisher:
 
 
 class MemorySubscription:
-    def __init__(self, bus: MemoryBus, node: Any, topic: str, cls: type, callback: Callable[[Any], None]) -> None:
+    def __init__(
+        self, bus: MemoryBus, node: Any, topic: str, cls: type, callback: Callable[[Any], None], raw: bool = False
+    ) -> None:
         self.bus, self.node, self.topic, self.cls, self.callback = bus, node, topic, cls, callback
+        self.raw = raw  # the callback takes the serialized bytes
 
     def get_publisher_count(self) -> int:
         return self.bus.matched(self.topic, self.node, self.bus._pubs)
@@ -150,8 +154,10 @@ class MemoryBus:
         self._pubs.setdefault(topic, []).append(pub)
         return pub
 
-    def subscription(self, node: Any, cls: type, topic: str, callback: Callable[[Any], None]) -> MemorySubscription:
-        sub = MemorySubscription(self, node, topic, cls, callback)
+    def subscription(
+        self, node: Any, cls: type, topic: str, callback: Callable[[Any], None], raw: bool = False
+    ) -> MemorySubscription:
+        sub = MemorySubscription(self, node, topic, cls, callback, raw)
         self._subs.setdefault(topic, []).append(sub)
         return sub
 
@@ -169,6 +175,14 @@ class MemoryBus:
 
     # --- delivery --------------------------------------------------------------------------
     def _publish(self, pub: MemoryPublisher, msg: Any) -> None:
+        if isinstance(msg, bytes):  # serialized by its publisher (authenticated)
+            data, msg = msg, deserialize_message(msg, pub.cls)
+            if self.keep:
+                self.sent.setdefault(pub.topic, []).append(msg)
+            if self.tap is not None:
+                self.tap(pub.topic, msg)
+            self._outbox.append((pub, data if self.cdr else msg))
+            return
         if self.keep:
             self.sent.setdefault(pub.topic, []).append(msg)
         if self.tap is not None:
@@ -180,11 +194,15 @@ class MemoryBus:
         if rng is not None:
             subs = [subs[i] for i in rng.permutation(len(subs))]
         for s in subs:
-            s.callback(deserialize_message(payload, s.cls) if self.cdr else payload)
+            if s.raw:
+                s.callback(payload if isinstance(payload, bytes) else serialize_message(payload))
+            else:
+                s.callback(deserialize_message(payload, s.cls) if isinstance(payload, bytes) else payload)
 
     def deliver(self, topic: str, msg: Any, sender: Any = None) -> None:
-        """Deliver msg on topic now, to every subscriber but the sender (not recorded in `sent`)."""
-        self._deliver(topic, serialize_message(msg) if self.cdr else msg, sender)
+        """Deliver msg (or serialized bytes) on topic now, to every subscriber but the sender (not
+        recorded in `sent`)."""
+        self._deliver(topic, serialize_message(msg) if self.cdr and not isinstance(msg, bytes) else msg, sender)
 
     def route(self, rng: Any = None) -> int:
         """Deliver what was published, until nothing more is: in publish order, or (rng, a numpy

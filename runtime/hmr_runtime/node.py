@@ -29,9 +29,10 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
-from . import memory
+from . import auth, memory
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .topics import DATA_QOS, LATCHED_QOS, READY
 
@@ -208,6 +209,8 @@ class PeerProcesses:
         return pid is not None and process_gone(pid)
 
 
+AUTH_PARAM = "auth_key_file"  # every node's: the run's secret (hmr_runtime.auth), or "" (none)
+
 # The start gate's table: topic -> matched peers to wait for (every node has at least one endpoint).
 PEER_PARAMS: ParamSpec = {"peer_topics": STRS, "peer_counts": INTS}
 
@@ -240,10 +243,19 @@ class GraphNode(Node):
         self._expected: dict[str, int] = dict(records(self.get_name(), self.p, *PEER_PARAMS))
         for key in PEER_PARAMS:
             del self.p[key]
+        # The run's secret (hmr_runtime.auth): every hmr_msgs message this node publishes is signed,
+        # every one it takes is checked first. Without a key file (an in-process run, a unit test
+        # that gives none) nothing is signed or checked.
+        self.declare_parameter(AUTH_PARAM, "")
+        key_file = self.get_parameter(AUTH_PARAM).value
+        self._key: bytes | None = auth.load_key(key_file) if key_file else None
+        if self._key is None and self._bus is None:
+            self.get_logger().warning("no auth_key_file: messages are neither signed nor checked")
+        self._signers: dict[str, auth.Signer] = {}
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
         self.published: dict[str, int] = {}
-        self.rejected: dict[str, int] = {}  # topic -> inputs refused (a node that checks its inputs fills it)
+        self.rejected: dict[str, int] = {}  # topic -> inputs refused (forged, replayed, out of range, ...)
         self.ready = False
         self._ready_pub = self.create_publisher(DiagnosticStatus, READY.name, LATCHED_QOS)
         self.published[READY.name] = 0
@@ -269,7 +281,8 @@ class GraphNode(Node):
     def declare_parameter(self, name: str, *args: Any, **kw: Any) -> Any:
         if self._bus is None:
             return super().declare_parameter(name, *args, **kw)
-        value = self._parameter_overrides[name].value
+        given = self._parameter_overrides.get(name)
+        value = given.value if given is not None else args[0]  # (not given: its default)
         self._bus_values[name] = list(value) if isinstance(value, list) else value  # (a copy, as from a file)
         return self.get_parameter(name)
 
@@ -289,7 +302,7 @@ class GraphNode(Node):
         if self._bus is None:
             return super().create_subscription(*args, **kw)
         msg_type, topic, callback = args[:3]
-        return self._bus.subscription(self, msg_type, topic, callback)
+        return self._bus.subscription(self, msg_type, topic, callback, raw=kw.get("raw", False))
 
     def create_timer(self, *args: Any, **kw: Any) -> Any:
         if self._bus is None:
@@ -304,15 +317,39 @@ class GraphNode(Node):
     def publisher(self, topic: str, msg_type: type, qos: QoSProfile = DATA_QOS) -> None:
         self._pubs[topic] = self.create_publisher(msg_type, topic, qos)
         self.published.setdefault(topic, 0)
+        if self._key is not None and auth.authenticated(type_name(msg_type)):
+            self._signers[topic] = auth.Signer(self._key, topic, type_name(msg_type))
 
     def publish(self, topic: str, msg: Any) -> None:
-        self._pubs[topic].publish(msg)
+        signer = self._signers.get(topic)
+        self._pubs[topic].publish(msg if signer is None else signer.sign(msg))
         self.published[topic] += 1
 
     def subscription(
         self, topic: str, msg_type: type, callback: Callable[[Any], None], qos: QoSProfile = DATA_QOS
     ) -> None:
-        self._subs[topic] = self.create_subscription(msg_type, topic, callback, qos)
+        """Subscribe; a topic of an authenticated type is taken serialized and checked before it is
+        deserialized for the callback (a refused message counts in self.rejected, reject_input)."""
+        if self._key is None or not auth.authenticated(type_name(msg_type)):
+            self._subs[topic] = self.create_subscription(msg_type, topic, callback, qos)
+            return
+        check = auth.Verifier(self._key, topic).check
+
+        def on_raw(data: bytes) -> None:
+            why = check(data)
+            if why is None:
+                callback(deserialize_message(data, msg_type))
+            else:
+                self.reject_input(topic, why)
+
+        self._subs[topic] = self.create_subscription(msg_type, topic, on_raw, qos, raw=True)
+
+    def reject_input(self, topic: str, why: str) -> None:
+        """Count a refused input on topic; its first refusal is logged (the plant also reports it)."""
+        n = self.rejected.get(topic, 0) + 1
+        self.rejected[topic] = n
+        if n == 1:
+            self.get_logger().warning(f"rejected a message on {topic}: {why} (every rejection is counted)")
 
     # --- start gate ------------------------------------------------------------------------
     def unmatched(self) -> dict[str, tuple[int, int]]:
@@ -346,6 +383,8 @@ class GraphNode(Node):
                 KeyValue(key="host", value=socket.gethostname()),
             ],
         )
+        if self._key is not None:
+            auth.sign_status(self._key, READY.name, status, seq=1)  # (one announcement per node)
         self._ready_pub.publish(status)
         self.published[READY.name] += 1
         self.on_ready()
@@ -354,9 +393,14 @@ class GraphNode(Node):
         """Hook: called once, when every endpoint has its peers."""
 
     def watch_peer_processes(self) -> PeerProcesses:
-        """Subscribe to /hmr/ready: who has announced itself, and on this host, its process."""
+        """Subscribe to /hmr/ready: who has announced itself (authenticated), and on this host, its process."""
         peers = PeerProcesses()
-        self.create_subscription(DiagnosticStatus, READY.name, peers.on_ready, LATCHED_QOS)
+        cb = peers.on_ready
+        if self._key is not None:
+            cb = auth.verified(
+                auth.StatusVerifier(self._key, READY.name).check, lambda why: self.reject_input(READY.name, why), cb
+            )
+        self.create_subscription(DiagnosticStatus, READY.name, cb, LATCHED_QOS)
         return peers
 
     # --- end of run ------------------------------------------------------------------------

@@ -141,6 +141,10 @@ class PlantNode(GraphNode):
 
         return on_input
 
+    def reject_input(self, topic: str, why: str) -> None:
+        """A refused input (also one that failed its authentication): counted and reported by the stepper."""
+        self.stepper.reject(topic, why)
+
     def _on_lost(self, lost: Answer) -> str:
         """A fail-safe node is gone (it left the barrier): the input its answer topic fed takes its
         fail-safe value here (_inputs). A node that feeds no input of the plant (the supervisor):

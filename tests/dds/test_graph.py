@@ -38,7 +38,7 @@ def payloads(bag):
     out: dict[str, list[bytes]] = {}
     for m in read_raw(bag):
         if m.topic not in NON_DETERMINISTIC:
-            out.setdefault(m.topic, []).append(m.data)
+            out.setdefault(m.topic, []).append(digests.canonical(m.type, m.data))
     return out
 
 
