@@ -16,10 +16,13 @@ from pathlib import Path
 from typing import IO
 
 RUN_LOCK = ".hmr-run.lock"
-# What a run writes into its directory (the launcher, the nodes, the recorder, `hmr report`).
+# What a run writes into its directory (the launcher, the nodes, the recorder, `hmr report`); and
+# `hmr bag recover`: the cut-off original it keeps (<name>.mcap.cut), its unfinished output if cut off.
 RUN_ENTRIES = frozenset(
     {"scenario.yaml", "metadata.yaml", "summary.json", "pids.json", "params", "logs", "stats", "profile", "report"}
 )
+RUN_SUFFIXES = (".mcap", ".mcap.cut")
+RUN_PREFIXES = (".report.partial-", ".recover.partial-")
 
 
 class BagDirError(ValueError):
@@ -68,9 +71,23 @@ def foreign_entries(path: Path) -> list[str]:
         e.name
         for e in path.iterdir()
         if e.name not in RUN_ENTRIES | {RUN_LOCK}
-        and not e.name.endswith(".mcap")
-        and not e.name.startswith(".report.partial-")
+        and not e.name.endswith(RUN_SUFFIXES)
+        and not e.name.startswith(RUN_PREFIXES)
     )
+
+
+def check_bag(path: Path, consequence: str) -> None:
+    """BagDirError (its message ending with `consequence`) unless the directory path is an hmr bag:
+    a scenario.yaml or a run lock, neither a link, and nothing else but what a run writes."""
+    foreign = foreign_entries(path)
+    lock_file = path / RUN_LOCK
+    if lock_file.is_symlink() or (path / "scenario.yaml").is_symlink():
+        raise BagDirError(f"{path} is not an hmr bag (its {RUN_LOCK} or scenario.yaml is a link): {consequence}")
+    if foreign or not ((path / "scenario.yaml").is_file() or lock_file.is_file()):
+        what = (
+            f"it holds {', '.join(foreign[:5])}{' ...' if len(foreign) > 5 else ''}" if foreign else "no scenario.yaml"
+        )
+        raise BagDirError(f"{path} is not an hmr bag ({what}): {consequence}")
 
 
 def claim(path: str | Path, overwrite: bool) -> RunLock:
@@ -94,15 +111,7 @@ def _claim(path: Path, overwrite: bool) -> RunLock:
         return RunLock(path)
     if not overwrite:
         raise BagDirError(f"{path} exists and is not empty (use --overwrite to replace an hmr bag)")
-    foreign = foreign_entries(path)
-    lock_file = path / RUN_LOCK
-    if lock_file.is_symlink() or (path / "scenario.yaml").is_symlink():
-        raise BagDirError(f"{path} is not an hmr bag (its {RUN_LOCK} or scenario.yaml is a link): nothing was deleted")
-    if foreign or not ((path / "scenario.yaml").is_file() or lock_file.is_file()):
-        what = (
-            f"it holds {', '.join(foreign[:5])}{' ...' if len(foreign) > 5 else ''}" if foreign else "no scenario.yaml"
-        )
-        raise BagDirError(f"{path} is not an hmr bag ({what}): --overwrite replaces only a bag; nothing was deleted")
+    check_bag(path, "--overwrite replaces only a bag; nothing was deleted")
     lock = RunLock(path)  # refuses a bag a live run holds
     for entry in path.iterdir():
         if entry.name == RUN_LOCK:

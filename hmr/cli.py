@@ -94,6 +94,18 @@ def cmd_play(args: argparse.Namespace) -> int:
     )
 
 
+def cmd_bag_recover(args: argparse.Namespace) -> int:
+    from .bagdir import BagDirError
+    from .recorder.recover import recover
+
+    try:
+        print(recover(args.bag).format())
+    except BagDirError as e:
+        print(f"hmr bag recover: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from .report import format_rows, report
 
@@ -433,6 +445,16 @@ def parser() -> argparse.ArgumentParser:
         "--domain-id", type=domain_id, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)"
     )
     p.set_defaults(func=cmd_play)
+    bg = sub.add_parser("bag", help="bag tools: recover a recording that was cut off")
+    # (each `hmr bag` command takes the bag directory as `bag`: main's last-resort message names it)
+    bsub = bg.add_subparsers(dest="bag_command", required=True)
+    rv = bsub.add_parser(
+        "recover",
+        help="make a cut-off bag (recorder killed, disk full) complete: every complete chunk, a new summary "
+        "and metadata.yaml; the original kept as <name>.mcap.cut (exit 0 if already complete)",
+    )
+    rv.add_argument("bag", help="the bag directory")
+    rv.set_defaults(func=cmd_bag_recover)
     rp = sub.add_parser("report", help="thesis-style figures (PNG) and a summary table from a bag")
     rp.add_argument("bag")
     rp.add_argument("--against", help="a standard-system bag of the same scenario (default: run it in-process)")
@@ -565,25 +587,26 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
-BAG_COMMANDS = ("summary", "report", "play")
+BAG_COMMANDS = ("summary", "report", "play", "bag")
 
 
 def main(argv: list[str] | None = None) -> int:
     from .recorder.bag import BagError
 
     args = parser().parse_args(argv)
+    command = " ".join(c for c in (args.command, getattr(args, "bag_command", None)) if c)
     try:
         return args.func(args)
     except ScenarioError as e:
         print(f"hmr: invalid scenario: {e}", file=sys.stderr)
         return 2
     except BagError as e:
-        print(f"hmr {args.command}: {e}", file=sys.stderr)
+        print(f"hmr {command}: {e}", file=sys.stderr)
         return 2
     except Exception as e:  # noqa: BLE001 - a bag whose content its scenario does not explain
         if args.command not in BAG_COMMANDS:
             raise
-        print(f"hmr {args.command}: {args.bag}: {type(e).__name__}: {e}", file=sys.stderr)
+        print(f"hmr {command}: {args.bag}: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
 
 

@@ -27,6 +27,7 @@ from hmr_runtime.topics import LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDE
 from . import summary as summary_mod
 from .graph import NodeSpec, close_barrier, expected_peers, node_specs
 from .monitor import Report, RunMonitor, fault_of
+from .recorder.bag import BagWriter
 from .scenario import Scenario
 
 RECORDER_MODULE = "hmr.recorder.node"
@@ -96,6 +97,10 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
             "topic_types": [v[0] for v in publishers.values()],
             "topic_publishers": [v[1] for v in publishers.values()],
             "compression": "zstd",
+            # what a killed recorder can lose: the open chunk (BagWriter's bounds)
+            "chunk_max_bytes": BagWriter.chunk_size,
+            "chunk_span_s": BagWriter.chunk_span_s,
+            "chunk_wall_s": BagWriter.chunk_wall_s,
             "drain_quiet_s": 0.5,
             "drain_max_s": 20.0,
         },

@@ -4,7 +4,13 @@ Log time is sim time: the latest /clock this recorder has seen (the /clock messa
 at its own value). It subscribes to the graph's topics up front and to any other topic that
 appears. In lockstep it answers each /clock on /recorder/progress, so the plant never runs ahead
 of the recording - which is why nothing is lost. On SIGINT/SIGTERM it drains what is still in
-flight, then finalises the bag (summary, indexes, metadata.yaml)."""
+flight, then finalises the bag (summary, indexes, metadata.yaml).
+
+Killed, it loses at most the open chunk: chunks are closed and flushed at `chunk_max_bytes`, at
+`chunk_span_s` of sim time and `chunk_wall_s` after the last flush (BagWriter); `hmr bag recover`
+makes the rest a complete bag. A write error (a full disk) stops the recording: the error, naming
+the bag and the errno, is logged, the node stops answering and exits WRITE_FAILED, which ends the
+run with exit 1 and that log line as the reason (the launcher's node-died path)."""
 
 from __future__ import annotations
 
@@ -21,11 +27,12 @@ from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import STOP, GraphNode, install_stop_handlers, make_executor, message_type, stamp_ns
-from hmr_runtime.params import FLOAT, INTS, STR, STRS, ParamSpec, records
+from hmr_runtime.params import FLOAT, INT, INTS, STR, STRS, ParamSpec, records
 
-from .bag import BagWriter, qos_dict
+from .bag import BagWriteError, BagWriter, qos_dict
 
 PROGRESS_TOPIC = T.RECORDER_PROGRESS.name
+WRITE_FAILED = 3  # exit code: the bag could not be written (the log says why)
 PARAMS: ParamSpec = {
     "bag_dir": STR,
     # every topic to record: name, type, and how many publishers the graph will have on it
@@ -33,6 +40,10 @@ PARAMS: ParamSpec = {
     "topic_types": STRS,
     "topic_publishers": INTS,
     "compression": STR,
+    # the bounds of a chunk (what a killed recorder can lose): uncompressed bytes, sim time, wall time
+    "chunk_max_bytes": INT,
+    "chunk_span_s": FLOAT,
+    "chunk_wall_s": FLOAT,
     "drain_quiet_s": FLOAT,
     "drain_max_s": FLOAT,
 }
@@ -49,7 +60,14 @@ class RecorderNode(GraphNode):
         super().__init__("recorder", PARAMS)
         if not self.p["bag_dir"]:
             raise ValueError("parameter bag_dir is empty: where should the bag go?")
-        self.bag = BagWriter(Path(self.p["bag_dir"]), compression=self.p["compression"])
+        self.bag = BagWriter(
+            Path(self.p["bag_dir"]),
+            compression=self.p["compression"],
+            chunk_size=self.p["chunk_max_bytes"],
+            chunk_span_s=self.p["chunk_span_s"],
+            chunk_wall_s=self.p["chunk_wall_s"],
+        )
+        self.write_error: BagWriteError | None = None
         # topic -> [type, number of publishers the graph will have]
         self.expected_topics: dict[str, list[Any]] = {
             t: [ty, n] for t, ty, n in records(self.get_name(), self.p, "topics", "topic_types", "topic_publishers")
@@ -65,6 +83,7 @@ class RecorderNode(GraphNode):
         for topic, (tname, _) in self.expected_topics.items():
             self._record(topic, tname)
         self.create_timer(0.2, self._discover, clock=self._wall)
+        self.create_timer(0.1, self._tick, clock=self._wall)
 
     # --- subscriptions ---------------------------------------------------------------------
     def _record(self, topic: str, tname: str) -> None:
@@ -95,7 +114,28 @@ class RecorderNode(GraphNode):
                 except ValueError as e:
                     self.get_logger().warning(f"not recording {topic}: {e}")
 
+    def _tick(self) -> None:
+        try:
+            self.bag.tick()  # the open chunk is flushed chunk_wall_s after the last, messages or not
+        except BagWriteError as e:
+            self._write_failed(e)
+
+    def _write_failed(self, e: BagWriteError) -> None:
+        """Stop recording: no more answers to the plant (it must not step on unrecorded), then exit."""
+        if self.write_error is None:
+            self.write_error = e
+            self.get_logger().error(f"recording stopped: {e}")
+        STOP.set()
+
     def _on_raw(self, topic: str, data: bytes, is_clock: bool) -> None:
+        if self.write_error is not None:
+            return
+        try:
+            self._take(topic, data, is_clock)
+        except BagWriteError as e:
+            self._write_failed(e)
+
+    def _take(self, topic: str, data: bytes, is_clock: bool) -> None:
         self.last_rx = time.monotonic()
         self._ensure_topic(topic)
         if is_clock:
@@ -116,17 +156,33 @@ class RecorderNode(GraphNode):
         ex.add_node(self)
         while not STOP.is_set():
             ex.spin_once(timeout_sec=0.1)
-        # Drain: keep taking messages until the graph has been quiet for drain_quiet_s.
-        t_end = time.monotonic() + self.p["drain_max_s"]
-        while time.monotonic() - self.last_rx < self.p["drain_quiet_s"] and time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=0.05)
-        self.bag.finish()
+        if self.write_error is None:
+            # Drain: keep taking messages until the graph has been quiet for drain_quiet_s.
+            t_end = time.monotonic() + self.p["drain_max_s"]
+            while time.monotonic() - self.last_rx < self.p["drain_quiet_s"] and time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+                if self.write_error is not None:
+                    break
+        if self.write_error is None:
+            try:
+                self.bag.finish()
+            except BagWriteError as e:
+                self._write_failed(e)
+        if self.write_error is not None:
+            print(f"BAG {self.p['bag_dir']} NOT COMPLETE: {self.write_error}", file=sys.stderr, flush=True)
+            return WRITE_FAILED
         print(f"BAG {self.p['bag_dir']} messages={sum(self.bag.counts().values())}", flush=True)
         return 0
 
     def write_stats(self) -> None:
-        super().write_stats()
-        self.bag.finish()
+        try:
+            super().write_stats()
+        except OSError as e:  # (a full disk)
+            self.get_logger().error(f"no stats written: {e}")
+        try:
+            self.bag.finish()  # (nothing, if it is finished or stopped)
+        except BagWriteError as e:
+            self.get_logger().error(f"recording stopped: {e}")
 
 
 def main(args: list[str] | None = None) -> None:
