@@ -4,7 +4,8 @@
 `.hmr-run.lock` in it, its holder's pid inside; the kernel drops it when the holder dies, however
 it dies). `--overwrite` can never destroy: it empties only a directory that is an hmr bag - a
 `scenario.yaml` and nothing but what a run and `hmr report` write - and that no live run holds.
-Links inside are removed, never followed. Everything else is a BagDirError naming what is in the way."""
+Links inside are removed, never followed. Everything else is a BagDirError naming what is in the way.
+`check_disk_space` refuses a run its file system has no room for, before anything is claimed."""
 
 from __future__ import annotations
 
@@ -88,6 +89,41 @@ def check_bag(path: Path, consequence: str) -> None:
             f"it holds {', '.join(foreign[:5])}{' ...' if len(foreign) > 5 else ''}" if foreign else "no scenario.yaml"
         )
         raise BagDirError(f"{path} is not an hmr bag ({what}): {consequence}")
+
+
+def check_disk_space(path: str | Path, need_bytes: int, free_bytes: int | None = None, freed_bytes: int = 0) -> None:
+    """BagDirError if the file system of bag directory `path` (or of its nearest existing parent)
+    has less than need_bytes free (free_bytes: what it has; default: asked of the system), counting
+    freed_bytes more (what --overwrite deletes)."""
+    path = Path(path)
+    if free_bytes is None:
+        where = path.absolute()
+        while not where.exists() and where != where.parent:
+            where = where.parent
+        free_bytes = shutil.disk_usage(where).free
+    if free_bytes + freed_bytes < need_bytes:
+        freed = f" (+ {freed_bytes / 1e6:.1f} MB in the bag it replaces)" if freed_bytes else ""
+        raise BagDirError(
+            f"not enough disk space for the bag {path}: {free_bytes / 1e6:.1f} MB free on its file system{freed}, "
+            f"the run needs about {need_bytes / 1e6:.1f} MB (an estimate from its duration, rate and topics); free "
+            "some space, shorten duration_s or choose another --bag"
+        )
+
+
+def size_of(path: str | Path) -> int:
+    """Bytes in the regular files under directory path (links not followed; 0 if it is none)."""
+    path = Path(path)
+    if path.is_symlink() or not path.is_dir():
+        return 0
+    total = 0
+    for root, _, files in os.walk(path):
+        for name in files:
+            try:
+                st = os.lstat(os.path.join(root, name))
+            except OSError:
+                continue
+            total += st.st_size if stat.S_ISREG(st.st_mode) else 0
+    return total
 
 
 def claim(path: str | Path, overwrite: bool) -> RunLock:

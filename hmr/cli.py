@@ -34,8 +34,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from hmr_runtime.dds import DomainInUse
 
-    from .bagdir import BagDirError, claim
-    from .launcher import Launcher
+    from .bagdir import BagDirError, check_disk_space, claim, size_of
+    from .launcher import Launcher, estimate_bag_bytes
     from .summary import format_summary
 
     overrides = list(args.set or [])
@@ -49,6 +49,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"hmr run: {e}", file=sys.stderr)
         return 2
     try:
+        # room for the recording? (before the claim: --overwrite empties nothing for a run refused)
+        check_disk_space(bag, estimate_bag_bytes(sc), freed_bytes=size_of(bag) if args.overwrite else 0)
         lock = claim(bag, args.overwrite)  # held until the run is over: no other run can take this bag
     except BagDirError as e:
         launcher.lease.release()

@@ -111,6 +111,25 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
     return specs + [recorder], peers
 
 
+# What a bag takes, for the disk-space check before a run: bytes per recorded topic per exchange
+# step, and a fixed part (the logs, params, schemas). Measured (2026-12-14, this recorder: 1 s
+# chunks, zstd) on 60 s runs through the DDS graph, the MCAP's bytes over (steps x recorded
+# topics): standard_sway 34.7 (33.6 over its full 400 s), line_tension_ideal_surge 39.2,
+# clamping_base_5 37.7, closed_loop_beyond_lee_hydraulic 51.5 (pneumatic 50.6),
+# line_tension_tracking_hydraulic 27.0; the directory's other files 15-40 kB. About 2x the
+# largest, so a run refused is one that would not have fitted (a 400 s standard_sway: estimate
+# 23 MB, bag 6.7 MB). tests/test_recorder_tail.py checks it against what the writer writes.
+BAG_BYTES_PER_TOPIC_STEP = 100
+BAG_BYTES_FIXED = 1 << 20
+
+
+def estimate_bag_bytes(sc: Scenario) -> int:
+    """About the most the run's bag directory will take (see BAG_BYTES_PER_TOPIC_STEP)."""
+    specs, _ = graph_with_recorder(sc, Path("bag"))
+    topics = len(specs[-1].params["topics"]) + 1  # (and the recorder's own progress)
+    return BAG_BYTES_FIXED + (sc.n_steps + 1) * topics * BAG_BYTES_PER_TOPIC_STEP
+
+
 def write_params(spec: NodeSpec, peers: dict[str, int], path: Path) -> None:
     params = dict(spec.params)
     # Reactive nodes take time from their inputs' stamps (sim time), never from a clock, so they do not

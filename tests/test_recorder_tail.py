@@ -3,10 +3,10 @@
 The bag writer closes and flushes a chunk at 1 MiB, or once it spans 1 s of log (sim) time, or 1 s
 of wall time after the last flush, so a killed recorder or a full disk leaves an MCAP that an
 independent reader (tests/mcapwalk.py, no `mcap` library) reads up to its last complete chunk;
-`hmr bag recover DIR` rebuilds a complete MCAP and metadata.yaml from it. The recording is the
-in-memory graph's messages in the order they were published, each logged at the latest /clock as
-the recorder logs it (a stand-in for a DDS recording: same topics, types and payloads; the DDS
-cases are in tests/dds/test_recorder_tail.py)."""
+`hmr bag recover DIR` rebuilds a complete MCAP and metadata.yaml from it; `hmr run` refuses a run
+its file system has no room for. The recording is the in-memory graph's messages in the order
+they were published, each logged at the latest /clock as the recorder logs it (a stand-in for a
+DDS recording: same topics, types and payloads; the DDS cases are in tests/dds/test_recorder_tail.py)."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import errno
 import io
 import os
 import pickle
+import shutil
 import subprocess
 import sys
 from collections import Counter
@@ -360,3 +361,72 @@ def test_overwrite_takes_a_recovered_bag(tmp_path, recording):
     lock = claim(bag, overwrite=True)
     lock.release()
     assert sorted(p.name for p in bag.iterdir()) == [".hmr-run.lock"]
+
+
+# --- disk space before the run ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "standard_sway.yaml",
+        "line_tension_ideal_surge.yaml",
+        "closed_loop_beyond_lee_hydraulic.yaml",
+        "clamping_base_5.yaml",
+    ],
+)
+def test_the_bag_size_estimate_is_above_what_the_writer_writes(tmp_path, name):
+    """The estimate (hmr.launcher.estimate_bag_bytes) against the recorder's writer on the same
+    graph's messages: never below, and not so far above that it refuses runs that would fit."""
+    from hmr.launcher import estimate_bag_bytes
+
+    sc, msgs = record(name, ["duration_s=20", "summary.settle_after_s=10"])
+    with BagWriter(tmp_path / "b") as w:
+        write(w, msgs)
+    size = (tmp_path / "b" / "b_0.mcap").stat().st_size
+    need = estimate_bag_bytes(sc)
+    assert size <= need <= 10 * size + (4 << 20), (size, need)
+    longer = estimate_bag_bytes(scenario.load(SCENARIOS / name, ["duration_s=200", "summary.settle_after_s=10"]))
+    assert need < longer < 10 * need
+
+
+def test_the_disk_space_check_refuses_below_the_estimate(tmp_path):
+    from hmr.bagdir import BagDirError, check_disk_space
+
+    bag = tmp_path / "new" / "bag"  # (does not exist yet: its nearest existing parent's file system)
+    check_disk_space(bag, 50_000_000, free_bytes=50_000_000)
+    with pytest.raises(BagDirError) as e:
+        check_disk_space(bag, 50_000_000, free_bytes=49_999_999)
+    msg = str(e.value)
+    assert str(bag) in msg and "50.0 MB free" in msg and "about 50.0 MB" in msg
+    # --overwrite: what the bag it replaces holds counts as free
+    check_disk_space(bag, 50_000_000, free_bytes=30_000_000, freed_bytes=20_000_000)
+    with pytest.raises(BagDirError, match=r"30.0 MB free on its file system \(\+ 19.0 MB in the bag it replaces\)"):
+        check_disk_space(bag, 50_000_000, free_bytes=30_000_000, freed_bytes=19_000_000)
+    check_disk_space(bag, 50_000_000)  # the real free space of tmp_path's file system (more than that)
+
+
+def test_the_bytes_overwrite_would_free_are_those_of_the_bag_s_own_files(tmp_path):
+    from hmr.bagdir import size_of
+
+    bag = tmp_path / "bag"
+    (bag / "logs").mkdir(parents=True)
+    (bag / "a_0.mcap").write_bytes(bytes(1000))
+    (bag / "logs" / "plant.log").write_bytes(bytes(234))
+    (tmp_path / "elsewhere").write_bytes(bytes(10_000))
+    (bag / "link").symlink_to(tmp_path / "elsewhere")  # (a link's target is not the bag's)
+    assert size_of(bag) == 1234 and size_of(tmp_path / "none") == 0 and size_of(bag / "link") == 0
+
+
+def test_hmr_run_refuses_a_run_its_disk_has_no_room_for(tmp_path, monkeypatch, capsys):
+    """Exit 2 before the bag is claimed or a process started (the launcher is never run)."""
+    from hmr import bagdir, cli, launcher
+
+    real = shutil.disk_usage
+    monkeypatch.setattr(bagdir.shutil, "disk_usage", lambda p: real(p)._replace(free=10_000_000))
+    monkeypatch.setattr(launcher.Launcher, "run", lambda self: pytest.fail("the run started"))
+    bag = tmp_path / "bag"
+    code = cli.main(["run", str(SCENARIOS / "standard_sway.yaml"), "--bag", str(bag), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "not enough disk space" in err and "10.0 MB free" in err and str(bag) in err
+    assert not bag.exists()
