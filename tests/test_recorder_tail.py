@@ -6,7 +6,7 @@ independent reader (tests/mcapwalk.py, no `mcap` library) reads up to its last c
 `hmr bag recover DIR` rebuilds a complete MCAP and metadata.yaml from it; `hmr run` refuses a run
 its file system has no room for. The recording is the in-memory graph's messages in the order
 they were published, each logged at the latest /clock as the recorder logs it (a stand-in for a
-DDS recording: same topics, types and payloads; the DDS cases are in tests/dds/test_recorder_tail.py)."""
+DDS recording: same topics, types and payloads; the DDS cases are in tests/dds/test_recorder_tail_graph.py)."""
 
 from __future__ import annotations
 
