@@ -121,6 +121,12 @@ SCHEMA: dict[str, Entry] = {
         20.0,
         "wall time a node may take to answer one step before it is named as faulty",
     ),
+    "realtime.max_missed_fraction": (
+        number(0.0, 1.0),
+        0.01,
+        "real-time mode: the share of steps that may miss their deadline (an input late, or the plant "
+        "behind) before the run fails (exit 4)",
+    ),
     "lockstep.step_budget_s": (
         number(0.0, 3600.0, lo_open=True),
         20.0,

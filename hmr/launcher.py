@@ -33,6 +33,7 @@ from .scenario import Scenario
 
 RECORDER_MODULE = "hmr.recorder.node"
 ERROR = DiagnosticStatus.ERROR  # a byte
+DEADLINES_MISSED = 4  # exit code: completed, but real time not held or messages missing from the bag
 _PR_SET_PDEATHSIG = 1
 
 
@@ -316,11 +317,34 @@ class Launcher:
         try:
             result.summary = summary_mod.compute(self.bag_dir, self.sc, wall_s=wall, stats_dir=self.bag_dir / "stats")
             result.summary["stepping_real_time_factor"] = self.stepping_rtf
+            self._judge(result)
             result.summary["exit"] = {"code": result.exit_code, "reason": result.reason, "fault": result.fault}
             (self.bag_dir / "summary.json").write_text(json.dumps(result.summary, indent=1))
         except Exception as e:  # a bag cut short may not hold enough to summarise
             result.reason += f" (no summary: {e})"
         return result
+
+    def _judge(self, result: RunResult) -> None:
+        """A run that completed but did not hold real time, or whose bag misses what was published,
+        did not do what it claims: exit DEADLINES_MISSED, the reason saying what and why."""
+        s = result.summary
+        if result.exit_code != 0 or s is None:
+            return
+        problems = []
+        rt = s.get("realtime")
+        if rt is not None and rt.get("held") is False:
+            problems.append(
+                f"real time not held: {rt['missed_steps']} of {rt['steps']} steps missed their deadline "
+                f"({100 * rt['missed_fraction']:.1f} % > realtime.max_missed_fraction "
+                f"{100 * rt['max_missed_fraction']:.1f} %): {rt['late_inputs']} inputs late, {rt['lost_inputs']} never "
+                f"arrived, the plant behind at {rt['overruns']} deadlines"
+            )
+        rec = s["recording"]
+        if rec["dropped"]:
+            problems.append(f"recording incomplete: dropped {rec['dropped']} ({rec['dropped_why']})")
+        if problems:
+            result.exit_code = DEADLINES_MISSED
+            result.reason = "; ".join(problems)
 
     def _watch(self) -> RunResult:
         plant = next(p for p in self.procs if p.name == "plant")

@@ -135,7 +135,23 @@ def compute(
         out["wall_s"] = round(wall_s, 2)
         out["real_time_factor"] = round(out["duration_s"] / wall_s, 2) if wall_s > 0 else None
     out["recording"] = recording_check(bag_dir, stats_dir)
+    if sc["mode"] == "realtime":
+        out["realtime"] = realtime_check(sc, stats_dir)
     return out
+
+
+def realtime_check(sc: Scenario, stats_dir: Path | None) -> dict[str, Any]:
+    """Did a real-time run hold its deadlines? From the plant's end-of-run counts (stats/plant.json):
+    steps that missed (an input not in by the step's deadline, or the plant itself behind), late and
+    lost inputs; held when the missed share is within realtime.max_missed_fraction."""
+    limit = float(sc["realtime.max_missed_fraction"])
+    path = stats_dir / "plant.json" if stats_dir is not None else None
+    rt = json.loads(path.read_text()).get("realtime") if path is not None and path.is_file() else None
+    if rt is None:  # (the plant wrote no counts: killed, or a bag from before they existed)
+        return {"held": None, "max_missed_fraction": limit}
+    steps = max(int(rt["steps"]), 1)
+    fraction = int(rt["missed_steps"]) / steps
+    return {**rt, "missed_fraction": fraction, "max_missed_fraction": limit, "held": fraction <= limit}
 
 
 SWL_PER_LINE_KN = 2000.0  # safe working load of one Dyneema line (thesis 5.5)
@@ -360,12 +376,21 @@ def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, An
             if stats.get("rejected"):
                 rejected[stats["node"]] = stats["rejected"]
     mismatched = {t: {"sent": n, "in_bag": bag.get(t, 0)} for t, n in sent.items() if bag.get(t, 0) != n}
+    dropped = {t: c["sent"] - c["in_bag"] for t, c in mismatched.items() if c["sent"] > c["in_bag"]}
     return {
         "topics": len(bag),
         "messages": int(sum(bag.values())),
         "checked_topics": len(sent),
         "complete": bool(sent) and not mismatched,
         "mismatched": mismatched,
+        # published but not in the bag; why: the recorder did not take them before its publisher's
+        # history (KEEP_LAST, DATA_QOS depth) was overwritten - in real time nothing waits for it
+        "dropped": dropped,
+        "dropped_why": (
+            f"not taken by the recorder before its publisher's history (KEEP_LAST {T.DATA_QOS.depth}) was overwritten"
+            if dropped
+            else ""
+        ),
         "rejected_inputs": rejected,
     }
 
@@ -486,6 +511,14 @@ def format_summary(s: dict[str, Any]) -> str:
         f"recording           {r['messages']} messages on {r['topics']} topics; "
         + ("complete: every published message is in the bag" if r["complete"] else f"INCOMPLETE: {r['mismatched']}")
     )
+    rt = s.get("realtime")
+    if rt and rt.get("held") is not None:
+        rows.append(
+            ("real time           held: " if rt["held"] else "DEADLINES missed    ")
+            + f"{rt['missed_steps']} of {rt['steps']} steps ({100 * rt['missed_fraction']:.1f} %, allowed "
+            f"{100 * rt['max_missed_fraction']:.1f} %); {rt['late_inputs']} inputs late, {rt['lost_inputs']} never "
+            f"arrived, the plant behind at {rt['overruns']} deadlines"
+        )
     for node, topics in r.get("rejected_inputs", {}).items():
         rows.append(
             f"REJECTED inputs     {node}: "

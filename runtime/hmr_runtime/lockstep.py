@@ -97,7 +97,12 @@ class Lockstep:
         self.now_ns = -1
         self.rejected: dict[str, int] = {}  # topic -> answers rejected (stamped in the future)
         self.lost: set[str] = set()
+        # real-time mode: inputs not in by their step's deadline, steps with any such input or at
+        # whose deadline the owner itself was already late (its step and publish took too long)
         self.deadline_misses = 0
+        self.missed_steps = 0
+        self.overruns = 0
+        self.steps_run = 0
         # Who has announced itself (/hmr/ready), and the process of each on this host: a fail-safe
         # node whose process has ended is lost at once, not after its DDS lease (which outlasts the
         # step timeout, so that a paused node is not lost: hmr_runtime.dds)
@@ -167,9 +172,25 @@ class Lockstep:
         self._last_report = now
         sim = k * self.dt_s
         rtf = sim / max(now - self._wall0, 1e-9)
-        kv = {"step": k, "of": n, "t_s": f"{sim:.3f}", "rtf": f"{rtf:.3f}", "misses": self.deadline_misses}
+        kv = {
+            "step": k,
+            "of": n,
+            "t_s": f"{sim:.3f}",
+            "rtf": f"{rtf:.3f}",
+            "misses": self.deadline_misses,
+            "missed_steps": self.missed_steps,
+        }
         self.node.publish(LOCKSTEP_PROGRESS.name, report(DiagnosticStatus.OK, "lockstep", state, **kv))
         self.echo(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}")
+
+    def realtime_stats(self) -> dict[str, int]:
+        """What real-time mode missed (the plant's end-of-run stats; the summary judges them)."""
+        return {
+            "steps": self.steps_run,
+            "missed_steps": self.missed_steps,
+            "late_inputs": self.deadline_misses,
+            "overruns": self.overruns,
+        }
 
     # --- the protocol ----------------------------------------------------------------------
     def wait_ready(self) -> int | None:
@@ -305,12 +326,18 @@ class Lockstep:
             if realtime:
                 if k == n:
                     break
-                self.spin_until(self._wall0 + (k + 1) * self.dt_s)
+                deadline = self._wall0 + (k + 1) * self.dt_s
+                overrun = time.monotonic() > deadline  # the owner is behind before it waits at all
+                self.spin_until(deadline)
                 if STOP.is_set():
                     self.echo(f"STOPPED at step {k} (signal)")
                     return STOPPED
                 self.drop_lost(k)  # real time too: a lost valve driver's valve closes
-                self.deadline_misses += late(t_ns)
+                n_late = late(t_ns)
+                self.deadline_misses += n_late
+                self.overruns += overrun
+                self.missed_steps += overrun or n_late > 0
+                self.steps_run = k + 1
             else:
                 code = self.wait_step(k, t_ns)
                 if code is not None:

@@ -410,9 +410,12 @@ class GraphNode(Node):
             return
         d = Path(run_dir) / "stats"
         d.mkdir(parents=True, exist_ok=True)
-        (d / f"{self.get_name()}.json").write_text(
-            json.dumps({"node": self.get_name(), "published": self.published, "rejected": self.rejected}, indent=1)
-        )
+        stats = {"node": self.get_name(), "published": self.published, "rejected": self.rejected}
+        (d / f"{self.get_name()}.json").write_text(json.dumps({**stats, **self.extra_stats()}, indent=1))
+
+    def extra_stats(self) -> dict[str, Any]:
+        """Hook: more end-of-run counts of this node, for its stats file."""
+        return {}
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Before the node goes: wait (bounded) until every reader has acknowledged what this node

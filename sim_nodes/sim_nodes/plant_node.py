@@ -103,6 +103,7 @@ class PlantNode(GraphNode):
         self.valve_of = {T.valve_state(a).name: a for a in self.actuator_ids}
         self.side_of = {T.clamp_command(s).name: s for s in CLAMP_SIDE_IDS} if self.clamping else {}
         self.closed: set[str] = set()  # actuator ids / clamp sides held at their fail-safe input
+        self.taken: dict[str, int] = {}  # input id -> steps for which it arrived (at any time)
         for ans in barrier:
             cls = message_type(ans.type)
             if cls is ValveState:  # a valve opens at most fully either way
@@ -137,6 +138,8 @@ class PlantNode(GraphNode):
                 return
             if msg.fail_safe:
                 self.closed.add(own_id)  # latched: this input stays closed whatever arrives next
+            if ns > store.get(own_id, (-1, 0.0))[0]:
+                self.taken[own_id] = self.taken.get(own_id, 0) + 1  # (steps it answered, for real time)
             store[own_id] = (ns, value)
 
         return on_input
@@ -283,6 +286,15 @@ class PlantNode(GraphNode):
         if not all(math.isfinite(v) for v in self.core.y):
             return f"plant state not finite at step {k}"
         return None
+
+    def extra_stats(self) -> dict[str, Any]:
+        if self.p["mode"] != "realtime":
+            return {}
+        rt: dict[str, Any] = self.stepper.realtime_stats()
+        inputs = list(self.actuator_ids) + (list(CLAMP_SIDE_IDS) if self.clamping else [])
+        # an input of a step that never arrived at all (not late: lost), the fail-safe-closed aside
+        rt["lost_inputs"] = sum(max(0, rt["steps"] - self.taken.get(i, 0)) for i in inputs if i not in self.closed)
+        return {"realtime": rt}
 
     def _late(self, t_ns: int) -> int:
         """Real-time mode: the inputs of step t_ns that have not arrived (the last value is held)."""

@@ -1,0 +1,76 @@
+"""Issue 10 item 8 over DDS: a real-time run that does not hold its deadlines, or whose recording
+dropped messages, says so in its summary and exits 4 (the finding: at 100 Hz every valve command
+late, |x| 3.8 m, and the run exited 0; at 500 Hz 7 % of /clock missing from the bag, silently).
+
+The misses are made for sure, not hoped for from a slow machine: a node (or the recorder) is
+paused (SIGSTOP) for longer than many steps of the run."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from conftest import wait_for
+
+from hmr_runtime import topics as T
+
+pytestmark = pytest.mark.dds
+DEADLINES_MISSED = 4
+
+
+def stepping(bag: Path) -> bool:
+    log = bag / "logs" / "plant.log"
+    return log.is_file() and "PROGRESS" in log.read_text()
+
+
+def pause(bag: Path, node: str, seconds: float) -> None:
+    pid = json.loads((bag / "pids.json").read_text())[node]
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(seconds)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+
+
+def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(runs):
+    p, bag = runs.start(
+        "line_tension_ideal_surge.yaml",
+        "duration_s=12",
+        "summary.settle_after_s=6",
+        "excitation.ramp_s=2",
+        extra=("--mode", "realtime"),
+        name="late",
+    )
+    wait_for(lambda: stepping(bag), 120, "the run to step")
+    pause(bag, "allocator", 2.0)  # 40 steps at 20 Hz without a setpoint, so without a valve command
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == DEADLINES_MISSED, err
+    rt = json.loads((bag / "summary.json").read_text())["realtime"]
+    assert not rt["held"] and rt["missed_steps"] > 0 and rt["late_inputs"] > 0
+    assert rt["missed_fraction"] > rt["max_missed_fraction"]
+    assert "real time not held" in err and "realtime.max_missed_fraction" in err
+    assert "DEADLINES" in out  # the summary's line
+
+
+def test_a_real_time_recording_that_dropped_messages_says_what_and_why_and_exits_non_zero(runs):
+    p, bag = runs.start(
+        "standard_surge.yaml",
+        "duration_s=8",
+        "summary.settle_after_s=4",
+        "excitation.ramp_s=1",
+        "exchange_rate_hz=200",
+        "realtime.max_missed_fraction=1",  # (only the recording is in question here)
+        extra=("--mode", "realtime"),
+        name="drop",
+    )
+    wait_for(lambda: stepping(bag), 120, "the run to step")
+    pause(bag, "recorder", 2.5)  # 500 steps: more than the publishers' history (DATA_QOS depth)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == DEADLINES_MISSED, err
+    rec = json.loads((bag / "summary.json").read_text())["recording"]
+    assert not rec["complete"] and rec["dropped"].get(T.CLOCK.name, 0) > 0
+    assert "recording incomplete" in err and T.CLOCK.name in err and "history" in err
