@@ -28,8 +28,11 @@
           <transport_id>hmr_udp_loopback</transport_id>
         </userTransports>
         <builtin>
-          <!-- A participant that dies is dropped after 5 s (default 20 s): the plant learns that a
-               fail-safe node (a clamp valve driver) is gone well within lockstep.timeout_s. -->
+          <!-- The lease of a participant that falls silent (default 20 s). `hmr run` writes its own
+               copy of this profile to BAG/params/fastdds.xml with the lease set to
+               lockstep.timeout_s + 5 s, so that a node paused for less than the timeout is not
+               dropped (hmr_runtime.dds); the stepper learns that a node on this host has died from
+               its process, at once. 5 s here is for the tools that use this file as it is. -->
           <discovery_config>
             <leaseDuration>
               <sec>5</sec>
