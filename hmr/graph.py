@@ -20,6 +20,7 @@ from hmr_runtime.topics import (
     LOCKSTEP_PROGRESS,
     MEAS_POSITION,
     MEAS_TENSIONS,
+    PLANT_STATE,
     RELATIVE_MOTION,
     Topic,
 )
@@ -154,7 +155,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         amps = [v["excitation.amplitude_kn"] * 1e3]
         freqs = [v["excitation.frequency_rad_s"]]
     plant_pub = (
-        [CLOCK, RELATIVE_MOTION, EXCITATION, LINE_STATES, LOCKSTEP_PROGRESS, LOCKSTEP_FAULT]
+        [CLOCK, RELATIVE_MOTION, PLANT_STATE, EXCITATION, LINE_STATES, LOCKSTEP_PROGRESS, LOCKSTEP_FAULT]
         + ([ACTUATOR_STATES] if act else [])
         + ([DAMPER_STATES] if system.has_damper_states else [])
     )
@@ -209,7 +210,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
                 "actuated": bool(act),
             },
             [MEAS_POSITION] + ([MEAS_TENSIONS] if act else []),
-            [RELATIVE_MOTION] + ([LINE_STATES] if act else []),
+            [PLANT_STATE] + ([LINE_STATES] if act else []),
             answer=MEAS_POSITION,
         )
     )

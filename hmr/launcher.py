@@ -40,9 +40,9 @@ _PR_SET_PDEATHSIG = 1
 def _die_with(launcher_pid: int, sig: int) -> Any:
     """The preexec_fn of a node: in the child before exec, ask the kernel for signal `sig` when the
     launcher dies, however it dies, so no node outlives its run (each node has its own session,
-    so a terminal's Ctrl-C does not reach it). SIGKILL for every node but the recorder: a node
-    stopped (SIGSTOP) or busy in a step takes no other signal; the recorder gets SIGTERM, to
-    finalise its bag, and exits by itself within its stop grace (hmr_runtime.node.STOP_GRACE_S)."""
+    so a terminal's Ctrl-C does not reach it). SIGKILL, for the recorder too: a node stopped
+    (SIGSTOP) or busy in a step takes no other signal (a stopped recorder would keep the bag's run
+    lock); the recorder then loses at most its open chunk (`hmr bag recover` completes the bag)."""
 
     def preexec() -> None:
         import ctypes
@@ -199,7 +199,7 @@ class Launcher:
             stderr=subprocess.STDOUT,
             start_new_session=True,
             stdin=subprocess.DEVNULL,
-            preexec_fn=_die_with(os.getpid(), signal.SIGTERM if spec.name == "recorder" else signal.SIGKILL),
+            preexec_fn=_die_with(os.getpid(), signal.SIGKILL),
             pass_fds=self.hold_fds,
         )
         return NodeProcess(spec.name, popen, log, f)

@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DamperStateArray.msg"
   "msg/ClampCommand.msg"
   "msg/MotionEstimate.msg"
+  "msg/PlantState.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -77,3 +77,10 @@ def test_colcon_sees_every_package_of_the_graph_with_its_dependencies():
         "--names-only",
     )
     assert set(r.stdout.split()) == {"hmr_msgs", "hmr_runtime", "control_nodes"}
+
+
+def test_every_test_module_has_a_basename_of_its_own():
+    """pytest (rootdir-relative imports, no __init__.py) stops `make test` at collection when two
+    test modules share a basename: it happened twice (tests/dds/test_watchdogs.py, test_auth.py)."""
+    names = [p.name for p in (REPO / "tests").rglob("test_*.py")]
+    assert sorted(n for n in set(names) if names.count(n) > 1) == []

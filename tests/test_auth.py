@@ -1,7 +1,7 @@
 """Authenticated messages (hmr_runtime.auth, issue 10 item 1) without DDS: the MAC and the sequence
 number on the serialized bytes, the run's secret file, the signed announcements, every node of a
 graph signing and checking (fake I/O), and a node refusing what is not signed by the run. The
-forger over DDS: tests/dds/test_auth.py."""
+forger over DDS: tests/dds/test_forger.py."""
 
 from __future__ import annotations
 
@@ -91,6 +91,30 @@ HMR_TYPES = [
 ]  # fmt: skip
 
 
+def emptied(msg):
+    """msg with every sequence, nested too, emptied."""
+    for name, t in msg.get_fields_and_field_types().items():
+        if t.startswith("sequence<"):
+            setattr(msg, name, [])
+        elif "/" in t and not t.endswith("]"):
+            emptied(getattr(msg, name))
+    return msg
+
+
+@pytest.mark.parametrize("type_name", HMR_TYPES)
+def test_a_message_with_empty_sequences_is_signed_whole(type_name):
+    """An empty sequence: serialize_message's buffer is longer than the message (trailing bytes)."""
+    from hmr_runtime.node import message_type
+
+    cls = message_type(type_name)
+    msg = emptied(filled(cls))
+    data = auth.Signer(KEY, TOPIC, type_name).sign(msg)
+    assert auth.Verifier(KEY, TOPIC).check(data) is None
+    got = deserialize_message(data, cls)
+    got.auth = msg.auth  # (the MAC is the signer's)
+    assert got == msg
+
+
 @pytest.mark.parametrize("type_name", HMR_TYPES)
 def test_a_signed_message_carries_no_uninitialised_padding_and_every_value(type_name):
     """rclpy's serialize_message leaves alignment bytes uninitialised: bytes that differ between
@@ -169,7 +193,12 @@ def test_a_signed_announcement_passes_and_a_changed_or_unsigned_one_does_not():
     msg = auth.sign_status(KEY, T.READY.name, ready(), seq=1)
     v = auth.StatusVerifier(KEY, T.READY.name)
     assert v.check(msg) is None
-    assert "replay" in v.check(msg)
+    assert v.check(msg) is None  # the same announcement redelivered (latched, after a rediscovery)
+    older = auth.sign_status(KEY, T.READY.name, ready(), seq=1)
+    older.message = "ready again"
+    assert "authentication failed" in v.check(older)
+    replay = auth.sign_status(KEY, T.READY.name, ready(), seq=2)
+    assert v.check(replay) is None and v.check(auth.sign_status(KEY, T.READY.name, ready(), seq=1)) is not None
     forged = auth.sign_status(bytes(32), T.READY.name, ready(), seq=2)
     assert "authentication failed" in auth.StatusVerifier(KEY, T.READY.name).check(forged)
     msg.hardware_id = "13"  # another process claimed

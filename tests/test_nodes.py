@@ -12,7 +12,6 @@ import pytest
 from conftest import REPO, SCENARIOS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fakeio import fake_ros
-from rosgraph_msgs.msg import Clock
 
 from hmr import inprocess, launcher, scenario
 from hmr_runtime import topics as T
@@ -88,6 +87,15 @@ def check_fake_graph(name, tmp_path, rng, key_file=None):
         assert np.array_equal(np.array(diameters).T[:-1], ref.clamp_diameters_m[:-1])
 
 
+def tick(t_ns: int):
+    """The plant's state of step t_ns (the clamp valves' tick)."""
+    from hmr_msgs.msg import PlantState
+
+    m = PlantState()
+    m.header.stamp = to_stamp(t_ns)
+    return m
+
+
 def status(t_ns: int, level: bytes) -> DiagnosticArray:
     out = DiagnosticArray(status=[DiagnosticStatus(level=level, name="clamp_supervisor", message="m")])
     out.header.stamp = to_stamp(t_ns)
@@ -99,7 +107,7 @@ def clamp_valve(io, side, tmp_path):
     sc = scenario.load(SCENARIOS / "clamping_base_5.yaml")
     specs, _ = launcher.graph_with_recorder(sc, tmp_path)
     spec = next(s for s in specs if s.name == f"clamp_valve_{side}")
-    return io.make(node_class(spec.module), {**spec.params, **peer_params({T.CLOCK.name: 0})})
+    return io.make(node_class(spec.module), {**spec.params, **peer_params({T.PLANT_STATE.name: 0})})
 
 
 def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_closes_it_for_good(tmp_path):
@@ -108,10 +116,10 @@ def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_clo
         topic = T.clamp_command("pos").name
         io.deliver(T.SUPERVISOR_STATUS.name, status(0, DiagnosticStatus.OK))
         assert topic not in io.sent  # the status alone: not yet
-        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(0)))
+        io.deliver(T.PLANT_STATE.name, tick(0))
         (first,) = io.sent[topic]
         assert stamp_ns(first.header.stamp) == 0 and first.control_valve_diameter_m == 0.05 and not first.fail_safe
-        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(20_000_000)))  # the other order
+        io.deliver(T.PLANT_STATE.name, tick(20_000_000))  # the other order
         assert len(io.sent[topic]) == 1
         io.deliver(T.SUPERVISOR_STATUS.name, status(20_000_000, DiagnosticStatus.ERROR))
         second = io.sent[topic][1]
@@ -119,7 +127,7 @@ def test_a_clamp_valve_answers_once_both_inputs_of_a_step_are_in_and_a_fault_clo
         assert second.fail_safe and valve.core.fail_safe
         for k in (2, 3):  # latched: closed whatever the supervisor says next
             io.deliver(T.SUPERVISOR_STATUS.name, status(k * 20_000_000, DiagnosticStatus.OK))
-            io.deliver(T.CLOCK.name, Clock(clock=to_stamp(k * 20_000_000)))
+            io.deliver(T.PLANT_STATE.name, tick(k * 20_000_000))
         assert [m.control_valve_diameter_m for m in io.sent[topic][2:]] == [0.0, 0.0]
 
 
@@ -128,13 +136,13 @@ def test_a_clamp_valve_whose_supervisor_is_gone_closes_and_answers_the_clock_alo
         valve = clamp_valve(io, "neg", tmp_path)
         valve.ready = True
         topic = T.clamp_command("neg").name
-        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(0)))
+        io.deliver(T.PLANT_STATE.name, tick(0))
         assert topic not in io.sent  # waits for the supervisor's status of the step
         io.peers[T.SUPERVISOR_STATUS.name] = 0  # its publisher left the graph
         io.fire_timers()
         (out,) = io.sent[topic]
         assert stamp_ns(out.header.stamp) == 0 and out.control_valve_diameter_m == 0.0 and out.fail_safe
-        io.deliver(T.CLOCK.name, Clock(clock=to_stamp(20_000_000)))
+        io.deliver(T.PLANT_STATE.name, tick(20_000_000))
         assert len(io.sent[topic]) == 2
 
 

@@ -19,7 +19,7 @@ from test_lockstep import reports, setup
 from hmr_runtime import topics as T
 from hmr_runtime.dds import PROFILE, profile_with_lease
 from hmr_runtime.lockstep import FAULT, values
-from hmr_runtime.node import process_gone, to_stamp
+from hmr_runtime.node import PeerProcesses, machine_and_pid_namespace, process_gone, process_start, to_stamp
 
 NS = "{http://www.eprosima.com}"
 
@@ -40,12 +40,14 @@ def test_the_run_profile_s_lease_is_the_one_asked_for_and_the_rest_of_the_profil
     assert shape(root) == shape(base)
 
 
-def ready_from_process(io, owner, name, pid):
+def ready_from_process(io, owner, name, pid, machine=None):
     owner.ready = True
-    io.deliver(
-        T.READY.name,
-        DiagnosticStatus(name=name, hardware_id=str(pid), values=[KeyValue(key="host", value=socket.gethostname())]),
-    )
+    values = [
+        KeyValue(key="host", value=socket.gethostname()),
+        KeyValue(key="machine", value=machine_and_pid_namespace() if machine is None else machine),
+        KeyValue(key="start", value=process_start(pid)),
+    ]
+    io.deliver(T.READY.name, DiagnosticStatus(name=name, hardware_id=str(pid), values=values))
 
 
 def test_a_fail_safe_node_whose_process_ended_is_lost_at_once_and_a_paused_one_is_not():
@@ -94,3 +96,23 @@ def test_an_owner_step_over_its_budget_is_a_named_fault_and_steps_within_it_are_
         assert f.name == "owner" and values(f)["step"] == "3"
         assert "budget of 0.05 s" in f.message and "lockstep.step_budget_s" in f.message
         assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)  # no alarm left behind
+
+
+def test_a_process_id_is_only_watched_where_it_names_the_process():
+    """Another machine or pid namespace (a container with the same hostname) is not watched: its pid
+    means nothing here; and a pid taken over by another process is an ended one."""
+    proc = subprocess.Popen(["sleep", "60"])
+    try:
+        peers = PeerProcesses()
+        for name, machine in (("here", None), ("elsewhere", "another-boot:4026531836")):
+            values = [
+                KeyValue(key="machine", value=machine_and_pid_namespace() if machine is None else machine),
+                KeyValue(key="start", value=process_start(proc.pid)),
+            ]
+            peers.on_ready(DiagnosticStatus(name=name, hardware_id=str(proc.pid), values=values))
+        assert set(peers.pids) == {"here"} and not peers.gone("here") and not peers.gone("elsewhere")
+        assert process_gone(proc.pid, start="1")  # the same pid, started at another time: not that process
+    finally:
+        proc.kill()
+        proc.wait()
+    assert peers.gone("here")

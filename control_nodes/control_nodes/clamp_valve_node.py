@@ -9,10 +9,9 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from hmr_msgs.msg import ClampCommand
+from hmr_msgs.msg import ClampCommand, PlantState
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import topics as T
 from hmr_runtime.join import StampJoin
@@ -38,12 +37,12 @@ class ClampValveNode(GraphNode):
         self.join = StampJoin(["clock", "status"])  # a step: its /clock and the supervisor's status (faulted?)
         self.supervisor_lost = False
         self.peers = self.watch_peer_processes()
-        self.subscription(T.CLOCK.name, Clock, self.on_clock)
+        self.subscription(T.PLANT_STATE.name, PlantState, self.on_clock)  # (the step's authenticated tick)
         self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
         self.create_timer(0.2, self._watch_supervisor, clock=RosClock(clock_type=ClockType.STEADY_TIME))
 
-    def on_clock(self, msg: Clock) -> None:
-        self._fire(self.join.put("clock", stamp_ns(msg.clock), True))
+    def on_clock(self, msg: PlantState) -> None:
+        self._fire(self.join.put("clock", stamp_ns(msg.header.stamp), True))
 
     def on_status(self, msg: DiagnosticArray) -> None:
         faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)

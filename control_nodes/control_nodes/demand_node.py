@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import sys
 
-from hmr_msgs.msg import TensionSetpoints
-from rosgraph_msgs.msg import Clock
+from hmr_msgs.msg import PlantState, TensionSetpoints
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
@@ -27,10 +26,10 @@ class DemandNode(GraphNode):
         if not self.ids:
             raise ValueError("parameter actuator_ids is empty: whose tension is demanded?")
         self.publisher(T.SETPOINTS.name, TensionSetpoints)
-        self.subscription(T.CLOCK.name, Clock, self.on_clock)
+        self.subscription(T.PLANT_STATE.name, PlantState, self.on_clock)  # (the step's authenticated tick)
 
-    def on_clock(self, msg: Clock) -> None:
-        f = self.core.tension_n(stamp_ns(msg.clock) / 1e9)
+    def on_clock(self, msg: PlantState) -> None:
+        f = self.core.tension_n(stamp_ns(msg.header.stamp) / 1e9)
         out = TensionSetpoints(
             axis=self.p["axis"],
             force_demand_n=f,
@@ -39,7 +38,7 @@ class DemandNode(GraphNode):
             actuator_ids=self.ids,
             tension_n=[f] * len(self.ids),
         )
-        out.header.stamp = msg.clock
+        out.header.stamp = msg.header.stamp
         self.publish(T.SETPOINTS.name, out)
 
 

@@ -22,6 +22,8 @@ import yaml
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from hmr_runtime.auth import KEY_FILE
+
 from ..bagdir import BagDirError, RunLock, check_bag
 from .bag import BagError, BagWriteError, BagWriter, check_readable, mcap_path, topic_counts
 
@@ -68,12 +70,19 @@ def recover(bag_dir: str | Path) -> Recovery:
     path = mcap_path(bag_dir)
     try:
         check_readable(bag_dir)
-        return Recovery(path, complete=True, counts=topic_counts(bag_dir), size=path.stat().st_size)
+        complete = True
     except BagError:
-        pass
-    _check_magic(path)
+        complete = False
+    key = bag_dir / KEY_FILE  # a dead run's secret (its launcher was killed): no one needs it, no one
+    if complete and not key.exists():  # should get it with the bag
+        return Recovery(path, complete=True, counts=topic_counts(bag_dir), size=path.stat().st_size)
+    if not complete:
+        _check_magic(path)
     lock = RunLock(bag_dir)  # a live run's bag is refused; none can claim this one while we work
     try:
+        key.unlink(missing_ok=True)
+        if complete:
+            return Recovery(path, complete=True, counts=topic_counts(bag_dir), size=path.stat().st_size)
         return _recover(bag_dir, path)
     except (OSError, BagWriteError) as e:
         raise BagDirError(f"{bag_dir}: cannot write the recovered bag ({e}); nothing was changed") from None

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hmr_runtime.topics import CLOCK, DAMPER_STATES, SUPERVISOR_STATUS, Topic, clamp_command
+from hmr_runtime.topics import DAMPER_STATES, PLANT_STATE, SUPERVISOR_STATUS, Topic, clamp_command
 
 from ..schema import Entry, ScenarioError, integer, non_negative, number, positive
 from .base import NodeSpec, System
@@ -92,7 +92,7 @@ class Clamping(System):
                         "close_end_s": v["clamping.close_end_s"],
                     },
                     [clamp_command(side)],
-                    [CLOCK, SUPERVISOR_STATUS],
+                    [PLANT_STATE, SUPERVISOR_STATUS],
                     answer=clamp_command(side),
                     fail_safe_on_loss=True,
                 )

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from control_nodes.core import build as core_build
-from hmr_runtime.topics import CLOCK, SETPOINTS
+from hmr_runtime.topics import PLANT_STATE, SETPOINTS
 from sim_nodes.models.line_actuator import ActuatorParameters
 
 from ..schema import Entry, ScenarioError, choice, integer, non_negative, positive
@@ -144,7 +144,7 @@ class LineTension(LineTensionIdeal):
                 "omega_rad_s": v["tracking.frequency_rad_s"],
             },
             [SETPOINTS],
-            [CLOCK],
+            [PLANT_STATE],
             answer=SETPOINTS,
         )
 

@@ -186,9 +186,12 @@ def zero_padding(type_name: str, data: bytes) -> bytes:
     padded with zeros to a multiple of 4 bytes as Fast DDS pads a payload it sends."""
     pkg, _, name = type_name.split("/")
     buf = bytearray(data)
-    end = _walk(f"{pkg}/{name}")(buf, 0)
-    if 4 + end != len(buf):
-        raise ValueError(f"CDR walk of {type_name}: {4 + end} bytes walked of {len(buf)}")
+    end = 4 + _walk(f"{pkg}/{name}")(buf, 0)
+    # serialize_message may return a few bytes more than the message (its size estimate aligns an
+    # empty sequence that the serializer then does not): they are no part of it
+    if end > len(buf):
+        raise ValueError(f"CDR walk of {type_name}: {end} bytes walked of {len(buf)}")
+    del buf[end:]
     buf += bytes(-len(buf) % 4)
     return bytes(buf)
 
@@ -202,15 +205,18 @@ class Signer:
         self.seq = 0
 
     def sign(self, msg: Any) -> bytes:
-        """msg serialized, with its Auth filled (msg.auth.seq is set; msg.auth.mac stays zero)."""
+        """msg serialized, with its Auth filled (msg.auth.seq is set; msg.auth.mac is not used)."""
         self.seq += 1
         msg.auth.seq = self.seq
         # Its padding zeroed, and padded to a multiple of 4 bytes as Fast DDS pads a payload it sends
         # (the encapsulation options untouched): what the receiver gets is exactly what was signed.
         data = zero_padding(self._type, serialize_message(msg))
+        head, tail = data[: MAC_AT.start], data[MAC_AT.stop :]
         h = self._h.copy()
-        h.update(data)  # (the MAC's bytes are still zero in data)
-        return data[: MAC_AT.start] + h.digest() + data[MAC_AT.stop :]
+        h.update(head)
+        h.update(_ZERO_MAC)  # (whatever msg.auth.mac held)
+        h.update(tail)
+        return head + h.digest() + tail
 
 
 class Verifier:
@@ -261,6 +267,7 @@ class StatusVerifier:
     def __init__(self, key: bytes, topic: str) -> None:
         self.key, self.topic = key, topic
         self.last_seq: dict[str, int] = {}
+        self.last: dict[str, tuple[int, str]] = {}  # node -> (seq, mac) of its last announcement
 
     def check(self, msg: DiagnosticStatus) -> str | None:
         if len(msg.values) < 2 or msg.values[-1].key != "mac" or msg.values[-2].key != "seq":
@@ -272,9 +279,12 @@ class StatusVerifier:
         if not hmac.compare_digest(_status_mac(self.key, self.topic, body), mac):
             return "authentication failed (forged, altered, or from another run or topic)"
         seq = int(msg.values[-2].value) if msg.values[-2].value.isdigit() else 0
+        if (seq, mac) == self.last.get(msg.name):
+            return None  # the same announcement again (a latched one redelivered after a rediscovery)
         if seq <= self.last_seq.get(msg.name, 0):
             return f"sequence number {seq} of {msg.name!r} not after {self.last_seq.get(msg.name, 0)} (a replay)"
         self.last_seq[msg.name] = seq
+        self.last[msg.name] = (seq, mac)
         return None
 
 

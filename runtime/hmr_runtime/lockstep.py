@@ -90,6 +90,7 @@ class Lockstep:
         self.startup_timeout_s = startup_timeout_s
         self.dt_s = dt_s
         self.step_budget_s = step_budget_s  # wall time the owner's own step may take (0: unbounded)
+        self._alarm_installed = False
         self.answers: dict[str, int] = {}  # topic -> stamp (ns) of the latest answer
         # The step the owner has published last (ns): an answer stamped later is for a step that has
         # not happened - a forgery or a broken node - and is rejected: it neither counts for the
@@ -281,22 +282,24 @@ class Lockstep:
     def _budget(self) -> Iterator[None]:
         """Bound the owner's own step to step_budget_s of wall time: past it, SIGALRM raises
         StepOverrun inside the step (in the main thread of a node process; an in-memory graph has
-        no budget)."""
+        no budget). Python code only: a call hung inside C returns before the exception can be
+        raised; and the wall time counts while the owner is paused (SIGSTOP) in its step."""
         budget = self.step_budget_s
         if budget <= 0 or threading.current_thread() is not threading.main_thread():
             yield
             return
+        if not self._alarm_installed:  # once: the owner's process keeps SIGALRM for this watchdog
 
-        def overrun(signum: int, frame: Any) -> None:
-            raise StepOverrun()
+            def overrun(signum: int, frame: Any) -> None:
+                raise StepOverrun()
 
-        old = signal.signal(signal.SIGALRM, overrun)
+            signal.signal(signal.SIGALRM, overrun)
+            self._alarm_installed = True
         signal.setitimer(signal.ITIMER_REAL, budget)
         try:
             yield
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0.0)
-            signal.signal(signal.SIGALRM, old)
 
     def spin_until(self, deadline: float) -> None:
         """Take messages until the wall-clock deadline (real-time mode)."""

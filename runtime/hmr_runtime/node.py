@@ -177,36 +177,63 @@ def to_stamp(ns: int) -> Time:
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
-def process_gone(pid: int) -> bool:
-    """Has process pid of this host ended (gone, or a zombie not yet reaped)? A stopped (paused)
-    process has not."""
+def _stat(pid: int | str) -> list[bytes] | None:
+    """/proc/<pid>/stat's fields after the command name (state first), or None."""
     try:
         with open(f"/proc/{pid}/stat", "rb") as f:
-            state = f.read().rsplit(b")", 1)[1].split()[0]
+            return f.read().rsplit(b")", 1)[1].split()
     except (OSError, IndexError):
+        return None
+
+
+def machine_and_pid_namespace() -> str:
+    """Who can see our process ids: this boot of this kernel, and our pid namespace (a hostname is
+    not enough - containers and cloned machines share one)."""
+    try:
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        return f"{boot}:{os.stat('/proc/self/ns/pid').st_ino}"
+    except OSError:
+        return ""
+
+
+def process_start(pid: int | str = "self") -> str:
+    """The process's start time (clock ticks since boot): with its pid, it names one process."""
+    fields = _stat(pid)
+    return fields[19].decode() if fields is not None and len(fields) > 19 else ""
+
+
+def process_gone(pid: int, start: str = "") -> bool:
+    """Has process pid (started at `start`, if given) ended - gone, a zombie not yet reaped, or its
+    pid now another process's? A stopped (paused) process has not."""
+    fields = _stat(pid)
+    if fields is None or fields[0] in (b"Z", b"X"):
         return True
-    return state in (b"Z", b"X")
+    return bool(start) and len(fields) > 19 and fields[19].decode() != start
 
 
 class PeerProcesses:
-    """The nodes that have announced themselves on /hmr/ready, and the process id of each that runs
-    on this host (the announcement's hardware_id and host): on one host the end of a peer's
-    process is a fact at once, where DDS would only drop its participant after the lease."""
+    """The nodes that have announced themselves on /hmr/ready, and the process of each that runs
+    where we can see it (the announcement's pid, start time, and boot and pid namespace): there the
+    end of a peer's process is a fact at once, where DDS would only drop its participant after the
+    lease."""
 
     def __init__(self) -> None:
         self.ready: set[str] = set()
-        self.pids: dict[str, int] = {}
+        self.pids: dict[str, tuple[int, str]] = {}
+        self._here = machine_and_pid_namespace()
 
     def on_ready(self, msg: DiagnosticStatus) -> None:
         self.ready.add(msg.name)
-        host = next((kv.value for kv in msg.values if kv.key == "host"), None)
-        if host == socket.gethostname() and msg.hardware_id.isdigit() and int(msg.hardware_id) != os.getpid():
-            self.pids[msg.name] = int(msg.hardware_id)
+        kv = {k.key: k.value for k in msg.values}
+        if self._here and kv.get("machine") == self._here and msg.hardware_id.isdigit():
+            pid = int(msg.hardware_id)
+            if pid != os.getpid():
+                self.pids[msg.name] = (pid, kv.get("start", ""))
 
     def gone(self, name: str) -> bool:
-        """Has the process of node `name` (announced on this host) ended?"""
-        pid = self.pids.get(name)
-        return pid is not None and process_gone(pid)
+        """Has the process of node `name` (announced where we can see it) ended?"""
+        p = self.pids.get(name)
+        return p is not None and process_gone(*p)
 
 
 AUTH_PARAM = "auth_key_file"  # every node's: the run's secret (hmr_runtime.auth), or "" (none)
@@ -381,6 +408,8 @@ class GraphNode(Node):
             values=[
                 KeyValue(key="endpoints", value=str(len(self._expected))),
                 KeyValue(key="host", value=socket.gethostname()),
+                KeyValue(key="machine", value=machine_and_pid_namespace()),
+                KeyValue(key="start", value=process_start()),
             ],
         )
         if self._key is not None:

@@ -51,6 +51,7 @@ class Contract:
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock")
 RELATIVE_MOTION = Topic("/sim/relative_motion", "nav_msgs/msg/Odometry")
+PLANT_STATE = Topic("/sim/state", "hmr_msgs/msg/PlantState")
 EXCITATION = Topic("/sim/excitation", "geometry_msgs/msg/WrenchStamped")
 LINE_STATES = Topic("/sim/line_states", "hmr_msgs/msg/LineStateArray")
 ACTUATOR_STATES = Topic("/sim/actuator_states", "hmr_msgs/msg/ActuatorStateArray")
@@ -84,8 +85,14 @@ def clamp_command(side_id: str) -> Topic:
 
 
 CONTRACT: tuple[Contract, ...] = (
-    Contract(CLOCK, ("plant",), ("clamp_valve", "tension_demand"), doc="sim time; one message = one lockstep step"),
-    Contract(RELATIVE_MOTION, ("plant",), ("sensors",), doc="ground truth: cargo relative to the HTV deck"),
+    Contract(CLOCK, ("plant",), (), doc="sim time; one message = one lockstep step (for tools and the recorder)"),
+    Contract(RELATIVE_MOTION, ("plant",), (), doc="ground truth: cargo relative to the HTV deck (for tools)"),
+    Contract(
+        PLANT_STATE,
+        ("plant",),
+        ("sensors", "clamp_valve", "tension_demand"),
+        doc="the step's ground truth and tick, authenticated (what the control path takes)",
+    ),
     Contract(EXCITATION, ("plant",), (), doc="external wave force"),
     Contract(LINE_STATES, ("plant",), ("sensors",), doc="every line's tension (standard lines, then actuators')"),
     Contract(ACTUATOR_STATES, ("plant",), (), doc="per actuator: tension, pressure, stroke, flow, power, energy"),

@@ -18,6 +18,7 @@ from hmr_msgs.msg import (
     DamperStateArray,
     LineState,
     LineStateArray,
+    PlantState,
     ValveState,
 )
 from nav_msgs.msg import Odometry
@@ -72,6 +73,7 @@ class PlantNode(GraphNode):
         self.actuator_ids: list[str] = list(p.get("actuator_ids", []))
         self.publisher(T.CLOCK.name, Clock)
         self.publisher(T.RELATIVE_MOTION.name, Odometry)
+        self.publisher(T.PLANT_STATE.name, PlantState)
         self.publisher(T.EXCITATION.name, WrenchStamped)
         self.publisher(T.LINE_STATES.name, LineStateArray)
         if self.actuator_ids:
@@ -176,6 +178,13 @@ class PlantNode(GraphNode):
         else:
             odo.pose.pose.position.x, odo.twist.twist.linear.x = x, v
         self.publish(T.RELATIVE_MOTION.name, odo)
+        st = PlantState()
+        st.header = odo.header
+        if self.sway:
+            st.y_m, st.velocity_y_m_s = x, v
+        else:
+            st.x_m, st.velocity_x_m_s = x, v
+        self.publish(T.PLANT_STATE.name, st)
         w = WrenchStamped()
         w.header.stamp = stamp
         w.header.frame_id = "cargo_keel"

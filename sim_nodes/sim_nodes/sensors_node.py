@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from hmr_msgs.msg import LineState, LineStateArray, PositionMeasurement
-from nav_msgs.msg import Odometry
+from hmr_msgs.msg import LineState, LineStateArray, PlantState, PositionMeasurement
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
@@ -23,7 +22,7 @@ class SensorsNode(GraphNode):
         self.position, self.tension = sensors_from_params(self.p)
         self.dt_ns = int(round(self.p["dt_s"] * 1e9))
         self.publisher(T.MEAS_POSITION.name, PositionMeasurement)
-        self.subscription(T.RELATIVE_MOTION.name, Odometry, self.on_motion)
+        self.subscription(T.PLANT_STATE.name, PlantState, self.on_motion)
         if self.p["actuated"]:
             self.publisher(T.MEAS_TENSIONS.name, LineStateArray)
             self.subscription(T.LINE_STATES.name, LineStateArray, self.on_lines)
@@ -31,10 +30,9 @@ class SensorsNode(GraphNode):
     def step_of(self, stamp) -> int:
         return int(round(stamp_ns(stamp) / self.dt_ns))
 
-    def on_motion(self, msg: Odometry) -> None:
+    def on_motion(self, msg: PlantState) -> None:
         k = self.step_of(msg.header.stamp)
-        pos = msg.pose.pose.position
-        s = self.position.sample(k, pos.x, pos.y)
+        s = self.position.sample(k, msg.x_m, msg.y_m)
         out = PositionMeasurement(valid=s.valid, x_m=s.x_m, y_m=s.y_m, sigma_m=s.sigma_m)
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id

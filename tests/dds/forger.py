@@ -1,8 +1,10 @@
-"""A hostile process for tests/dds/test_auth.py (a test tool, not part of the stack): joins a run's
+"""A hostile process for tests/dds/test_forger.py (a test tool, not part of the stack): joins a run's
 ROS_DOMAIN_ID on this host and, until it is stopped, publishes on the run's actuation topics
 
   - forged messages: fresh ones, stamped at the run's current step (taken from /clock), asking for
-    a valve fully open, a clamp valve open, a fail-safe, a huge setpoint; a readiness announcement;
+    a valve fully open, a clamp valve open, a huge setpoint; a readiness announcement; a plant state
+    of the cargo 3 m off (what the sensors measure); and on the topics of standard types no MAC can
+    be on, /clock and the ground truth as Odometry, the same;
   - replays from another run: the serialized messages of a recorded bag (their MACs are another
     run's), republished as they are;
   - replays from this run: a message of this run taken off the wire and published again.
@@ -21,7 +23,8 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from hmr_msgs.msg import ClampCommand, TensionSetpoints, ValveCommand, ValveState
+from hmr_msgs.msg import ClampCommand, PlantState, TensionSetpoints, ValveCommand, ValveState
+from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
@@ -85,6 +88,14 @@ def main() -> None:
             c = ClampCommand(side_id=s, control_valve_diameter_m=0.05, fail_safe=False)
             c.header.stamp = stamp
             send(T.clamp_command(s).name, ClampCommand, c)
+        st = PlantState(x_m=3.0, y_m=3.0)
+        st.header.stamp = stamp
+        send(T.PLANT_STATE.name, PlantState, st)
+        odo = Odometry()
+        odo.header.stamp = stamp
+        odo.pose.pose.position.x = odo.pose.pose.position.y = 3.0
+        send(T.RELATIVE_MOTION.name, Odometry, odo)
+        send(T.CLOCK.name, Clock, Clock(clock=stamp))
         sp = TensionSetpoints(axis="surge", actuator_ids=list(ACTUATORS), tension_n=[5e6] * 4)
         sp.header.stamp = stamp
         send(T.SETPOINTS.name, TensionSetpoints, sp)

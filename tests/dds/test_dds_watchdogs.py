@@ -9,12 +9,13 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import HMR, REPO, wait_for
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 
@@ -92,16 +93,19 @@ def alive(pid: int) -> bool:
 
 
 def test_every_node_dies_with_its_launcher_whatever_it_is_doing(runs):
-    """SIGKILL the launcher (`hmr run`) mid-run with the plant stopped (SIGSTOP: it can take no
-    signal but SIGKILL) and a valve node paused likewise: every node process is gone within the
-    bound, and the bag the recorder finalised is readable."""
+    """SIGKILL the launcher (`hmr run`) mid-run with the plant, a valve node and the recorder
+    stopped (SIGSTOP: they can take no signal but SIGKILL): every node process is gone within the
+    bound, the bag's run lock with them, and the recording is readable to its last chunk."""
     p, bag = runs.start("line_tension_surge_hydraulic.yaml", "duration_s=600", name="orphans")
     wait_for(lambda: stepping(bag), 120, "the run to step")
     pids = json.loads((bag / "pids.json").read_text())
-    for name in ("plant", "valve_front_1"):
+    for name in ("plant", "valve_front_1", "recorder"):
         os.kill(pids[name], signal.SIGSTOP)
     launcher = p.pid
     os.kill(launcher, signal.SIGKILL)
     p.wait()
     wait_for(lambda: not any(alive(pid) for pid in pids.values()), 60, "every node to die with its launcher")
-    assert topic_counts(bag)[T.CLOCK.name] > 0  # the recorder finalised its bag on the way out
+    rc = subprocess.run(HMR + ["bag", "recover", str(bag)], capture_output=True, text=True, cwd=REPO)
+    assert rc.returncode == 0, rc.stderr  # (not refused as a live run's bag: the lock went with the nodes)
+    assert topic_counts(bag)[T.CLOCK.name] > 0
+    assert not (bag / ".hmr-auth-key").exists()  # the recovered bag does not keep the dead run's secret

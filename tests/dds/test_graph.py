@@ -164,11 +164,15 @@ def test_realtime_mode_runs_on_the_wall_clock(runs):
         "duration_s=8",
         "summary.settle_after_s=4",
         "excitation.ramp_s=2",
+        # (the pacing is in question here, not how many deadlines a loaded 2-core machine meets:
+        # that is judged, and tested, in tests/dds/test_realtime_honesty.py)
+        "realtime.max_missed_fraction=1",
         extra=("--mode", "realtime"),
     )
     assert rc == 0, err
     s = json.loads((bag / "summary.json").read_text())
     assert s["mode"] == "realtime" and s["recording"]["complete"]
+    assert s["realtime"]["steps"] == 160 and s["realtime"]["held"]  # counted over every step of 8 s at 20 Hz
     # paced by the wall clock: the stepper's own real-time factor is 1 (lockstep runs this at 5-10x)
     last = lockstep_reports(bag, T.LOCKSTEP_PROGRESS.name)[-1]
     assert last.message == "done" and "misses" in values(last)

@@ -1,6 +1,7 @@
 """Issue 10 item 1 over DDS: a hostile process on the run's ROS_DOMAIN_ID (tests/dds/forger.py)
 publishes forged actuation messages stamped at the current step, another run's recorded messages
-and this run's own messages again, for the whole run. Every one is refused and counted, and the
+and this run's own messages again, for the whole run; and `hmr play --domain-id` loops the first
+run's actuation topics into it. Every one is refused and counted, and the
 run is bit-identical to the same run without the forger (every payload of every deterministic
 topic; the MACs, keyed by each run's own secret, zeroed for the comparison).
 
@@ -17,7 +18,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import REPO
+from conftest import HMR, REPO
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 from test_graph import payloads
@@ -36,6 +37,7 @@ CASES = {
         # receiver -> topics it must have refused forgeries on
         {
             "plant": [T.valve_state(a).name for a in ACTUATORS],
+            "sensors": [T.PLANT_STATE.name],
             "valve_front_1": [T.valve_command("front_1").name],
             "actuator_front_1": [T.SETPOINTS.name],
             "recorder": [T.valve_state("front_1").name, T.valve_command("front_1").name, T.READY.name],
@@ -43,11 +45,13 @@ CASES = {
     ),
     "clamping": (
         "clamping_base_5.yaml",
+        # the issue's case: forged commands after the supervisor's latched fault (at 15 s)
         (
             "duration_s=40",
             "excitation.ramp_s=10",
             "clamping.close_start_s=20",
             "clamping.close_end_s=30",
+            "supervisor.fault_at_s=15",
             "summary.settle_after_s=31",
         ),
         {
@@ -81,15 +85,30 @@ def test_a_forger_on_the_run_s_domain_is_refused_and_leaves_the_run_bit_identica
         stderr=subprocess.PIPE,
         text=True,
     )
+    # and `hmr play --domain-id` itself, looping the clean run's actuation topics into the run
+    replayed = sorted(
+        t for t in payloads(clean) if T.contract_for(t).publisher[0] in ("actuator", "valve", "clamp_valve")
+    )
+    player = subprocess.Popen(
+        HMR
+        + ["play", str(clean), "--domain-id", str(domain), "--no-clock", "--loop", "--rate", "4", "--topics"]
+        + replayed,
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         rc, out, err, forged = runs.run(scenario_file, *sets, name="forged", extra=("--domain-id", str(domain)))
     finally:
-        os.killpg(forger.pid, signal.SIGINT)
-        try:
-            forger.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(forger.pid, signal.SIGKILL)
-            forger.wait()
+        for proc in (forger, player):
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
     assert rc == 0, err
     sent = json.loads(counts.read_text())
     assert sent, forger.stderr.read()
@@ -103,9 +122,15 @@ def test_a_forger_on_the_run_s_domain_is_refused_and_leaves_the_run_bit_identica
     # the stepper's reports of the forged run are its reports of the rejections, nothing else
     reports = [deserialize_message(d, DiagnosticStatus) for d in payloads(forged).pop(T.LOCKSTEP_FAULT.name)]
     assert reports and all(r.level == DiagnosticStatus.WARN and "rejected" in r.message for r in reports)
-    # bit-identical: every payload of every other deterministic topic, in order
+    # bit-identical: every payload of every other deterministic topic, in order - but for the
+    # topics of standard types no MAC can be on, which the bag records as received (the forger's
+    # /clock and Odometry among them, and the recorder's answers to that /clock): no node of the
+    # control path takes them (the sensors measure /sim/state, the clamp valves step on it)
     a, b = payloads(clean), payloads(forged)
     b.pop(T.LOCKSTEP_FAULT.name)
+    for topic in (T.CLOCK.name, T.RELATIVE_MOTION.name, T.RECORDER_PROGRESS.name):
+        assert len(b[topic]) > len(a[topic])  # the forger's are there, recorded as received
+        a.pop(topic), b.pop(topic)
     assert T.LOCKSTEP_FAULT.name not in a
     assert a.keys() == b.keys()
     for topic in a:
