@@ -151,7 +151,18 @@ def realtime_check(sc: Scenario, stats_dir: Path | None) -> dict[str, Any]:
         return {"held": None, "max_missed_fraction": limit}
     steps = max(int(rt["steps"]), 1)
     fraction = int(rt["missed_steps"]) / steps
-    return {**rt, "missed_fraction": fraction, "max_missed_fraction": limit, "held": fraction <= limit}
+    incomplete = {}  # node -> steps it dropped for want of an input (a message lost between two nodes)
+    for f in sorted(stats_dir.glob("*.json")) if stats_dir is not None else []:
+        st = json.loads(f.read_text())
+        if st.get("incomplete_steps"):
+            incomplete[st["node"]] = int(st["incomplete_steps"])
+    return {
+        **rt,
+        "incomplete_steps": incomplete,
+        "missed_fraction": fraction,
+        "max_missed_fraction": limit,
+        "held": fraction <= limit,
+    }
 
 
 SWL_PER_LINE_KN = 2000.0  # safe working load of one Dyneema line (thesis 5.5)
@@ -518,6 +529,7 @@ def format_summary(s: dict[str, Any]) -> str:
             + f"{rt['missed_steps']} of {rt['steps']} steps ({100 * rt['missed_fraction']:.1f} %, allowed "
             f"{100 * rt['max_missed_fraction']:.1f} %); {rt['late_inputs']} inputs late, {rt['lost_inputs']} never "
             f"arrived, the plant behind at {rt['overruns']} deadlines"
+            + (f"; steps dropped incomplete: {rt['incomplete_steps']}" if rt.get("incomplete_steps") else "")
         )
     for node, topics in r.get("rejected_inputs", {}).items():
         rows.append(

@@ -9,7 +9,6 @@ import sys
 from hmr_msgs.msg import LineStateArray, TensionSetpoints, ValveCommand
 
 from hmr_runtime import topics as T
-from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
 from hmr_runtime.params import STR, ParamSpec
 
@@ -27,7 +26,7 @@ class ActuatorNode(GraphNode):
         self.core = force_controller_from_params(self.p)
         self.topic = T.valve_command(self.aid).name
         self.publisher(self.topic, ValveCommand)
-        self.join = StampJoin(["setpoint", "measured"])
+        self.join = self.stamp_join(["setpoint", "measured"])
         self.subscription(T.SETPOINTS.name, TensionSetpoints, self.on_setpoints)
         self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
 

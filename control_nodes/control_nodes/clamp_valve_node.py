@@ -14,7 +14,6 @@ from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 
 from hmr_runtime import topics as T
-from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns, to_stamp
 from hmr_runtime.params import STR, ParamSpec
 
@@ -34,7 +33,7 @@ class ClampValveNode(GraphNode):
         self.core = clamp_valve_from_params(self.p)
         self.topic = T.clamp_command(self.side).name
         self.publisher(self.topic, ClampCommand)
-        self.join = StampJoin(["clock", "status"])  # a step: its /clock and the supervisor's status (faulted?)
+        self.join = self.stamp_join(["clock", "status"])  # a step: its /clock and the supervisor's status (faulted?)
         self.supervisor_lost = False
         self.peers = self.watch_peer_processes()
         self.subscription(T.PLANT_STATE.name, PlantState, self.on_clock)  # (the step's authenticated tick)

@@ -10,7 +10,6 @@ from hmr_msgs.msg import LineStateArray, MotionEstimate, PositionMeasurement
 from nav_msgs.msg import Odometry
 
 from hmr_runtime import topics as T
-from hmr_runtime.join import StampJoin
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import ParamSpec
 
@@ -41,7 +40,7 @@ class EstimatorNode(GraphNode):
         self.state_names = list(STATE_NAMES[self.p["model"]])
         self.publisher(T.ESTIMATE.name, Odometry)
         self.publisher(T.ESTIMATOR_STATE.name, MotionEstimate)
-        self.join = StampJoin(["position", "force"])
+        self.join = self.stamp_join(["position", "force"])
         self.subscription(T.MEAS_POSITION.name, PositionMeasurement, self.on_measurement)
         if self.wave:
             self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)

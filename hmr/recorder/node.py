@@ -1,8 +1,9 @@
 """Recorder node: every topic of the graph, serialized as received, into a rosbag2-style MCAP bag.
 
-Log time is sim time: the latest /clock this recorder has seen (the /clock message itself is logged
-at its own value). It subscribes to the graph's topics up front and to any other topic that
-appears. In lockstep it answers each /clock on /recorder/progress, so the plant never runs ahead
+Log time is sim time: the latest step of the plant's authenticated state (/sim/state) this recorder
+has seen (a /clock message is logged at its own value; /clock carries no MAC, so a forged one moves
+nothing but its own entry). It subscribes to the graph's topics up front and to any other topic that
+appears. In lockstep it answers each /sim/state on /recorder/progress, so the plant never runs ahead
 of the recording - which is why nothing is lost. On SIGINT/SIGTERM it drains what is still in
 flight, then finalises the bag (summary, indexes, metadata.yaml).
 
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from hmr_msgs.msg import PlantState
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -97,19 +99,23 @@ class RecorderNode(GraphNode):
         if topic in self._subs or topic == PROGRESS_TOPIC:
             return
         infos = self.get_publishers_info_by_topic(topic)
-        latched = topic == T.READY.name or (
+        try:
+            contract_latched = T.contract_for(topic).latched  # (whether or not its publisher is up yet)
+        except KeyError:
+            contract_latched = False
+        latched = contract_latched or bool(
             infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
         )
         qos = _sub_qos(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         cls = message_type(tname)
-        is_clock = topic == T.CLOCK.name
+        is_tick = topic == T.PLANT_STATE.name
         if self._key is not None and auth.authenticated(tname):
             self._checks[topic] = auth.Verifier(self._key, topic).check
         elif self._key is not None and topic == T.READY.name:
             status_check = auth.StatusVerifier(self._key, topic).check
             self._checks[topic] = lambda data: status_check(deserialize_message(data, cls))
         self._subs[topic] = self.create_subscription(
-            cls, topic, lambda data, t=topic, c=is_clock: self._on_raw(t, data, c), qos, raw=True
+            cls, topic, lambda data, t=topic, c=is_tick: self._on_raw(t, data, c), qos, raw=True
         )
         self._types[topic] = tname
 
@@ -139,29 +145,32 @@ class RecorderNode(GraphNode):
             self.get_logger().error(f"recording stopped: {e}")
         STOP.set()
 
-    def _on_raw(self, topic: str, data: bytes, is_clock: bool) -> None:
+    def _on_raw(self, topic: str, data: bytes, is_tick: bool) -> None:
         if self.write_error is not None:
             return
         try:
-            self._take(topic, data, is_clock)
+            self._take(topic, data, is_tick)
         except BagWriteError as e:
             self._write_failed(e)
 
-    def _take(self, topic: str, data: bytes, is_clock: bool) -> None:
+    def _take(self, topic: str, data: bytes, is_tick: bool) -> None:
         self.last_rx = time.monotonic()
         check = self._checks.get(topic)
         if check is not None and (why := check(data)) is not None:
             self.reject_input(topic, why)
             return
         self._ensure_topic(topic)
-        if is_clock:
-            clock = deserialize_message(data, Clock)
-            self.sim_ns = stamp_ns(clock.clock)
+        if is_tick:
+            # The step's authenticated tick (/sim/state, checked above): the log time from here on.
+            stamp = deserialize_message(data, PlantState).header.stamp
+            self.sim_ns = max(self.sim_ns, stamp_ns(stamp))
             self.bag.write(topic, data, self.sim_ns)
             # Answer the plant's barrier: everything up to this step is in the bag's hands.
-            progress = Clock(clock=clock.clock)
+            progress = Clock(clock=stamp)
             self.publish(PROGRESS_TOPIC, progress)
             self.bag.write(PROGRESS_TOPIC, serialize_message(progress), self.sim_ns)
+        elif topic == T.CLOCK.name:  # logged at its own value (a forged one too: /clock carries no MAC)
+            self.bag.write(topic, data, stamp_ns(deserialize_message(data, Clock).clock))
         else:
             self.bag.write(topic, data, self.sim_ns)
         self.received[topic] = self.received.get(topic, 0) + 1

@@ -33,6 +33,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
 from . import auth, memory
+from .join import StampJoin
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .topics import DATA_QOS, LATCHED_QOS, READY
 
@@ -283,6 +284,7 @@ class GraphNode(Node):
         self._subs: dict[str, Any] = {}
         self.published: dict[str, int] = {}
         self.rejected: dict[str, int] = {}  # topic -> inputs refused (forged, replayed, out of range, ...)
+        self._joins: list[StampJoin] = []  # (their steps dropped incomplete go to the stats)
         self.ready = False
         self._ready_pub = self.create_publisher(DiagnosticStatus, READY.name, LATCHED_QOS)
         self.published[READY.name] = 0
@@ -421,6 +423,12 @@ class GraphNode(Node):
     def on_ready(self) -> None:
         """Hook: called once, when every endpoint has its peers."""
 
+    def stamp_join(self, inputs: list[str]) -> StampJoin:
+        """The fire rule of a node with several inputs per step (hmr_runtime.join), counted in the stats."""
+        join = StampJoin(inputs)
+        self._joins.append(join)
+        return join
+
     def watch_peer_processes(self) -> PeerProcesses:
         """Subscribe to /hmr/ready: who has announced itself (authenticated), and on this host, its process."""
         peers = PeerProcesses()
@@ -439,7 +447,9 @@ class GraphNode(Node):
             return
         d = Path(run_dir) / "stats"
         d.mkdir(parents=True, exist_ok=True)
-        stats = {"node": self.get_name(), "published": self.published, "rejected": self.rejected}
+        stats: dict[str, Any] = {"node": self.get_name(), "published": self.published, "rejected": self.rejected}
+        if self._joins:  # steps that never got all their inputs (an input lost: real time)
+            stats["incomplete_steps"] = sum(j.dropped for j in self._joins)
         (d / f"{self.get_name()}.json").write_text(json.dumps({**stats, **self.extra_stats()}, indent=1))
 
     def extra_stats(self) -> dict[str, Any]:

@@ -113,7 +113,7 @@ def main() -> None:
 
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    node.create_timer(0.02, forge)
+    node.create_timer(0.05, forge)
     try:
         while not stop.is_set():
             ex.spin_once(timeout_sec=0.05)

@@ -31,6 +31,13 @@ def stepping(bag: Path) -> bool:
     return log.is_file() and "PROGRESS" in log.read_text()
 
 
+def sim_time(bag: Path) -> float:
+    """The plant's last progress line's sim time (0 before the first)."""
+    log = bag / "logs" / "plant.log"
+    lines = [line for line in log.read_text().splitlines() if line.startswith("PROGRESS")] if log.is_file() else []
+    return float(lines[-1].split("t_s=")[1].split()[0]) if lines else 0.0
+
+
 def reports(bag: Path) -> list[DiagnosticStatus]:
     return [deserialize_message(m.data, DiagnosticStatus) for m in read_raw(bag, {T.LOCKSTEP_FAULT.name})]
 
@@ -97,7 +104,7 @@ def test_every_node_dies_with_its_launcher_whatever_it_is_doing(runs):
     stopped (SIGSTOP: they can take no signal but SIGKILL): every node process is gone within the
     bound, the bag's run lock with them, and the recording is readable to its last chunk."""
     p, bag = runs.start("line_tension_surge_hydraulic.yaml", "duration_s=600", name="orphans")
-    wait_for(lambda: stepping(bag), 120, "the run to step")
+    wait_for(lambda: sim_time(bag) >= 4.0, 120, "the run to step 4 s (more than a chunk of sim time recorded)")
     pids = json.loads((bag / "pids.json").read_text())
     for name in ("plant", "valve_front_1", "recorder"):
         os.kill(pids[name], signal.SIGSTOP)

@@ -91,7 +91,7 @@ def test_a_forger_on_the_run_s_domain_is_refused_and_leaves_the_run_bit_identica
     )
     player = subprocess.Popen(
         HMR
-        + ["play", str(clean), "--domain-id", str(domain), "--no-clock", "--loop", "--rate", "4", "--topics"]
+        + ["play", str(clean), "--domain-id", str(domain), "--no-clock", "--loop", "--rate", "1", "--topics"]
         + replayed,
         cwd=REPO,
         start_new_session=True,
@@ -122,13 +122,13 @@ def test_a_forger_on_the_run_s_domain_is_refused_and_leaves_the_run_bit_identica
     # the stepper's reports of the forged run are its reports of the rejections, nothing else
     reports = [deserialize_message(d, DiagnosticStatus) for d in payloads(forged).pop(T.LOCKSTEP_FAULT.name)]
     assert reports and all(r.level == DiagnosticStatus.WARN and "rejected" in r.message for r in reports)
-    # bit-identical: every payload of every other deterministic topic, in order - but for the
-    # topics of standard types no MAC can be on, which the bag records as received (the forger's
-    # /clock and Odometry among them, and the recorder's answers to that /clock): no node of the
-    # control path takes them (the sensors measure /sim/state, the clamp valves step on it)
+    # bit-identical: every payload of every other deterministic topic, in order - but for the two
+    # topics of standard types no MAC can be on that the forger wrote to, which the bag records as
+    # received: no node takes them (the sensors measure /sim/state, the clamp valves and the
+    # recorder step on it)
     a, b = payloads(clean), payloads(forged)
     b.pop(T.LOCKSTEP_FAULT.name)
-    for topic in (T.CLOCK.name, T.RELATIVE_MOTION.name, T.RECORDER_PROGRESS.name):
+    for topic in (T.CLOCK.name, T.RELATIVE_MOTION.name):
         assert len(b[topic]) > len(a[topic])  # the forger's are there, recorded as received
         a.pop(topic), b.pop(topic)
     assert T.LOCKSTEP_FAULT.name not in a
