@@ -54,12 +54,7 @@ class Runs:
     def cleanup(self) -> None:
         for p, bag in self.procs:
             if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-                try:
-                    p.wait(timeout=30)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait()
+                stop_group(p)
             pids = bag / "pids.json"
             if pids.is_file():
                 for pid in json.loads(pids.read_text()).values():
@@ -77,6 +72,32 @@ def runs(tmp_path):
         yield r
     finally:
         r.cleanup()
+
+
+def stop_group(p: subprocess.Popen, grace_s: float = 30) -> None:
+    """Stop a process started in a session of its own, and its group: SIGINT, SIGKILL after grace_s."""
+    os.killpg(p.pid, signal.SIGINT)
+    try:
+        p.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+
+
+def stepping(bag: Path) -> bool:
+    """Has the plant of the run in `bag` reported a step (its log's first PROGRESS line)?"""
+    log = bag / "logs" / "plant.log"
+    return log.is_file() and "PROGRESS" in log.read_text()
+
+
+def pause(bag: Path, node: str, seconds: float) -> None:
+    """SIGSTOP node `node` of the run in `bag` for `seconds`, then SIGCONT it (whatever happens)."""
+    pid = json.loads((bag / "pids.json").read_text())[node]
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(seconds)
+    finally:
+        os.kill(pid, signal.SIGCONT)
 
 
 def wait_for(predicate, timeout: float, what: str) -> None:

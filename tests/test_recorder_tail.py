@@ -105,6 +105,16 @@ def hmr(*args):
     return subprocess.run(HMR + list(args), capture_output=True, text=True, cwd=REPO, timeout=120)
 
 
+def written_bag(tmp_path, recording, n=None):
+    """An hmr bag directory (its scenario.yaml) holding the first n (all) messages of the recording."""
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "scenario.yaml").write_text(recording[0].to_yaml())
+    with BagWriter(bag) as w:
+        write(w, recording[1] if n is None else recording[1][:n])
+    return bag
+
+
 def snapshot(d):
     return sorted((str(p.relative_to(d)), p.stat().st_size, p.stat().st_mtime_ns) for p in d.rglob("*"))
 
@@ -159,11 +169,7 @@ def test_recover_rebuilds_a_killed_bag_that_summary_then_reads(tmp_path, recordi
 
 
 def test_recover_takes_a_bag_cut_mid_record_up_to_its_last_complete_chunk(tmp_path, recording):
-    bag = tmp_path / "bag"
-    bag.mkdir()
-    (bag / "scenario.yaml").write_text(recording[0].to_yaml())
-    with BagWriter(bag) as w:
-        write(w, recording[1])
+    bag = written_bag(tmp_path, recording)
     mcap = bag / "bag_0.mcap"
     whole = walk(mcap).messages
     cut = mcap.stat().st_size * 7 // 10
@@ -180,11 +186,7 @@ def test_recover_stops_at_a_chunk_that_fails_its_crc(tmp_path, recording):
     """A bag damaged in the middle: what comes before the damaged chunk is recovered, nothing after."""
     from mcap.reader import make_reader
 
-    bag = tmp_path / "bag"
-    bag.mkdir()
-    (bag / "scenario.yaml").write_text(recording[0].to_yaml())
-    with BagWriter(bag) as w:
-        write(w, recording[1])
+    bag = written_bag(tmp_path, recording)
     mcap = bag / "bag_0.mcap"
     whole = walk(mcap).messages
     with open(mcap, "rb") as f:
@@ -202,11 +204,7 @@ def test_recover_stops_at_a_chunk_that_fails_its_crc(tmp_path, recording):
 
 
 def test_recover_leaves_a_complete_bag_as_it_is(tmp_path, recording):
-    bag = tmp_path / "bag"
-    bag.mkdir()
-    (bag / "scenario.yaml").write_text(recording[0].to_yaml())
-    with BagWriter(bag) as w:
-        write(w, recording[1][:500])
+    bag = written_bag(tmp_path, recording, 500)
     before = snapshot(bag)
     r = hmr("bag", "recover", str(bag))
     assert r.returncode == 0 and "already complete" in r.stdout, r.stderr

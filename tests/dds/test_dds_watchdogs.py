@@ -10,12 +10,11 @@ import json
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import HMR, REPO, wait_for
+from conftest import HMR, REPO, pause, stepping, wait_for
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 
@@ -24,11 +23,6 @@ from hmr.recorder.bag import read_raw, topic_counts
 from hmr_runtime import topics as T
 
 pytestmark = pytest.mark.dds
-
-
-def stepping(bag: Path) -> bool:
-    log = bag / "logs" / "plant.log"
-    return log.is_file() and "PROGRESS" in log.read_text()
 
 
 def sim_time(bag: Path) -> float:
@@ -60,12 +54,7 @@ PAUSE_S = 8.0  # longer than the 5 s DDS lease of before, shorter than lockstep.
 def test_a_node_paused_for_less_than_the_lockstep_timeout_carries_on_with_nothing_lost(runs, scenario_file, node, sets):
     p, bag = runs.start(scenario_file, *sets, "lockstep.timeout_s=20", name="pause")
     wait_for(lambda: stepping(bag), 120, "the run to step")
-    pid = json.loads((bag / "pids.json").read_text())[node]
-    os.kill(pid, signal.SIGSTOP)
-    try:
-        time.sleep(PAUSE_S)
-    finally:
-        os.kill(pid, signal.SIGCONT)
+    pause(bag, node, PAUSE_S)
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     assert "<sec>25</sec>" in (bag / "params" / "fastdds.xml").read_text()  # the run's lease: timeout + 5 s

@@ -11,14 +11,12 @@ the supervisor's latched fault (the issue's finding)."""
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from conftest import HMR, REPO
+from conftest import HMR, REPO, stop_group
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 from test_graph import payloads
@@ -103,12 +101,7 @@ def test_a_forger_on_the_run_s_domain_is_refused_and_leaves_the_run_bit_identica
         rc, out, err, forged = runs.run(scenario_file, *sets, name="forged", extra=("--domain-id", str(domain)))
     finally:
         for proc in (forger, player):
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+            stop_group(proc)
     assert rc == 0, err
     sent = json.loads(counts.read_text())
     assert sent, forger.stderr.read()

@@ -8,32 +8,14 @@ paused (SIGSTOP) for longer than many steps of the run."""
 from __future__ import annotations
 
 import json
-import os
-import signal
-import time
-from pathlib import Path
 
 import pytest
-from conftest import wait_for
+from conftest import pause, stepping, wait_for
 
 from hmr_runtime import topics as T
 
 pytestmark = pytest.mark.dds
 DEADLINES_MISSED = 4
-
-
-def stepping(bag: Path) -> bool:
-    log = bag / "logs" / "plant.log"
-    return log.is_file() and "PROGRESS" in log.read_text()
-
-
-def pause(bag: Path, node: str, seconds: float) -> None:
-    pid = json.loads((bag / "pids.json").read_text())[node]
-    os.kill(pid, signal.SIGSTOP)
-    try:
-        time.sleep(seconds)
-    finally:
-        os.kill(pid, signal.SIGCONT)
 
 
 def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(runs):
