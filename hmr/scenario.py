@@ -57,7 +57,8 @@ COMMON_SCHEMA: dict[str, Entry] = {
     "summary.settle_after_s": (
         non_negative(),
         None,
-        "start of the settled window (default: ramp + 100 s, at most half the run)",
+        "start of the settled window (default: ramp + 100 s, at most half the run; a file's, when "
+        "--set duration_s leaves it beyond the run, at the same fraction of the shorter run)",
     ),
 }
 
@@ -265,7 +266,28 @@ def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scena
     if not isinstance(raw, dict):
         raise ScenarioError(f"{path}: a scenario is a mapping of keys, got {type(raw).__name__}")
     flat = _flatten(raw)
+    given = dict(flat)
     for item in overrides:
         key, value = parse_override(item)
         flat[key] = value
+    _settle_follows_duration(flat, given)
     return validate(flat, source=str(path), default_name=path.stem)
+
+
+SETTLE = "summary.settle_after_s"
+
+
+def _settle_follows_duration(flat: dict[str, Any], given: dict[str, Any]) -> None:
+    """A run shortened with --set duration_s (and no --set of its settle window) whose file pins a
+    settle window that no longer fits: the window starts at the same fraction of the run as the
+    file's (a 300 s scenario settled after 160 s, run for 20 s, settles after 10.67 s)."""
+    if "duration_s" not in flat or flat.get("duration_s") == given.get("duration_s"):
+        return
+    if flat.get(SETTLE) is None or flat.get(SETTLE) != given.get(SETTLE):  # (none pinned, or set too)
+        return
+    try:
+        settle, old, new = (float(x) for x in (flat[SETTLE], given["duration_s"], flat["duration_s"]))
+    except (KeyError, TypeError, ValueError, OverflowError):
+        return  # (validate names what is wrong with them)
+    if settle >= new and 0.0 < settle < old and new > 0.0:
+        flat[SETTLE] = settle * new / old

@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import pytest
+import yaml
 
 from hmr.scenario import SCHEMA, ScenarioError, load, parse_override, validate
 
@@ -108,3 +109,20 @@ def test_every_shipped_scenario_round_trips_through_its_dump():
     for f in sorted((Path(__file__).resolve().parents[1] / "ros_ws" / "scenarios").glob("*.yaml")):
         sc = load(f)
         assert validate(yaml.safe_load(sc.to_yaml()), default_name=sc.name).values == sc.values, f.name
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.name)
+def test_any_shipped_scenario_can_be_shortened_with_duration_s_alone(path):
+    """Issue 11 item 9: `--set duration_s=20` on a scenario that pins its settle window is a run, not
+    a refusal - the window starts at the same fraction of the run as the file's."""
+    full = load(path)
+    short = load(path, ["duration_s=20"])
+    assert short["duration_s"] == 20.0 and 0.0 <= short["summary.settle_after_s"] < 20.0
+    pinned = (yaml.safe_load(path.read_text()).get("summary") or {}).get("settle_after_s")
+    if pinned is not None and pinned >= 20.0:  # (unpinned, the default window follows the duration anyway)
+        assert short["summary.settle_after_s"] == pytest.approx(
+            full["summary.settle_after_s"] * 20.0 / full["duration_s"]
+        )
+    # what the user set is taken as set: refused when it does not fit
+    with pytest.raises(ScenarioError, match="summary.settle_after_s"):
+        load(path, ["duration_s=20", "summary.settle_after_s=25"])
