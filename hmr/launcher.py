@@ -333,12 +333,7 @@ class Launcher:
         problems = []
         rt = s.get("realtime")
         if rt is not None and rt.get("held") is False:
-            problems.append(
-                f"real time not held: {rt['missed_steps']} of {rt['steps']} steps missed their deadline "
-                f"({100 * rt['missed_fraction']:.1f} % > realtime.max_missed_fraction "
-                f"{100 * rt['max_missed_fraction']:.1f} %): {rt['late_inputs']} inputs late, {rt['lost_inputs']} never "
-                f"arrived, the plant behind at {rt['overruns']} deadlines"
-            )
+            problems.append("real time not held: " + summary_mod.realtime_text(rt))
         rec = s["recording"]
         if rec["dropped"]:
             problems.append(f"recording incomplete: dropped {rec['dropped']} ({rec['dropped_why']})")

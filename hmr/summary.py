@@ -140,6 +140,16 @@ def compute(
     return out
 
 
+def realtime_text(rt: dict[str, Any]) -> str:
+    """What a real-time run missed, in words (the summary's line; the launcher's reason for exit 4)."""
+    return (
+        f"{rt['missed_steps']} of {rt['steps']} steps missed their deadline ({100 * rt['missed_fraction']:.1f} %, "
+        f"allowed {100 * rt['max_missed_fraction']:.1f} % by realtime.max_missed_fraction): {rt['late_inputs']} "
+        f"inputs late, {rt['lost_inputs']} never arrived, the plant behind at {rt['overruns']} deadlines"
+        + (f"; steps dropped incomplete: {rt['incomplete_steps']}" if rt.get("incomplete_steps") else "")
+    )
+
+
 def realtime_check(sc: Scenario, stats_dir: Path | None) -> dict[str, Any]:
     """Did a real-time run hold its deadlines? From the plant's end-of-run counts (stats/plant.json):
     steps that missed (an input not in by the step's deadline, or the plant itself behind), late and
@@ -524,13 +534,7 @@ def format_summary(s: dict[str, Any]) -> str:
     )
     rt = s.get("realtime")
     if rt and rt.get("held") is not None:
-        rows.append(
-            ("real time           held: " if rt["held"] else "DEADLINES missed    ")
-            + f"{rt['missed_steps']} of {rt['steps']} steps ({100 * rt['missed_fraction']:.1f} %, allowed "
-            f"{100 * rt['max_missed_fraction']:.1f} %); {rt['late_inputs']} inputs late, {rt['lost_inputs']} never "
-            f"arrived, the plant behind at {rt['overruns']} deadlines"
-            + (f"; steps dropped incomplete: {rt['incomplete_steps']}" if rt.get("incomplete_steps") else "")
-        )
+        rows.append(("real time           held: " if rt["held"] else "DEADLINES missed    ") + realtime_text(rt))
     for node, topics in r.get("rejected_inputs", {}).items():
         rows.append(
             f"REJECTED inputs     {node}: "

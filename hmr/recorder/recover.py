@@ -74,16 +74,15 @@ def recover(bag_dir: str | Path) -> Recovery:
     except BagError:
         complete = False
     key = bag_dir / KEY_FILE  # a dead run's secret (its launcher was killed): no one needs it, no one
-    if complete and not key.exists():  # should get it with the bag
-        return Recovery(path, complete=True, counts=topic_counts(bag_dir), size=path.stat().st_size)
-    if not complete:
+    done = Recovery(path, complete=True, counts=topic_counts(bag_dir), size=path.stat().st_size) if complete else None
+    if done is not None and not key.exists():  # should get it with the bag
+        return done
+    if done is None:
         _check_magic(path)
     lock = RunLock(bag_dir)  # a live run's bag is refused; none can claim this one while we work
     try:
         key.unlink(missing_ok=True)
-        if complete:
-            return Recovery(path, complete=True, counts=topic_counts(bag_dir), size=path.stat().st_size)
-        return _recover(bag_dir, path)
+        return done if done is not None else _recover(bag_dir, path)
     except (OSError, BagWriteError) as e:
         raise BagDirError(f"{bag_dir}: cannot write the recovered bag ({e}); nothing was changed") from None
     finally:
