@@ -31,22 +31,18 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_run(args: argparse.Namespace) -> int:
+def _launch(sc: Any, bag: Path, args: argparse.Namespace, what: str, **launcher_kw: Any) -> Any:
+    """Claim the bag and the domain, run the graph (hmr.launcher.Launcher), release both: the
+    RunResult, or an exit code (2) with the reason printed."""
     from hmr_runtime.dds import DomainInUse
 
     from .bagdir import BagDirError, check_disk_space, claim, size_of
     from .launcher import Launcher, estimate_bag_bytes
-    from .summary import format_summary
 
-    overrides = list(args.set or [])
-    if args.mode:
-        overrides.append(f"mode={args.mode}")
-    sc = load(args.scenario, overrides)  # validated before any process starts
-    bag = Path(args.bag) if args.bag else REPO / "bags" / sc.name
     try:
-        launcher = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id)  # (takes the domain first)
+        launcher = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id, command=what, **launcher_kw)
     except DomainInUse as e:
-        print(f"hmr run: {e}", file=sys.stderr)
+        print(f"hmr {what}: {e}", file=sys.stderr)
         return 2
     try:
         # room for the recording? (before the claim: --overwrite empties nothing for a run refused)
@@ -54,18 +50,65 @@ def cmd_run(args: argparse.Namespace) -> int:
         lock = claim(bag, args.overwrite)  # held until the run is over: no other run can take this bag
     except BagDirError as e:
         launcher.lease.release()
-        print(f"hmr run: {e}", file=sys.stderr)
+        print(f"hmr {what}: {e}", file=sys.stderr)
         return 2
     try:
         launcher.hold_fds = (lock.fileno(),)  # every node holds the bag's lock too, until it exits
-        result = launcher.run()
+        return launcher.run()
     finally:
         lock.release()
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .summary import format_summary
+
+    overrides = list(args.set or [])
+    if args.mode:
+        overrides.append(f"mode={args.mode}")
+    sc = load(args.scenario, overrides)  # validated before any process starts
+    bag = Path(args.bag) if args.bag else REPO / "bags" / sc.name
+    result = _launch(sc, bag, args, "run")
+    if isinstance(result, int):
+        return result
     if result.summary is not None:
         print(format_summary(result.summary))
         print(f"bag                 {bag}  (summary.json, logs/, params/)")
     if result.exit_code != 0:
         print(f"hmr run: {result.reason}", file=sys.stderr)
+    return result.exit_code
+
+
+def cmd_rehearse(args: argparse.Namespace) -> int:
+    from . import rehearse
+
+    recorded, bag = Path(args.recorded), Path(args.bag)
+    if bag.resolve() == recorded.resolve() or recorded.resolve() in bag.resolve().parents:
+        print(f"hmr rehearse: --bag {bag} is the recorded bag or inside it; give a new directory", file=sys.stderr)
+        return 2
+    try:
+        plan = rehearse.plan(recorded, list(args.set or []), mode=args.mode)
+    except rehearse.RehearsalError as e:
+        print(f"hmr rehearse: {e}", file=sys.stderr)
+        return 2
+    result = _launch(
+        plan.sc,
+        bag,
+        args,
+        "rehearse",
+        specs=plan.specs,
+        summarise=lambda b, wall: rehearse.summarise(plan, b, wall),
+    )
+    if isinstance(result, int):
+        return result
+    s = result.summary
+    if s is not None:
+        print(rehearse.format_summary(s))
+        print(f"bag       {bag}  (summary.json: the comparison in full)")
+        if result.exit_code == 0 and args.mode == "lockstep" and not s["outputs"]["identical"]:
+            result.exit_code = rehearse.DIVERGED
+            result.reason = "the outputs differ from the recorded ones (in lockstep: the control stack changed)"
+    if result.exit_code != 0:
+        print(f"hmr rehearse: {result.reason}", file=sys.stderr)
     return result.exit_code
 
 
@@ -419,6 +462,23 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
     r.set_defaults(func=cmd_run)
+    rh = sub.add_parser(
+        "rehearse",
+        help="run the control stack alone, fed from a recorded bag (the plant and the sensors as recorded), "
+        "record its outputs and compare them with the recorded ones (exit 5: they differ, in lockstep)",
+    )
+    rh.add_argument("recorded", help="the recorded bag directory")
+    rh.add_argument("--bag", required=True, help="the new bag directory (the rehearsal's recording)")
+    rh.add_argument(
+        "--mode", choices=("lockstep", "realtime"), default="lockstep", help="lockstep (default) or realtime"
+    )
+    rh.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a control-stack key of the recorded scenario"
+    )
+    rh.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
+    rh.add_argument("--quiet", action="store_true", help="no progress lines")
+    rh.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
+    rh.set_defaults(func=cmd_rehearse)
     c = sub.add_parser("check", help="validate a scenario and print it with every default filled in")
     c.add_argument("scenario")
     c.add_argument("--set", action="append", metavar="KEY=VALUE")

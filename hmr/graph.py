@@ -285,7 +285,9 @@ def chain_depth(specs: list[NodeSpec]) -> int:
 def expected_peers(specs: list[NodeSpec], *, recorder: bool = True) -> dict[str, dict[str, int]]:
     """For each node: topic -> number of matched peers its endpoint on that topic must see before
     the run starts (subscribers for its publishers, publishers for its subscriptions). The recorder
-    subscribes to every topic; the plant subscribes to every answer topic for its barrier."""
+    subscribes to every topic; the clock owner (specs[0]: the plant, or a rehearsal's bag source)
+    subscribes to every answer topic for its barrier."""
+    owner = specs[0].name
     subs: dict[str, set[str]] = {}
     pubs: dict[str, set[str]] = {}
     for s in specs:
@@ -293,8 +295,8 @@ def expected_peers(specs: list[NodeSpec], *, recorder: bool = True) -> dict[str,
             pubs.setdefault(t, set()).add(s.name)
         for t, _ in s.subscribes:
             subs.setdefault(t, set()).add(s.name)
-        if s.answer is not None and s.name != "plant":
-            subs.setdefault(s.answer[0], set()).add("plant")
+        if s.answer is not None and s.name != owner:
+            subs.setdefault(s.answer[0], set()).add(owner)
     out: dict[str, dict[str, int]] = {}
     for s in specs:
         peers: dict[str, int] = {}

@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -86,9 +87,13 @@ class RunResult:
     reason: str = ""
 
 
-def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], dict[str, dict[str, int]]]:
-    """The scenario's nodes plus the recorder, with the plant's barrier and every start gate."""
-    specs = node_specs(sc)
+def graph_with_recorder(
+    sc: Scenario, bag_dir: Path, specs: list[NodeSpec] | None = None
+) -> tuple[list[NodeSpec], dict[str, dict[str, int]]]:
+    """The scenario's nodes (or `specs`, the clock owner first: a rehearsal's) plus the recorder,
+    with the clock owner's barrier and every start gate."""
+    specs = node_specs(sc) if specs is None else specs
+    owner = specs[0].name
     close_barrier(specs, (("recorder", RECORDER_PROGRESS, False),))
     publishers: dict[str, list[Any]] = {}
     for s in specs:
@@ -96,8 +101,8 @@ def graph_with_recorder(sc: Scenario, bag_dir: Path) -> tuple[list[NodeSpec], di
             publishers.setdefault(topic, [tname, 0])[1] += 1
     publishers[READY[0]] = [READY[1], len(specs)]
     peers = expected_peers(specs)
-    # The recorder also subscribes to everything, and the plant to the recorder's progress.
-    peers["plant"][RECORDER_PROGRESS[0]] = 1
+    # The recorder also subscribes to everything, and the clock owner to the recorder's progress.
+    peers[owner][RECORDER_PROGRESS[0]] = 1
     peers["recorder"] = {RECORDER_PROGRESS[0]: 1}
     recorder = NodeSpec(
         "recorder",
@@ -162,8 +167,19 @@ class Launcher:
         progress_stream: IO[str] = sys.stderr,
         domain_id: int | None = None,
         python: str = sys.executable,
+        specs: list[NodeSpec] | None = None,
+        summarise: Callable[[Path, float], dict[str, Any]] | None = None,
+        command: str = "run",
     ) -> None:
+        """specs: the graph, the clock owner first (default: the scenario's, hmr.graph.node_specs);
+        summarise(bag_dir, wall_s): the run's summary (default: hmr.summary.compute's)."""
         self.sc = sc
+        self.specs = specs
+        self.command = command  # (the progress header's: hmr run, hmr rehearse)
+        self.summarise = summarise or (
+            lambda bag, wall: summary_mod.compute(bag, sc, wall_s=wall, stats_dir=bag / "stats")
+        )
+        self.owner = "plant"  # the clock owner's node name (specs[0])
         self.bag_dir = bag_dir
         self.quiet = quiet
         self.out = progress_stream
@@ -274,7 +290,8 @@ class Launcher:
         key = self.bag_dir / auth.KEY_FILE
         key.unlink(missing_ok=True)  # (a killed launcher's)
         self.key_file = auth.create_key_file(key)
-        specs, peers = graph_with_recorder(self.sc, self.bag_dir)
+        specs, peers = graph_with_recorder(self.sc, self.bag_dir, self.specs)
+        self.owner = specs[0].name
         self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
         # the run's DDS profile: its participants' lease outlasts the lockstep timeout (hmr_runtime.dds)
         profile = profile_with_lease(
@@ -284,7 +301,7 @@ class Launcher:
         env["HMR_RUN_DIR"] = str(self.bag_dir)  # where each node writes its end-of-run counts (stats/)
         if not self.quiet:
             self.out.write(
-                f"hmr run {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
+                f"hmr {self.command} {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
                 f"({self.sc['mode']}), bag {self.bag_dir}\n"
             )
         old_int = signal.getsignal(signal.SIGINT)
@@ -315,7 +332,7 @@ class Launcher:
             self.lease.release()
         wall = time.monotonic() - wall0
         try:
-            result.summary = summary_mod.compute(self.bag_dir, self.sc, wall_s=wall, stats_dir=self.bag_dir / "stats")
+            result.summary = self.summarise(self.bag_dir, wall)
             result.summary["stepping_real_time_factor"] = self.stepping_rtf
             self._judge(result)
             result.summary["exit"] = {"code": result.exit_code, "reason": result.reason, "fault": result.fault}
@@ -342,7 +359,7 @@ class Launcher:
             result.reason = "; ".join(problems)
 
     def _watch(self) -> RunResult:
-        plant = next(p for p in self.procs if p.name == "plant")
+        plant = next(p for p in self.procs if p.name == self.owner)  # (the clock owner)
         while True:
             self._take_reports()
             if self.interrupted:
@@ -388,7 +405,7 @@ class Launcher:
                 return RunResult(
                     1,
                     self.bag_dir,
-                    fault={"node": "plant", "exit_code": rc},
-                    reason=f"node plant died (exit code {rc}); last lines of {plant.log}:\n{plant.tail()}",
+                    fault={"node": self.owner, "exit_code": rc},
+                    reason=f"node {self.owner} died (exit code {rc}); last lines of {plant.log}:\n{plant.tail()}",
                 )
             time.sleep(0.05)

@@ -150,12 +150,12 @@ def realtime_text(rt: dict[str, Any]) -> str:
     )
 
 
-def realtime_check(sc: Scenario, stats_dir: Path | None) -> dict[str, Any]:
-    """Did a real-time run hold its deadlines? From the plant's end-of-run counts (stats/plant.json):
+def realtime_check(sc: Scenario, stats_dir: Path | None, owner: str = "plant") -> dict[str, Any]:
+    """Did a real-time run hold its deadlines? From the clock owner's end-of-run counts (stats/plant.json):
     steps that missed (an input not in by the step's deadline, or the plant itself behind), late and
     lost inputs; held when the missed share is within realtime.max_missed_fraction."""
     limit = float(sc["realtime.max_missed_fraction"])
-    path = stats_dir / "plant.json" if stats_dir is not None else None
+    path = stats_dir / f"{owner}.json" if stats_dir is not None else None
     rt = json.loads(path.read_text()).get("realtime") if path is not None and path.is_file() else None
     if rt is None:  # (the plant wrote no counts: killed, or a bag from before they existed)
         return {"held": None, "max_missed_fraction": limit}

@@ -51,6 +51,20 @@ class Runs:
         out, err = p.communicate(timeout=timeout)
         return p.returncode, out, err, bag
 
+    def rehearse(self, recorded: Path, *sets: str, name: str = "rehearsal", timeout: float = 600, mode="lockstep"):
+        """`hmr rehearse recorded --bag <tmp>/name`: (exit code, stdout, stderr, bag, summary or None)."""
+        bag = self.tmp / name
+        cmd = HMR + ["rehearse", str(recorded), "--bag", str(bag), "--overwrite", "--mode", mode]
+        for s in sets:
+            cmd += ["--set", s]
+        p = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, start_new_session=True
+        )
+        self.procs.append((p, bag))
+        out, err = p.communicate(timeout=timeout)
+        summary = bag / "summary.json"
+        return p.returncode, out, err, bag, json.loads(summary.read_text()) if summary.is_file() else None
+
     def cleanup(self) -> None:
         for p, bag in self.procs:
             if p.poll() is None:

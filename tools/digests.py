@@ -101,14 +101,10 @@ def inprocess_digest(path: Path) -> dict[str, str]:
 
 
 def canonical(type_name: str, data: bytes) -> bytes:
-    """A payload as compared between runs: an authenticated message (hmr_runtime.auth) with its MAC
-    zeroed - it is keyed by each run's own secret, so it differs from run to run by design; its
-    sequence number and every other byte are kept (the signer zeroes the CDR's padding)."""
+    """A payload as compared between runs (hmr_runtime.auth.canonical: the MAC zeroed)."""
     from hmr_runtime import auth
 
-    if auth.authenticated(type_name):
-        return data[: auth.MAC_AT.start] + bytes(32) + data[auth.MAC_AT.stop :]
-    return data
+    return auth.canonical(type_name, data)
 
 
 def bag_digest(bag_dir: Path) -> dict[str, str]:

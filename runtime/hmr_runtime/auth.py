@@ -196,6 +196,15 @@ def zero_padding(type_name: str, data: bytes) -> bytes:
     return bytes(buf)
 
 
+def canonical(type_name: str, data: bytes) -> bytes:
+    """A payload as compared between runs (the digests, `hmr rehearse`): an authenticated message
+    with its MAC zeroed - it is keyed by each run's own secret, so it differs from run to run by
+    design; its sequence number and every other byte are kept (the signer zeroes the padding)."""
+    if authenticated(type_name):
+        return data[: MAC_AT.start] + _ZERO_MAC + data[MAC_AT.stop :]
+    return data
+
+
 class Signer:
     """The publisher's side on one topic: next sequence number and the MAC, into the serialized bytes."""
 

@@ -11,7 +11,7 @@ from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import BOOL, FLOAT, ParamSpec
 
-from .models.build import SENSORS_PARAMS, sensors_from_params
+from .models.sensors import SENSORS_PARAMS, sensors_from_params
 
 PARAMS: ParamSpec = {"dt_s": FLOAT, **SENSORS_PARAMS, "actuated": BOOL}
 

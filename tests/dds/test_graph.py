@@ -19,7 +19,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
-from hmr import inprocess, scenario, summary
+from hmr import graph, inprocess, rehearse, scenario, summary
 from hmr.recorder.bag import read_raw, topic_counts
 from hmr_runtime import topics as T
 from hmr_runtime.lockstep import values
@@ -498,9 +498,11 @@ BAG_DIGESTS = json.loads(digests.DIGESTS.read_text())["bags"]
 
 
 @pytest.mark.parametrize("case", sorted(digests.BAG_CASES))
-def test_graph_bag_is_bit_identical_to_its_recorded_digest(case, tmp_path):
+def test_graph_bag_is_bit_identical_to_its_recorded_digest_and_to_its_rehearsal(case, tmp_path, runs):
     """Behaviour is preserved through the graph too: one short run per system, every deterministic
-    topic's payloads hashed in publish order (tools/digests.py --update-bags wrote them)."""
+    topic's payloads hashed in publish order (tools/digests.py --update-bags wrote them). And the
+    bag rehearsed (`hmr rehearse`: the control stack alone, fed from the bag) gives back every
+    output the control stack recorded, bit for bit."""
     digests.run_bag(case, tmp_path / case)
     now = digests.bag_digest(tmp_path / case)
     assert now == BAG_DIGESTS[case], sorted(
@@ -514,3 +516,14 @@ def test_graph_bag_is_bit_identical_to_its_recorded_digest(case, tmp_path):
     got, ref = cols.result(), inprocess.run(sc)
     for k, a in ref.__dict__.items():
         assert np.array_equal(getattr(got, k), a, equal_nan=True), f"{case}: {k} differs between DDS and in-process"
+    # rehearsed: the same control stack fed the bag's plant and sensor topics gives the same outputs
+    rc, out, err, _, reh = runs.rehearse(tmp_path / case)
+    assert rc == 0, out + err
+    assert reh["outputs"]["identical"] and reh["fed"]["identical"], out
+    assert reh["steps"] == sc.n_steps and reh["recording"]["complete"]
+    stack = {s.name for s in graph.node_specs(sc)} - {"plant", "sensors"}
+    assert reh["outputs"]["topics"].keys() == {
+        t.name for s in graph.node_specs(sc) if s.name in stack for t in s.publishes if t not in rehearse.REPORTS
+    }
+    for t, c in reh["outputs"]["topics"].items():
+        assert c["compared"] == c["recorded"] == c["new"] > 0, t

@@ -5,16 +5,18 @@ Python types; the node declares them as ROS parameters, hmr_runtime.params)."""
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from .actuator_controller import FeedforwardPIForceController, ProportionalForceController, ValveFlowModel
 from .allocator import ActuatorSlot, PidController, TensionAllocator
 from .clamp_valve import ClampValveController
 from .demand import TensionDemand
-from .estimator import RelativeMotionEstimator
 from .lead_controller import LeadForceController
 from .supervisor import ClampSupervisor
 from .valve import ValveDriver
+
+if TYPE_CHECKING:  # (the estimator's module imports filterpy and scipy, 2 s of a node's start: only the
+    from .estimator import RelativeMotionEstimator  # estimator node takes them, estimator_from_params)
 
 ESTIMATOR_PARAMS: dict[str, Any] = {
     "dt_s": float,
@@ -43,6 +45,8 @@ def estimator_params(p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def estimator_from_params(p: Mapping[str, Any]) -> RelativeMotionEstimator:
+    from .estimator import RelativeMotionEstimator
+
     model = str(p["model"])
     extra: dict[str, Any] = {k: float(p[k]) for k in WAVE_PARAMS if model == "wave_force"}
     return RelativeMotionEstimator(

@@ -16,7 +16,7 @@ from .line_actuator import ActuatorParameters, LineTensionActuator, SupplyBank
 from .line_tension_plant import LineTensionPlant
 from .lines import standard_lines
 from .plant import BodyParameters, Plant1Dof
-from .sensors import PositionSensor, TensionSensor
+from .sensors import SENSORS_PARAMS, PositionSensor, TensionSensor, sensors_from_params  # noqa: F401 (public here too)
 
 
 def excitation_from_params(p: Mapping[str, Any]) -> HarmonicExcitation:
@@ -103,24 +103,6 @@ def line_tension_plant_from_params(p: Mapping[str, Any]) -> LineTensionPlant:
         bank,
         cargo_motion=motion,
         cargo_velocity=velocity,
-    )
-
-
-SENSORS_PARAMS: dict[str, Any] = {
-    "seed": int,
-    "position_noise_m": float,
-    "position_decimation": int,
-    "dropout_probability": float,
-    "tension_noise_n": float,
-}
-
-
-def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:
-    return (
-        PositionSensor(
-            float(p["position_noise_m"]), int(p["position_decimation"]), float(p["dropout_probability"]), int(p["seed"])
-        ),
-        TensionSensor(float(p["tension_noise_n"]), int(p["seed"])),
     )
 
 

@@ -5,8 +5,9 @@ scenario seed and the step, never on message arrival order: lockstep runs repeat
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -55,3 +56,23 @@ class TensionSensor:
             return tensions_n.copy()
         rng = np.random.default_rng([self.seed, _TENSION_STREAM, step])
         return np.maximum(0.0, tensions_n + rng.normal(0.0, self.noise_n, tensions_n.shape))
+
+
+# The sensors' parameters (the node's ROS parameters; hmr.graph gives them) and their builder, here
+# rather than in models.build: the sensors node then imports no plant (scipy: a second of its start).
+SENSORS_PARAMS: dict[str, Any] = {
+    "seed": int,
+    "position_noise_m": float,
+    "position_decimation": int,
+    "dropout_probability": float,
+    "tension_noise_n": float,
+}
+
+
+def sensors_from_params(p: Mapping[str, Any]) -> tuple[PositionSensor, TensionSensor]:
+    return (
+        PositionSensor(
+            float(p["position_noise_m"]), int(p["position_decimation"]), float(p["dropout_probability"]), int(p["seed"])
+        ),
+        TensionSensor(float(p["tension_noise_n"]), int(p["seed"])),
+    )

@@ -1,0 +1,191 @@
+"""`hmr rehearse` in process: what it plans from a bag, how it compares two bags, how its bag source
+reads one (the graph runs are in tests/dds/test_rehearse_graph.py and test_graph.py)."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+from conftest import REPO
+from hmr_msgs.msg import PositionMeasurement, ValveState
+from rclpy.serialization import serialize_message
+
+from hmr import graph, rehearse, scenario
+from hmr.bag_source import BagGap, StepFeed
+from hmr.recorder.bag import BagWriter
+from hmr_runtime import auth
+from hmr_runtime import topics as T
+from hmr_runtime.node import message_type, to_stamp
+
+DT_NS = 50_000_000
+SCENARIOS = REPO / "ros_ws" / "scenarios"
+VALVE = T.valve_state("front_1")
+
+
+def valve(k: int, opening: float) -> ValveState:
+    m = ValveState(valve_id="front_1", command=opening, opening=opening)
+    m.header.stamp = to_stamp(k * DT_NS)
+    return m
+
+
+def write_bag(path, topics: dict, key: bytes = b"k" * 32):
+    """A bag of `topics`: topic -> (type name, [messages]), signed (with `key`) where authenticated."""
+    with BagWriter(path) as w:
+        for topic, (tname, msgs) in topics.items():
+            w.add_topic(topic, tname, [])
+            signer = auth.Signer(key, topic, tname) if auth.authenticated(tname) else None
+            for m in msgs:
+                data = signer.sign(m) if signer else serialize_message(m)
+                stamp = m.clock if hasattr(m, "clock") else m.header.stamp
+                w.write(topic, data, stamp.sec * 10**9 + stamp.nanosec)
+    return path
+
+
+def test_identical_outputs_are_identical_whatever_the_runs_secrets(tmp_path):
+    msgs = [valve(k, 0.1 * k) for k in range(5)]
+    a = write_bag(tmp_path / "a", {VALVE.name: (VALVE.type, msgs)}, key=b"a" * 32)
+    b = write_bag(tmp_path / "b", {VALVE.name: (VALVE.type, [valve(k, 0.1 * k) for k in range(5)])}, key=b"b" * 32)
+    c = rehearse.compare(a, b, [VALVE], until_ns=10 * DT_NS)
+    assert c["identical"] and c["messages"] == 5 and c["first_divergence"] is None
+    assert c["topics"][VALVE.name] == {
+        "recorded": 5,
+        "new": 5,
+        "compared": 5,
+        "differing": 0,
+        "missing": 0,
+        "extra": 0,
+    }
+
+
+def test_the_first_divergence_names_topic_time_field_and_both_values(tmp_path):
+    rec = [valve(k, 0.1 * k) for k in range(10)]
+    new = [valve(k, 0.1 * k + (0.02 if k >= 6 else 0.0) + (0.5 if k == 9 else 0.0)) for k in range(10)]
+    a = write_bag(tmp_path / "a", {VALVE.name: (VALVE.type, rec)})
+    b = write_bag(tmp_path / "b", {VALVE.name: (VALVE.type, new)})
+    c = rehearse.compare(a, b, [VALVE], until_ns=10 * DT_NS)
+    assert not c["identical"]
+    f = c["first_divergence"]
+    assert (f["topic"], f["t_s"], f["field"]) == (VALVE.name, pytest.approx(0.3), "command")
+    assert f["recorded"] == rec[6].command and f["new"] == new[6].command
+    rows = {r["field"]: r for r in c["differences"]}
+    assert set(rows) == {"command", "opening"}
+    r = rows["opening"]
+    assert (r["compared"], r["differing"], r["first_t_s"]) == (10, 4, pytest.approx(0.3))
+    # over every pair compared (6 equal: |d| = 0): the median 0, the largest the step at k = 9
+    assert r["p50_abs"] == 0.0 and r["max_abs"] == pytest.approx(0.52)
+    assert 0.02 < r["p99_abs"] <= 0.52
+    text = rehearse.format_comparison("outputs", c)
+    assert "DIFFER on 1 of 1 topics" in text and f"{VALVE.name} at t = 0.300 s: command" in text
+
+
+def test_a_message_missing_or_extra_is_a_divergence_shown_with_its_content(tmp_path):
+    a = write_bag(tmp_path / "a", {VALVE.name: (VALVE.type, [valve(k, 0.0) for k in range(4)])})
+    extra = [valve(k, 0.0) for k in range(4)] + [ValveState(valve_id="front_1", fail_safe=True)]
+    extra[-1].header.stamp = to_stamp(3 * DT_NS)  # a second message of the last step: a fail-safe trip
+    b = write_bag(tmp_path / "b", {VALVE.name: (VALVE.type, extra)})
+    c = rehearse.compare(a, b, [VALVE], until_ns=10 * DT_NS)
+    assert c["topics"][VALVE.name]["extra"] == 1 and not c["identical"]
+    f = c["first_divergence"]
+    assert f["field"] is None and f["recorded"] == "none" and "fail_safe=True" in f["new"]
+    c = rehearse.compare(b, a, [VALVE], until_ns=10 * DT_NS)  # the other way round: missing
+    assert c["topics"][VALVE.name]["missing"] == 1 and c["first_divergence"]["new"] == "none"
+
+
+def test_a_sequence_number_out_of_step_is_a_divergence_the_mac_is_not(tmp_path):
+    msgs = [valve(k, 0.0) for k in range(3)]
+    a = write_bag(tmp_path / "a", {VALVE.name: (VALVE.type, msgs)})
+    signer = auth.Signer(b"k" * 32, VALVE.name, VALVE.type)
+    signer.seq = 7  # a publisher that sent 7 messages before these
+    with BagWriter(tmp_path / "b") as w:
+        w.add_topic(VALVE.name, VALVE.type, [])
+        for k, m in enumerate(msgs):
+            w.write(VALVE.name, signer.sign(m), k * DT_NS)
+    c = rehearse.compare(a, tmp_path / "b", [VALVE], until_ns=10 * DT_NS)
+    assert {r["field"] for r in c["differences"]} == {"auth.seq"}
+
+
+def test_only_messages_up_to_the_rehearsed_step_are_compared(tmp_path):
+    a = write_bag(tmp_path / "a", {VALVE.name: (VALVE.type, [valve(k, 0.0) for k in range(10)])})
+    b = write_bag(tmp_path / "b", {VALVE.name: (VALVE.type, [valve(k, 0.0) for k in range(5)])})
+    assert rehearse.compare(a, b, [VALVE], until_ns=4 * DT_NS)["identical"]
+    assert not rehearse.compare(a, b, [VALVE], until_ns=5 * DT_NS)["identical"]
+
+
+def recorded_bag(tmp_path, name="line_tension_ideal_surge", steps=5, drop=None):
+    """A stand-in for a recorded bag (labelled: synthetic): the scenario's file, and a message per
+    fed topic (plant and sensors) per step, all zeros but the stamps."""
+    bag = tmp_path / "rec"
+    sc = scenario.load(SCENARIOS / f"{name}.yaml", ["duration_s=10"])
+    specs = graph.node_specs(sc)
+    fed = [t for s in specs[:2] for t in s.publishes if t not in rehearse.REPORTS]
+    topics = {}
+    for t in fed:
+        msgs = []
+        for k in range(steps + 1):
+            if drop == (t.name, k):
+                continue
+            m = message_type(t.type)()
+            if hasattr(m, "clock"):
+                m.clock = to_stamp(k * int(round(sc.dt_s * 1e9)))
+            else:
+                m.header.stamp = to_stamp(k * int(round(sc.dt_s * 1e9)))
+            msgs.append(m)
+        topics[t.name] = (t.type, msgs)
+    write_bag(bag, topics)
+    (bag / "scenario.yaml").write_text(sc.to_yaml())
+    return bag, sc, fed
+
+
+def test_the_plan_replaces_plant_and_sensors_by_the_bag_source_and_keeps_the_control_stack(tmp_path):
+    bag, sc, fed = recorded_bag(tmp_path)
+    p = rehearse.plan(bag, ["controller.kp_kn_m=2500"])
+    names = [s.name for s in p.specs]
+    assert names[0] == "source" and "plant" not in names and "sensors" not in names
+    assert names[1:] == [s.name for s in graph.node_specs(sc)[2:]]
+    assert p.fed == fed and p.specs[0].params["topics"] == [t.name for t in fed]
+    assert p.n_steps == 5  # the bag's, shorter than the scenario's
+    assert p.sc["controller.kp_kn_m"] == 2500 and p.sc["mode"] == "lockstep"
+    assert T.SETPOINTS in p.outputs and T.valve_state("aft_2") in p.outputs and T.MEAS_POSITION not in p.outputs
+
+
+@pytest.mark.parametrize(
+    ("key", "named"),
+    [("plant.mass_t=70000", "plant's total_mass_kg"), ("seed=5", "seed"), ("sensors.position_noise_m=0.01", "sensors")],
+)
+def test_an_override_of_what_the_bag_replays_is_refused_naming_it(tmp_path, key, named):
+    bag, _, _ = recorded_bag(tmp_path)
+    with pytest.raises(rehearse.RehearsalError, match=named):
+        rehearse.plan(bag, [key])
+
+
+def test_a_bag_without_its_scenario_or_a_fed_topic_is_refused(tmp_path):
+    bag, _, fed = recorded_bag(tmp_path)
+    (bag / "scenario.yaml").unlink()
+    with pytest.raises(rehearse.RehearsalError, match="no scenario.yaml"):
+        rehearse.plan(bag)
+    shutil.rmtree(bag)
+    bag, sc, fed = recorded_bag(tmp_path, name="standard_sway")
+    other = SCENARIOS / "line_tension_ideal_surge.yaml"
+    (bag / "scenario.yaml").write_text(scenario.load(other).to_yaml())  # another scenario's file
+    with pytest.raises(rehearse.RehearsalError, match=T.MEAS_TENSIONS.name):
+        rehearse.plan(bag)
+
+
+def test_the_bag_source_feeds_one_message_per_topic_per_step_and_names_a_gap(tmp_path):
+    bag, sc, fed = recorded_bag(tmp_path, steps=4, drop=(T.MEAS_POSITION.name, 2))
+    feed = StepFeed(bag, [t.name for t in fed], [t.type for t in fed], int(round(sc.dt_s * 1e9)))
+    for k in range(2):
+        got = feed.step(k)
+        assert [t for t, _, _ in got] == [t.name for t in fed]
+    with pytest.raises(BagGap, match=rf"no message on {T.MEAS_POSITION.name} for step 2 \(t = 0.100 s\)"):
+        feed.step(2)
+
+
+def test_the_bag_source_names_a_step_with_two_messages(tmp_path):
+    dup = PositionMeasurement()
+    dup.header.stamp = to_stamp(DT_NS)
+    bag = write_bag(tmp_path / "dup", {T.MEAS_POSITION.name: (T.MEAS_POSITION.type, [PositionMeasurement(), dup, dup])})
+    feed = StepFeed(bag, [T.MEAS_POSITION.name], [T.MEAS_POSITION.type], DT_NS)
+    feed.step(0)
+    with pytest.raises(BagGap, match="two messages on /sensors/relative_position for step 1"):
+        feed.step(1)
