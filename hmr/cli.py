@@ -139,6 +139,14 @@ def cmd_play(args: argparse.Namespace) -> int:
     )
 
 
+def cmd_bag_info(args: argparse.Namespace) -> int:
+    from .recorder.info import format_info, info
+
+    i = info(args.bag)
+    print(json.dumps(i, indent=1) if args.json else format_info(i))
+    return 0
+
+
 def cmd_bag_recover(args: argparse.Namespace) -> int:
     from .bagdir import BagDirError
     from .recorder.recover import recover
@@ -507,9 +515,15 @@ def parser() -> argparse.ArgumentParser:
         "--domain-id", type=domain_id, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)"
     )
     p.set_defaults(func=cmd_play)
-    bg = sub.add_parser("bag", help="bag tools: recover a recording that was cut off")
+    bg = sub.add_parser("bag", help="bag tools: info; recover a recording that was cut off")
     # (each `hmr bag` command takes the bag directory as `bag`: main's last-resort message names it)
     bsub = bg.add_subparsers(dest="bag_command", required=True)
+    bi = bsub.add_parser(
+        "info", help="what `ros2 bag info` tells: size, compression, duration, start/end, per topic type, count, QoS"
+    )
+    bi.add_argument("bag", help="the bag directory")
+    bi.add_argument("--json", action="store_true")
+    bi.set_defaults(func=cmd_bag_info)
     rv = bsub.add_parser(
         "recover",
         help="make a cut-off bag (recorder killed, disk full) complete: every complete chunk, a new summary "

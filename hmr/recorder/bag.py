@@ -14,7 +14,9 @@ import yaml
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from .msgdefs import full_definition
+from .msgdefs import full_definition, type_hash
+
+ROS_DISTRO = "kilted"  # the ROS 2 wheels of requirements.lock
 
 
 def qos_dict(qos: Any) -> dict[str, Any]:
@@ -44,6 +46,7 @@ class _Topic:
     qos: list[dict[str, Any]]
     channel_id: int
     count: int = 0
+    type_hash: str = ""
 
 
 class BagWriteError(RuntimeError):
@@ -117,6 +120,8 @@ class BagWriter:
         # The chunk bounds are this class's (the library's own size bound does not flush the file).
         self._writer = Writer(self._stream, chunk_size=1 << 62, compression=comp)
         self._io(lambda: self._writer.start(profile="ros2", library="hmr-recorder"))
+        # rosbag2's own record (its MCAP storage writes it; `ros2 bag info` reads the distro from it)
+        self._io(lambda: self._writer.add_metadata("rosbag2", {"ROS_DISTRO": ROS_DISTRO}))
         self._io(self._stream.flush)  # the header is on disk: the file is an MCAP from the start
         self._flushed_at = self.clock()
 
@@ -172,13 +177,18 @@ class BagWriter:
             encoding, data = schema or ("ros2msg", full_definition(type_name).encode())
             self._schemas[type_name] = self._writer.register_schema(name=type_name, encoding=encoding, data=data)
             self._open_bytes += _schema_bytes(type_name, encoding, data)
-        if channel_metadata is None:
-            channel_metadata = {"offered_qos_profiles": yaml.safe_dump(offered_qos, sort_keys=False)}
+        if channel_metadata is None:  # (as rosbag2's MCAP storage writes a channel's)
+            channel_metadata = {
+                "offered_qos_profiles": yaml.safe_dump(offered_qos, sort_keys=False),
+                "topic_type_hash": type_hash(type_name),
+            }
         cid = self._writer.register_channel(
             topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name], metadata=channel_metadata
         )
         self._open_bytes += _channel_bytes(topic, "cdr", channel_metadata)
-        self._topics[topic] = _Topic(topic, type_name, offered_qos, cid)
+        self._topics[topic] = _Topic(
+            topic, type_name, offered_qos, cid, type_hash=channel_metadata.get("topic_type_hash", "")
+        )
 
     def write(
         self,
@@ -265,7 +275,7 @@ class BagWriter:
                             "type": t.type,
                             "serialization_format": "cdr",
                             "offered_qos_profiles": t.qos,
-                            "type_description_hash": "",
+                            "type_description_hash": t.type_hash,
                         },
                         "message_count": t.count,
                     }
@@ -283,7 +293,7 @@ class BagWriter:
                     }
                 ],
                 "custom_data": {"recorded_by": "hmr", "chunk_compression": self.compression},
-                "ros_distro": "kilted",
+                "ros_distro": ROS_DISTRO,
             }
         }
         (self.directory / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))

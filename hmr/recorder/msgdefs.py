@@ -1,9 +1,13 @@
-"""Complete message definitions in rosbag2's `ros2msg` encoding: the top-level .msg text, then
-every dependency (recursively, each once) after a line of 80 '=' and a line 'MSG: pkg/msg/Name'
-(rosbag2 docs/message_definition_encoding.md)."""
+"""Complete message definitions in rosbag2's `ros2msg` encoding, as rosbag2 writes them
+(rosbag2_cpp LocalMessageDefinitionSource): the top-level .msg text, then each dependency after a
+line of 80 '=' and a line 'MSG: <name>', the name as the field refers to it (`std_msgs/Header`;
+a type of the same package unqualified, `Auth` in hmr_msgs: `hmr_msgs/Auth`) - Foxglove's parser
+resolves a field's type by that name. Depth first: a dependency's own dependencies follow it,
+each message's in sorted order, every one once (rosbag2 docs/message_definition_encoding.md)."""
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from functools import cache
@@ -37,8 +41,11 @@ def _share_dirs() -> list[Path]:
 
 @cache
 def msg_text(full_type: str) -> str:
-    """'std_msgs/msg/Header' -> the text of Header.msg."""
-    pkg, kind, name = full_type.split("/")
+    """'std_msgs/msg/Header' or 'std_msgs/Header' -> the text of Header.msg."""
+    parts = full_type.split("/")
+    if len(parts) == 2:
+        parts.insert(1, "msg")
+    pkg, kind, name = parts
     for share in _share_dirs():
         f = share / pkg / kind / f"{name}.msg"
         if f.is_file():
@@ -47,8 +54,9 @@ def msg_text(full_type: str) -> str:
 
 
 def field_types(text: str, package: str) -> list[str]:
-    """The non-primitive field types a .msg text refers to, as 'pkg/msg/Name'."""
-    out = []
+    """The non-primitive field types a .msg text refers to, sorted, as it names them ('pkg/Name';
+    a type of its own package unqualified is named '<package>/Name')."""
+    out = set()
     for raw in text.splitlines():
         line = raw.split("#", 1)[0].strip()
         if not line:
@@ -57,31 +65,35 @@ def field_types(text: str, package: str) -> list[str]:
         base = tok.split("[", 1)[0].split("<=", 1)[0]
         if base in PRIMITIVES:
             continue
-        parts = base.split("/")
-        if len(parts) == 1:
-            full = "std_msgs/msg/Header" if base == "Header" else f"{package}/msg/{base}"
-        elif len(parts) == 2:
-            full = f"{parts[0]}/msg/{parts[1]}"
-        else:
-            full = base
-        if full not in out:
-            out.append(full)
-    return out
+        out.add(base if "/" in base else f"{package}/{base}")
+    return sorted(out)
 
 
 @cache
 def full_definition(full_type: str) -> str:
-    """Complete ros2msg definition of `full_type` with all dependencies appended."""
-    main = msg_text(full_type)
-    seen: list[str] = []
-    stack = field_types(main, full_type.split("/")[0])
-    while stack:
-        t = stack.pop(0)
-        if t in seen:
-            continue
-        seen.append(t)
-        stack.extend(d for d in field_types(msg_text(t), t.split("/")[0]) if d not in seen)
-    parts = [main.rstrip("\n")]
-    for t in seen:
-        parts.append(f"{DELIMITER}\nMSG: {t}\n{msg_text(t).rstrip(chr(10))}")
-    return "\n".join(parts) + "\n"
+    """Complete ros2msg definition of `full_type` ('pkg/msg/Name') with all dependencies appended."""
+    seen: set[str] = set()
+
+    def append(name: str, package: str) -> str:
+        text = msg_text(name)
+        for dep in field_types(text, package):
+            if dep not in seen:
+                seen.add(dep)
+                text += f"\n{DELIMITER}\nMSG: {dep}\n" + append(dep, dep.split("/")[0])
+        return text
+
+    return append(full_type, full_type.split("/")[0])
+
+
+@cache
+def type_hash(full_type: str) -> str:
+    """The type description hash of 'pkg/msg/Name' (REP 2011, 'RIHS01_...'), as its package's
+    generated <Name>.json holds it; '' when that file is not there (rosbag2 leaves it empty then)."""
+    pkg, kind, name = full_type.split("/")
+    for share in _share_dirs():
+        f = share / pkg / kind / f"{name}.json"
+        if f.is_file():
+            for entry in json.loads(f.read_text()).get("type_hashes", []):
+                if entry.get("type_name") == full_type:
+                    return str(entry["hash_string"])
+    return ""
