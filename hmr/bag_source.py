@@ -43,6 +43,7 @@ PARAMS: ParamSpec = {
     "barrier_types": STRS,
     "barrier_fail_safe": BOOLS,
     "ready_nodes": STRS,
+    "input_topics": STRS,  # the answers that are the plant's inputs (their latency: state -> valve)
 }
 
 
@@ -119,6 +120,7 @@ class SourceNode(GraphNode):
             step_budget_s=p["step_budget_s"],
         )
         self.rejected = self.stepper.rejected
+        self.stepper.input_topics = set(p["input_topics"])
         self.taken: dict[str, set[int]] = {}  # answer topic -> the steps it answered (at any time)
         for t in self.answer_topics:
             self.stepper.handle(t, self._taker(t))

@@ -23,8 +23,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from hmr_runtime import auth
 from hmr_runtime.dds import LEASE_MARGIN_S, DomainLease, profile_with_lease, ros_environment
 from hmr_runtime.lockstep import FAULT
-from hmr_runtime.node import AUTH_PARAM, peer_params
-from hmr_runtime.topics import LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
+from hmr_runtime.node import AUTH_PARAM, DEADLINE_PARAM, DIAGNOSTICS_PARAM, peer_params
+from hmr_runtime.topics import DIAGNOSTICS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
 from .graph import NodeSpec, close_barrier, expected_peers, node_specs
@@ -94,6 +94,10 @@ def graph_with_recorder(
     with the clock owner's barrier and every start gate."""
     specs = node_specs(sc) if specs is None else specs
     owner = specs[0].name
+    if sc["mode"] == "realtime":  # every node's deadline statistics (hmr_runtime.timing), recorded
+        for s in specs:
+            if DIAGNOSTICS not in s.publishes:
+                s.publishes.append(DIAGNOSTICS)
     close_barrier(specs, (("recorder", RECORDER_PROGRESS, False),))
     publishers: dict[str, list[Any]] = {}
     for s in specs:
@@ -146,8 +150,17 @@ def estimate_bag_bytes(sc: Scenario) -> int:
     return BAG_BYTES_FIXED + (sc.n_steps + 1) * topics * BAG_BYTES_PER_TOPIC_STEP
 
 
-def write_params(spec: NodeSpec, peers: dict[str, int], path: Path, key_file: Path | None = None) -> None:
+DIAGNOSTICS_PERIOD_S = 1.0  # real time: each node's /diagnostics, once a wall-clock second
+
+
+def write_params(
+    spec: NodeSpec, peers: dict[str, int], path: Path, key_file: Path | None = None, deadline_s: float = 0.0
+) -> None:
+    """The node's params file; deadline_s > 0 (real time, a graph node): it publishes /diagnostics."""
     params = dict(spec.params)
+    if deadline_s > 0 and DIAGNOSTICS in spec.publishes:
+        params[DIAGNOSTICS_PARAM] = DIAGNOSTICS_PERIOD_S
+        params[DEADLINE_PARAM] = deadline_s
     if key_file is not None:
         params[AUTH_PARAM] = str(key_file)  # (where the secret is: the secret itself is in no parameter)
     # Reactive nodes take time from their inputs' stamps (sim time), never from a clock, so they do not
@@ -199,7 +212,8 @@ class Launcher:
     # --- start -----------------------------------------------------------------------------
     def _start(self, spec: NodeSpec, peers: dict[str, int], env: dict[str, str]) -> NodeProcess:
         params = self.bag_dir / "params" / f"{spec.name}.yaml"
-        write_params(spec, peers, params, self.key_file)
+        realtime = self.sc["mode"] == "realtime"
+        write_params(spec, peers, params, self.key_file, deadline_s=self.sc.dt_s if realtime else 0.0)
         log = self.bag_dir / "logs" / f"{spec.name}.log"
         # Started the ROS way: its package's console script, ROS arguments after --ros-args.
         exe = Path(self.python).parent / spec.executable

@@ -150,6 +150,20 @@ def realtime_text(rt: dict[str, Any]) -> str:
     )
 
 
+def latency_text(rt: dict[str, Any]) -> str:
+    """The loop's latency in words: state published -> valve state back, and the slowest node."""
+    d = rt["input_latency_ms"]
+    text = (
+        f"state -> valve p50 {d['p50']:.2f} ms, p99 {d['p99']:.2f} ms, max {d['max']:.2f} ms over {d['n']} "
+        f"answers ({d['over_deadline']} later than a step of {1e3 * rt['period_s']:.0f} ms)"
+    )
+    procs = {n: p for n, p in rt.get("processing_ms", {}).items() if p.get("n")}
+    if procs:
+        node, p = max(procs.items(), key=lambda kv: kv[1]["p99"])
+        text += f"; slowest node {node}: p99 {p['p99']:.2f} ms of its own processing"
+    return text
+
+
 def realtime_check(sc: Scenario, stats_dir: Path | None, owner: str = "plant") -> dict[str, Any]:
     """Did a real-time run hold its deadlines? From the clock owner's end-of-run counts (stats/plant.json):
     steps that missed (an input not in by the step's deadline, or the plant itself behind), late and
@@ -162,12 +176,17 @@ def realtime_check(sc: Scenario, stats_dir: Path | None, owner: str = "plant") -
     steps = max(int(rt["steps"]), 1)
     fraction = int(rt["missed_steps"]) / steps
     incomplete = {}  # node -> steps it dropped for want of an input (a message lost between two nodes)
+    processing = {}  # node -> its own processing time per output (hmr_runtime.timing)
     for f in sorted(stats_dir.glob("*.json")) if stats_dir is not None else []:
         st = json.loads(f.read_text())
         if st.get("incomplete_steps"):
             incomplete[st["node"]] = int(st["incomplete_steps"])
+        if st.get("timing"):
+            processing[st["node"]] = st["timing"]["processing_ms"]
     return {
         **rt,
+        "period_s": sc.dt_s,
+        "processing_ms": processing,
         "incomplete_steps": incomplete,
         "missed_fraction": fraction,
         "max_missed_fraction": limit,
@@ -535,6 +554,8 @@ def format_summary(s: dict[str, Any]) -> str:
     rt = s.get("realtime")
     if rt and rt.get("held") is not None:
         rows.append(("real time           held: " if rt["held"] else "DEADLINES missed    ") + realtime_text(rt))
+    if rt and rt.get("input_latency_ms", {}).get("n"):
+        rows.append("latency             " + latency_text(rt))
     for node, topics in r.get("rejected_inputs", {}).items():
         rows.append(
             f"REJECTED inputs     {node}: "

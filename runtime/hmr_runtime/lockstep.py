@@ -28,7 +28,9 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
+from . import timing
 from .node import STOP, GraphNode, make_executor, message_type, stamp_ns
+from .timing import ChainTiming
 from .topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
 
 STOPPED = 130  # exit code: stopped by a signal
@@ -104,6 +106,10 @@ class Lockstep:
         self.missed_steps = 0
         self.overruns = 0
         self.steps_run = 0
+        # real-time mode: every barrier node's answer latency (hmr_runtime.timing), on /diagnostics;
+        # input_topics: the answers that are the owner's inputs (its valves), set by the owner
+        self.chain: ChainTiming | None = None
+        self.input_topics: set[str] = set()
         # Who has announced itself (/hmr/ready), and the process of each on this host: a fail-safe
         # node whose process has ended is lost at once, not after its DDS lease (which outlasts the
         # step timeout, so that a paused node is not lost: hmr_runtime.dds)
@@ -137,6 +143,8 @@ class Lockstep:
             if ns > self.now_ns:
                 self.reject(topic, f"stamped {ns / 1e9:.3f} s, after the current step ({self.now_ns / 1e9:.3f} s)")
                 return
+            if self.chain is not None and ns > self.answers.get(topic, -1):
+                self.chain.answered(topic, int(round(ns / 1e9 / self.dt_s)), time.monotonic())
             self.answers[topic] = max(ns, self.answers.get(topic, -1))
             handler = self._handlers.get(topic)
             if handler is not None:
@@ -184,14 +192,35 @@ class Lockstep:
         self.node.publish(LOCKSTEP_PROGRESS.name, report(DiagnosticStatus.OK, "lockstep", state, **kv))
         self.echo(f"PROGRESS step={k} of={n} t_s={sim:.2f} rtf={rtf:.2f} misses={self.deadline_misses}")
 
-    def realtime_stats(self) -> dict[str, int]:
-        """What real-time mode missed (the plant's end-of-run stats; the summary judges them)."""
+    def realtime_stats(self) -> dict[str, Any]:
+        """What real-time mode missed, and every node's latency (the owner's end-of-run stats; the
+        summary judges them)."""
         return {
             "steps": self.steps_run,
             "missed_steps": self.missed_steps,
             "late_inputs": self.deadline_misses,
             "overruns": self.overruns,
+            **(self.chain.stats() if self.chain is not None else {}),
         }
+
+    def _diagnostics(self) -> list[DiagnosticStatus]:
+        """The stepper's part of the owner's /diagnostics: the steps' deadlines, each node's latency."""
+        assert self.chain is not None
+        name = self.node.get_name()
+        missed = self.missed_steps
+        overall = timing.status(
+            timing.WARN if missed else timing.OK,
+            f"{name}: lockstep",
+            f"{missed} steps missed their deadline" if missed else "every step within its deadline",
+            {
+                "steps": self.steps_run,
+                "missed_steps": missed,
+                "late_inputs": self.deadline_misses,
+                "overruns": self.overruns,
+                "period_ms": round(self.dt_s * 1e3, 3),
+            },
+        )
+        return [overall, *self.chain.statuses(name, self.lost)]
 
     # --- the protocol ----------------------------------------------------------------------
     def wait_ready(self) -> int | None:
@@ -322,9 +351,14 @@ class Lockstep:
             return code
         dt_ns = int(round(self.dt_s * 1e9))
         name = self.node.get_name()
+        if realtime:
+            self.chain = ChainTiming(self.dt_s, {a.topic: a.node for a in self.barrier}, self.input_topics)
+            self.node.diagnostic_sources.append(self._diagnostics)
         for k in range(n + 1):
             t_ns = k * dt_ns
             self.now_ns = t_ns
+            if self.chain is not None:
+                self.chain.published(k, time.monotonic())
             publish_state(t_ns)
             if realtime:
                 if k == n:

@@ -21,7 +21,7 @@ from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import TimerCancelledError
 from rclpy.executors import ExternalShutdownException
@@ -35,7 +35,8 @@ from rclpy.subscription import Subscription
 from . import auth, memory
 from .join import StampJoin
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
-from .topics import DATA_QOS, LATCHED_QOS, READY
+from .timing import NodeTiming
+from .topics import DATA_QOS, DIAGNOSTICS, LATCHED_QOS, READY
 
 # Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
 # steps), never in the middle of a publish: what a node counts as sent is what it sent.
@@ -238,6 +239,10 @@ class PeerProcesses:
 
 
 AUTH_PARAM = "auth_key_file"  # every node's: the run's secret (hmr_runtime.auth), or "" (none)
+# every node's, real-time mode: publish deadline statistics on /diagnostics this often (wall), 0: not
+# at all; and the step period they are judged against (hmr_runtime.timing)
+DIAGNOSTICS_PARAM = "diagnostics_period_s"
+DEADLINE_PARAM = "diagnostics_deadline_s"
 
 # The start gate's table: topic -> matched peers to wait for (every node has at least one endpoint).
 PEER_PARAMS: ParamSpec = {"peer_topics": STRS, "peer_counts": INTS}
@@ -279,6 +284,13 @@ class GraphNode(Node):
         self._key: bytes | None = auth.load_key(key_file) if key_file else None
         if self._key is None and self._bus is None:
             self.get_logger().warning("no auth_key_file: messages are neither signed nor checked")
+        self.declare_parameter(DIAGNOSTICS_PARAM, 0.0)
+        self.declare_parameter(DEADLINE_PARAM, 0.0)
+        diag_period = float(self.get_parameter(DIAGNOSTICS_PARAM).value)
+        # (hmr_runtime.timing: its own processing time and period, and what the owner's stepper adds)
+        self.timing: NodeTiming | None = None
+        self._diag_stamp = Time()  # the latest input's stamp (sim time), for /diagnostics
+        self.diagnostic_sources: list[Callable[[], list[DiagnosticStatus]]] = []
         self._signers: dict[str, auth.Signer] = {}
         self._pubs: dict[str, Any] = {}
         self._subs: dict[str, Any] = {}
@@ -290,6 +302,10 @@ class GraphNode(Node):
         self.published[READY.name] = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._gate_timer = self.create_timer(0.05, self._check_gate, clock=self._wall)
+        if diag_period > 0:
+            self.timing = NodeTiming(float(self.get_parameter(DEADLINE_PARAM).value))
+            self.publisher(DIAGNOSTICS.name, DiagnosticArray)
+            self.create_timer(diag_period, self._publish_diagnostics, clock=self._wall)
 
     def declare_params(self, params: ParamSpec) -> None:
         """Declare more required parameters (a node whose parameters depend on one of them, e.g. the
@@ -353,25 +369,70 @@ class GraphNode(Node):
         signer = self._signers.get(topic)
         self._pubs[topic].publish(msg if signer is None else signer.sign(msg))
         self.published[topic] += 1
+        if self.timing is not None and topic != DIAGNOSTICS.name:
+            self.timing.output(topic, time.monotonic())
+
+    def _publish_diagnostics(self) -> None:
+        """Real time: this node's deadline statistics since the last, and its sources' (the stepper's)."""
+        if self.timing is None or not self.ready:
+            return
+        arr = DiagnosticArray()
+        arr.header.stamp = self._diag_stamp
+        arr.status = [self.timing.status(self.get_name())]
+        for source in self.diagnostic_sources:
+            arr.status.extend(source())
+        self.publish(DIAGNOSTICS.name, arr)
 
     def subscription(
         self, topic: str, msg_type: type, callback: Callable[[Any], None], qos: QoSProfile = DATA_QOS
     ) -> None:
         """Subscribe; a topic of an authenticated type is taken serialized and checked before it is
         deserialized for the callback (a refused message counts in self.rejected, reject_input)."""
-        if self._key is None or not auth.authenticated(type_name(msg_type)):
+        checked = self._key is not None and auth.authenticated(type_name(msg_type))
+        timing = self.timing
+        if timing is not None:
+            callback = self._noting(callback, start=not checked)
+        if not checked:
             self._subs[topic] = self.create_subscription(msg_type, topic, callback, qos)
             return
-        check = auth.Verifier(self._key, topic).check
+        check = auth.Verifier(self._key, topic).check  # type: ignore[arg-type]
 
         def on_raw(data: bytes) -> None:
-            why = check(data)
-            if why is None:
-                callback(deserialize_message(data, msg_type))
-            else:
-                self.reject_input(topic, why)
+            if timing is not None:
+                timing.callback_t0 = time.monotonic()  # (the check is part of the processing)
+            try:
+                why = check(data)
+                if why is None:
+                    callback(deserialize_message(data, msg_type))
+                else:
+                    self.reject_input(topic, why)
+            finally:
+                if timing is not None:
+                    timing.callback_t0 = None
 
         self._subs[topic] = self.create_subscription(msg_type, topic, on_raw, qos, raw=True)
+
+    def _noting(self, callback: Callable[[Any], None], start: bool) -> Callable[[Any], None]:
+        """Real time: note the input's stamp (the /diagnostics header) and, with start, when the
+        callback starts and ends (its outputs' processing time; an output outside a callback - the
+        clock owner's state - counts in the period only)."""
+        timing = self.timing
+        assert timing is not None
+
+        def noted(msg: Any) -> None:
+            stamp = getattr(getattr(msg, "header", None), "stamp", None)
+            if stamp is not None:
+                self._diag_stamp = stamp
+            if not start:
+                callback(msg)
+                return
+            timing.callback_t0 = time.monotonic()
+            try:
+                callback(msg)
+            finally:
+                timing.callback_t0 = None
+
+        return noted
 
     def reject_input(self, topic: str, why: str) -> None:
         """Count a refused input on topic; its first refusal is logged (the plant also reports it)."""
@@ -450,6 +511,8 @@ class GraphNode(Node):
         stats: dict[str, Any] = {"node": self.get_name(), "published": self.published, "rejected": self.rejected}
         if self._joins:  # steps that never got all their inputs (an input lost: real time)
             stats["incomplete_steps"] = sum(j.dropped for j in self._joins)
+        if self.timing is not None:  # (real time: its processing time and output period)
+            stats["timing"] = self.timing.stats()
         (d / f"{self.get_name()}.json").write_text(json.dumps({**stats, **self.extra_stats()}, indent=1))
 
     def extra_stats(self) -> dict[str, Any]:

@@ -66,6 +66,7 @@ RECORDER_PROGRESS = Topic("/recorder/progress", "rosgraph_msgs/msg/Clock")
 READY = Topic("/hmr/ready", "diagnostic_msgs/msg/DiagnosticStatus")
 LOCKSTEP_PROGRESS = Topic("/hmr/lockstep/progress", "diagnostic_msgs/msg/DiagnosticStatus")
 LOCKSTEP_FAULT = Topic("/hmr/lockstep/fault", "diagnostic_msgs/msg/DiagnosticStatus")
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")  # (the standard topic)
 
 VALVE_COMMAND = "/actuators/{id}/valve_command"
 VALVE_STATE = "/valves/{id}/state"
@@ -118,6 +119,12 @@ CONTRACT: tuple[Contract, ...] = (
         (),
         latched=True,
         doc="the stepper's faults (ERROR: the run stops; WARN: a fail-safe loss); the launcher reads it",
+    ),
+    Contract(
+        DIAGNOSTICS,
+        ("*",),
+        (),
+        doc="real time: each node's deadline statistics, the clock owner's per-node latency (hmr_runtime.timing)",
     ),
     Contract(
         Topic(VALVE_COMMAND, "hmr_msgs/msg/ValveCommand"), ("actuator",), ("valve",), doc="signed opening command"

@@ -104,6 +104,7 @@ class PlantNode(GraphNode):
         # the inputs fed by answer topics (what closes when their node is lost)
         self.valve_of = {T.valve_state(a).name: a for a in self.actuator_ids}
         self.side_of = {T.clamp_command(s).name: s for s in CLAMP_SIDE_IDS} if self.clamping else {}
+        self.stepper.input_topics = set(self.valve_of) | set(self.side_of)  # (their latency: state -> valve)
         self.closed: set[str] = set()  # actuator ids / clamp sides held at their fail-safe input
         self.taken: dict[str, int] = {}  # input id -> steps for which it arrived (at any time)
         for ans in barrier:

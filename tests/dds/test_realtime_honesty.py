@@ -11,7 +11,10 @@ import json
 
 import pytest
 from conftest import pause, stepping, wait_for
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.serialization import deserialize_message
 
+from hmr.recorder.bag import read_raw
 from hmr_runtime import topics as T
 
 pytestmark = pytest.mark.dds
@@ -36,6 +39,22 @@ def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(run
     assert rt["missed_fraction"] > rt["max_missed_fraction"]
     assert "real time not held" in err and "realtime.max_missed_fraction" in err
     assert "DEADLINES" in out  # the summary's line
+    # and the latency says where (issue 11 item 3): the allocator and everything after it answered
+    # 2 s late once; the plant's own measure, one clock, state published -> answer back
+    lat = rt["latency_ms"]
+    for node in ("allocator", "actuator_front_1", "valve_aft_2"):
+        assert lat[node]["max"] > 1500 and lat[node]["over_deadline"] >= 20, (node, lat[node])
+    assert lat["allocator"]["n"] == rt["steps"]  # every step answered, in the end
+    assert rt["input_latency_ms"]["n"] == 4 * rt["steps"] and rt["input_latency_ms"]["max"] > 1500
+    assert "latency             state -> valve" in out
+    # on /diagnostics, recorded: every node's own status and the plant's per-node latency
+    diags = [deserialize_message(m.data, DiagnosticArray) for m in read_raw(bag, {T.DIAGNOSTICS.name})]
+    names = {st.name for d in diags for st in d.status}
+    nodes = {"plant", "sensors", "estimator", "allocator", "valve_front_1", "actuator_aft_2"}
+    assert nodes <= names and {f"plant: latency of {n}" for n in nodes - {"plant"}} <= names
+    worst = [st for d in diags for st in d.status if st.name == "plant: latency of allocator"]
+    assert any(st.level == DiagnosticStatus.WARN for st in worst)  # the window with the pause
+    assert any(st.level == DiagnosticStatus.OK for st in worst)  # and those without
 
 
 def test_a_real_time_recording_that_dropped_messages_says_what_and_why_and_exits_non_zero(runs):

@@ -1,0 +1,65 @@
+"""Deadline statistics (hmr_runtime.timing) on given times: what /diagnostics and the summary say."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from hmr_runtime import topics as T
+from hmr_runtime.timing import ChainTiming, NodeTiming, distribution_ms
+
+VALVE, SENSORS, RECORDER = T.valve_state("a").name, T.MEAS_POSITION.name, T.RECORDER_PROGRESS.name
+
+
+def values(st: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in st.values}
+
+
+def test_distribution_is_p50_p99_max_in_ms_and_counts_what_is_over_the_deadline():
+    s = [0.001 * i for i in range(1, 101)]  # 1 .. 100 ms
+    d = distribution_ms(s, deadline_s=0.05)
+    assert d["n"] == 100 and d["max"] == pytest.approx(100.0)
+    assert d["p50"] == pytest.approx(float(np.percentile(np.array(s) * 1e3, 50)))
+    assert d["p99"] == pytest.approx(float(np.percentile(np.array(s) * 1e3, 99)))
+    assert d["over_deadline"] == 50  # 51 .. 100 ms
+    assert distribution_ms([]) == {"n": 0}
+
+
+def test_a_node_s_processing_runs_from_its_callback_to_its_output_and_its_period_between_outputs():
+    t = NodeTiming(deadline_s=0.05)
+    for k in range(10):
+        t.callback_t0 = 1.0 + 0.05 * k
+        t.output("/out", 1.0 + 0.05 * k + (0.002 if k != 7 else 0.08))  # one output 80 ms after its input
+        t.callback_t0 = None
+    t.output("/other", 5.0)  # outside a callback (a clock owner's state): period only, no processing
+    st = t.status("valve_a")
+    v = values(st)
+    assert st.level == DiagnosticStatus.WARN and "1 outputs took longer than a step" in st.message
+    assert v["processing_n"] == "10" and float(v["processing_max_ms"]) == pytest.approx(80.0)
+    assert float(v["processing_p50_ms"]) == pytest.approx(2.0)
+    intervals = np.diff([1.0 + 0.05 * k + (0.002 if k != 7 else 0.08) for k in range(10)])
+    assert float(v["period_ms"]) == pytest.approx(intervals.mean() * 1e3, abs=1e-3)
+    assert float(v["jitter_ms"]) == pytest.approx(intervals.std() * 1e3, abs=1e-3)
+    # the next status covers only what came after this one; the run's stats cover everything
+    assert values(t.status("valve_a"))["processing_n"] == "0"
+    assert t.stats()["processing_ms"]["n"] == 10
+
+
+def test_the_chain_latency_of_each_node_runs_from_the_state_published_to_its_answer_back():
+    c = ChainTiming(0.05, {SENSORS: "sensors", VALVE: "valve_a", RECORDER: "recorder"}, {VALVE})
+    for k in range(20):
+        c.published(k, 10.0 + 0.05 * k)
+        c.answered(SENSORS, k, 10.0 + 0.05 * k + 0.003)
+        c.answered(VALVE, k, 10.0 + 0.05 * k + (0.030 if k != 5 else 0.5))
+    c.answered(VALVE, 99, 20.0)  # a step never published: not a latency
+    s = c.stats()
+    assert s["latency_ms"]["sensors"]["max"] == pytest.approx(3.0) and s["latency_ms"]["recorder"] == {"n": 0}
+    v = s["latency_ms"]["valve_a"]
+    assert (v["n"], v["over_deadline"]) == (20, 1) and v["max"] == pytest.approx(500.0)
+    assert s["input_latency_ms"] == v  # the plant's inputs: the valve only
+    sts = {st.name: st for st in c.statuses("plant", lost={"recorder"})}
+    assert sts["plant: latency of valve_a"].level == DiagnosticStatus.WARN
+    assert sts["plant: latency of sensors"].level == DiagnosticStatus.OK
+    assert sts["plant: latency of recorder"].level == DiagnosticStatus.ERROR
+    assert values(sts["plant: latency of valve_a"])["topic"] == VALVE
