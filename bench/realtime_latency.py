@@ -1,0 +1,87 @@
+"""Real-time latency of the complete line-tension system (numbers, not assertions): the graph in
+--mode realtime on the wall clock, at each exchange rate, for --duration seconds, through `hmr run`.
+From each run's summary (hmr_runtime.timing, measured by the plant on one clock): the latency from
+the plant publishing a step's state to each valve's state for that step coming back (sensor sample ->
+estimator -> allocator -> actuator controller -> valve), p50 / p99 / max; the answers later than a
+step; the steps that missed their deadline; and the slowest node's p99 (state -> its answer).
+
+    .venv/bin/python bench/realtime_latency.py                    # 600 s at 20 and at 50 Hz
+    .venv/bin/python bench/realtime_latency.py --duration 60 --rates 20
+
+Writes bench/out/realtime_latency.json. A run that misses more deadlines than the scenario allows
+exits 4 from `hmr run`; here that is a measurement, printed, not a failure."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO = REPO / "ros_ws" / "scenarios" / "closed_loop_beyond_lee_hydraulic.yaml"
+
+
+def run(rate: float, duration: float, out: Path) -> dict:
+    bag = out / f"rt_{rate:g}hz"
+    cmd = [
+        sys.executable, "-m", "hmr.cli", "run", str(SCENARIO), "--mode", "realtime", "--bag", str(bag),
+        "--overwrite", "--quiet",
+        "--set", f"exchange_rate_hz={rate:g}", "--set", f"duration_s={duration:g}",
+        "--set", "realtime.max_missed_fraction=1",  # (measured here, not judged)
+    ]  # fmt: skip
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, start_new_session=True)
+    wall = time.monotonic() - t0
+    summary = bag / "summary.json"
+    if not summary.is_file():
+        raise SystemExit(f"{rate:g} Hz: no summary (exit {p.returncode}):\n{p.stderr[-2000:]}")
+    rt = json.loads(summary.read_text())["realtime"]
+    worst = max(rt["latency_ms"].items(), key=lambda kv: kv[1].get("p99", 0))
+    return {
+        "rate_hz": rate,
+        "duration_s": duration,
+        "wall_s": round(wall, 1),
+        "exit": p.returncode,
+        "steps": rt["steps"],
+        "missed_steps": rt["missed_steps"],
+        "missed_fraction": rt["missed_fraction"],
+        "late_inputs": rt["late_inputs"],
+        "overruns": rt["overruns"],
+        "state_to_valve_ms": rt["input_latency_ms"],
+        "slowest_node": {"node": worst[0], **worst[1]},
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=600.0, help="sim (= wall) seconds per run")
+    ap.add_argument("--rates", type=float, nargs="+", default=[20.0, 50.0], help="exchange rates [Hz]")
+    args = ap.parse_args()
+    out_dir = REPO / "bench" / "out"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="hmr-rt-") as tmp:
+        for rate in args.rates:
+            print(f"running {SCENARIO.name} in real time at {rate:g} Hz for {args.duration:g} s ...", flush=True)
+            rows.append(run(rate, args.duration, Path(tmp)))
+    head = f"{'rate':>6} {'steps':>7} {'missed':>8} {'state -> valve latency [ms]':>30} {'> 1 step':>9}"
+    print(f"\n{head}  slowest node p99")
+    for r in rows:
+        d = r["state_to_valve_ms"]
+        s = r["slowest_node"]
+        print(
+            f"{r['rate_hz']:>4g}Hz {r['steps']:>7} {100 * r['missed_fraction']:>7.2f}% "
+            f"  p50 {d['p50']:>6.2f}  p99 {d['p99']:>7.2f}  max {d['max']:>7.1f} {d['over_deadline']:>9}  "
+            f"{s['node']} {s['p99']:.2f} ms"
+        )
+    (out_dir / "realtime_latency.json").write_text(json.dumps(rows, indent=1))
+    print(f"\nwritten: {out_dir / 'realtime_latency.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
