@@ -60,14 +60,17 @@ def _launch(sc: Any, bag: Path, args: argparse.Namespace, what: str, **launcher_
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from .graph import node_specs, override_params
     from .summary import format_summary
 
     overrides = list(args.set or [])
     if args.mode:
         overrides.append(f"mode={args.mode}")
     sc = load(args.scenario, overrides)  # validated before any process starts
+    params = list(args.param or [])
+    override_params(node_specs(sc), params)  # (refused now, naming the node, key or value)
     bag = Path(args.bag) if args.bag else REPO / "bags" / sc.name
-    result = _launch(sc, bag, args, "run")
+    result = _launch(sc, bag, args, "run", params=params)
     if isinstance(result, int):
         return result
     if result.summary is not None:
@@ -466,6 +469,12 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--bag", help="bag directory (default: bags/<scenario name>)")
     r.add_argument("--mode", choices=("lockstep", "realtime"), help="override the scenario's mode")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key (repeatable)")
+    r.add_argument(
+        "--param",
+        action="append",
+        metavar="NODE.KEY=VALUE",
+        help="override a node's ROS parameter past the scenario (repeatable; params/<node>.yaml shows them all)",
+    )
     r.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")

@@ -6,7 +6,7 @@ every node's start gate counts its peers from it."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from hmr_runtime.topics import (
     ACTUATOR_STATES,
@@ -26,13 +26,14 @@ from hmr_runtime.topics import (
 )
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 
-from .schema import Entry, choice, components, integer, non_negative, number, positive
+from . import safeyaml
+from .schema import Entry, ScenarioError, choice, components, integer, non_negative, number, positive
 from .systems import NodeSpec
 
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["SCHEMA", "NodeSpec", "chain_depth", "close_barrier", "expected_peers", "node_specs"]
+__all__ = ["SCHEMA", "NodeSpec", "chain_depth", "close_barrier", "expected_peers", "node_specs", "override_params"]
 
 ESTIMATOR_MODELS = ("constant_acceleration", "wave_force")
 EXCITATIONS = ("regular", "bichromatic", "jonswap")
@@ -306,3 +307,56 @@ def expected_peers(specs: list[NodeSpec], *, recorder: bool = True) -> dict[str,
             peers[t] = len(pubs.get(t, set()) - {s.name})
         out[s.name] = peers
     return out
+
+
+def override_params(specs: list[NodeSpec], items: list[str] | tuple[str, ...]) -> list[str]:
+    """`--param NODE.KEY=VALUE` (repeatable): set a node's ROS parameter in its params file, past
+    the scenario (a ros2_control user's `-p`). NODE must be a node of the graph, KEY one of its
+    parameters, VALUE (YAML) of the parameter's type (an int for a float is taken); ScenarioError
+    names what is wrong. Returns the overrides as applied, for the run's record."""
+    by_name = {s.name: s for s in specs}
+    done = []
+    for item in items:
+        head, sep, raw = item.partition("=")
+        node, dot, key = head.strip().partition(".")
+        if not sep or not dot or not node or not key:
+            raise ScenarioError(f"--param {item!r}: expected NODE.KEY=VALUE (e.g. allocator.kp_n_m=2.0e6)")
+        spec = by_name.get(node)
+        if spec is None:
+            raise ScenarioError(f"--param {item!r}: no node {node!r} in this graph (nodes: {', '.join(by_name)})")
+        if key not in spec.params:
+            raise ScenarioError(
+                f"--param {item!r}: node {node} has no parameter {key!r} (it has: {', '.join(sorted(spec.params))})"
+            )
+        try:
+            value = safeyaml.loads(raw) if raw.strip() else ""
+        except safeyaml.SafeYAMLError as e:
+            raise ScenarioError(f"--param {item!r}: {e}") from None
+        spec.params[key] = _same_type(item, spec.params[key], value)
+        done.append(f"{node}.{key}={spec.params[key]!r}")
+    return done
+
+
+def _same_type(item: str, old: Any, new: Any) -> Any:
+    """new as old's type (bool, int, float, str, or a list of one of them), or ScenarioError."""
+
+    def one(o: Any, v: Any) -> Any:
+        if isinstance(o, bool) or isinstance(v, bool):
+            if isinstance(o, bool) and isinstance(v, bool):
+                return v
+        elif isinstance(o, float) and isinstance(v, int | float):
+            if math.isfinite(float(v)):
+                return float(v)
+        elif isinstance(o, int) and isinstance(v, int):
+            return v
+        elif isinstance(o, str) and isinstance(v, str):
+            return v
+        kind = {bool: "a bool (true/false)", int: "an int", float: "a finite number", str: "a string"}[type(o)]
+        raise ScenarioError(f"--param {item!r}: {v!r} is not {kind}, as the parameter is")
+
+    if isinstance(old, list):
+        if not isinstance(new, list):
+            raise ScenarioError(f"--param {item!r}: expected a list, as the parameter is ({old!r})")
+        elem = old[0] if old else (new[0] if new else 0.0)
+        return [one(elem, v) for v in new]
+    return one(old, new)

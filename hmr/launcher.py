@@ -27,7 +27,7 @@ from hmr_runtime.node import AUTH_PARAM, DEADLINE_PARAM, DIAGNOSTICS_PARAM, peer
 from hmr_runtime.topics import DIAGNOSTICS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
-from .graph import NodeSpec, close_barrier, expected_peers, node_specs
+from .graph import NodeSpec, close_barrier, expected_peers, node_specs, override_params
 from .monitor import Report, RunMonitor, fault_of
 from .recorder.bag import BagWriter
 from .scenario import Scenario
@@ -88,11 +88,12 @@ class RunResult:
 
 
 def graph_with_recorder(
-    sc: Scenario, bag_dir: Path, specs: list[NodeSpec] | None = None
+    sc: Scenario, bag_dir: Path, specs: list[NodeSpec] | None = None, params: list[str] | tuple[str, ...] = ()
 ) -> tuple[list[NodeSpec], dict[str, dict[str, int]]]:
     """The scenario's nodes (or `specs`, the clock owner first: a rehearsal's) plus the recorder,
-    with the clock owner's barrier and every start gate."""
+    with the clock owner's barrier and every start gate; `params`: --param NODE.KEY=VALUE overrides."""
     specs = node_specs(sc) if specs is None else specs
+    override_params(specs, params)
     owner = specs[0].name
     if sc["mode"] == "realtime":  # every node's deadline statistics (hmr_runtime.timing), recorded
         for s in specs:
@@ -183,12 +184,14 @@ class Launcher:
         specs: list[NodeSpec] | None = None,
         summarise: Callable[[Path, float], dict[str, Any]] | None = None,
         command: str = "run",
+        params: list[str] | tuple[str, ...] = (),
     ) -> None:
         """specs: the graph, the clock owner first (default: the scenario's, hmr.graph.node_specs);
         summarise(bag_dir, wall_s): the run's summary (default: hmr.summary.compute's)."""
         self.sc = sc
         self.specs = specs
         self.command = command  # (the progress header's: hmr run, hmr rehearse)
+        self.params = list(params)  # --param NODE.KEY=VALUE (graph.override_params)
         self.summarise = summarise or (
             lambda bag, wall: summary_mod.compute(bag, sc, wall_s=wall, stats_dir=bag / "stats")
         )
@@ -304,7 +307,7 @@ class Launcher:
         key = self.bag_dir / auth.KEY_FILE
         key.unlink(missing_ok=True)  # (a killed launcher's)
         self.key_file = auth.create_key_file(key)
-        specs, peers = graph_with_recorder(self.sc, self.bag_dir, self.specs)
+        specs, peers = graph_with_recorder(self.sc, self.bag_dir, self.specs, self.params)
         self.owner = specs[0].name
         self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
         # the run's DDS profile: its participants' lease outlasts the lockstep timeout (hmr_runtime.dds)
@@ -348,6 +351,8 @@ class Launcher:
         try:
             result.summary = self.summarise(self.bag_dir, wall)
             result.summary["stepping_real_time_factor"] = self.stepping_rtf
+            if self.params:
+                result.summary["param_overrides"] = self.params
             self._judge(result)
             result.summary["exit"] = {"code": result.exit_code, "reason": result.reason, "fault": result.fault}
             (self.bag_dir / "summary.json").write_text(json.dumps(result.summary, indent=1))

@@ -329,7 +329,7 @@ def summarise(p: Plan, bag: Path, wall_s: float) -> dict[str, Any]:
 
 
 def format_summary(s: dict[str, Any]) -> str:
-    from .summary import realtime_text
+    from .summary import latency_text, realtime_text
 
     lines = [
         f"rehearsal of {s['rehearsal_of']} ({s['scenario']}, {s['system']}), {s['mode']}, {s['steps']} steps "
@@ -341,4 +341,6 @@ def format_summary(s: dict[str, Any]) -> str:
     rt = s.get("realtime")
     if rt is not None and rt.get("held") is not None:
         lines.append(("real time held: " if rt["held"] else "DEADLINES missed: ") + realtime_text(rt))
+    if rt is not None and rt.get("input_latency_ms", {}).get("n"):
+        lines.append("latency   " + latency_text(rt))
     return "\n".join(lines)

@@ -44,8 +44,10 @@ def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(run
     lat = rt["latency_ms"]
     for node in ("allocator", "actuator_front_1", "valve_aft_2"):
         assert lat[node]["max"] > 1500 and lat[node]["over_deadline"] >= 20, (node, lat[node])
-    assert lat["allocator"]["n"] == rt["steps"]  # every step answered, in the end
-    assert rt["input_latency_ms"]["n"] == 4 * rt["steps"] and rt["input_latency_ms"]["max"] > 1500
+    # every step answered in the end (and the last one, published after the last deadline, if in time)
+    assert rt["steps"] <= lat["allocator"]["n"] <= rt["steps"] + 1
+    assert 4 * rt["steps"] <= rt["input_latency_ms"]["n"] <= 4 * (rt["steps"] + 1)
+    assert rt["input_latency_ms"]["max"] > 1500
     assert "latency             state -> valve" in out
     # on /diagnostics, recorded: every node's own status and the plant's per-node latency
     diags = [deserialize_message(m.data, DiagnosticArray) for m in read_raw(bag, {T.DIAGNOSTICS.name})]

@@ -74,3 +74,6 @@ def test_a_real_time_rehearsal_reports_its_deadlines_and_what_differs(recorded):
         assert tc["differing"] == 0 and tc["missing"] == tc["extra"] == 0, (t, tc)
     assert ("real time held" in out) or ("DEADLINES missed" in out)
     assert json.loads((new / "stats" / "source.json").read_text())["realtime"]["steps"] == 120
+    # the source measures the stack's latency as the plant does: state out -> each valve's state back
+    assert 4 * 120 <= rt["input_latency_ms"]["n"] <= 4 * 121 and set(rt["latency_ms"]) >= {"estimator", "valve_aft_2"}
+    assert "latency   state -> valve" in out
