@@ -3,7 +3,8 @@
 From each run's summary (hmr_runtime.timing, measured by the plant on one clock): the latency from
 the plant publishing a step's state to each valve's state for that step coming back (sensor sample ->
 estimator -> allocator -> actuator controller -> valve), p50 / p99 / max; the answers later than a
-step; the steps that missed their deadline; and the slowest node's p99 (state -> its answer).
+step; the steps that missed their deadline; and the node with the most processing of its own
+(p99 of its callback's start -> its output).
 
     .venv/bin/python bench/realtime_latency.py                    # 600 s at 20 and at 50 Hz
     .venv/bin/python bench/realtime_latency.py --duration 60 --rates 20
@@ -40,7 +41,8 @@ def run(rate: float, duration: float, out: Path) -> dict:
     if not summary.is_file():
         raise SystemExit(f"{rate:g} Hz: no summary (exit {p.returncode}):\n{p.stderr[-2000:]}")
     rt = json.loads(summary.read_text())["realtime"]
-    worst = max(rt["latency_ms"].items(), key=lambda kv: kv[1].get("p99", 0))
+    procs = {n: d for n, d in rt["processing_ms"].items() if d.get("n")}
+    worst = max(procs.items(), key=lambda kv: kv[1]["p99"])
     return {
         "rate_hz": rate,
         "duration_s": duration,
@@ -52,7 +54,7 @@ def run(rate: float, duration: float, out: Path) -> dict:
         "late_inputs": rt["late_inputs"],
         "overruns": rt["overruns"],
         "state_to_valve_ms": rt["input_latency_ms"],
-        "slowest_node": {"node": worst[0], **worst[1]},
+        "most_processing": {"node": worst[0], **worst[1]},
     }
 
 
@@ -69,10 +71,10 @@ def main() -> int:
             print(f"running {SCENARIO.name} in real time at {rate:g} Hz for {args.duration:g} s ...", flush=True)
             rows.append(run(rate, args.duration, Path(tmp)))
     head = f"{'rate':>6} {'steps':>7} {'missed':>8} {'state -> valve latency [ms]':>30} {'> 1 step':>9}"
-    print(f"\n{head}  slowest node p99")
+    print(f"\n{head}  most processing (p99)")
     for r in rows:
         d = r["state_to_valve_ms"]
-        s = r["slowest_node"]
+        s = r["most_processing"]
         print(
             f"{r['rate_hz']:>4g}Hz {r['steps']:>7} {100 * r['missed_fraction']:>7.2f}% "
             f"  p50 {d['p50']:>6.2f}  p99 {d['p99']:>7.2f}  max {d['max']:>7.1f} {d['over_deadline']:>9}  "

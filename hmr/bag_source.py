@@ -20,7 +20,6 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from hmr_runtime import auth
-from hmr_runtime import topics as T
 from hmr_runtime.lockstep import Answer, Lockstep
 from hmr_runtime.node import GraphNode, main_for, message_type, stamp_ns
 from hmr_runtime.params import BOOLS, FLOAT, INT, STR, STRS, ParamSpec, records
@@ -109,7 +108,6 @@ class SourceNode(GraphNode):
             Answer(*row)
             for row in records(NAME, p, "barrier_nodes", "barrier_topics", "barrier_types", "barrier_fail_safe")
         ]
-        self.answer_topics = [a.topic for a in barrier if a.topic != T.RECORDER_PROGRESS.name]
         self.stepper = Lockstep(
             self,
             barrier,
@@ -121,8 +119,8 @@ class SourceNode(GraphNode):
         )
         self.rejected = self.stepper.rejected
         self.stepper.input_topics = set(p["input_topics"])
-        self.taken: dict[str, set[int]] = {}  # answer topic -> the steps it answered (at any time)
-        for t in self.answer_topics:
+        self.taken: dict[str, set[int]] = {}  # input topic -> the steps it answered (at any time)
+        for t in self.stepper.input_topics:
             self.stepper.handle(t, self._taker(t))
 
     def _taker(self, topic: str) -> Any:
@@ -144,18 +142,23 @@ class SourceNode(GraphNode):
         return None  # the next step is the bag's
 
     def _late(self, t_ns: int) -> int:
-        """Real time: the control stack's answers of step t_ns not in by its deadline."""
-        answers, lost = self.stepper.answers, self.stepper.lost
-        live = {a.topic for a in self.stepper.barrier if a.node not in lost}
-        return sum(1 for t in self.answer_topics if t in live and answers.get(t, -1) < t_ns)
+        """Real time: the plant's inputs (the valves' answers) of step t_ns not in by its deadline -
+        what the plant counts, so that a rehearsal's deadlines mean what a run's do."""
+        answers = self.stepper.answers
+        live = {a.topic for a in self.stepper.barrier}
+        return sum(1 for t in self.stepper.input_topics if t in live and answers.get(t, -1) < t_ns)
 
     def extra_stats(self) -> dict[str, Any]:
         if self.p["mode"] != "realtime":
             return {}
         rt: dict[str, Any] = self.stepper.realtime_stats()
-        # an answer of a step that never arrived at all (not late: lost), a lost node's aside
+        # an input of a step that never arrived at all (not late: lost), a lost node's aside; of the
+        # steps that had a deadline (0 .. steps - 1: the last one's answer may come after the run)
         live = {a.topic for a in self.stepper.barrier}
-        rt["lost_inputs"] = sum(max(0, rt["steps"] - len(self.taken[t])) for t in self.answer_topics if t in live)
+        steps = rt["steps"]
+        rt["lost_inputs"] = sum(
+            steps - len({k for k in self.taken[t] if k < steps}) for t in self.stepper.input_topics if t in live
+        )
         return {"realtime": rt}
 
     def run(self) -> int:

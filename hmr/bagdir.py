@@ -77,6 +77,33 @@ class RunLock:
             self._file = None
 
 
+class ReadLock:
+    """A reader's hold on bag directory `path` (a shared lock on its run lock): no run can claim
+    it (`--overwrite` would empty it) while it is read; other readers may hold it too. Raises
+    BagDirError if a live run holds it."""
+
+    def __init__(self, path: str | Path) -> None:
+        lock = Path(path) / RUN_LOCK
+        try:
+            fd = os.open(lock, os.O_RDONLY | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+        except OSError as e:
+            raise BagDirError(f"{lock}: cannot be locked for reading ({e.strerror})") from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise BagDirError(f"{lock}: the run lock is not a regular file")
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise BagDirError(f"{path} is in use by a live run; wait for it to end") from None
+        self._fd: int | None = fd
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
 def foreign_entries(path: Path) -> list[str]:
     """Names in path that no run writes (a report cut off leaves .report.partial-<pid>)."""
     return sorted(

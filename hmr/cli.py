@@ -83,33 +83,45 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_rehearse(args: argparse.Namespace) -> int:
     from . import rehearse
+    from .bagdir import BagDirError, ReadLock
+    from .graph import override_params
 
     recorded, bag = Path(args.recorded), Path(args.bag)
     if bag.resolve() == recorded.resolve() or recorded.resolve() in bag.resolve().parents:
         print(f"hmr rehearse: --bag {bag} is the recorded bag or inside it; give a new directory", file=sys.stderr)
         return 2
+    params = list(args.param or [])
     try:
-        plan = rehearse.plan(recorded, list(args.set or []), mode=args.mode)
-    except rehearse.RehearsalError as e:
+        reading = ReadLock(recorded)  # (no run may overwrite the recording while it is read)
+    except BagDirError as e:
         print(f"hmr rehearse: {e}", file=sys.stderr)
         return 2
-    result = _launch(
-        plan.sc,
-        bag,
-        args,
-        "rehearse",
-        specs=plan.specs,
-        summarise=lambda b, wall: rehearse.summarise(plan, b, wall),
-    )
+    try:
+        try:
+            plan = rehearse.plan(recorded, list(args.set or []), mode=args.mode)
+            if any(p.partition(".")[0] == rehearse.SOURCE for p in params):
+                raise rehearse.RehearsalError(f"--param: the {rehearse.SOURCE} node is the bag's replay, not the stack")
+            override_params(plan.specs, params)  # (refused now, naming the node, key or value)
+        except rehearse.RehearsalError as e:
+            print(f"hmr rehearse: {e}", file=sys.stderr)
+            return 2
+        result = _launch(
+            plan.sc,
+            bag,
+            args,
+            "rehearse",
+            specs=plan.specs,
+            summarise=lambda b, wall: rehearse.summarise(plan, b, wall),
+            judge=rehearse.judge(plan),
+            params=params,
+        )
+    finally:
+        reading.release()
     if isinstance(result, int):
         return result
-    s = result.summary
-    if s is not None:
-        print(rehearse.format_summary(s))
+    if result.summary is not None:
+        print(rehearse.format_summary(result.summary))
         print(f"bag       {bag}  (summary.json: the comparison in full)")
-        if result.exit_code == 0 and args.mode == "lockstep" and not s["outputs"]["identical"]:
-            result.exit_code = rehearse.DIVERGED
-            result.reason = "the outputs differ from the recorded ones (in lockstep: the control stack changed)"
     if result.exit_code != 0:
         print(f"hmr rehearse: {result.reason}", file=sys.stderr)
     return result.exit_code
@@ -491,6 +503,9 @@ def parser() -> argparse.ArgumentParser:
     )
     rh.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="override a control-stack key of the recorded scenario"
+    )
+    rh.add_argument(
+        "--param", action="append", metavar="NODE.KEY=VALUE", help="override a stack node's ROS parameter (repeatable)"
     )
     rh.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     rh.add_argument("--quiet", action="store_true", help="no progress lines")

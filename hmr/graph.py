@@ -309,6 +309,14 @@ def expected_peers(specs: list[NodeSpec], *, recorder: bool = True) -> dict[str,
     return out
 
 
+# Node parameters --param may not set: the step and the run's timing, which every node must share
+# and the launcher, the DDS lease and the summary derive from the scenario (strings - choices, ids,
+# types - and empty lists are refused too)
+RUN_SHAPING = frozenset(
+    {"dt_s", "n_steps", "mode", "lockstep_timeout_s", "startup_timeout_s", "step_budget_s", "position_decimation"}
+)
+
+
 def override_params(specs: list[NodeSpec], items: list[str] | tuple[str, ...]) -> list[str]:
     """`--param NODE.KEY=VALUE` (repeatable): set a node's ROS parameter in its params file, past
     the scenario (a ros2_control user's `-p`). NODE must be a node of the graph, KEY one of its
@@ -328,11 +336,19 @@ def override_params(specs: list[NodeSpec], items: list[str] | tuple[str, ...]) -
             raise ScenarioError(
                 f"--param {item!r}: node {node} has no parameter {key!r} (it has: {', '.join(sorted(spec.params))})"
             )
+        old = spec.params[key]
+        if key in RUN_SHAPING or isinstance(old, str) or old is None or (isinstance(old, list) and not old):
+            raise ScenarioError(
+                f"--param {item!r}: {node}.{key} shapes the run (its timing, its structure, a choice or an id), "
+                "not a tuning value; set it in the scenario (--set), where it is checked with what depends on it"
+            )
         try:
             value = safeyaml.loads(raw) if raw.strip() else ""
         except safeyaml.SafeYAMLError as e:
             raise ScenarioError(f"--param {item!r}: {e}") from None
-        spec.params[key] = _same_type(item, spec.params[key], value)
+        if isinstance(old, list) and (not isinstance(value, list) or len(value) != len(old)):
+            raise ScenarioError(f"--param {item!r}: expected a list of {len(old)}, as the parameter is ({old!r})")
+        spec.params[key] = _same_type(item, old, value)
         done.append(f"{node}.{key}={spec.params[key]!r}")
     return done
 
@@ -355,8 +371,5 @@ def _same_type(item: str, old: Any, new: Any) -> Any:
         raise ScenarioError(f"--param {item!r}: {v!r} is not {kind}, as the parameter is")
 
     if isinstance(old, list):
-        if not isinstance(new, list):
-            raise ScenarioError(f"--param {item!r}: expected a list, as the parameter is ({old!r})")
-        elem = old[0] if old else (new[0] if new else 0.0)
-        return [one(elem, v) for v in new]
+        return [one(o, v) for o, v in zip(old, new, strict=True)]
     return one(old, new)

@@ -185,6 +185,7 @@ class Launcher:
         summarise: Callable[[Path, float], dict[str, Any]] | None = None,
         command: str = "run",
         params: list[str] | tuple[str, ...] = (),
+        judge: Callable[[RunResult], None] | None = None,
     ) -> None:
         """specs: the graph, the clock owner first (default: the scenario's, hmr.graph.node_specs);
         summarise(bag_dir, wall_s): the run's summary (default: hmr.summary.compute's)."""
@@ -192,6 +193,7 @@ class Launcher:
         self.specs = specs
         self.command = command  # (the progress header's: hmr run, hmr rehearse)
         self.params = list(params)  # --param NODE.KEY=VALUE (graph.override_params)
+        self.judge = judge  # a last word on the result, after _judge (a rehearsal's divergence)
         self.summarise = summarise or (
             lambda bag, wall: summary_mod.compute(bag, sc, wall_s=wall, stats_dir=bag / "stats")
         )
@@ -354,10 +356,15 @@ class Launcher:
             if self.params:
                 result.summary["param_overrides"] = self.params
             self._judge(result)
+            if self.judge is not None:
+                self.judge(result)
             result.summary["exit"] = {"code": result.exit_code, "reason": result.reason, "fault": result.fault}
             (self.bag_dir / "summary.json").write_text(json.dumps(result.summary, indent=1))
         except Exception as e:  # a bag cut short may not hold enough to summarise
-            result.reason += f" (no summary: {e})"
+            if result.exit_code == 0:  # (a run that completed and cannot be summarised did not do its job)
+                result.exit_code, result.reason = 1, "completed"
+            result.summary = None
+            result.reason += f" (no summary: {type(e).__name__}: {e})"
         return result
 
     def _judge(self, result: RunResult) -> None:

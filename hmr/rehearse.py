@@ -18,6 +18,7 @@ the replay itself."""
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,7 @@ from hmr_runtime import auth
 from hmr_runtime import topics as T
 from hmr_runtime.node import message_type, stamp_ns
 
+from . import safeyaml
 from .bag_source import NAME as SOURCE
 from .graph import NodeSpec, node_specs
 from .recorder.bag import check_readable, read_raw, topic_counts
@@ -56,6 +58,16 @@ class Plan:
     outputs: list[T.Topic]
     n_steps: int
     overrides: list[str] = field(default_factory=list)
+    recorded_mode: str = "lockstep"
+    # nodes whose recorded parameters (params/<node>.yaml) were taken; those with none (missing files)
+    recorded_params: list[str] = field(default_factory=list)
+    missing_params: list[str] = field(default_factory=list)
+
+    @property
+    def exact(self) -> bool:
+        """Is a difference a divergence of the stack (exit 5)? In lockstep, of a lockstep recording; a
+        real-time recording's outputs depend on its wall clock (held values, a valve's stale trip)."""
+        return self.sc["mode"] == "lockstep" and self.recorded_mode == "lockstep"
 
     @property
     def until_ns(self) -> int:
@@ -91,6 +103,7 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
     if n < 1:
         raise RehearsalError(f"{recorded}: fewer than two steps recorded; nothing to rehearse")
     stack = [s for s in new_specs if s.name not in FEEDING]
+    taken, missing_params = _recorded_parameters(recorded, stack, {s.name: s for s in old_specs})
     outputs = [t for s in stack for t in s.publishes if t not in REPORTS]
     v = new.values
     source = NodeSpec(
@@ -112,7 +125,35 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
         list(new.system.plant_subscribes(new)),
         executable="rehearsal_source",
     )
-    return Plan(recorded, new, [source, *stack], fed, outputs, n, list(overrides))
+    return Plan(recorded, new, [source, *stack], fed, outputs, n, list(overrides), old["mode"], taken, missing_params)
+
+
+# Parameters a node's file holds that are the run's, not the node's (hmr.launcher.write_params)
+RUNTIME_PARAMS = {"use_sim_time", "auth_key_file", "peer_topics", "peer_counts"}
+
+
+def _recorded_parameters(
+    recorded: Path, stack: list[NodeSpec], old: dict[str, NodeSpec]
+) -> tuple[list[str], list[str]]:
+    """Give each stack node the parameters it ran with in the recording (params/<node>.yaml: also
+    what `hmr run --param` set), changed only where the rehearsal's --set changes the scenario's
+    value. Returns the nodes whose file was taken and those without one (the scenario's values)."""
+    taken, missing = [], []
+    for spec in stack:
+        f = recorded / "params" / f"{spec.name}.yaml"
+        before = old.get(spec.name)
+        if not f.is_file() or before is None:
+            missing.append(spec.name)
+            continue
+        try:
+            doc = safeyaml.load_file(f)
+            ran = doc[spec.name]["ros__parameters"]
+        except (safeyaml.SafeYAMLError, KeyError, TypeError) as e:
+            raise RehearsalError(f"{f}: not the parameters of node {spec.name} ({type(e).__name__}: {e})") from None
+        changed = {k for k, v in spec.params.items() if before.params.get(k) != v}  # (what --set changed)
+        spec.params = {k: (v if k in changed or k not in ran else ran[k]) for k, v in spec.params.items()}
+        taken.append(spec.name)
+    return taken, missing
 
 
 # --- the comparison ------------------------------------------------------------------------
@@ -166,9 +207,26 @@ def field_differences(type_name: str, recorded: bytes, new: bytes) -> list[tuple
         if k.startswith(SKIPPED_FIELDS):
             continue
         va, vb = a.get(k), b.get(k)
-        if va != vb and not (_nan(va) and _nan(vb)):
+        if not _same(va, vb):
             out.append((k, va, vb))
     return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal, and floats equal to the bit (0.0 is not -0.0; a NaN is the same NaN)."""
+    if isinstance(a, float | np.floating) and isinstance(b, float | np.floating):
+        return struct.pack("<d", float(a)) == struct.pack("<d", float(b))
+    return bool(a == b)
+
+
+def _canonical(type_name: str, data: bytes) -> bytes:
+    """The payload as compared: MAC zeroed (auth.canonical) and CDR padding zeroed (a standard
+    type's publisher may leave it uninitialised)."""
+    try:
+        data = auth.zero_padding(type_name, data)
+    except (ValueError, IndexError, struct.error):
+        pass  # (not walkable: compared as it is)
+    return auth.canonical(type_name, data)
 
 
 def describe(type_name: str, data: bytes, n: int = 6) -> str:
@@ -180,10 +238,6 @@ def describe(type_name: str, data: bytes, n: int = 6) -> str:
     ]
     text = " ".join(f"{k}={_plain(v)!r}" for k, v in leaves[:n])
     return f"{type_name.rsplit('/', 1)[-1]}({text}{' ...' if len(leaves) > n else ''})"
-
-
-def _nan(v: Any) -> bool:
-    return isinstance(v, float | np.floating) and math.isnan(v)
 
 
 def _number(v: Any) -> bool:
@@ -209,19 +263,18 @@ def compare(recorded: Path, new: Path, topics: list[T.Topic], until_ns: int) -> 
         a, b = rec[t.name], got[t.name]
         common = sorted(a.keys() & b.keys())
         missing, extra = sorted(a.keys() - b.keys()), sorted(b.keys() - a.keys())
-        diffs: dict[str, list[Any]] = {}  # field -> |new - recorded| (or None: not a number), differing pairs
+        diffs: dict[str, list[Any]] = {}  # field -> |new - recorded| (None: not a finite number), differing pairs
         first_t: dict[str, float] = {}
         differing = 0
         for key in common:
-            x, y = auth.canonical(t.type, a[key]), auth.canonical(t.type, b[key])
-            if x == y:
+            if _canonical(t.type, a[key]) == _canonical(t.type, b[key]):
                 continue
-            fields = field_differences(t.type, a[key], b[key])
-            if not fields:
-                continue  # (the same values: serialization padding only)
+            # every field that differs, or (none: the same values, other bytes) the bytes themselves
+            fields = field_differences(t.type, a[key], b[key]) or [("<serialized bytes>", a[key].hex(), b[key].hex())]
             differing += 1
             for name, va, vb in fields:
                 d = abs(float(vb) - float(va)) if _number(va) and _number(vb) else None
+                d = d if d is not None and math.isfinite(d) else None
                 diffs.setdefault(name, []).append(d)
                 first_t.setdefault(name, key[0] / 1e9)
             if first is None or key[0] < first["t_ns"]:
@@ -254,8 +307,9 @@ def compare(recorded: Path, new: Path, topics: list[T.Topic], until_ns: int) -> 
                 "first_t_s": first_t[name],
             }
             nums = [d for d in ds if d is not None]
-            if nums:  # over every pair compared: the equal ones differ by 0
-                allv = np.concatenate([np.asarray(nums), np.zeros(len(common) - len(nums))])
+            row["not_finite"] = len(ds) - len(nums)  # (a NaN or infinity against a number, or not numbers)
+            if nums:  # over the pairs compared whose difference is a number: the equal ones differ by 0
+                allv = np.concatenate([np.asarray(nums), np.zeros(len(common) - len(ds))])
                 row.update(
                     p50_abs=float(np.percentile(allv, 50)),
                     p99_abs=float(np.percentile(allv, 99)),
@@ -298,7 +352,9 @@ def format_comparison(what: str, c: dict[str, Any]) -> str:
         for r in c["differences"]:
             name = f"{r['topic']} {r['field']}"
             nums = "".join(f"{r[k]:>11.4g}" for k in ("p50_abs", "p99_abs", "max_abs")) if "max_abs" in r else ""
-            lines.append(f"  {name:<58}{r['differing']:>9}{r['compared']:>7}{nums}")
+            odd = f"  ({r['not_finite']} not finite numbers)" if r.get("not_finite") else ""
+            lines.append(f"  {name:<58}{r['differing']:>9}{r['compared']:>7}{nums}{odd}")
+        lines.append("  (|d| = |new - recorded| over every pair compared, the equal ones 0)")
     return "\n".join(lines)
 
 
@@ -316,6 +372,10 @@ def summarise(p: Plan, bag: Path, wall_s: float) -> dict[str, Any]:
         "system": v["system"],
         "mode": v["mode"],
         "overrides": p.overrides,
+        "recorded_mode": p.recorded_mode,
+        "exact": p.exact,  # (lockstep of a lockstep recording: a difference is a divergence, exit 5)
+        "recorded_params": p.recorded_params,
+        "params_not_recorded": p.missing_params,
         "steps": p.n_steps,
         "duration_s": p.until_ns / 1e9,
         "wall_s": round(wall_s, 2),
@@ -328,6 +388,19 @@ def summarise(p: Plan, bag: Path, wall_s: float) -> dict[str, Any]:
     return out
 
 
+def judge(p: Plan) -> Any:
+    """The launcher's last word on a rehearsal (before summary.json is written): exit DIVERGED when
+    the outputs of an exact rehearsal (Plan.exact) differ from the recorded ones."""
+
+    def on(result: Any) -> None:
+        s = result.summary
+        if result.exit_code == 0 and s is not None and p.exact and not s["outputs"]["identical"]:
+            result.exit_code = DIVERGED
+            result.reason = "the outputs differ from the recorded ones (in lockstep: the control stack changed)"
+
+    return on
+
+
 def format_summary(s: dict[str, Any]) -> str:
     from .summary import latency_text, realtime_text
 
@@ -336,6 +409,19 @@ def format_summary(s: dict[str, Any]) -> str:
         f"({s['duration_s']:.2f} s) in {s['wall_s']:.1f} s wall"
         + (f"; overrides: {' '.join(s['overrides'])}" if s["overrides"] else ""),
         format_comparison("outputs", s["outputs"]),
+        *(
+            [
+                f"          (a {s['recorded_mode']} recording rehearsed in {s['mode']}: its outputs depend on the wall "
+                "clock, so differences are expected and are not a divergence of the stack)"
+            ]
+            if not s["exact"] and not s["outputs"]["identical"]
+            else []
+        ),
+        *(
+            [f"          (no recorded parameters for {', '.join(s['params_not_recorded'])}: the scenario's taken)"]
+            if s["params_not_recorded"]
+            else []
+        ),
         format_comparison("fed", s["fed"]),
     ]
     rt = s.get("realtime")

@@ -151,7 +151,8 @@ def realtime_text(rt: dict[str, Any]) -> str:
 
 
 def latency_text(rt: dict[str, Any]) -> str:
-    """The loop's latency in words: state published -> valve state back, and the slowest node."""
+    """The loop's latency in words: state published -> valve state back, and the node with the most
+    processing of its own (its callback's start -> its output)."""
     d = rt["input_latency_ms"]
     text = (
         f"state -> valve p50 {d['p50']:.2f} ms, p99 {d['p99']:.2f} ms, max {d['max']:.2f} ms over {d['n']} "
@@ -160,7 +161,7 @@ def latency_text(rt: dict[str, Any]) -> str:
     procs = {n: p for n, p in rt.get("processing_ms", {}).items() if p.get("n")}
     if procs:
         node, p = max(procs.items(), key=lambda kv: kv[1]["p99"])
-        text += f"; slowest node {node}: p99 {p['p99']:.2f} ms of its own processing"
+        text += f"; most processing: {node}, p99 {p['p99']:.2f} ms"
     return text
 
 

@@ -4,8 +4,10 @@ reads one (the graph runs are in tests/dds/test_rehearse_graph.py and test_graph
 from __future__ import annotations
 
 import shutil
+import struct
 
 import pytest
+import yaml
 from conftest import REPO
 from hmr_msgs.msg import PositionMeasurement, ValveState
 from rclpy.serialization import serialize_message
@@ -22,8 +24,8 @@ SCENARIOS = REPO / "ros_ws" / "scenarios"
 VALVE = T.valve_state("front_1")
 
 
-def valve(k: int, opening: float) -> ValveState:
-    m = ValveState(valve_id="front_1", command=opening, opening=opening)
+def valve(k: int, opening: float, vid: str = "front_1") -> ValveState:
+    m = ValveState(valve_id=vid, command=opening, opening=opening)
     m.header.stamp = to_stamp(k * DT_NS)
     return m
 
@@ -189,3 +191,59 @@ def test_the_bag_source_names_a_step_with_two_messages(tmp_path):
     feed.step(0)
     with pytest.raises(BagGap, match="two messages on /sensors/relative_position for step 1"):
         feed.step(1)
+
+
+def test_a_sign_or_a_nan_payload_is_a_difference_bit_for_bit(tmp_path):
+    a = write_bag(tmp_path / "a", {VALVE.name: (VALVE.type, [valve(0, 0.0), valve(1, float("nan"))])})
+    neg = valve(0, 0.0)
+    neg.opening = -0.0
+    other_nan = valve(1, 0.0)
+    other_nan.command = other_nan.opening = struct.unpack("<d", struct.pack("<Q", 0x7FF8000000000001))[0]
+    b = write_bag(tmp_path / "b", {VALVE.name: (VALVE.type, [neg, other_nan])})
+    c = rehearse.compare(a, b, [VALVE], until_ns=10 * DT_NS)
+    assert not c["identical"] and c["topics"][VALVE.name]["differing"] == 2
+    assert c["first_divergence"]["field"] == "opening" and c["first_divergence"]["t_s"] == 0.0
+    rows = {r["field"]: r for r in c["differences"]}
+    assert rows["opening"]["not_finite"] == 1  # (NaN against NaN: no number to take the difference of)
+
+
+def test_the_first_divergence_is_the_earliest_whichever_topic_is_listed_first(tmp_path):
+    other = T.valve_state("aft_1")
+    late = [valve(k, 0.1 if k >= 5 else 0.0) for k in range(8)]
+    early = [valve(k, 0.1 if k >= 2 else 0.0, "aft_1") for k in range(8)]
+    a = write_bag(
+        tmp_path / "a",
+        {
+            VALVE.name: (VALVE.type, [valve(k, 0.0) for k in range(8)]),
+            other.name: (other.type, [valve(k, 0.0, "aft_1") for k in range(8)]),
+        },
+    )
+    b = write_bag(tmp_path / "b", {VALVE.name: (VALVE.type, late), other.name: (other.type, early)})
+    c = rehearse.compare(a, b, [VALVE, other], until_ns=10 * DT_NS)  # VALVE listed first, diverging later
+    assert (c["first_divergence"]["topic"], c["first_divergence"]["t_s"]) == (other.name, pytest.approx(0.1))
+
+
+def test_the_stack_takes_the_parameters_it_ran_with_and_what_set_changes(tmp_path):
+    bag, sc, fed = recorded_bag(tmp_path)
+    alloc = next(s for s in graph.node_specs(sc) if s.name == "allocator")
+    ran = {**alloc.params, "ki_n_m_s": 12345.0, "peer_topics": ["/x"], "use_sim_time": False}  # (--param ki)
+    (bag / "params").mkdir()
+    (bag / "params" / "allocator.yaml").write_text(yaml.safe_dump({"allocator": {"ros__parameters": ran}}))
+    p = rehearse.plan(bag, ["controller.kp_kn_m=2500"])
+    got = next(s for s in p.specs if s.name == "allocator").params
+    assert got["ki_n_m_s"] == 12345.0  # as it ran (a --param of the recording)
+    assert got["kp_n_m"] == 2.5e6  # as --set changes it
+    assert set(got) == set(alloc.params)  # the runtime's own parameters stay the launcher's
+    assert p.recorded_params == ["allocator"] and "estimator" in p.missing_params
+    (bag / "params" / "allocator.yaml").write_text("other_node: {ros__parameters: {}}\n")
+    with pytest.raises(rehearse.RehearsalError, match="not the parameters of node allocator"):
+        rehearse.plan(bag)
+
+
+def test_only_a_lockstep_rehearsal_of_a_lockstep_recording_is_judged_exact(tmp_path):
+    bag, sc, _ = recorded_bag(tmp_path)
+    assert rehearse.plan(bag).exact and not rehearse.plan(bag, mode="realtime").exact
+    (bag / "scenario.yaml").write_text(
+        scenario.load(SCENARIOS / f"{sc.name}.yaml", ["duration_s=10", "mode=realtime"]).to_yaml()
+    )
+    assert not rehearse.plan(bag).exact  # a real-time recording: its outputs hang on its wall clock

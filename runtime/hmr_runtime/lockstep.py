@@ -357,9 +357,9 @@ class Lockstep:
         for k in range(n + 1):
             t_ns = k * dt_ns
             self.now_ns = t_ns
-            if self.chain is not None:
-                self.chain.published(k, time.monotonic())
             publish_state(t_ns)
+            if self.chain is not None:  # (its latency from when the state is out: after the owner's publishing)
+                self.chain.published(k, time.monotonic())
             if realtime:
                 if k == n:
                     break

@@ -69,6 +69,7 @@ class PlantNode(GraphNode):
         self.declare_params({k: t for k, t in plant_params(p).items() if k not in p})
         self.core = plant_from_params(p)
         self.dt_ns = int(round(p["dt_s"] * 1e9))
+        self.last_ns = int(p["n_steps"]) * self.dt_ns  # the last step (real time: no deadline after it)
         self.sway = p["axis"] == "sway"
         self.actuator_ids: list[str] = list(p.get("actuator_ids", []))
         self.publisher(T.CLOCK.name, Clock)
@@ -141,8 +142,9 @@ class PlantNode(GraphNode):
                 return
             if msg.fail_safe:
                 self.closed.add(own_id)  # latched: this input stays closed whatever arrives next
-            if ns > store.get(own_id, (-1, 0.0))[0]:
-                self.taken[own_id] = self.taken.get(own_id, 0) + 1  # (steps it answered, for real time)
+            if ns > store.get(own_id, (-1, 0.0))[0] and ns < self.last_ns:
+                # (steps it answered, for real time: of those with a deadline, not the last one's)
+                self.taken[own_id] = self.taken.get(own_id, 0) + 1
             store[own_id] = (ns, value)
 
         return on_input

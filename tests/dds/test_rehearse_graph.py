@@ -45,6 +45,7 @@ def test_a_changed_gain_diverges_first_in_the_allocator_and_is_named_with_both_v
     rc, out, err, new, s = runs.rehearse(bag, "controller.kp_kn_m=2500", name="kp")
     assert rc == DIVERGED, out + err
     assert "DIFFER" in out and "the outputs differ" in err
+    assert s["exit"]["code"] == DIVERGED and s["exact"]  # (summary.json says what the process exits with)
     c = s["outputs"]
     f = c["first_divergence"]
     assert f["topic"] == T.SETPOINTS.name and f["field"] == "force_demand_n"
@@ -65,7 +66,8 @@ def test_a_real_time_rehearsal_reports_its_deadlines_and_what_differs(recorded):
     rc, out, err, new, s = runs.rehearse(bag, name="rt", mode="realtime")
     assert rc in (0, 4), out + err  # (4: this machine missed more deadlines than allowed - reported, not hidden)
     rt = s["realtime"]
-    assert rt["steps"] == s["steps"] == 120 and rt["held"] is (rc == 0)
+    assert rt["steps"] == s["steps"] == 120 and (rc == 0) == (rt["held"] and not s["recording"]["dropped"])
+    assert s["exit"]["code"] == rc and not s["exact"]  # (in real time a difference is no divergence: no exit 5)
     assert s["fed"]["identical"]
     # the estimator and the allocator take one input each: the same inputs give the same outputs,
     # on the wall clock too (a message lost on the way would be named as missing)
