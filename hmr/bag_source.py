@@ -42,7 +42,9 @@ PARAMS: ParamSpec = {
     "barrier_types": STRS,
     "barrier_fail_safe": BOOLS,
     "ready_nodes": STRS,
-    "input_topics": STRS,  # the answers that are the plant's inputs (their latency: state -> valve)
+    # the answers that are the plant's inputs (their latency: state -> valve), comma-separated (a
+    # params file cannot type an empty array: the standard system has none)
+    "input_topics": STR,
 }
 
 
@@ -118,7 +120,7 @@ class SourceNode(GraphNode):
             step_budget_s=p["step_budget_s"],
         )
         self.rejected = self.stepper.rejected
-        self.stepper.input_topics = set(p["input_topics"])
+        self.stepper.input_topics = {t for t in p["input_topics"].split(",") if t}
         self.taken: dict[str, set[int]] = {}  # input topic -> the steps it answered (at any time)
         for t in self.stepper.input_topics:
             self.stepper.handle(t, self._taker(t))

@@ -119,7 +119,7 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
             "lockstep_timeout_s": v["lockstep.timeout_s"],
             "startup_timeout_s": v["lockstep.startup_timeout_s"],
             "step_budget_s": v["lockstep.step_budget_s"],
-            "input_topics": [t.name for t in new.system.plant_subscribes(new)],
+            "input_topics": ",".join(t.name for t in new.system.plant_subscribes(new)),
         },
         fed + [T.LOCKSTEP_PROGRESS, T.LOCKSTEP_FAULT],
         list(new.system.plant_subscribes(new)),

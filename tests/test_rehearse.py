@@ -247,3 +247,21 @@ def test_only_a_lockstep_rehearsal_of_a_lockstep_recording_is_judged_exact(tmp_p
         scenario.load(SCENARIOS / f"{sc.name}.yaml", ["duration_s=10", "mode=realtime"]).to_yaml()
     )
     assert not rehearse.plan(bag).exact  # a real-time recording: its outputs hang on its wall clock
+
+
+@pytest.mark.parametrize("name", ["standard_sway", "line_tension_ideal_surge", "clamping_base_5"])
+def test_the_bag_source_is_given_exactly_its_parameters_with_their_types(tmp_path, name):
+    """As every shipped node is (tests/test_systems.py): a params file cannot type an empty array."""
+    from hmr.bag_source import PARAMS
+    from hmr.launcher import graph_with_recorder
+
+    bag, _, _ = recorded_bag(tmp_path, name=name)
+    p = rehearse.plan(bag)
+    given = graph_with_recorder(p.sc, tmp_path / "new", p.specs)[0][0].params  # (the barrier: the launcher's)
+    assert set(given) == set(PARAMS)
+    for k, t in PARAMS.items():
+        v = given[k]
+        if isinstance(v, list):
+            assert v and all(isinstance(e, t.__args__[0]) for e in v), (k, v)
+        else:
+            assert isinstance(v, t) and not isinstance(v, bool) or t is bool, (k, v)
