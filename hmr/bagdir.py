@@ -60,7 +60,9 @@ class RunLock:
         except OSError:
             holder = f.read().strip() or "?"
             f.close()
-            raise BagDirError(f"{path} is in use by a live run (pid {holder}); choose another --bag") from None
+            raise BagDirError(
+                f"{path} is in use by a live run (pid {holder}) or a reader (hmr rehearse); choose another --bag"
+            ) from None
         f.truncate()
         f.write(f"{os.getpid()}\n")
         f.flush()

@@ -91,6 +91,9 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
         print(f"hmr rehearse: --bag {bag} is the recorded bag or inside it; give a new directory", file=sys.stderr)
         return 2
     params = list(args.param or [])
+    if not (recorded / "scenario.yaml").is_file():  # (before the lock: it touches nothing that is not a bag)
+        print(f"hmr rehearse: {recorded}: no scenario.yaml (not a bag recorded by `hmr run`)", file=sys.stderr)
+        return 2
     try:
         reading = ReadLock(recorded)  # (no run may overwrite the recording while it is read)
     except BagDirError as e:
@@ -99,7 +102,7 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
     try:
         try:
             plan = rehearse.plan(recorded, list(args.set or []), mode=args.mode)
-            if any(p.partition(".")[0] == rehearse.SOURCE for p in params):
+            if any(p.partition(".")[0].strip() == rehearse.SOURCE for p in params):
                 raise rehearse.RehearsalError(f"--param: the {rehearse.SOURCE} node is the bag's replay, not the stack")
             override_params(plan.specs, params)  # (refused now, naming the node, key or value)
         except rehearse.RehearsalError as e:

@@ -337,7 +337,12 @@ def override_params(specs: list[NodeSpec], items: list[str] | tuple[str, ...]) -
                 f"--param {item!r}: node {node} has no parameter {key!r} (it has: {', '.join(sorted(spec.params))})"
             )
         old = spec.params[key]
-        if key in RUN_SHAPING or isinstance(old, str) or old is None or (isinstance(old, list) and not old):
+        if (
+            key in RUN_SHAPING
+            or isinstance(old, str)
+            or old is None
+            or (isinstance(old, list) and (not old or any(isinstance(e, str) for e in old)))
+        ):
             raise ScenarioError(
                 f"--param {item!r}: {node}.{key} shapes the run (its timing, its structure, a choice or an id), "
                 "not a tuning value; set it in the scenario (--set), where it is checked with what depends on it"

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
@@ -62,12 +63,14 @@ class Plan:
     # nodes whose recorded parameters (params/<node>.yaml) were taken; those with none (missing files)
     recorded_params: list[str] = field(default_factory=list)
     missing_params: list[str] = field(default_factory=list)
+    # recorded parameters that differ from the scenario's (a recording's --param): kept
+    deviations: list[str] = field(default_factory=list)
+    not_exact: str = ""  # why a difference would not be a divergence of the stack ("": it would)
 
     @property
     def exact(self) -> bool:
-        """Is a difference a divergence of the stack (exit 5)? In lockstep, of a lockstep recording; a
-        real-time recording's outputs depend on its wall clock (held values, a valve's stale trip)."""
-        return self.sc["mode"] == "lockstep" and self.recorded_mode == "lockstep"
+        """Is a difference a divergence of the stack (exit 5)? See not_exact."""
+        return not self.not_exact
 
     @property
     def until_ns(self) -> int:
@@ -103,7 +106,7 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
     if n < 1:
         raise RehearsalError(f"{recorded}: fewer than two steps recorded; nothing to rehearse")
     stack = [s for s in new_specs if s.name not in FEEDING]
-    taken, missing_params = _recorded_parameters(recorded, stack, {s.name: s for s in old_specs})
+    taken, missing_params, deviations = _recorded_parameters(recorded, stack, {s.name: s for s in old_specs})
     outputs = [t for s in stack for t in s.publishes if t not in REPORTS]
     v = new.values
     source = NodeSpec(
@@ -125,20 +128,51 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
         list(new.system.plant_subscribes(new)),
         executable="rehearsal_source",
     )
-    return Plan(recorded, new, [source, *stack], fed, outputs, n, list(overrides), old["mode"], taken, missing_params)
+    return Plan(
+        recorded,
+        new,
+        [source, *stack],
+        fed,
+        outputs,
+        n,
+        list(overrides),
+        old["mode"],
+        taken,
+        missing_params,
+        deviations,
+        _not_exact(recorded, old["mode"], mode),
+    )
 
 
-# Parameters a node's file holds that are the run's, not the node's (hmr.launcher.write_params)
-RUNTIME_PARAMS = {"use_sim_time", "auth_key_file", "peer_topics", "peer_counts"}
+def _not_exact(recorded: Path, recorded_mode: str, mode: str) -> str:
+    """Why the recorded outputs are not the stack's answer to the fed topics alone ("": they are):
+    a real-time recording or rehearsal (the wall clock's holds and trips), or a recording that did
+    not complete cleanly - no summary, a non-zero exit, or a node lost on the way (its outputs
+    stop where the rehearsal's go on)."""
+    if mode != "lockstep" or recorded_mode != "lockstep":
+        return f"a {recorded_mode} recording rehearsed in {mode}: its outputs depend on the wall clock"
+    try:
+        rec = safeyaml.loads((recorded / "summary.json").read_text())  # (JSON is YAML)
+        code = rec["exit"]["code"]
+    except (OSError, safeyaml.SafeYAMLError, KeyError, TypeError):
+        return "the recording has no complete summary.json (cut off, or recovered)"
+    if code != 0:
+        return f"the recorded run exited {code}"
+    for m in read_raw(recorded, {T.LOCKSTEP_FAULT.name}):
+        st = deserialize_message(m.data, DiagnosticStatus)
+        if any(kv.key == "step" for kv in st.values):  # (a loss or a fault, not a refused input)
+            return f"the recording lost node {st.name} on the way ({st.message})"
+    return ""
 
 
 def _recorded_parameters(
     recorded: Path, stack: list[NodeSpec], old: dict[str, NodeSpec]
-) -> tuple[list[str], list[str]]:
+) -> tuple[list[str], list[str], list[str]]:
     """Give each stack node the parameters it ran with in the recording (params/<node>.yaml: also
     what `hmr run --param` set), changed only where the rehearsal's --set changes the scenario's
-    value. Returns the nodes whose file was taken and those without one (the scenario's values)."""
-    taken, missing = [], []
+    value. Returns the nodes whose file was taken, those without one (the scenario's values), and
+    the recorded values that differ from the scenario's (node.key: ran, scenario)."""
+    taken, missing, deviations = [], [], []
     for spec in stack:
         f = recorded / "params" / f"{spec.name}.yaml"
         before = old.get(spec.name)
@@ -152,8 +186,13 @@ def _recorded_parameters(
             raise RehearsalError(f"{f}: not the parameters of node {spec.name} ({type(e).__name__}: {e})") from None
         changed = {k for k, v in spec.params.items() if before.params.get(k) != v}  # (what --set changed)
         spec.params = {k: (v if k in changed or k not in ran else ran[k]) for k, v in spec.params.items()}
+        deviations += [
+            f"{spec.name}.{k}: ran {ran[k]!r}, scenario {v!r}"
+            for k, v in before.params.items()
+            if k in ran and ran[k] != v and k not in changed
+        ]
         taken.append(spec.name)
-    return taken, missing
+    return taken, missing, deviations
 
 
 # --- the comparison ------------------------------------------------------------------------
@@ -219,14 +258,13 @@ def _same(a: Any, b: Any) -> bool:
     return bool(a == b)
 
 
-def _canonical(type_name: str, data: bytes) -> bytes:
+def _canonical(type_name: str, data: bytes) -> tuple[bytes, bool]:
     """The payload as compared: MAC zeroed (auth.canonical) and CDR padding zeroed (a standard
-    type's publisher may leave it uninitialised)."""
+    type's publisher may leave it uninitialised); and whether the padding could be found."""
     try:
-        data = auth.zero_padding(type_name, data)
+        return auth.canonical(type_name, auth.zero_padding(type_name, data)), True
     except (ValueError, IndexError, struct.error):
-        pass  # (not walkable: compared as it is)
-    return auth.canonical(type_name, data)
+        return auth.canonical(type_name, data), False  # (not walkable: compared as it is)
 
 
 def describe(type_name: str, data: bytes, n: int = 6) -> str:
@@ -267,10 +305,15 @@ def compare(recorded: Path, new: Path, topics: list[T.Topic], until_ns: int) -> 
         first_t: dict[str, float] = {}
         differing = 0
         for key in common:
-            if _canonical(t.type, a[key]) == _canonical(t.type, b[key]):
+            (x, walked), (y, _) = _canonical(t.type, a[key]), _canonical(t.type, b[key])
+            if x == y:
                 continue
-            # every field that differs, or (none: the same values, other bytes) the bytes themselves
-            fields = field_differences(t.type, a[key], b[key]) or [("<serialized bytes>", a[key].hex(), b[key].hex())]
+            # every field that differs, or (none: the same values, other bytes) the bytes themselves -
+            # unless the padding could not be zeroed: then other bytes may be padding alone
+            fields = field_differences(t.type, a[key], b[key])
+            if not fields and not walked:
+                continue
+            fields = fields or [("<serialized bytes>", a[key].hex(), b[key].hex())]
             differing += 1
             for name, va, vb in fields:
                 d = abs(float(vb) - float(va)) if _number(va) and _number(vb) else None
@@ -307,7 +350,7 @@ def compare(recorded: Path, new: Path, topics: list[T.Topic], until_ns: int) -> 
                 "first_t_s": first_t[name],
             }
             nums = [d for d in ds if d is not None]
-            row["not_finite"] = len(ds) - len(nums)  # (a NaN or infinity against a number, or not numbers)
+            row["not_numeric"] = len(ds) - len(nums)  # (NaN or infinity against a number; strings, bools, bytes)
             if nums:  # over the pairs compared whose difference is a number: the equal ones differ by 0
                 allv = np.concatenate([np.asarray(nums), np.zeros(len(common) - len(ds))])
                 row.update(
@@ -352,9 +395,9 @@ def format_comparison(what: str, c: dict[str, Any]) -> str:
         for r in c["differences"]:
             name = f"{r['topic']} {r['field']}"
             nums = "".join(f"{r[k]:>11.4g}" for k in ("p50_abs", "p99_abs", "max_abs")) if "max_abs" in r else ""
-            odd = f"  ({r['not_finite']} not finite numbers)" if r.get("not_finite") else ""
+            odd = f"  ({r['not_numeric']} with no numeric difference)" if r.get("not_numeric") else ""
             lines.append(f"  {name:<58}{r['differing']:>9}{r['compared']:>7}{nums}{odd}")
-        lines.append("  (|d| = |new - recorded| over every pair compared, the equal ones 0)")
+        lines.append("  (|d| = |new - recorded| over the pairs compared with a numeric difference, the equal ones 0)")
     return "\n".join(lines)
 
 
@@ -373,7 +416,9 @@ def summarise(p: Plan, bag: Path, wall_s: float) -> dict[str, Any]:
         "mode": v["mode"],
         "overrides": p.overrides,
         "recorded_mode": p.recorded_mode,
-        "exact": p.exact,  # (lockstep of a lockstep recording: a difference is a divergence, exit 5)
+        "exact": p.exact,  # (a difference is a divergence of the stack, exit 5; else not_exact says why not)
+        "not_exact": p.not_exact,
+        "recorded_deviations": p.deviations,
         "recorded_params": p.recorded_params,
         "params_not_recorded": p.missing_params,
         "steps": p.n_steps,
@@ -410,13 +455,11 @@ def format_summary(s: dict[str, Any]) -> str:
         + (f"; overrides: {' '.join(s['overrides'])}" if s["overrides"] else ""),
         format_comparison("outputs", s["outputs"]),
         *(
-            [
-                f"          (a {s['recorded_mode']} recording rehearsed in {s['mode']}: its outputs depend on the wall "
-                "clock, so differences are expected and are not a divergence of the stack)"
-            ]
+            [f"          ({s['not_exact']}: differences are expected, not a divergence of the stack)"]
             if not s["exact"] and not s["outputs"]["identical"]
             else []
         ),
+        *[f"          (kept as recorded: {d}; --param changes it)" for d in s["recorded_deviations"]],
         *(
             [f"          (no recorded parameters for {', '.join(s['params_not_recorded'])}: the scenario's taken)"]
             if s["params_not_recorded"]

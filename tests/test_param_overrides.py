@@ -46,6 +46,7 @@ def test_an_override_reaches_the_node_s_params_file_with_the_parameter_s_type(tm
         ("plant.step_budget_s=0", "shapes the run"),
         ("valve_front_1.valve_id=aft_1", "shapes the run"),
         ("allocator.actuator_directions=[1, 1]", "expected a list of 4"),
+        ("allocator.actuator_ids=[a, b, c, d]", "shapes the run"),
         ("allocator.kp_n_m", "expected NODE.KEY=VALUE"),
         ("kp_n_m=1", "expected NODE.KEY=VALUE"),
     ],

@@ -204,7 +204,7 @@ def test_a_sign_or_a_nan_payload_is_a_difference_bit_for_bit(tmp_path):
     assert not c["identical"] and c["topics"][VALVE.name]["differing"] == 2
     assert c["first_divergence"]["field"] == "opening" and c["first_divergence"]["t_s"] == 0.0
     rows = {r["field"]: r for r in c["differences"]}
-    assert rows["opening"]["not_finite"] == 1  # (NaN against NaN: no number to take the difference of)
+    assert rows["opening"]["not_numeric"] == 1  # (NaN against NaN: no number to take the difference of)
 
 
 def test_the_first_divergence_is_the_earliest_whichever_topic_is_listed_first(tmp_path):
@@ -241,7 +241,10 @@ def test_the_stack_takes_the_parameters_it_ran_with_and_what_set_changes(tmp_pat
 
 
 def test_only_a_lockstep_rehearsal_of_a_lockstep_recording_is_judged_exact(tmp_path):
+    import json
+
     bag, sc, _ = recorded_bag(tmp_path)
+    (bag / "summary.json").write_text(json.dumps({"exit": {"code": 0}}))
     assert rehearse.plan(bag).exact and not rehearse.plan(bag, mode="realtime").exact
     (bag / "scenario.yaml").write_text(
         scenario.load(SCENARIOS / f"{sc.name}.yaml", ["duration_s=10", "mode=realtime"]).to_yaml()
@@ -265,3 +268,55 @@ def test_the_bag_source_is_given_exactly_its_parameters_with_their_types(tmp_pat
             assert v and all(isinstance(e, t.__args__[0]) for e in v), (k, v)
         else:
             assert isinstance(v, t) and not isinstance(v, bool) or t is bool, (k, v)
+
+
+def test_a_recording_that_did_not_complete_cleanly_is_not_judged_exact(tmp_path):
+    import json
+
+    bag, _, _ = recorded_bag(tmp_path)
+    assert "no complete summary.json" in rehearse.plan(bag).not_exact  # (cut off, or recovered)
+    (bag / "summary.json").write_text(json.dumps({"exit": {"code": 1}}))
+    assert rehearse.plan(bag).not_exact == "the recorded run exited 1"
+    (bag / "summary.json").write_text(json.dumps({"exit": {"code": 0}}))
+    assert rehearse.plan(bag).exact
+
+
+def test_a_recorded_parameter_off_the_scenario_is_kept_and_said(tmp_path):
+    import json
+
+    bag, sc, _ = recorded_bag(tmp_path)
+    (bag / "summary.json").write_text(json.dumps({"exit": {"code": 0}}))
+    alloc = next(s for s in graph.node_specs(sc) if s.name == "allocator")
+    (bag / "params").mkdir()
+    ran = {**alloc.params, "kp_n_m": 3.0e6}
+    (bag / "params" / "allocator.yaml").write_text(yaml.safe_dump({"allocator": {"ros__parameters": ran}}))
+    p = rehearse.plan(bag)
+    assert next(s for s in p.specs if s.name == "allocator").params["kp_n_m"] == 3.0e6
+    assert p.deviations == [f"allocator.kp_n_m: ran 3000000.0, scenario {alloc.params['kp_n_m']!r}"]
+
+
+def test_a_bag_being_rehearsed_cannot_be_overwritten_and_a_non_bag_is_not_touched(tmp_path, capsys):
+    from hmr.bagdir import BagDirError, ReadLock, claim
+    from hmr.cli import main
+
+    bag, _, _ = recorded_bag(tmp_path)
+    reading = ReadLock(bag)
+    try:
+        with pytest.raises(BagDirError, match="or a reader"):
+            claim(bag, overwrite=True)
+        ReadLock(bag).release()  # (another reader may read it too)
+    finally:
+        reading.release()
+    claim(bag, overwrite=True).release()  # once read, it can be
+    other = tmp_path / "not_a_bag"
+    other.mkdir()
+    assert main(["rehearse", str(other), "--bag", str(tmp_path / "n")]) == 2
+    assert "no scenario.yaml" in capsys.readouterr().err and not any(other.iterdir())
+
+
+def test_rehearse_refuses_a_param_of_the_bag_source(tmp_path, capsys):
+    from hmr.cli import main
+
+    bag, _, _ = recorded_bag(tmp_path)
+    assert main(["rehearse", str(bag), "--bag", str(tmp_path / "n"), "--param", " source.n_steps=3"]) == 2
+    assert "the source node is the bag's replay" in capsys.readouterr().err

@@ -11,8 +11,8 @@ Two views, each measured on one clock in one process (CLOCK_MONOTONIC):
   produced it (the input's arrival) to its publication - the node's processing time - and the
   interval between successive outputs (period, and its jitter: their standard deviation).
 
-An output or an answer later than one step period is an overrun. Each status holds the window
-since the last one and the whole run: p50 / p99 / max in ms."""
+An output or an answer later than one step period is an overrun. Each status on /diagnostics holds
+the window since the last one; the end-of-run stats the whole run: p50 / p99 / max in ms."""
 
 from __future__ import annotations
 
