@@ -348,15 +348,23 @@ def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the
     assert "FAULT at 25.00 s" in rc.stdout and f"{s['clamping']['peak_device_force_kn']:.0f} kN" in rc.stdout
 
 
-def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> tuple[Path, DiagnosticStatus]:
-    """Start a run, SIGKILL `node` once the plant steps, and expect the run to go on to the end (a
-    designed fail-safe); returns the bag and the stepper's report of the loss (WARN, in the bag)."""
+def stepped_past(bag: Path, step: int) -> bool:
+    """Has the plant of the run in `bag` reported a step beyond `step` (its log's PROGRESS lines)?"""
+    log = bag / "logs" / "plant.log"
+    if not log.is_file():
+        return False
+    steps = [int(w[5:]) for line in log.read_text().splitlines() for w in line.split() if w.startswith("step=")]
+    return bool(steps) and max(steps) > step
+
+
+def kill_mid_run(
+    runs, scenario_file: str, node: str, *sets: str, name: str, after_step: int = 0
+) -> tuple[Path, DiagnosticStatus]:
+    """Start a run, SIGKILL `node` once the plant has stepped past `after_step`, and expect the run
+    to go on to the end (a designed fail-safe); returns the bag and the stepper's report of the
+    loss (WARN, in the bag)."""
     p, bag = runs.start(scenario_file, *sets, name=name)
-    wait_for(
-        lambda: (bag / "logs" / "plant.log").is_file() and "PROGRESS" in (bag / "logs" / "plant.log").read_text(),
-        120,
-        "the run to step",
-    )
+    wait_for(lambda: stepped_past(bag, after_step), 120, f"the run to step past {after_step}")
     os.kill(json.loads((bag / "pids.json").read_text())[node], signal.SIGKILL)
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
@@ -367,6 +375,8 @@ def kill_mid_run(runs, scenario_file: str, node: str, *sets: str, name: str) -> 
 
 
 def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
+    # (killed after 2 s of sim: one side closed from step 1 runs into the known cavitation-floor
+    # stall at 31.4 s, a defect of the plant's integration tracked by tests/test_clamping_stall.py)
     bag, lost = kill_mid_run(
         runs,
         "clamping_base_5.yaml",
@@ -377,6 +387,7 @@ def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(ru
         "summary.settle_after_s=56",
         "excitation.ramp_s=10",
         name="clampkill",
+        after_step=40,
     )
     lost_step = int(values(lost)["step"])
     d = summary.series(

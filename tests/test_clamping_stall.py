@@ -1,0 +1,46 @@
+"""A known defect, labelled as one (strict xfail: this test fails while the defect is there, and
+its marker must go when it is fixed). Found by the fresh-clone run of 2026-12-17: the clamping
+plant with one side's control valves closed from step 1 (its clamp valve node killed at the start)
+stalls at step 628 (t = 31.4 s): the open side's chamber 1 sits at the vapour-pressure floor
+(DamperModel.pressure_rates clamps dP1/dt to 0 there, a switch in the right-hand side) and the
+adaptive integrator (RK45, and LSODA alike) takes ~90 s of wall time - millions of evaluations -
+for one 50 ms step. The plant's step budget names it as a fault (tests/dds/test_graph.py kills
+the clamp valve node later for that reason). Counted in right-hand-side evaluations, not seconds."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import SCENARIOS
+
+from hmr import graph, scenario
+from sim_nodes.models.build import plant_from_params
+
+EVALUATIONS = 200_000  # a normal step takes a few hundred; the stall, millions
+
+
+class Stalled(Exception):
+    pass
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: the cavitation floor stalls the integrator (docstring)")
+def test_one_side_closed_from_the_start_steps_through_the_cavitation_floor():
+    sc = scenario.load(
+        SCENARIOS / "clamping_base_5.yaml",
+        ["duration_s=60", "clamping.close_start_s=40", "clamping.close_end_s=55", "summary.settle_after_s=56",
+         "excitation.ramp_s=10"],
+    )  # fmt: skip
+    p = graph.node_specs(sc)[0].params
+    core = plant_from_params(p)
+    count = [0]
+    rhs = core.rhs
+
+    def counted(t, y, d):
+        count[0] += 1
+        if count[0] > EVALUATIONS:
+            raise Stalled(f"step over {EVALUATIONS} evaluations at t = {t:.4f} s")
+        return rhs(t, y, d)
+
+    core.rhs = counted
+    for k in range(700):  # (the stall is at step 628)
+        count[0] = 0
+        core.step(p["dt_s"], [0.0 if k >= 1 else 0.05, 0.05])  # pos closed from step 1, neg open
