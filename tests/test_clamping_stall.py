@@ -41,6 +41,9 @@ def test_one_side_closed_from_the_start_steps_through_the_cavitation_floor():
         return rhs(t, y, d)
 
     core.rhs = counted
+    most = 0
     for k in range(700):  # (the stall is at step 628)
         count[0] = 0
         core.step(p["dt_s"], [0.0 if k >= 1 else 0.05, 0.05])  # pos closed from step 1, neg open
+        most = max(most, count[0])
+    assert most <= EVALUATIONS  # (a stalled step raises Stalled before it gets here)
