@@ -1,28 +1,26 @@
-"""A known defect, labelled as one (strict xfail: this test fails while the defect is there, and
-its marker must go when it is fixed). Found by the fresh-clone run of 2026-12-17: the clamping
-plant with one side's control valves closed from step 1 (its clamp valve node killed at the start)
-stalls at step 628 (t = 31.4 s): the open side's chamber 1 sits at the vapour-pressure floor
-(DamperModel.pressure_rates clamps dP1/dt to 0 there, a switch in the right-hand side) and the
-adaptive integrator (RK45, and LSODA alike) takes ~90 s of wall time - millions of evaluations -
-for one 50 ms step. The plant's step budget names it as a fault (tests/dds/test_graph.py kills
-the clamp valve node later for that reason). Counted in right-hand-side evaluations, not seconds."""
+"""A defect found by the fresh-clone run of 2026-12-17, fixed and kept as a regression test: the
+clamping plant with one side's control valves closed from step 1 (its clamp valve node killed at
+the start) stalled at step 628 (t = 31.4 s). The open side's chamber 1 reached the vapour-pressure
+floor, which was a switch in the right-hand side (dP1/dt set to 0 at Pv): the chamber emptied
+faster than the valves filled it, the state sat on the switch, and the adaptive integrator
+(RK45 and LSODA alike) took ~90 s of wall time - millions of evaluations - for one 50 ms step.
+The floor is now continuous (DampingDevice.vapour_factor). Counted in right-hand-side
+evaluations, not seconds."""
 
 from __future__ import annotations
 
-import pytest
 from conftest import SCENARIOS
 
 from hmr import graph, scenario
 from sim_nodes.models.build import plant_from_params
 
-EVALUATIONS = 200_000  # a normal step takes a few hundred; the stall, millions
+EVALUATIONS = 200_000  # a normal step takes a few hundred (the worst here ~1,600); the stall, millions
 
 
 class Stalled(Exception):
     pass
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: the cavitation floor stalls the integrator (docstring)")
 def test_one_side_closed_from_the_start_steps_through_the_cavitation_floor():
     sc = scenario.load(
         SCENARIOS / "clamping_base_5.yaml",

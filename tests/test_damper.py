@@ -121,3 +121,27 @@ def test_sensitivity_to_the_accumulator_precharge_is_small(precharge_bar):
     other = DampingDevice(DamperParameters(accumulator_precharge_pa=precharge_bar * 1e5))
     peak = forced_motion(other, amplitude_m=0.15, omega_rad_s=0.63, control_diameter_m=0.025).hydraulic_force_n.max()
     assert peak == pytest.approx(base, rel=0.05)
+
+
+def test_vapour_floor_is_continuous_and_never_crossed():
+    """The cavitation floor: a falling pressure's rate goes to 0 continuously at Pv (no switch
+    in the right-hand side), is untouched 40 bands above it, and a chamber that keeps emptying
+    settles onto Pv from above without crossing it."""
+    pv, band = P.vapour_pressure_pa, P.vapour_band_pa
+    assert DEV.vapour_factor(pv) == 0.0 and DEV.vapour_factor(pv - 1.0) == 0.0
+    assert DEV.vapour_factor(pv + 40 * band) == 1.0 and DEV.vapour_factor(P.chamber1_prepressure_pa) == 1.0
+    grid = np.linspace(pv - band, pv + 5 * band, 601)
+    f = np.array([DEV.vapour_factor(x) for x in grid])
+    assert (np.diff(f) >= 0).all() and np.abs(np.diff(f)).max() < 0.02  # monotone, no jump
+    # chamber 1 expanding (rod pulled out at 1 m/s, valve closed) faster than the one-way valve
+    # can fill it from chamber 2 (held at 20 bar): P1 falls onto the floor and stays above it
+    sol = solve_ivp(
+        lambda t, y: [DEV.pressure_rates(-1.0 * t, -1.0, y[0], y[1], 0.0)[0], 0.0],
+        (0.0, 0.1),
+        [5e5, 20e5],
+        method="LSODA",
+        rtol=1e-6,
+        atol=1.0,
+    )
+    assert sol.success and sol.nfev < 20_000
+    assert sol.y[0].min() >= pv - 1.0 and sol.y[0][-1] < pv + band  # (1 Pa: the integration's atol)

@@ -375,8 +375,8 @@ def kill_mid_run(
 
 
 def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(runs):
-    # (killed after 2 s of sim: one side closed from step 1 runs into the known cavitation-floor
-    # stall at 31.4 s, a defect of the plant's integration tracked by tests/test_clamping_stall.py)
+    # (killed as soon as the plant steps: one side closed from step 1 once stalled the plant at
+    # 31.4 s on the cavitation floor; fixed, tests/test_clamping_stall.py)
     bag, lost = kill_mid_run(
         runs,
         "clamping_base_5.yaml",
@@ -387,7 +387,6 @@ def test_killed_clamp_valve_node_leaves_its_valves_closed_and_the_run_goes_on(ru
         "summary.settle_after_s=56",
         "excitation.ramp_s=10",
         name="clampkill",
-        after_step=40,
     )
     lost_step = int(values(lost)["step"])
     d = summary.series(

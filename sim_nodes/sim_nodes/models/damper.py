@@ -47,6 +47,7 @@ class DamperParameters:
     piston_mass_kg: float = 5000.0  # piston, rod and pad
     laminar_dp_pa: float = 1e4  # orifice laminar region (numerics, SPEC 3)
     vapour_pressure_pa: float = 2e3  # pressure floor (cavitation)
+    vapour_band_pa: float = 1e3  # a falling pressure slows to 0 over this band above the floor (numerics)
     end_stop_stiffness_n_m: float = 5e9
     end_stop_damping_n_s_m: float = 5e6
 
@@ -214,11 +215,23 @@ class DampingDevice:
             (v2 + v_acc_fluid) / p.bulk_modulus_pa + self.accumulator_compliance_m3_pa(p2)
         )
         # cavitation: the liquid does not go below its vapour pressure (vapour fills the volume)
-        if p1 <= p.vapour_pressure_pa and dp1 < 0.0:
-            dp1 = 0.0
-        if p2 <= p.vapour_pressure_pa and dp2 < 0.0:
-            dp2 = 0.0
+        if dp1 < 0.0:
+            dp1 *= self.vapour_factor(p1)
+        if dp2 < 0.0:
+            dp2 *= self.vapour_factor(p2)
         return dp1, dp2, f
+
+    def vapour_factor(self, pressure_pa: float) -> float:
+        """What is left of a falling pressure's rate near the vapour pressure: 1 - exp(-(P - Pv) /
+        band), 0 at and below the floor. A hard floor (rate set to 0 at Pv) is a switch in the
+        right-hand side: with the chamber emptying faster than the valves fill it, the state sits on
+        the switch and an adaptive integrator chatters there (tests/test_clamping_stall.py). This
+        floor is continuous, the pressure approaches Pv without crossing it, and 40 bands above
+        the floor the factor is 1.0 exactly in floating point (exp(-40) < 2^-53)."""
+        x = (pressure_pa - self.p.vapour_pressure_pa) / self.p.vapour_band_pa
+        if x >= 40.0:
+            return 1.0
+        return -math.expm1(-x) if x > 0.0 else 0.0
 
     def fluid_mass_kg(self, u: float, p1: float, p2: float) -> float:
         """Liquid in chamber 1, chamber 2 and the accumulator: constant in a sealed device."""
