@@ -31,6 +31,24 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def foxglove_port(args: argparse.Namespace) -> int:
+    """--foxglove (port 8765) or --foxglove-port N: the live view's port; 0: none."""
+    from .live import DEFAULT_PORT
+
+    if getattr(args, "foxglove_port", None) is not None:
+        return int(args.foxglove_port)
+    return DEFAULT_PORT if getattr(args, "foxglove", False) else 0
+
+
+def add_foxglove_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="serve it live to Foxglove (WebSocket on 127.0.0.1:8765; docs/foxglove.md, the layout to load)",
+    )
+    p.add_argument("--foxglove-port", type=int, metavar="PORT", help="the live view's port (implies --foxglove)")
+
+
 def _launch(sc: Any, bag: Path, args: argparse.Namespace, what: str, **launcher_kw: Any) -> Any:
     """Claim the bag and the domain, run the graph (hmr.launcher.Launcher), release both: the
     RunResult, or an exit code (2) with the reason printed."""
@@ -38,9 +56,18 @@ def _launch(sc: Any, bag: Path, args: argparse.Namespace, what: str, **launcher_
 
     from .bagdir import BagDirError, check_disk_space, claim, size_of
     from .launcher import Launcher, estimate_bag_bytes
+    from .live import LiveViewError, check_port
 
+    port = foxglove_port(args)
     try:
-        launcher = Launcher(sc, bag, quiet=args.quiet, domain_id=args.domain_id, command=what, **launcher_kw)
+        if port:
+            check_port(port)  # (taken: refused now, before any process starts)
+        launcher = Launcher(
+            sc, bag, quiet=args.quiet, domain_id=args.domain_id, command=what, foxglove_port=port, **launcher_kw
+        )
+    except LiveViewError as e:
+        print(f"hmr {what}: {e}", file=sys.stderr)
+        return 2
     except DomainInUse as e:
         print(f"hmr {what}: {e}", file=sys.stderr)
         return 2
@@ -142,19 +169,25 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
+    from .live import LiveViewError
     from .player import play
 
-    return play(
-        Path(args.bag),
-        rate=args.rate,
-        loop=args.loop,
-        start_s=args.start,
-        topics=args.topics,
-        domain_id=args.domain_id,
-        publish_clock=not args.no_clock,
-        wait_for=args.wait_for,
-        delay_s=args.delay,
-    )
+    try:
+        return play(
+            Path(args.bag),
+            rate=args.rate,
+            loop=args.loop,
+            start_s=args.start,
+            topics=args.topics,
+            domain_id=args.domain_id,
+            publish_clock=not args.no_clock,
+            wait_for=args.wait_for,
+            delay_s=args.delay,
+            foxglove_port=foxglove_port(args),
+        )
+    except LiveViewError as e:
+        print(f"hmr play: {e}", file=sys.stderr)
+        return 2
 
 
 def cmd_bag_info(args: argparse.Namespace) -> int:
@@ -493,6 +526,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
+    add_foxglove_args(r)
     r.set_defaults(func=cmd_run)
     rh = sub.add_parser(
         "rehearse",
@@ -513,6 +547,7 @@ def parser() -> argparse.ArgumentParser:
     rh.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     rh.add_argument("--quiet", action="store_true", help="no progress lines")
     rh.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
+    add_foxglove_args(rh)
     rh.set_defaults(func=cmd_rehearse)
     c = sub.add_parser("check", help="validate a scenario and print it with every default filled in")
     c.add_argument("scenario")
@@ -541,6 +576,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--domain-id", type=domain_id, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)"
     )
+    add_foxglove_args(p)
     p.set_defaults(func=cmd_play)
     bg = sub.add_parser("bag", help="bag tools: info; recover a recording that was cut off")
     # (each `hmr bag` command takes the bag directory as `bag`: main's last-resort message names it)

@@ -88,10 +88,15 @@ class RunResult:
 
 
 def graph_with_recorder(
-    sc: Scenario, bag_dir: Path, specs: list[NodeSpec] | None = None, params: list[str] | tuple[str, ...] = ()
+    sc: Scenario,
+    bag_dir: Path,
+    specs: list[NodeSpec] | None = None,
+    params: list[str] | tuple[str, ...] = (),
+    foxglove_port: int = 0,
 ) -> tuple[list[NodeSpec], dict[str, dict[str, int]]]:
     """The scenario's nodes (or `specs`, the clock owner first: a rehearsal's) plus the recorder,
-    with the clock owner's barrier and every start gate; `params`: --param NODE.KEY=VALUE overrides."""
+    with the clock owner's barrier and every start gate; `params`: --param NODE.KEY=VALUE overrides;
+    `foxglove_port` > 0: the recorder serves the run live on it (hmr.live)."""
     specs = node_specs(sc) if specs is None else specs
     override_params(specs, params)
     owner = specs[0].name
@@ -124,6 +129,7 @@ def graph_with_recorder(
             "chunk_wall_s": BagWriter.chunk_wall_s,
             "drain_quiet_s": 0.5,
             "drain_max_s": 20.0,
+            "foxglove_port": int(foxglove_port),
         },
         [RECORDER_PROGRESS],
         [Topic(t, v[0]) for t, v in publishers.items()],
@@ -186,14 +192,17 @@ class Launcher:
         command: str = "run",
         params: list[str] | tuple[str, ...] = (),
         judge: Callable[[RunResult], None] | None = None,
+        foxglove_port: int = 0,
     ) -> None:
         """specs: the graph, the clock owner first (default: the scenario's, hmr.graph.node_specs);
-        summarise(bag_dir, wall_s): the run's summary (default: hmr.summary.compute's)."""
+        summarise(bag_dir, wall_s): the run's summary (default: hmr.summary.compute's);
+        foxglove_port > 0: serve the run live to Foxglove on 127.0.0.1:port (hmr.live)."""
         self.sc = sc
         self.specs = specs
         self.command = command  # (the progress header's: hmr run, hmr rehearse)
         self.params = list(params)  # --param NODE.KEY=VALUE (graph.override_params)
         self.judge = judge  # a last word on the result, after _judge (a rehearsal's divergence)
+        self.foxglove_port = foxglove_port
         self.summarise = summarise or (
             lambda bag, wall: summary_mod.compute(bag, sc, wall_s=wall, stats_dir=bag / "stats")
         )
@@ -309,7 +318,7 @@ class Launcher:
         key = self.bag_dir / auth.KEY_FILE
         key.unlink(missing_ok=True)  # (a killed launcher's)
         self.key_file = auth.create_key_file(key)
-        specs, peers = graph_with_recorder(self.sc, self.bag_dir, self.specs, self.params)
+        specs, peers = graph_with_recorder(self.sc, self.bag_dir, self.specs, self.params, self.foxglove_port)
         self.owner = specs[0].name
         self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
         # the run's DDS profile: its participants' lease outlasts the lockstep timeout (hmr_runtime.dds)
@@ -323,6 +332,8 @@ class Launcher:
                 f"hmr {self.command} {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
                 f"({self.sc['mode']}), bag {self.bag_dir}\n"
             )
+            if self.foxglove_port:
+                self.out.write(f"  live view: Foxglove, open connection ws://127.0.0.1:{self.foxglove_port}\n")
         old_int = signal.getsignal(signal.SIGINT)
         old_term = signal.getsignal(signal.SIGTERM)
 

@@ -28,14 +28,20 @@ def play(
     wait_for: list[str] | None = None,
     wait_timeout_s: float = 30.0,
     delay_s: float = 0.0,
+    foxglove_port: int = 0,
 ) -> int:
     """Publish the bag's messages paced by log time / rate. Publishers for every topic are created
     first; `wait_for` topics must each have matched a subscriber before the first message goes out
     (otherwise, as with any DDS publisher, messages sent before discovery completes are not seen),
-    then `delay_s` more passes so the subscriber's side of the match completes too."""
+    then `delay_s` more passes so the subscriber's side of the match completes too. `foxglove_port`
+    > 0: every played message is also served to Foxglove (hmr.live), the bag's time as the server's."""
     if rate <= 0.0:
         raise ValueError(f"--rate {rate}: must be > 0")
     check_readable(bag_dir)  # a clear error before anything starts (the whole bag read once)
+    if foxglove_port:
+        from .live import check_port
+
+        check_port(foxglove_port)
     lease = None
     if domain_id is None and "ROS_DOMAIN_ID" not in os.environ:
         lease = DomainLease()
@@ -56,6 +62,7 @@ def play(
         durability=DurabilityPolicy.VOLATILE,
     )
     pubs: dict[str, Any] = {}
+    channels: dict[str, tuple[str, bytes]] = {}  # topic -> the bag's schema (name, ros2msg text)
     stop = {"flag": False}
     signal.signal(signal.SIGINT, lambda *a: stop.update(flag=True))
     want = set(topics) if topics else None
@@ -69,7 +76,16 @@ def play(
     for ch in summ.channels.values():
         if (want and ch.topic not in want) or (ch.topic == T.CLOCK.name and not publish_clock):
             continue
-        pubs[ch.topic] = node.create_publisher(message_type(summ.schemas[ch.schema_id].name), ch.topic, qos)
+        schema = summ.schemas[ch.schema_id]
+        pubs[ch.topic] = node.create_publisher(message_type(schema.name), ch.topic, qos)
+        channels[ch.topic] = (schema.name, schema.data)
+    live = None
+    if foxglove_port:
+        from .live import LiveView
+
+        live = LiveView(foxglove_port, name=f"hmr play {bag_dir.name}")
+        for topic, (type_name, data) in channels.items():
+            live.add_topic(topic, type_name, data)
     for topic in wait_for or []:
         if topic not in pubs:
             raise ValueError(f"--wait-for {topic}: the bag has no such topic (or it is filtered out)")
@@ -80,7 +96,9 @@ def play(
             time.sleep(0.05)
     time.sleep(delay_s)
     print(
-        f"hmr play {bag_dir}: ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, rate {rate:g}" + (", looping" if loop else ""),
+        f"hmr play {bag_dir}: ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, rate {rate:g}"
+        + (", looping" if loop else "")
+        + (f", live view ws://127.0.0.1:{foxglove_port}" if live else ""),
         flush=True,
     )
     try:
@@ -101,10 +119,15 @@ def play(
                 if (delay := due - time.monotonic()) > 0:
                     time.sleep(delay)
                 pubs[m.topic].publish(m.data)  # serialized bytes: rclpy publishes them as they are
+                if live is not None:
+                    live.time(m.log_time_ns)
+                    live.log(m.topic, m.data, m.log_time_ns)
                 sent += 1
             if not loop or (max_messages is not None and sent >= max_messages):
                 break
     finally:
+        if live is not None:
+            live.close()
         node.destroy_node()
         rclpy.try_shutdown()
         if lease:

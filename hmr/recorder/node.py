@@ -37,6 +37,7 @@ from hmr_runtime.node import STOP, GraphNode, install_stop_handlers, make_execut
 from hmr_runtime.params import FLOAT, INT, INTS, STR, STRS, ParamSpec, records
 
 from .bag import BagWriteError, BagWriter, qos_dict
+from .msgdefs import full_definition
 
 PROGRESS_TOPIC = T.RECORDER_PROGRESS.name
 WRITE_FAILED = 3  # exit code: the bag could not be written (the log says why)
@@ -53,6 +54,8 @@ PARAMS: ParamSpec = {
     "chunk_wall_s": FLOAT,
     "drain_quiet_s": FLOAT,
     "drain_max_s": FLOAT,
+    # the live view (hmr.live): serve every recorded topic to Foxglove on 127.0.0.1:port; 0: off
+    "foxglove_port": INT,
 }
 
 
@@ -75,6 +78,12 @@ class RecorderNode(GraphNode):
             chunk_wall_s=self.p["chunk_wall_s"],
         )
         self.write_error: BagWriteError | None = None
+        self.live = None
+        if self.p["foxglove_port"] > 0:
+            from ..live import LiveView
+
+            self.live = LiveView(self.p["foxglove_port"])  # (bound before the start gate: connect early)
+            self.get_logger().info(f"live view: Foxglove WebSocket on ws://127.0.0.1:{self.live.port}")
         # topic -> [type, number of publishers the graph will have]
         self.expected_topics: dict[str, list[Any]] = {
             t: [ty, n] for t, ty, n in records(self.get_name(), self.p, "topics", "topic_types", "topic_publishers")
@@ -91,6 +100,8 @@ class RecorderNode(GraphNode):
         self._expected.update({t: int(n) for t, (_, n) in self.expected_topics.items()})
         for topic, (tname, _) in self.expected_topics.items():
             self._record(topic, tname)
+            if self.live is not None:  # (advertised from the start: a client subscribes before the first step)
+                self.live.add_topic(topic, tname, full_definition(tname))
         self.create_timer(0.2, self._discover, clock=self._wall)
         self.create_timer(0.1, self._tick, clock=self._wall)
 
@@ -123,6 +134,8 @@ class RecorderNode(GraphNode):
         if not self.bag.has_topic(topic):
             offered = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
             self.bag.add_topic(topic, self._types[topic], offered)
+        if self.live is not None and not self.live.has_topic(topic) and topic != PROGRESS_TOPIC:
+            self.live.add_topic(topic, self._types[topic], full_definition(self._types[topic]))
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -164,15 +177,20 @@ class RecorderNode(GraphNode):
             # The step's authenticated tick (/sim/state, checked above): the log time from here on.
             stamp = deserialize_message(data, PlantState).header.stamp
             self.sim_ns = max(self.sim_ns, stamp_ns(stamp))
-            self.bag.write(topic, data, self.sim_ns)
+            log_ns = self.sim_ns
+        elif topic == T.CLOCK.name:  # logged at its own value (a forged one too: /clock carries no MAC)
+            log_ns = stamp_ns(deserialize_message(data, Clock).clock)
+        else:
+            log_ns = self.sim_ns
+        self.bag.write(topic, data, log_ns)
+        if self.live is not None:
+            self.live.time(self.sim_ns)
+            self.live.log(topic, data, log_ns)
+        if is_tick:
             # Answer the plant's barrier: everything up to this step is in the bag's hands.
             progress = Clock(clock=stamp)
             self.publish(PROGRESS_TOPIC, progress)
             self.bag.write(PROGRESS_TOPIC, serialize_message(progress), self.sim_ns)
-        elif topic == T.CLOCK.name:  # logged at its own value (a forged one too: /clock carries no MAC)
-            self.bag.write(topic, data, stamp_ns(deserialize_message(data, Clock).clock))
-        else:
-            self.bag.write(topic, data, self.sim_ns)
         self.received[topic] = self.received.get(topic, 0) + 1
 
     # --- lifetime --------------------------------------------------------------------------
@@ -193,6 +211,8 @@ class RecorderNode(GraphNode):
                 self.bag.finish()
             except BagWriteError as e:
                 self._write_failed(e)
+        if self.live is not None:
+            self.live.close()
         if self.write_error is not None:
             print(f"BAG {self.p['bag_dir']} NOT COMPLETE: {self.write_error}", file=sys.stderr, flush=True)
             return WRITE_FAILED
