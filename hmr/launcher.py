@@ -355,8 +355,8 @@ class Launcher:
         finally:
             self.stop_all()
             key.unlink(missing_ok=True)  # every node has read it at start; no one needs it now
-            if self.monitor is not None:
-                self.monitor.close()
+            if self.monitor is not None and not self.monitor.close():
+                self.out.write("  (the launcher's monitor node did not shut down within 10 s; left to the exit)\n")
             signal.signal(signal.SIGINT, old_int)
             signal.signal(signal.SIGTERM, old_term)
             self.lease.release()

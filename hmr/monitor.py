@@ -48,6 +48,7 @@ class RunMonitor:
         self.reports: queue.Queue[Report] = queue.Queue()
         self.context = rclpy.Context()
         self._stop = threading.Event()
+        self._down = threading.Event()  # the node torn down (in the spin thread)
         try:
             rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
             self.node = rclpy.create_node("hmr_launcher", context=self.context, start_parameter_services=False)
@@ -67,8 +68,17 @@ class RunMonitor:
         self.reports.put(Report(topic, level, m.name, m.message, values(m)))
 
     def _spin(self) -> None:
-        while not self._stop.is_set() and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.1)
+        """Spins until close(), then tears the node down in this same thread: the executor's wait
+        holds the node's entities between spins, and destroying them from another thread waits
+        for that (rclpy's destroy_when_not_in_use) - a launcher once hung there for good."""
+        try:
+            while not self._stop.is_set() and self.context.ok():
+                self.executor.spin_once(timeout_sec=0.1)
+        finally:
+            self.executor.remove_node(self.node)
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            self._down.set()
 
     def take(self) -> list[Report]:
         out: list[Report] = []
@@ -85,13 +95,16 @@ class RunMonitor:
             else:
                 os.environ[k] = v
 
-    def close(self) -> None:
+    def close(self, timeout_s: float = 10.0) -> bool:
+        """Stop spinning and tear down; bounded: a teardown that does not finish within timeout_s
+        is left to the process's exit (the daemon thread), the context with it. True if clean."""
         self._stop.set()
-        self._thread.join(timeout=5.0)
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=timeout_s)
+        clean = self._down.is_set()
+        if clean:
+            rclpy.try_shutdown(context=self.context)
         self._restore_env()
+        return clean
 
 
 def fault_of(r: Report) -> dict[str, Any]:

@@ -105,3 +105,52 @@ def test_every_node_dies_with_its_launcher_whatever_it_is_doing(runs):
     assert rc.returncode == 0, rc.stderr  # (not refused as a live run's bag: the lock went with the nodes)
     assert topic_counts(bag)[T.CLOCK.name] > 0
     assert not (bag / ".hmr-auth-key").exists()  # the recovered bag does not keep the dead run's secret
+
+
+def test_the_launchers_monitor_shuts_down_cleanly_while_reports_arrive():
+    """The launcher's monitor node (hmr.monitor) once hung in rclpy's destroy_node for good after a
+    run that faulted at step 0 (fresh clone, 2026-12-17: the launcher outlived its nodes by
+    minutes). It now tears down in its spin thread, and close() is bounded; here it is opened and
+    closed while a publisher floods it with reports, and must close cleanly every time."""
+    import threading
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from hmr.monitor import RunMonitor
+    from hmr_runtime.dds import DomainLease, ros_environment
+
+    lease = DomainLease()
+    ctx = rclpy.Context()
+    saved = dict(os.environ)
+    os.environ.update(ros_environment(lease.domain_id))
+    try:
+        rclpy.init(context=ctx, domain_id=lease.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node("flood", context=ctx, start_parameter_services=False)
+        pub = node.create_publisher(DiagnosticStatus, T.LOCKSTEP_PROGRESS.name, T.LATCHED_QOS)
+        stop = threading.Event()
+
+        def flood() -> None:
+            while not stop.is_set():
+                pub.publish(DiagnosticStatus(name="lockstep", message="running"))
+                stop.wait(0.001)
+
+        t = threading.Thread(target=flood)
+        t.start()
+        try:
+            got = 0
+            for _ in range(5):
+                m = RunMonitor(lease.domain_id)
+                wait_for(lambda m=m: bool(m.reports.qsize()), 30, "a report")
+                got += m.reports.qsize()
+                assert m.close(timeout_s=10.0), "the monitor did not shut down"
+            assert got > 0
+        finally:
+            stop.set()
+            t.join()
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        os.environ.clear()
+        os.environ.update(saved)
+        lease.release()
