@@ -170,7 +170,7 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     from .live import LiveViewError
-    from .player import play
+    from .player import PlayError, parse_remaps, play
 
     try:
         return play(
@@ -184,8 +184,15 @@ def cmd_play(args: argparse.Namespace) -> int:
             wait_for=args.wait_for,
             delay_s=args.delay,
             foxglove_port=foxglove_port(args),
+            remap=parse_remaps(args.remap or []),
+            topics_regex=args.topics_regex,
+            exclude=args.exclude,
+            clock_hz=args.clock,
+            start_paused=args.start_paused,
+            playback_duration_s=args.playback_duration,
+            keys=False if args.no_keys else None,
         )
-    except LiveViewError as e:
+    except (LiveViewError, PlayError) as e:
         print(f"hmr play: {e}", file=sys.stderr)
         return 2
 
@@ -557,13 +564,29 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("bag")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_summary)
-    p = sub.add_parser("play", help="publish a bag's topics again (with /clock from the bag)")
+    p = sub.add_parser(
+        "play",
+        help="publish a bag's topics again (with /clock from the bag, each topic with its recorded QoS); "
+        "pause/resume/step/seek/rate by services (/player/...) and keys",
+    )
     p.add_argument("bag")
     p.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
     p.add_argument("--loop", action="store_true")
     p.add_argument("--start", type=float, default=0.0, help="start offset into the bag [s]")
+    p.add_argument("--playback-duration", type=float, metavar="S", help="play only this much bag time [s]")
+    p.add_argument("--start-paused", action="store_true", help="start paused (resume: space, or /player/resume)")
     p.add_argument("--topics", nargs="*", help="only these topics")
+    p.add_argument("--topics-regex", metavar="REGEX", help="only topics matching REGEX (re.search)")
+    p.add_argument("--exclude", action="append", metavar="REGEX", help="not topics matching REGEX (repeatable)")
+    p.add_argument("--remap", action="append", metavar="FROM:=TO", help="publish topic FROM as TO (repeatable)")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    p.add_argument(
+        "--clock",
+        type=float,
+        metavar="HZ",
+        help="publish /clock at HZ from the playback time (stands still while paused), not the bag's /clock",
+    )
+    p.add_argument("--no-keys", action="store_true", help="do not read control keys from the terminal")
     p.add_argument(
         "--delay", type=float, default=0.5, help="seconds to wait after creating publishers (and --wait-for)"
     )

@@ -4,6 +4,7 @@ project(hmr_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Auth.msg"
@@ -20,7 +21,16 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ClampCommand.msg"
   "msg/MotionEstimate.msg"
   "msg/PlantState.msg"
-  DEPENDENCIES std_msgs
+  # hmr play's services (the same requests and responses as rosbag2_interfaces')
+  "srv/Pause.srv"
+  "srv/Resume.srv"
+  "srv/TogglePaused.srv"
+  "srv/IsPaused.srv"
+  "srv/PlayNext.srv"
+  "srv/Seek.srv"
+  "srv/SetRate.srv"
+  "srv/GetRate.srv"
+  DEPENDENCIES std_msgs builtin_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

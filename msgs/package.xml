@@ -3,13 +3,14 @@
 <package format="3">
   <name>hmr_msgs</name>
   <version>0.1.0</version>
-  <description>Message types of the relative horizontal motion reduction prototype: lines, tension setpoints, actuator and valve commands and states, measurements.</description>
+  <description>Message types of the relative horizontal motion reduction prototype: lines, tension setpoints, actuator and valve commands and states, measurements; the player's services.</description>
   <maintainer email="hmr@example.invalid">hmr developers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>std_msgs</depend>
+  <depend>builtin_interfaces</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 

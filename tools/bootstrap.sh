@@ -40,7 +40,7 @@ NPI=$("$VENV/bin/python" -c "import numpy; print(numpy.get_include())")
 mkdir -p ros_ws/src ros_ws/build
 for p in msgs runtime sim_nodes control_nodes; do ln -sfn "../../$p" "ros_ws/src/$p"; done
 
-want=$(stamp msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg)
+want=$(stamp msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg msgs/srv/*.srv)
 if [ "$(cat "$VENV/.hmr-msgs" 2>/dev/null)" != "$want" ]; then
   echo "bootstrap: building msgs/ (hmr_msgs) with colcon"
   (

@@ -344,12 +344,17 @@ class BagMessage:
     data: bytes
 
 
-def read_raw(bag_dir: str | Path, topics: set[str] | None = None) -> Iterator[BagMessage]:
-    """Every message of the bag in log-time order, still serialized (BagError if it cannot be read)."""
+def read_raw(bag_dir: str | Path, topics: set[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
+    """Every message of the bag (from log time start_ns on) in log-time order, still serialized
+    (BagError if it cannot be read)."""
     path = mcap_path(bag_dir)
     with open(path, "rb") as f:
         reader = make_reader(f)
-        it = reader.iter_messages(topics=list(topics) if topics else None, log_time_order=True)
+        it = reader.iter_messages(
+            topics=list(topics) if topics else None,
+            log_time_order=True,
+            starting_at=start_ns,
+        )
         while True:
             try:
                 schema, channel, message = next(it)

@@ -1,0 +1,160 @@
+"""`hmr play` as a rosbag2 user drives it (issue 11 item 7), over DDS: started paused, its services
+(is_paused, play_next, seek, set_rate, get_rate, resume), a topic remapped and others left out by
+regex, /clock from the playback time (standing still while paused), each topic offered with its
+recorded QoS (a latched topic latched again), --playback-duration, and the terminal's keys (a pty
+as its stdin)."""
+
+from __future__ import annotations
+
+import os
+import pty
+import subprocess
+import time
+
+import pytest
+import rclpy
+from conftest import HMR, REPO, Runs, stop_group, wait_for
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+
+from hmr.recorder.bag import read_raw
+from hmr_runtime import topics as T
+from hmr_runtime.dds import DomainLease, ros_environment
+from hmr_runtime.node import message_type, stamp_ns
+
+pytestmark = pytest.mark.dds
+RIG = "/rig1/relative_motion"
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    runs = Runs(tmp_path_factory.mktemp("player"))
+    try:
+        rc, _, err, b = runs.run(
+            "standard_surge.yaml", "duration_s=4", "summary.settle_after_s=2", "excitation.ramp_s=1", name="src"
+        )
+        assert rc == 0, err
+        yield b
+    finally:
+        runs.cleanup()
+
+
+@pytest.fixture
+def domain():
+    lease = DomainLease()
+    saved = dict(os.environ)
+    os.environ.update(ros_environment(lease.domain_id))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=lease.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("player_test", context=ctx, start_parameter_services=False)
+    ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        yield lease.domain_id, node, ex
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        os.environ.clear()
+        os.environ.update(saved)
+        lease.release()
+
+
+def player(bag, domain_id, *args, stdin=subprocess.DEVNULL):
+    return subprocess.Popen(
+        [*HMR, "play", str(bag), "--domain-id", str(domain_id), *args],
+        cwd=REPO, stdin=stdin, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+
+
+def call(node, ex, name, req=None, timeout=30):
+    from hmr_msgs import srv
+
+    typ = {"is_paused": srv.IsPaused, "play_next": srv.PlayNext, "seek": srv.Seek, "set_rate": srv.SetRate,
+           "get_rate": srv.GetRate, "resume": srv.Resume, "pause": srv.Pause}[name]  # fmt: skip
+    cli = node.create_client(typ, f"/player/{name}")
+    assert cli.wait_for_service(timeout_sec=timeout), f"/player/{name} not offered"
+    fut = cli.call_async(req or typ.Request())
+    ex.spin_until_future_complete(fut, timeout_sec=timeout)
+    assert fut.done(), name
+    return fut.result()
+
+
+def test_paused_playback_is_driven_by_its_services(bag, domain):
+    from hmr_msgs import srv
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+
+    domain_id, node, ex = domain
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
+    got, clocks = [], []
+    node.create_subscription(Odometry, RIG, lambda m: got.append(stamp_ns(m.header.stamp)), qos)
+    node.create_subscription(Clock, T.CLOCK.name, lambda m: clocks.append(stamp_ns(m.clock)), qos)
+    p = player(bag, domain_id, "--start-paused", "--clock", "50", "--remap", f"{T.RELATIVE_MOTION.name}:={RIG}",
+               "--topics-regex", "^/sim/(relative_motion|state)$", "--exclude", "state$", "--wait-for", RIG,
+               "--delay", "1", "--no-keys")  # fmt: skip
+    try:
+        assert call(node, ex, "is_paused").paused
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        assert not got and len(clocks) > 10 and len(set(clocks)) == 1  # paused: nothing, the clock stands still
+        logged = [  # (log time, header stamp): seek goes by log time, the subscriber sees stamps
+            (m.log_time_ns, stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp))
+            for m in read_raw(bag, {T.RELATIVE_MOTION.name})
+        ]
+        recorded = [s for _, s in logged]
+        assert call(node, ex, "play_next").success
+        wait_for(lambda: ex.spin_once(timeout_sec=0.05) or len(got) == 1, 30, "the message play_next released")
+        assert got == recorded[:1]
+        req = srv.Seek.Request()
+        req.time.sec = 2
+        assert call(node, ex, "seek", req).success
+        assert call(node, ex, "play_next").success
+        wait_for(lambda: ex.spin_once(timeout_sec=0.05) or len(got) == 2, 30, "the message after the seek")
+        after = [s for t, s in logged if t >= 2 * 10**9]
+        assert got[1] == after[0]
+        assert not call(node, ex, "set_rate", srv.SetRate.Request(rate=0.0)).success
+        assert call(node, ex, "set_rate", srv.SetRate.Request(rate=4.0)).success
+        assert call(node, ex, "get_rate").rate == 4.0
+        call(node, ex, "resume")
+        out, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            stop_group(p)
+    assert p.returncode == 0, err
+    t_end = time.monotonic() + 1.0
+    while time.monotonic() < t_end:
+        ex.spin_once(timeout_sec=0.05)
+    assert got == recorded[:1] + after  # every message from the seek on, once, in order
+    assert "played" in out and "on 1 topics" in out  # the regex and the exclusion left one topic
+    # the clock ran on from the seek to about the bag's end (its last value, a 50 Hz tick past the last message)
+    assert 2 * 10**9 <= max(clocks) <= logged[-1][0] + 10**9 // 10
+
+
+def test_recorded_qos_duration_and_keys(bag, domain):
+    domain_id, node, ex = domain
+    master, slave = pty.openpty()
+    p = player(bag, domain_id, "--start-paused", "--playback-duration", "1", "--delay", "0", stdin=slave)
+    os.close(slave)
+    try:
+        # the latched topic is offered latched again, the others as recorded (reliable, volatile)
+        def offered(topic):
+            return [i.qos_profile for i in node.get_publishers_info_by_topic(topic) if i.node_name == "player"]
+
+        wait_for(lambda: offered(T.READY.name) and offered(T.RELATIVE_MOTION.name), 30, "the player's publishers")
+        assert offered(T.READY.name)[0].durability == DurabilityPolicy.TRANSIENT_LOCAL
+        (q,) = offered(T.RELATIVE_MOTION.name)
+        assert (q.durability, q.reliability) == (DurabilityPolicy.VOLATILE, ReliabilityPolicy.RELIABLE)
+        wait_for(lambda: call(node, ex, "is_paused").paused, 30, "paused")
+        os.write(master, b" ")  # the space key: resume
+        out, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            stop_group(p)
+        os.close(master)
+    assert p.returncode == 0, err
+    assert "playing" in out
+    first = min(m.log_time_ns for m in read_raw(bag))
+    n = sum(1 for m in read_raw(bag) if m.log_time_ns <= first + 10**9)
+    assert f"played {n} messages" in out  # --playback-duration 1: the first second of the bag

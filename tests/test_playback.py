@@ -1,0 +1,156 @@
+"""The player's clock and controls (hmr.playback, issue 11 item 7), in process on a fake wall
+clock: when a message is due at a rate, pause / resume / play next / seek / rate as rosbag2's
+player has them, and the playback time each leaves behind."""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import pytest
+
+from hmr.playback import PLAY, SEEK, STOP, PlaybackControl
+from hmr.player import PlayError, Selection, compile_regex, parse_remaps, recorded_qos
+
+S = 1_000_000_000
+
+
+class Wall:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def control(**kw):
+    wall = Wall()
+    return PlaybackControl(0, now=wall, bounds_ns=(0, 10 * S), **kw), wall
+
+
+def returns(ctl, log_ns, advance=None, wall=None):
+    """wait_due in a thread; optionally move the fake wall on once it waits. Its answer, or None."""
+    out = []
+    t = threading.Thread(target=lambda: out.append(ctl.wait_due(log_ns, max_wait_s=0.01)))
+    t.start()
+    t.join(0.2)
+    if t.is_alive() and advance is not None:
+        wall.t += advance
+        t.join(5.0)
+    if t.is_alive():
+        ctl.stop()
+        t.join(5.0)
+        return None
+    return out[0]
+
+
+def test_a_message_is_due_when_playback_time_reaches_it_at_the_rate():
+    ctl, wall = control(rate=2.0)
+    assert returns(ctl, 1 * S) is None  # not due at wall +0 (the thread was stopped)
+    ctl, wall = control(rate=2.0)
+    wall.t += 0.4
+    assert ctl.time_ns() == pytest.approx(0.8 * S)
+    assert returns(ctl, 1 * S, advance=0.1, wall=wall) == PLAY  # due at wall +0.5 s: 1 s of bag at rate 2
+
+
+def test_pause_freezes_playback_time_and_resume_goes_on_from_it():
+    ctl, wall = control()
+    wall.t += 1.0
+    ctl.pause()
+    wall.t += 5.0
+    assert ctl.is_paused() and ctl.time_ns() == pytest.approx(1 * S)
+    assert returns(ctl, int(1.5 * S)) is None  # nothing is due while paused
+    ctl, wall = control()
+    wall.t += 1.0
+    ctl.pause()
+    wall.t += 5.0
+    ctl.resume()
+    wall.t += 0.25
+    assert not ctl.is_paused() and ctl.time_ns() == pytest.approx(1.25 * S)
+    assert ctl.toggle() is True and ctl.toggle() is False
+
+
+def test_play_next_releases_one_message_while_paused_and_moves_time_to_it():
+    ctl, wall = control(paused=True)
+    assert ctl.play_next()
+    assert returns(ctl, 3 * S) == PLAY and ctl.time_ns() == 3 * S
+    assert returns(ctl, 4 * S) is None  # one grant, one message
+    ctl, wall = control()
+    assert not ctl.play_next()  # not paused
+    ctl.pause()
+    ctl.finished()
+    assert not ctl.play_next()  # nothing left
+
+
+def test_seek_inside_the_bag_restarts_from_there_and_outside_is_refused():
+    ctl, wall = control()
+    assert not ctl.seek(11 * S) and not ctl.seek(-1)
+    assert ctl.seek(7 * S)
+    assert returns(ctl, 1 * S) == SEEK and ctl.take_seek() == 7 * S
+    assert ctl.time_ns() == 7 * S
+    ctl.pause()
+    assert ctl.seek(2 * S) and ctl.time_ns() == 2 * S  # paused: it stays there
+
+
+def test_a_rate_change_keeps_the_time_and_changes_the_slope():
+    ctl, wall = control()
+    wall.t += 2.0
+    assert ctl.set_rate(4.0) and ctl.get_rate() == 4.0
+    assert ctl.time_ns() == pytest.approx(2 * S)
+    wall.t += 0.5
+    assert ctl.time_ns() == pytest.approx(4 * S)
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        assert not ctl.set_rate(bad)
+    assert ctl.get_rate() == 4.0
+    with pytest.raises(ValueError, match="rate"):
+        PlaybackControl(0, rate=0.0)
+
+
+def test_stop_ends_a_wait():
+    ctl, wall = control(paused=True)
+    ctl.stop()
+    assert ctl.wait_due(1 * S) == STOP
+
+
+# --- options checked at the edge -------------------------------------------------------------
+def test_remaps_regexes_and_selection():
+    assert parse_remaps(["/sim/state:=/rig1/sim/state"]) == {"/sim/state": "/rig1/sim/state"}
+    for bad in ("/a", "/a:=b", "a:=/b", "/a:=/b c"):
+        with pytest.raises(PlayError, match="--remap"):
+            parse_remaps([bad])
+    with pytest.raises(PlayError, match=r"--exclude '\('"):
+        compile_regex("--exclude", "(")
+    sel = Selection(regex="^/sim/", exclude=("state$",), remap={"/sim/excitation": "/x"})
+    assert [t for t in ("/sim/state", "/sim/excitation", "/clock", "/sim/relative_motion") if sel.chosen(t)] == [
+        "/sim/excitation",
+        "/sim/relative_motion",
+    ]
+    assert sel.name("/sim/excitation") == "/x" and sel.name("/clock") == "/clock"
+
+
+def test_the_recorded_qos_is_offered_again():
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    latched = {"offered_qos_profiles": "- reliability: reliable\n  durability: transient_local\n  depth: 1\n"}
+    q = recorded_qos(latched)
+    assert q.durability == DurabilityPolicy.TRANSIENT_LOCAL and q.reliability == ReliabilityPolicy.RELIABLE
+    assert q.depth >= 200
+    q = recorded_qos({"offered_qos_profiles": "- reliability: best_effort\n  durability: volatile\n  depth: 5\n"})
+    assert q.reliability == ReliabilityPolicy.BEST_EFFORT and q.durability == DurabilityPolicy.VOLATILE
+    mixed = "- {reliability: best_effort, durability: volatile}\n- {reliability: reliable, durability: volatile}\n"
+    assert recorded_qos({"offered_qos_profiles": mixed}).reliability == ReliabilityPolicy.RELIABLE
+    assert recorded_qos({}).reliability == ReliabilityPolicy.RELIABLE  # (nothing recorded: what every reader takes)
+    assert recorded_qos({"offered_qos_profiles": "{{{"}).durability == DurabilityPolicy.VOLATILE
+
+
+@pytest.mark.parametrize(
+    "kw, option",
+    [({"rate": 0.0}, "--rate"), ({"clock_hz": 0.0}, "--clock"), ({"clock_hz": 5000.0}, "--clock"),
+     ({"start_s": -1.0}, "--start"), ({"playback_duration_s": 0.0}, "--playback-duration"),
+     ({"exclude": ["("]}, "--exclude"), ({"topics_regex": "["}, "--topics-regex")],
+)  # fmt: skip
+def test_bad_options_are_refused_by_name_before_anything_starts(tmp_path, kw, option):
+    from hmr.player import play
+
+    with pytest.raises(PlayError, match=option):
+        play(tmp_path / "no_such_bag", **kw)  # (refused before the bag is even read)
