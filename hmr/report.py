@@ -7,6 +7,8 @@
   report_damper_force.png (force vs time), report_pressures.png (P1, P2 vs time);
 - line tension systems: report_tensions.png (actuator tensions against their setpoints), and for the
   thesis's cylinders report_actuator_flow_power.png (stroke, supply flow, power);
+- real-time runs: report_latency.png (the loop latency per 1 s window from /diagnostics, per valve
+  driver p50 / p99 / max against the step period, and the steps that missed their deadline);
 - report_summary.png: the summary table (also printed).
 
 The standard-system reference is another bag (`--against`, e.g. the same scenario run with
@@ -27,7 +29,7 @@ import numpy as np
 from hmr_runtime import topics as T
 
 from .scenario import Scenario, load
-from .summary import LIMIT_M, check_matches, compute, series
+from .summary import LIMIT_M, check_matches, compute, latency_text, realtime_text, series
 
 
 def envelope_window_s(sc: Scenario) -> float:
@@ -144,6 +146,10 @@ def table_rows(s: dict[str, Any], ref_settled_max_m: float | None) -> list[tuple
                         f"flow peak {v['peak_flow_m3_s']:.3f} m3/s, power peak {v['peak_power_mw']:.1f} MW",
                     )
                 )
+    rt = s.get("realtime") or {}
+    if rt.get("input_latency_ms", {}).get("n"):
+        rows.append(("real time", realtime_text(rt)))
+        rows.append(("latency state -> valve", latency_text(rt)))
     rows.append(("recording", "complete" if s["recording"]["complete"] else "INCOMPLETE"))
     return rows
 
@@ -215,6 +221,8 @@ def _write(bag: Path, sc: Scenario, out: Path, against: str | Path | None, with_
     _save(fig, out, "report_envelope.png", written)
 
     sc.system.report_after(bag, sc, out, written)
+    if sc["mode"] == "realtime":
+        latency_figure(bag, s, out, written)
 
     rows = table_rows(s, ref_max)
     fig, ax = plt.subplots(figsize=(8.5, 0.32 * len(rows) + 0.8))
@@ -232,6 +240,73 @@ def _write(bag: Path, sc: Scenario, out: Path, against: str | Path | None, with_
     ax.set_title(f"{sc.name}: summary", fontsize=10)
     _save(fig, out, "report_summary.png", written)
     return {"figures": written, "rows": rows, "summary": s, "reference_settled_max_m": ref_max}
+
+
+LATENCY_OF = ": latency of "  # (hmr_runtime.timing.ChainTiming's status names: "<owner>: latency of <node>")
+
+
+def latency_windows(bag: Path) -> tuple[dict[str, dict[str, list[float]]], dict[str, Any]]:
+    """From the bag's /diagnostics: per node, each window's (sim time, latency p50/p99/max ms), and
+    the stepper's missed steps so far at each window."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    from .recorder.bag import read_raw
+
+    nodes: dict[str, dict[str, list[float]]] = {}
+    missed: dict[str, Any] = {"t_s": [], "missed": [], "steps": [], "period_ms": None}
+    for m in read_raw(bag, {T.DIAGNOSTICS.name}):
+        arr = deserialize_message(m.data, DiagnosticArray)
+        t_s = arr.header.stamp.sec + arr.header.stamp.nanosec * 1e-9
+        for st in arr.status:
+            kv = {k.key: k.value for k in st.values}
+            if LATENCY_OF in st.name and "latency_p50_ms" in kv:
+                d = nodes.setdefault(st.name.split(LATENCY_OF)[1], {"t_s": [], "p50": [], "p99": [], "max": []})
+                d["t_s"].append(t_s)
+                for q in ("p50", "p99", "max"):
+                    d[q].append(float(kv[f"latency_{q}_ms"]))
+            elif st.name.endswith(": lockstep") and "missed_steps" in kv:
+                missed["t_s"].append(t_s)
+                missed["missed"].append(float(kv["missed_steps"]))
+                missed["steps"].append(float(kv["steps"]))
+                missed["period_ms"] = float(kv["period_ms"])
+    return nodes, missed
+
+
+def latency_figure(bag: Path, s: dict[str, Any], out: Path, written: list[Path]) -> None:
+    """A real-time run: each 1 s window's loop latency (state published -> the node's answer) per
+    valve driver, p50 / p99 / max against the step period, and the steps that missed their deadline."""
+    nodes, missed = latency_windows(bag)
+    if not nodes:
+        return
+    rt = s.get("realtime") or {}
+    period_ms = float(nodes_period_ms) if (nodes_period_ms := missed.get("period_ms")) else None
+    plt = _plt()
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True, height_ratios=(3, 1))
+    loop = {n: d for n, d in nodes.items() if n.startswith(("valve", "clamp_valve"))} or nodes
+    for i, (n, d) in enumerate(sorted(loop.items())):
+        c = f"C{i}"
+        ax.plot(d["t_s"], d["p50"], color=c, lw=1.2, label=f"{n} p50")
+        ax.plot(d["t_s"], d["p99"], color=c, lw=0.8, ls="--", label=f"{n} p99")
+        ax.plot(d["t_s"], d["max"], color=c, lw=0.5, ls=":", label=f"{n} max")
+    if period_ms:
+        ax.axhline(period_ms, color="tab:red", lw=0.9, label=f"step period {period_ms:g} ms")
+    ax.set_yscale("log")
+    ax.set_ylabel("state -> answer latency [ms]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=3, loc="upper right")
+    d = rt.get("input_latency_ms", {})
+    ax.set_title(
+        f"{s['scenario']}: loop latency per 1 s window (whole run p50 / p99 / max "
+        f"{d.get('p50', float('nan')):.1f} / {d.get('p99', float('nan')):.1f} / {d.get('max', float('nan')):.0f} ms)"
+    )
+    if missed["t_s"]:
+        ax2.plot(missed["t_s"], missed["missed"], color="tab:red", lw=1.2, label="steps missed (so far)")
+        ax2.set_ylabel("steps missed")
+        ax2.legend(fontsize=7, loc="upper left")
+    ax2.set_xlabel("sim time [s]")
+    ax2.grid(alpha=0.3)
+    _save(fig, out, "report_latency.png", written)
 
 
 def clamp_valve_axis(bag: Path, ax: Any) -> None:

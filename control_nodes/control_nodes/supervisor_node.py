@@ -1,6 +1,7 @@
 """Clamp supervisor node: watches the damper states and publishes /supervisor/status
 (diagnostic_msgs/DiagnosticArray, one status, level ERROR once faulted) for every step; the clamp
-valve nodes go to their fail-safe (closed) on a fault. The pure logic is core/supervisor.py."""
+valve nodes go to their fail-safe (closed) on a fault. In real time the same status is also on
+/diagnostics, beside every node's deadline statistics. The pure logic is core/supervisor.py."""
 
 from __future__ import annotations
 
@@ -42,6 +43,8 @@ class SupervisorNode(GraphNode):
         self.core = supervisor_from_params(self.p)
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.DAMPER_STATES.name, DamperStateArray, self.on_dampers)
+        # real time: its status joins its deadline statistics on /diagnostics (1 Hz, and recorded)
+        self.diagnostic_sources.append(lambda: list(status_message(self.core, self._diag_stamp).status))
 
     def on_dampers(self, msg: DamperStateArray) -> None:
         was = self.core.fault

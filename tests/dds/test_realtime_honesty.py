@@ -8,9 +8,10 @@ paused (SIGSTOP) for longer than many steps of the run."""
 from __future__ import annotations
 
 import json
+import subprocess
 
 import pytest
-from conftest import pause, stepping, wait_for
+from conftest import HMR, pause, stepping, wait_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.serialization import deserialize_message
 
@@ -57,6 +58,17 @@ def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(run
     worst = [st for d in diags for st in d.status if st.name == "plant: latency of allocator"]
     assert any(st.level == DiagnosticStatus.WARN for st in worst)  # the window with the pause
     assert any(st.level == DiagnosticStatus.OK for st in worst)  # and those without
+    # hmr report draws it (report_latency.png, from the bag's /diagnostics): the pause is one window
+    # whose valve latency max is over 1.5 s, between windows within a step; the table says it too
+    from hmr.report import latency_windows
+
+    windows, missed = latency_windows(bag)
+    v = windows["valve_front_1"]
+    assert max(v["max"]) > 1500 and min(v["p50"]) < 50 and missed["missed"][-1] == rt["missed_steps"]
+    rc = subprocess.run([*HMR, "report", str(bag), "--no-reference"], capture_output=True, text=True, timeout=300)
+    assert rc.returncode == 0, rc.stderr
+    assert (bag / "report" / "report_latency.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "latency state -> valve" in rc.stdout
 
 
 def test_a_real_time_recording_that_dropped_messages_says_what_and_why_and_exits_non_zero(runs):
@@ -77,3 +89,31 @@ def test_a_real_time_recording_that_dropped_messages_says_what_and_why_and_exits
     rec = json.loads((bag / "summary.json").read_text())["recording"]
     assert not rec["complete"] and rec["dropped"].get(T.CLOCK.name, 0) > 0
     assert "recording incomplete" in err and T.CLOCK.name in err and "history" in err
+
+
+def test_the_clamp_supervisors_status_is_on_diagnostics_in_real_time(runs):
+    """Issue 11 item 3: the clamp supervisor's status (/supervisor/status) is aggregated on
+    /diagnostics in real time, beside the deadline statistics: OK, then ERROR from its fault on."""
+    rc, out, err, bag = runs.run(
+        "clamping_base_5.yaml",
+        "duration_s=6",
+        "summary.settle_after_s=3",
+        "excitation.ramp_s=2",
+        "clamping.close_start_s=1",
+        "clamping.close_end_s=5",
+        "supervisor.fault_at_s=3",
+        "realtime.max_missed_fraction=1",  # (what is asked here is the status, not the deadlines)
+        extra=("--mode", "realtime"),
+    )
+    assert rc == 0, err
+    seen = [
+        (d.header.stamp.sec + d.header.stamp.nanosec * 1e-9, st)
+        for d in (deserialize_message(m.data, DiagnosticArray) for m in read_raw(bag, {T.DIAGNOSTICS.name}))
+        for st in d.status
+        if st.name == "clamp_supervisor"
+    ]
+    assert seen, "no clamp_supervisor status on /diagnostics"
+    assert all(st.level == DiagnosticStatus.OK for t, st in seen if t < 3.0)
+    assert any(st.level == DiagnosticStatus.OK for t, st in seen)
+    late = [st for t, st in seen if t >= 3.0 + 0.05]
+    assert late and all(st.level == DiagnosticStatus.ERROR and "injected" in st.message for st in late)
