@@ -27,7 +27,7 @@ from hmr_runtime.topics import (
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 
 from . import safeyaml
-from .schema import Entry, ScenarioError, choice, components, integer, non_negative, number, positive
+from .schema import Entry, ScenarioError, choice, components, integer, non_negative, number, positive, topic_names
 from .systems import NodeSpec
 
 if TYPE_CHECKING:
@@ -117,6 +117,13 @@ SCHEMA: dict[str, Entry] = {
         integer(1, 1000),
         5,
         "after this many rejections in a row the next sample is taken (a real jump)",
+    ),
+    "qos.best_effort_topics": (
+        topic_names(),
+        [],
+        "topics whose subscriptions (and the recorder's) take best effort, so a hardware driver's "
+        "best-effort writer (sensor-data QoS) matches them as well as the simulator's reliable one; "
+        "in lockstep a sample lost on one stalls the step until lockstep.timeout_s names it",
     ),
     "lockstep.timeout_s": (
         number(0.0, 3600.0, lo_open=True),

@@ -23,7 +23,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from hmr_runtime import auth
 from hmr_runtime.dds import LEASE_MARGIN_S, DomainLease, profile_with_lease, ros_environment
 from hmr_runtime.lockstep import FAULT
-from hmr_runtime.node import AUTH_PARAM, DEADLINE_PARAM, DIAGNOSTICS_PARAM, peer_params
+from hmr_runtime.node import AUTH_PARAM, BEST_EFFORT_PARAM, DEADLINE_PARAM, DIAGNOSTICS_PARAM, peer_params
 from hmr_runtime.topics import DIAGNOSTICS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
 
 from . import summary as summary_mod
@@ -161,10 +161,18 @@ DIAGNOSTICS_PERIOD_S = 1.0  # real time: each node's /diagnostics, once a wall-c
 
 
 def write_params(
-    spec: NodeSpec, peers: dict[str, int], path: Path, key_file: Path | None = None, deadline_s: float = 0.0
+    spec: NodeSpec,
+    peers: dict[str, int],
+    path: Path,
+    key_file: Path | None = None,
+    deadline_s: float = 0.0,
+    best_effort: list[str] | tuple[str, ...] = (),
 ) -> None:
-    """The node's params file; deadline_s > 0 (real time, a graph node): it publishes /diagnostics."""
+    """The node's params file; deadline_s > 0 (real time, a graph node): it publishes /diagnostics;
+    best_effort: the topics its subscriptions take best effort (qos.best_effort_topics)."""
     params = dict(spec.params)
+    if best_effort:
+        params[BEST_EFFORT_PARAM] = ",".join(best_effort)
     if deadline_s > 0 and DIAGNOSTICS in spec.publishes:
         params[DIAGNOSTICS_PARAM] = DIAGNOSTICS_PERIOD_S
         params[DEADLINE_PARAM] = deadline_s
@@ -227,7 +235,14 @@ class Launcher:
     def _start(self, spec: NodeSpec, peers: dict[str, int], env: dict[str, str]) -> NodeProcess:
         params = self.bag_dir / "params" / f"{spec.name}.yaml"
         realtime = self.sc["mode"] == "realtime"
-        write_params(spec, peers, params, self.key_file, deadline_s=self.sc.dt_s if realtime else 0.0)
+        write_params(
+            spec,
+            peers,
+            params,
+            self.key_file,
+            deadline_s=self.sc.dt_s if realtime else 0.0,
+            best_effort=self.sc["qos.best_effort_topics"],
+        )
         log = self.bag_dir / "logs" / f"{spec.name}.log"
         # Started the ROS way: its package's console script, ROS arguments after --ros-args.
         exe = Path(self.python).parent / spec.executable

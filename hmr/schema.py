@@ -102,3 +102,21 @@ def components() -> Checker:
 
 
 Entry = tuple[Checker, Any, str]
+
+
+def topic_names() -> Checker:
+    """A list of topic names of the graph's contract (hmr_runtime.topics), each named if not."""
+
+    def check(key: str, v: Any) -> list[str]:
+        from hmr_runtime import topics as T
+
+        if not isinstance(v, list) or not all(isinstance(t, str) for t in v):
+            raise ScenarioError(f"{key} = {v!r}: expected a list of topic names")
+        for t in v:
+            try:
+                T.contract_for(t)
+            except KeyError:
+                raise ScenarioError(f"{key}: {t!r} is not a topic of the graph (hmr_runtime.topics)") from None
+        return list(dict.fromkeys(v))
+
+    return check

@@ -126,3 +126,16 @@ def test_any_shipped_scenario_can_be_shortened_with_duration_s_alone(path):
     # what the user set is taken as set: refused when it does not fit
     with pytest.raises(ScenarioError, match="summary.settle_after_s"):
         load(path, ["duration_s=20", "summary.settle_after_s=25"])
+
+
+def test_best_effort_topics_are_topics_of_the_graph():
+    """Issue 11 item 6: qos.best_effort_topics names topics of the contract; anything else is
+    refused, naming it."""
+    path = SCENARIOS / "line_tension_ideal_surge.yaml"
+    sc = load(path, ["qos.best_effort_topics=[/sensors/relative_position, /valves/front_1/state]"])
+    assert sc["qos.best_effort_topics"] == ["/sensors/relative_position", "/valves/front_1/state"]
+    assert load(path)["qos.best_effort_topics"] == []
+    with pytest.raises(ScenarioError, match="'/sensors/typo' is not a topic"):
+        load(path, ["qos.best_effort_topics=[/sensors/typo]"])
+    with pytest.raises(ScenarioError, match="expected a list of topic names"):
+        load(path, ["qos.best_effort_topics=/sensors/relative_position"])

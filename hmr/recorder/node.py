@@ -59,9 +59,14 @@ PARAMS: ParamSpec = {
 }
 
 
-def _sub_qos(durability: DurabilityPolicy) -> QoSProfile:
+def _sub_qos(durability: DurabilityPolicy, best_effort: bool = False) -> QoSProfile:
+    """Reliable, all kept; best effort for a topic of qos.best_effort_topics (so a hardware driver's
+    best-effort writer is recorded too: a reliable reader would not match it)."""
     return QoSProfile(
-        reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1, durability=durability
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        history=HistoryPolicy.KEEP_ALL,
+        depth=1,
+        durability=durability,
     )
 
 
@@ -117,7 +122,9 @@ class RecorderNode(GraphNode):
         latched = contract_latched or bool(
             infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
         )
-        qos = _sub_qos(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        qos = _sub_qos(
+            DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE, topic in self.best_effort
+        )
         cls = message_type(tname)
         is_tick = topic == T.PLANT_STATE.name
         if self._key is not None and auth.authenticated(tname):

@@ -36,7 +36,7 @@ from . import auth, memory
 from .join import StampJoin
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .timing import NodeTiming
-from .topics import DATA_QOS, DIAGNOSTICS, LATCHED_QOS, READY
+from .topics import BEST_EFFORT_QOS, DATA_QOS, DIAGNOSTICS, LATCHED_QOS, READY
 
 # Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
 # steps), never in the middle of a publish: what a node counts as sent is what it sent.
@@ -242,6 +242,9 @@ AUTH_PARAM = "auth_key_file"  # every node's: the run's secret (hmr_runtime.auth
 # every node's, real-time mode: publish deadline statistics on /diagnostics this often (wall), 0: not
 # at all; and the step period they are judged against (hmr_runtime.timing)
 DIAGNOSTICS_PARAM = "diagnostics_period_s"
+# every node's: the topics its data subscriptions take best effort (comma-joined; the scenario's
+# qos.best_effort_topics), so a hardware driver's best-effort writer matches them too
+BEST_EFFORT_PARAM = "best_effort_topics"
 DEADLINE_PARAM = "diagnostics_deadline_s"
 
 # The start gate's table: topic -> matched peers to wait for (every node has at least one endpoint).
@@ -284,6 +287,8 @@ class GraphNode(Node):
         self._key: bytes | None = auth.load_key(key_file) if key_file else None
         if self._key is None and self._bus is None:
             self.get_logger().warning("no auth_key_file: messages are neither signed nor checked")
+        self.declare_parameter(BEST_EFFORT_PARAM, "")
+        self.best_effort = {t for t in str(self.get_parameter(BEST_EFFORT_PARAM).value).split(",") if t}
         self.declare_parameter(DIAGNOSTICS_PARAM, 0.0)
         self.declare_parameter(DEADLINE_PARAM, 0.0)
         diag_period = float(self.get_parameter(DIAGNOSTICS_PARAM).value)
@@ -388,6 +393,8 @@ class GraphNode(Node):
     ) -> None:
         """Subscribe; a topic of an authenticated type is taken serialized and checked before it is
         deserialized for the callback (a refused message counts in self.rejected, reject_input)."""
+        if topic in self.best_effort and qos is DATA_QOS:
+            qos = BEST_EFFORT_QOS
         checked = self._key is not None and auth.authenticated(type_name(msg_type))
         timing = self.timing
         if timing is not None:

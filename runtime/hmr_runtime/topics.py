@@ -20,6 +20,15 @@ DATA_QOS = QoSProfile(
     depth=200,
     durability=DurabilityPolicy.VOLATILE,
 )
+# A subscription to a topic listed in the scenario's qos.best_effort_topics: best effort, so it
+# matches a hardware driver's sensor-data writer (best effort, as rclpy's qos_profile_sensor_data)
+# as well as the simulator's reliable one (DDS: a best-effort reader matches both kinds of writer).
+BEST_EFFORT_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+    durability=DurabilityPolicy.VOLATILE,
+)
 # Announcements that late joiners must still see.
 LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
