@@ -5,6 +5,7 @@ every node's start gate counts its peers from it."""
 
 from __future__ import annotations
 
+import json
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -27,7 +28,18 @@ from hmr_runtime.topics import (
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 
 from . import safeyaml
-from .schema import Entry, ScenarioError, choice, components, integer, non_negative, number, positive, topic_names
+from .schema import (
+    Entry,
+    ScenarioError,
+    choice,
+    components,
+    fault_list,
+    integer,
+    non_negative,
+    number,
+    positive,
+    topic_names,
+)
 from .systems import NodeSpec
 
 if TYPE_CHECKING:
@@ -118,6 +130,12 @@ SCHEMA: dict[str, Entry] = {
         5,
         "after this many rejections in a row the next sample is taken (a real jump)",
     ),
+    "faults": (
+        fault_list(),
+        [],
+        "injected sensor faults: a list of {kind, t_s, duration_s (default: to the end), parameters} "
+        "(kinds and parameters: sim_nodes/models/faults.py; docs/faults.md)",
+    ),
     "qos.best_effort_topics": (
         topic_names(),
         [],
@@ -147,6 +165,17 @@ SCHEMA: dict[str, Entry] = {
         "wall time for every node to start and match its peers",
     ),
 }
+
+
+def faults_json(faults: list[dict[str, Any]], duration_s: float) -> str:
+    """The scenario's faults as the sensors node's `faults_json` parameter (each with its window:
+    a fault without duration_s lasts past the run's end)."""
+    out = []
+    for f in faults:
+        end = f["t_s"] + f["duration_s"] if "duration_s" in f else duration_s + 1.0
+        params = {k: v for k, v in f.items() if k not in ("kind", "t_s", "duration_s")}
+        out.append({"kind": f["kind"], "start_s": f["t_s"], "end_s": end, "params": params})
+    return json.dumps(out)
 
 
 def node_specs(sc: Scenario) -> list[NodeSpec]:
@@ -216,6 +245,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
                 "dropout_probability": v["sensors.dropout_probability"],
                 "tension_noise_n": v["sensors.tension_noise_kn"] * 1e3,
                 "actuated": bool(act),
+                "faults_json": faults_json(v["faults"], v["duration_s"]),
             },
             [MEAS_POSITION] + ([MEAS_TENSIONS] if act else []),
             [PLANT_STATE] + ([LINE_STATES] if act else []),

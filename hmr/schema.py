@@ -120,3 +120,39 @@ def topic_names() -> Checker:
         return list(dict.fromkeys(v))
 
     return check
+
+
+FAULT_PARAM_CHECKS: dict[str, Checker] = {"offset_m": number(), "rate_m_s": number(), "probability": number(0.0, 1.0)}
+
+
+def fault_list() -> Checker:
+    """The scenario's `faults:` - a list of {kind, t_s, duration_s (default: to the end), and the
+    kind's parameters} (sim_nodes.models.faults.POSITION_KINDS), every field named when wrong."""
+
+    def check(key: str, v: Any) -> list[dict[str, Any]]:
+        from sim_nodes.models.faults import POSITION_KINDS
+
+        if not isinstance(v, list):
+            raise ScenarioError(f"{key} = {str(v)[:60]!r}: expected a list of {{kind, t_s, duration_s, ...}}")
+        out = []
+        for i, f in enumerate(v):
+            where = f"{key}[{i}]"
+            if not isinstance(f, dict) or f.get("kind") not in POSITION_KINDS:
+                kind = f.get("kind") if isinstance(f, dict) else f
+                raise ScenarioError(f"{where}.kind = {kind!r}: must be one of {', '.join(POSITION_KINDS)}")
+            names = POSITION_KINDS[f["kind"]]
+            extra = set(f) - {"kind", "t_s", "duration_s", *names}
+            if extra:
+                raise ScenarioError(f"{where} ({f['kind']}): unknown keys {sorted(extra)} (takes {list(names)})")
+            missing = [n for n in ("t_s", *names) if n not in f]
+            if missing:
+                raise ScenarioError(f"{where} ({f['kind']}): missing {missing}")
+            g: dict[str, Any] = {"kind": f["kind"], "t_s": non_negative()(f"{where}.t_s", f["t_s"])}
+            if "duration_s" in f:
+                g["duration_s"] = positive()(f"{where}.duration_s", f["duration_s"])
+            for n in names:  # (offsets and rates signed; spreads and magnitudes >= 0; a probability in 0..1)
+                g[n] = FAULT_PARAM_CHECKS.get(n, non_negative())(f"{where}.{n}", f[n])
+            out.append(g)
+        return out
+
+    return check

@@ -11,6 +11,7 @@ import pytest
 
 from hmr.playback import PLAY, SEEK, STOP, PlaybackControl
 from hmr.player import PlayError, Selection, compile_regex, parse_remaps, recorded_qos
+from hmr_runtime import topics as T
 
 S = 1_000_000_000
 
@@ -114,18 +115,16 @@ def test_stop_ends_a_wait():
 
 # --- options checked at the edge -------------------------------------------------------------
 def test_remaps_regexes_and_selection():
-    assert parse_remaps(["/sim/state:=/rig1/sim/state"]) == {"/sim/state": "/rig1/sim/state"}
+    assert parse_remaps([f"{T.PLANT_STATE.name}:=/rig1/sim/state"]) == {T.PLANT_STATE.name: "/rig1/sim/state"}
     for bad in ("/a", "/a:=b", "a:=/b", "/a:=/b c"):
         with pytest.raises(PlayError, match="--remap"):
             parse_remaps([bad])
     with pytest.raises(PlayError, match=r"--exclude '\('"):
         compile_regex("--exclude", "(")
-    sel = Selection(regex="^/sim/", exclude=("state$",), remap={"/sim/excitation": "/x"})
-    assert [t for t in ("/sim/state", "/sim/excitation", "/clock", "/sim/relative_motion") if sel.chosen(t)] == [
-        "/sim/excitation",
-        "/sim/relative_motion",
-    ]
-    assert sel.name("/sim/excitation") == "/x" and sel.name("/clock") == "/clock"
+    sel = Selection(regex="^/sim/", exclude=("state$",), remap={T.EXCITATION.name: "/x"})
+    names = (T.PLANT_STATE.name, T.EXCITATION.name, T.CLOCK.name, T.RELATIVE_MOTION.name)
+    assert [t for t in names if sel.chosen(t)] == [T.EXCITATION.name, T.RELATIVE_MOTION.name]
+    assert sel.name(T.EXCITATION.name) == "/x" and sel.name(T.CLOCK.name) == T.CLOCK.name
 
 
 def test_the_recorded_qos_is_offered_again():

@@ -6,6 +6,7 @@ import pytest
 import yaml
 
 from hmr.scenario import SCHEMA, ScenarioError, load, parse_override, validate
+from hmr_runtime import topics as T
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "ros_ws" / "scenarios"
 
@@ -133,7 +134,7 @@ def test_best_effort_topics_are_topics_of_the_graph():
     refused, naming it."""
     path = SCENARIOS / "line_tension_ideal_surge.yaml"
     sc = load(path, ["qos.best_effort_topics=[/sensors/relative_position, /valves/front_1/state]"])
-    assert sc["qos.best_effort_topics"] == ["/sensors/relative_position", "/valves/front_1/state"]
+    assert sc["qos.best_effort_topics"] == [T.MEAS_POSITION.name, T.valve_state("front_1").name]
     assert load(path)["qos.best_effort_topics"] == []
     with pytest.raises(ScenarioError, match="'/sensors/typo' is not a topic"):
         load(path, ["qos.best_effort_topics=[/sensors/typo]"])

@@ -1,4 +1,5 @@
-"""Sensors node: turns ground truth into what instruments give (noise, rate, dropouts).
+"""Sensors node: turns ground truth into what instruments give (noise, rate, dropouts), and the
+scenario's injected sensor faults (models/faults.py).
 The measurement-side HIL boundary: on hardware, a driver publishing the same topics replaces it."""
 
 from __future__ import annotations
@@ -9,17 +10,20 @@ from hmr_msgs.msg import LineState, LineStateArray, PlantState, PositionMeasurem
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import BOOL, FLOAT, ParamSpec
+from hmr_runtime.params import BOOL, FLOAT, STR, ParamSpec
 
+from .models.faults import PositionFaults, faults_from_json
 from .models.sensors import SENSORS_PARAMS, sensors_from_params
 
-PARAMS: ParamSpec = {"dt_s": FLOAT, **SENSORS_PARAMS, "actuated": BOOL}
+# faults_json: the scenario's injected faults (hmr.graph.faults_json; models/faults.py checks them)
+PARAMS: ParamSpec = {"dt_s": FLOAT, **SENSORS_PARAMS, "actuated": BOOL, "faults_json": STR}
 
 
 class SensorsNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("sensors", PARAMS)
         self.position, self.tension = sensors_from_params(self.p)
+        self.faults = PositionFaults(faults_from_json(self.p["faults_json"]), int(self.p["seed"]))
         self.dt_ns = int(round(self.p["dt_s"] * 1e9))
         self.publisher(T.MEAS_POSITION.name, PositionMeasurement)
         self.subscription(T.PLANT_STATE.name, PlantState, self.on_motion)
@@ -32,7 +36,7 @@ class SensorsNode(GraphNode):
 
     def on_motion(self, msg: PlantState) -> None:
         k = self.step_of(msg.header.stamp)
-        s = self.position.sample(k, msg.x_m, msg.y_m)
+        s = self.faults.apply(k, stamp_ns(msg.header.stamp) / 1e9, self.position.sample(k, msg.x_m, msg.y_m))
         out = PositionMeasurement(valid=s.valid, x_m=s.x_m, y_m=s.y_m, sigma_m=s.sigma_m)
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id

@@ -1,0 +1,131 @@
+"""Injected sensor faults (issue 11 item 5, the sensor part; sim_nodes/models/faults.py): the
+scenario's `faults:` checked at the edge, each kind's effect on the position sensor inside its
+window and nothing outside it, and through the graph (in process) what the estimator makes of it:
+outliers refused by its innovation gate at the sample, a dropout predicted through."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS
+
+from hmr import inprocess, scenario
+from hmr.graph import node_specs
+from hmr.scenario import ScenarioError
+from hmr_runtime import topics as T
+from hmr_runtime.node import stamp_ns
+from sim_nodes.models.faults import POSITION_KINDS, Fault, PositionFaults, faults_from_json
+from sim_nodes.models.sensors import PositionSensor
+
+SWAY = SCENARIOS / "standard_sway.yaml"
+
+
+@pytest.mark.parametrize(
+    "faults, message",
+    [
+        ("[{kind: position_typo, t_s: 1}]", r"faults\[0\].kind = 'position_typo': must be one of"),
+        ("[{kind: position_bias, t_s: 1}]", r"faults\[0\] \(position_bias\): missing \['offset_m'\]"),
+        ("[{kind: position_freeze, t_s: 1, offset_m: 1}]", r"unknown keys \['offset_m'\]"),
+        ("[{kind: position_freeze, t_s: -1}]", r"faults\[0\].t_s = -1"),
+        ("[{kind: position_freeze, t_s: 1, duration_s: 0}]", r"faults\[0\].duration_s = 0"),
+        ("[{kind: position_outliers, t_s: 1, magnitude_m: 0.5, probability: 2}]", r"probability = 2"),
+        ("[{kind: position_noise_burst, t_s: 1, sigma_m: -0.1}]", r"sigma_m = -0.1"),
+        ("{kind: position_freeze}", r"faults = .*expected a list"),
+    ],
+)
+def test_a_bad_fault_is_refused_naming_it(faults, message):
+    with pytest.raises(ScenarioError, match=message):
+        scenario.load(SWAY, [f"faults={faults}"])
+
+
+def test_the_sensors_node_checks_its_faults_parameter_again():
+    assert faults_from_json("") == [] and faults_from_json("[]") == []
+    bad_ones = [
+        ("{", "not JSON"),
+        ('{"a": 1}', "a list"),
+        ('[{"kind": "x"}]', "kind must be"),
+        ('[{"kind": "position_bias", "start_s": 0, "end_s": 1, "params": {}}]', "offset_m"),
+        ('[{"kind": "position_freeze", "start_s": 2, "end_s": 1, "params": {}}]', "start_s < end_s"),
+    ]
+    for bad, msg in bad_ones:
+        with pytest.raises(ValueError, match=msg):
+            faults_from_json(bad)
+
+
+SENSOR = PositionSensor(0.002, 1, 0.0, 7)
+
+
+def stream(faults, steps=200, dt=0.1):
+    """Samples of a sensor on y = sin(t) through the faults, step by step."""
+    pf = PositionFaults(faults, seed=7)
+    out = []
+    for k in range(steps):
+        t = k * dt
+        out.append(pf.apply(k, t, SENSOR.sample(k, 0.0, math.sin(t))))
+    return out
+
+
+def test_each_kind_acts_inside_its_window_only():
+    clean = stream([])
+    window = range(50, 100)  # t = 5 .. 10 s
+    for kind, names in POSITION_KINDS.items():
+        params = {"offset_m": 0.3, "rate_m_s": 0.05, "sigma_m": 0.2, "magnitude_m": 0.5, "probability": 0.5}
+        got = stream([Fault(kind, 5.0, 10.0, {n: params[n] for n in names})])
+        for k in range(200):
+            if k not in window:
+                assert got[k] == clean[k], (kind, k)  # outside the window, exactly the sensor's
+        inside = [got[k] for k in window]
+        ref = [clean[k] for k in window]
+        dy = np.array([g.y_m - r.y_m for g, r in zip(inside, ref, strict=True)])
+        if kind == "position_dropout":
+            assert not any(s.valid for s in inside)
+        elif kind == "position_freeze":
+            assert all(s == clean[49] for s in inside)  # the last sample before it, claimed valid
+        elif kind == "position_bias":
+            assert np.allclose(dy, 0.3, atol=1e-12)
+        elif kind == "position_drift":
+            assert np.allclose(dy, 0.05 * (np.arange(50, 100) * 0.1 - 5.0), atol=1e-12)
+        elif kind == "position_noise_burst":
+            assert 0.1 < dy.std() < 0.3
+        elif kind == "position_outliers":
+            jumps = np.abs(dy) > 1e-12
+            assert 10 < jumps.sum() < 40 and np.allclose(np.abs(dy[jumps]), 0.5)
+    assert stream([Fault("position_noise_burst", 5.0, 10.0, {"sigma_m": 0.2})]) == stream(
+        [Fault("position_noise_burst", 5.0, 10.0, {"sigma_m": 0.2})]
+    )  # seeded: the same run twice
+
+
+def _by_stamp(msgs):
+    return {stamp_ns(m.header.stamp): m for m in msgs}
+
+
+def test_through_the_graph_the_estimator_refuses_outliers_and_predicts_through_a_dropout():
+    short = ["duration_s=30", "summary.settle_after_s=15", "excitation.ramp_s=5"]
+    faults = (
+        "faults=[{kind: position_outliers, t_s: 10, duration_s: 8, magnitude_m: 0.5, probability: 0.3},"
+        " {kind: position_dropout, t_s: 22, duration_s: 3}]"
+    )
+    clean = inprocess.run_graph(scenario.load(SWAY, short))
+    sent = inprocess.run_graph(scenario.load(SWAY, [*short, faults]))
+    meas, meas0 = _by_stamp(sent[T.MEAS_POSITION.name]), _by_stamp(clean[T.MEAS_POSITION.name])
+    est = _by_stamp(sent[T.ESTIMATOR_STATE.name])
+    outliers, dropped = [], []
+    for ns, m in meas.items():
+        m0, t = meas0[ns], ns / 1e9
+        if not (10.0 <= t < 18.0 or 22.0 <= t < 25.0):
+            assert m.valid == m0.valid and m.y_m == m0.y_m  # outside both windows: the clean run's sample
+        if m0.valid and m.valid and abs(m.y_m - m0.y_m) > 0.25:
+            outliers.append(ns)
+        if 22.0 <= t < 25.0 and m0.valid:
+            dropped.append(ns)
+            assert not m.valid
+    assert len(outliers) > 5 and dropped
+    # every outlier is refused at its own sample: detection with no delay (the NIS gate); (a run of
+    # more than gate_max_consecutive would be taken as a real jump - none here, checked)
+    assert all(est[ns].measurement_rejected and not est[ns].measurement_used for ns in outliers)
+    assert not any(est[ns].measurement_used for ns in dropped)  # predicted through the dropout
+    sc = scenario.load(SWAY, [*short, faults])
+    assert json.loads(node_specs(sc)[1].params["faults_json"])[1]["end_s"] == 25.0

@@ -1,0 +1,59 @@
+"""The sensor-fault table of docs/faults.md, measured: each kind injected at 20 s into the standard
+system's sway run (40 s, in process, lockstep), and what the Kalman estimator's innovation gate
+(NIS > estimator.gate_nis) makes of it - when it first refuses a sample after the fault starts, and
+how many it refuses in all (after estimator.gate_max_consecutive refusals in a row it takes the
+next sample as a real jump).
+
+    python tools/fault_table.py        # prints the markdown table (about 20 s)"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from hmr import inprocess, scenario  # noqa: E402
+from hmr_runtime import topics as T  # noqa: E402
+from hmr_runtime.node import stamp_ns  # noqa: E402
+
+SCENARIO = REPO / "ros_ws" / "scenarios" / "standard_sway.yaml"
+SHORT = ["duration_s=40", "summary.settle_after_s=15", "excitation.ramp_s=5"]
+T0 = 20.0
+CASES = [
+    ("position_dropout", "{kind: position_dropout, t_s: 20, duration_s: 5}"),
+    ("position_freeze", "{kind: position_freeze, t_s: 20, duration_s: 5}"),
+    ("position_bias 0.05 m", "{kind: position_bias, t_s: 20, duration_s: 5, offset_m: 0.05}"),
+    ("position_drift 0.05 m/s", "{kind: position_drift, t_s: 20, duration_s: 5, rate_m_s: 0.05}"),
+    ("position_noise_burst 0.05 m", "{kind: position_noise_burst, t_s: 20, duration_s: 5, sigma_m: 0.05}"),
+    (
+        "position_outliers 0.5 m, p 0.3",
+        "{kind: position_outliers, t_s: 20, duration_s: 5, magnitude_m: 0.5, probability: 0.3}",
+    ),
+]
+
+
+def main() -> int:
+    print(
+        "| fault (5 s from t = 20 s) | samples in the window | invalid (known lost) | refused by the gate "
+        "| first refusal after the start | taken although faulty |"
+    )
+    print("|---|---|---|---|---|---|")
+    clean = {
+        stamp_ns(m.header.stamp): m for m in inprocess.run_graph(scenario.load(SCENARIO, SHORT))[T.MEAS_POSITION.name]
+    }
+    for label, fault in CASES:
+        sent = inprocess.run_graph(scenario.load(SCENARIO, [*SHORT, f"faults=[{fault}]"]))
+        meas = {stamp_ns(m.header.stamp): m for m in sent[T.MEAS_POSITION.name]}
+        est = {stamp_ns(m.header.stamp): m for m in sent[T.ESTIMATOR_STATE.name]}
+        window = [ns for ns in sorted(meas) if T0 <= ns / 1e9 < T0 + 5.0 and clean[ns].valid]
+        invalid = [ns for ns in window if not meas[ns].valid]
+        refused = [ns for ns in window if est[ns].measurement_rejected]
+        faulty_taken = [ns for ns in window if est[ns].measurement_used and meas[ns].y_m != clean[ns].y_m]
+        first = f"{refused[0] / 1e9 - T0:.1f} s" if refused else "never"
+        print(f"| {label} | {len(window)} | {len(invalid)} | {len(refused)} | {first} | {len(faulty_taken)} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
