@@ -60,8 +60,8 @@ def _launch(sc: Any, bag: Path, args: argparse.Namespace, what: str, **launcher_
 
     port = foxglove_port(args)
     try:
-        if port:
-            check_port(port)  # (taken: refused now, before any process starts)
+        if port or getattr(args, "foxglove_port", None) is not None:
+            check_port(port)  # (taken, or out of range - 0 too: refused now, before any process starts)
         launcher = Launcher(
             sc, bag, quiet=args.quiet, domain_id=args.domain_id, command=what, foxglove_port=port, **launcher_kw
         )
@@ -169,10 +169,12 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
-    from .live import LiveViewError
+    from .live import LiveViewError, check_port
     from .player import PlayError, parse_remaps, play
 
     try:
+        if args.foxglove_port is not None:
+            check_port(args.foxglove_port)  # (0 and out of range too: refused, not taken for "off")
         return play(
             Path(args.bag),
             rate=args.rate,

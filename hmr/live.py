@@ -44,13 +44,16 @@ class LiveView:
 
         self._fg = foxglove
         self._ctx = foxglove.Context()
-        self.server = foxglove.start_server(
-            name=name,
-            host=HOST,
-            port=port,
-            capabilities=[foxglove.Capability.Time],
-            context=self._ctx,
-        )
+        try:
+            self.server = foxglove.start_server(
+                name=name,
+                host=HOST,
+                port=port,
+                capabilities=[foxglove.Capability.Time],
+                context=self._ctx,
+            )
+        except Exception as e:  # noqa: BLE001 - (taken since check_port, say: foxglove-sdk's own error type)
+            raise LiveViewError(f"--foxglove-port {port}: cannot serve on {HOST}:{port}: {e}") from None
         self.port = int(self.server.port)
         self._channels: dict[str, Any] = {}
         self._time_ns = -1

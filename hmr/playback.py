@@ -50,17 +50,25 @@ class PlaybackControl:
 
     def resume(self) -> None:
         with self._cv:
-            if self._paused:
-                self._anchor_wall = self._now()
-                self._paused = False
+            self._resume_locked()
             self._cv.notify_all()
 
+    def _resume_locked(self) -> None:
+        if self._paused:
+            self._anchor_wall = self._now()
+            self._paused = False
+        self._steps = 0  # (a play-next grant not used while paused is void once playing)
+
     def toggle(self) -> bool:
-        """Pause if playing, resume if paused; returns whether it is paused now."""
+        """Pause if playing, resume if paused (one decision, under the lock); whether it is paused now."""
         with self._cv:
-            paused = self._paused
-        self.resume() if paused else self.pause()
-        return not paused
+            if self._paused:
+                self._resume_locked()
+            else:
+                self._anchor_bag, self._anchor_wall = self._time_locked(), self._now()
+                self._paused = True
+            self._cv.notify_all()
+            return self._paused
 
     def is_paused(self) -> bool:
         with self._cv:
@@ -81,6 +89,7 @@ class PlaybackControl:
             if self.bounds_ns is not None and not self.bounds_ns[0] <= t_ns <= self.bounds_ns[1]:
                 return False
             self._seek = int(t_ns)
+            self._steps = 0  # (a grant was for the message before the seek)
             self._anchor_bag, self._anchor_wall = int(t_ns), self._now()
             self._cv.notify_all()
             return True
@@ -143,17 +152,24 @@ class PlaybackControl:
                 self._cv.wait(min(left, max_wait_s))
 
     def take_seek(self) -> int:
+        """The seek asked; playback time is set to it now (whatever moved the anchor since)."""
         with self._cv:
             t, self._seek = self._seek, None
             assert t is not None
+            self._anchor_bag, self._anchor_wall = t, self._now()
             return t
 
     def restart(self, start_ns: int) -> None:
-        """A loop starts over: playback time back to start_ns (no seek asked)."""
+        """Playback starts (over): playback time to start_ns - unless a seek is pending, which wins
+        (wait_due answers SEEK, and take_seek sets the time)."""
         with self._cv:
-            self._anchor_bag, self._anchor_wall = int(start_ns), self._now()
+            if self._seek is None:
+                self._anchor_bag, self._anchor_wall = int(start_ns), self._now()
+
+
+MAX_RATE = 1e6  # (a bag's hour in 3.6 ms: faster than anything publishes; a bound keeps the clock's arithmetic finite)
 
 
 def check_rate(rate: float) -> None:
-    if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0.0):
-        raise ValueError(f"rate {rate!r}: must be a finite number > 0")
+    if not (isinstance(rate, int | float) and math.isfinite(rate) and 0.0 < rate <= MAX_RATE):
+        raise ValueError(f"rate {rate!r}: must be a number > 0 and <= {MAX_RATE:g}")

@@ -135,14 +135,21 @@ def play(
     keys: read control keys from the terminal (default: when stdin is one)."""
     try:
         check_rate(rate)
-    except ValueError:
-        raise PlayError(f"--rate {rate}: must be a finite number > 0") from None
+    except ValueError as e:
+        raise PlayError(f"--rate: {e}") from None
     if not (math.isfinite(start_s) and start_s >= 0.0):
         raise PlayError(f"--start {start_s}: must be a number of seconds >= 0")
     if playback_duration_s is not None and not (math.isfinite(playback_duration_s) and playback_duration_s > 0):
         raise PlayError(f"--playback-duration {playback_duration_s}: must be a number of seconds > 0")
     if clock_hz is not None and not (math.isfinite(clock_hz) and 0.0 < clock_hz <= 1000.0):
         raise PlayError(f"--clock {clock_hz}: must be a rate in Hz, 0 < HZ <= 1000")
+    if clock_hz is not None and not publish_clock:
+        raise PlayError("--clock with --no-clock: choose one (--clock publishes /clock from the playback time)")
+    if not (math.isfinite(delay_s) and 0.0 <= delay_s <= 3600.0):
+        raise PlayError(f"--delay {delay_s}: must be a number of seconds, 0 .. 3600")
+    targets = list((remap or {}).values())
+    if len(set(targets)) != len(targets):
+        raise PlayError(f"--remap: two topics remapped to the same name ({', '.join(sorted(targets))})")
     sel = Selection(
         set(topics) if topics else None,
         compile_regex("--topics-regex", topics_regex) if topics_regex is not None else None,
@@ -167,11 +174,21 @@ def play(
             continue
         schema = summ.schemas[ch.schema_id]
         channels[ch.topic] = (schema.name, schema.data, dict(ch.metadata))
-    for src in sel.remap or {}:
+    recorded = {ch.topic for ch in summ.channels.values()}
+    for name in topics or []:
+        if name not in recorded:
+            raise PlayError(f"--topics {name}: the bag has no such topic (`hmr bag info` lists them)")
+    if not channels:
+        raise PlayError("nothing to play: no topic of the bag is left by --topics, --topics-regex and --exclude")
+    for src, dst in (sel.remap or {}).items():
         if src not in channels:
             raise PlayError(f"--remap {src}:=...: the bag plays no such topic (or it is filtered out)")
+        if dst in channels and dst not in (sel.remap or {}):
+            raise PlayError(f"--remap {src}:={dst}: {dst} is played too (it would carry both)")
     first_ns, last_ns = int(summ.statistics.message_start_time), int(summ.statistics.message_end_time)
     start_ns = first_ns + int(round(start_s * 1e9))
+    if start_ns > last_ns:
+        raise PlayError(f"--start {start_s:g}: past the bag's end ({(last_ns - first_ns) / 1e9:g} s of messages)")
     end_ns = start_ns + int(round(playback_duration_s * 1e9)) if playback_duration_s is not None else last_ns
 
     lease = None
@@ -189,7 +206,8 @@ def play(
     rclpy.init()
     node = rclpy.create_node(NODE, start_parameter_services=False)
     ctl = PlaybackControl(start_ns, rate=rate, paused=start_paused, bounds_ns=(first_ns, last_ns))
-    signal.signal(signal.SIGINT, lambda *a: ctl.stop())
+    for sig in (signal.SIGINT, signal.SIGTERM):  # (stopped at the next message; the keys' terminal restored)
+        signal.signal(sig, lambda *a: ctl.stop())
     pubs: dict[str, Any] = {}
     for topic, (type_name, _, meta) in channels.items():
         pubs[topic] = node.create_publisher(message_type(type_name), sel.name(topic), recorded_qos(meta))
@@ -199,9 +217,12 @@ def play(
     executor.add_node(node)
     done = threading.Event()  # (the threads stop on it)
     threads = [threading.Thread(target=_spin, args=(executor, done), daemon=True)]
-    if clock_pub is not None and clock_hz is not None:
-        threads.append(threading.Thread(target=_clock, args=(clock_pub, ctl, clock_hz, done), daemon=True))
-    use_keys = sys.stdin.isatty() if keys is None else keys
+    clock = (
+        threading.Thread(target=_clock, args=(clock_pub, ctl, clock_hz, done), daemon=True)
+        if clock_pub is not None and clock_hz is not None
+        else None
+    )  # (started with the playback, not before: /clock must not run during --wait-for and --delay)
+    use_keys = _foreground_terminal() if keys is None else keys
     if use_keys:
         threads.append(threading.Thread(target=_keys, args=(ctl, done), daemon=True))
     live = None
@@ -228,6 +249,9 @@ def play(
         if use_keys:
             print(KEYS_HELP, flush=True)
         ctl.restart(start_ns)
+        if clock is not None:
+            clock.start()
+            threads.append(clock)
         pos = start_ns
         while True:
             outcome = STOP
@@ -344,6 +368,18 @@ def _clock(pub: Any, ctl: PlaybackControl, hz: float, done: threading.Event) -> 
 
     while not done.wait(1.0 / hz):
         pub.publish(Clock(clock=to_stamp(ctl.time_ns())))
+
+
+def _foreground_terminal() -> bool:
+    """Is stdin a terminal we may put in cbreak mode: not our controlling terminal (no job
+    control applies), or one whose foreground we are (a backgrounded `hmr play ... &` changing its
+    controlling terminal's mode would be stopped by SIGTTOU)?"""
+    if not sys.stdin.isatty():
+        return False
+    try:
+        return os.tcgetpgrp(sys.stdin.fileno()) == os.getpgrp()
+    except OSError:  # (ENOTTY: a terminal, but not our controlling one)
+        return True
 
 
 def _keys(ctl: PlaybackControl, done: threading.Event) -> None:

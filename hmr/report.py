@@ -260,16 +260,21 @@ def latency_windows(bag: Path) -> tuple[dict[str, dict[str, list[float]]], dict[
         t_s = arr.header.stamp.sec + arr.header.stamp.nanosec * 1e-9
         for st in arr.status:
             kv = {k.key: k.value for k in st.values}
-            if LATENCY_OF in st.name and "latency_p50_ms" in kv:
-                d = nodes.setdefault(st.name.split(LATENCY_OF)[1], {"t_s": [], "p50": [], "p99": [], "max": []})
-                d["t_s"].append(t_s)
-                for q in ("p50", "p99", "max"):
-                    d[q].append(float(kv[f"latency_{q}_ms"]))
-            elif st.name.endswith(": lockstep") and "missed_steps" in kv:
-                missed["t_s"].append(t_s)
-                missed["missed"].append(float(kv["missed_steps"]))
-                missed["steps"].append(float(kv["steps"]))
-                missed["period_ms"] = float(kv["period_ms"])
+            try:  # (/diagnostics is not authenticated: a status that does not parse is left out)
+                if LATENCY_OF in st.name and "latency_p50_ms" in kv:
+                    q3 = [float(kv[f"latency_{q}_ms"]) for q in ("p50", "p99", "max")]
+                    d = nodes.setdefault(st.name.split(LATENCY_OF)[1], {"t_s": [], "p50": [], "p99": [], "max": []})
+                    d["t_s"].append(t_s)
+                    for q, x in zip(("p50", "p99", "max"), q3, strict=True):
+                        d[q].append(x)
+                elif st.name.endswith(": lockstep") and "missed_steps" in kv:
+                    row = float(kv["missed_steps"]), float(kv["steps"]), float(kv["period_ms"])
+                    missed["t_s"].append(t_s)
+                    missed["missed"].append(row[0])
+                    missed["steps"].append(row[1])
+                    missed["period_ms"] = row[2]
+            except (KeyError, ValueError):
+                continue
     return nodes, missed
 
 

@@ -112,11 +112,14 @@ def topic_names() -> Checker:
 
         if not isinstance(v, list) or not all(isinstance(t, str) for t in v):
             raise ScenarioError(f"{key} = {v!r}: expected a list of topic names")
+        control = {T.CLOCK.name, T.RECORDER_PROGRESS.name, T.LOCKSTEP_PROGRESS.name, T.LOCKSTEP_FAULT.name}
         for t in v:
             try:
-                T.contract_for(t)
+                c = T.contract_for(t)
             except KeyError:
                 raise ScenarioError(f"{key}: {t!r} is not a topic of the graph (hmr_runtime.topics)") from None
+            if c.latched or t in control:
+                raise ScenarioError(f"{key}: {t!r} is a latched or control topic of the graph, not a data topic")
         return list(dict.fromkeys(v))
 
     return check

@@ -125,8 +125,9 @@ def test_sensitivity_to_the_accumulator_precharge_is_small(precharge_bar):
 
 def test_vapour_floor_is_continuous_and_never_crossed():
     """The cavitation floor: a falling pressure's rate goes to 0 continuously at Pv (no switch
-    in the right-hand side), is untouched 40 bands above it, and a chamber that keeps emptying
-    settles onto Pv from above without crossing it."""
+    in the right-hand side: the grid checks, which the old hard floor fails), is untouched 40 bands
+    above it, and a chamber that keeps emptying settles onto Pv (within the solver's tolerance; the
+    hard floor did that too - the stall it caused is tests/test_clamping_stall.py's)."""
     pv, band = P.vapour_pressure_pa, P.vapour_band_pa
     assert DEV.vapour_factor(pv) == 0.0 and DEV.vapour_factor(pv - 1.0) == 0.0
     assert DEV.vapour_factor(pv + 40 * band) == 1.0 and DEV.vapour_factor(P.chamber1_prepressure_pa) == 1.0

@@ -48,10 +48,17 @@ def test_a_taken_or_invalid_port_is_refused_by_name():
     for bad in (0, 70000):
         with pytest.raises(LiveViewError, match="1..65535"):
             check_port(bad)
+    # --foxglove-port 0 is refused too, not taken for "no live view"
+    rc = subprocess.run(
+        [*HMR, "play", str(REPO / "no_such_bag"), "--foxglove-port", "0"],
+        capture_output=True, text=True, cwd=REPO, timeout=120,
+    )  # fmt: skip
+    assert rc.returncode == 2 and "--foxglove-port 0: must be 1..65535" in rc.stderr, rc.stderr
 
 
 def test_a_client_gets_every_channel_with_its_schema_and_the_logged_messages():
     from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
 
     port = free_port()
     live = LiveView(port)
@@ -64,11 +71,14 @@ def test_a_client_gets_every_channel_with_its_schema_and_the_logged_messages():
         done = threading.Event()
         t = threading.Thread(target=listen, args=(ws, out), kwargs={"until": done.is_set, "quiet_s": 0.2})
         t.start()
-        for _ in range(100):  # (until the client has subscribed: the server sends only to subscribers)
-            if len(out.channels) == 2:
+        # until the client has subscribed (the server sends only to subscribers): a probe channel's
+        # messages, logged until one arrives
+        live.add_topic("/probe", T.CLOCK.type, full_definition(T.CLOCK.type))
+        for _ in range(400):
+            if any(top == "/probe" for top, _, _ in out.messages):
                 break
-            threading.Event().wait(0.05)
-        threading.Event().wait(0.3)
+            live.log("/probe", serialize_message(Clock()), 0)
+            threading.Event().wait(0.025)
         sent = []
         for k in range(5):
             o = Odometry()

@@ -144,7 +144,9 @@ def test_the_recorded_qos_is_offered_again():
 
 @pytest.mark.parametrize(
     "kw, option",
-    [({"rate": 0.0}, "--rate"), ({"clock_hz": 0.0}, "--clock"), ({"clock_hz": 5000.0}, "--clock"),
+    [({"rate": 0.0}, "--rate"), ({"rate": 1e300}, "--rate"), ({"clock_hz": 0.0}, "--clock"),
+     ({"clock_hz": 5000.0}, "--clock"), ({"clock_hz": 50.0, "publish_clock": False}, "--no-clock"),
+     ({"delay_s": -1.0}, "--delay"), ({"remap": {"/a": "/c", "/b": "/c"}}, "same name"),
      ({"start_s": -1.0}, "--start"), ({"playback_duration_s": 0.0}, "--playback-duration"),
      ({"exclude": ["("]}, "--exclude"), ({"topics_regex": "["}, "--topics-regex")],
 )  # fmt: skip
@@ -153,3 +155,32 @@ def test_bad_options_are_refused_by_name_before_anything_starts(tmp_path, kw, op
 
     with pytest.raises(PlayError, match=option):
         play(tmp_path / "no_such_bag", **kw)  # (refused before the bag is even read)
+
+
+def test_a_play_next_grant_does_not_outlive_a_resume_or_a_seek():
+    ctl, wall = control(paused=True)
+    assert ctl.play_next()
+    ctl.resume()
+    ctl.pause()
+    assert returns(ctl, 5 * S) is None  # (the grant went with the resume: nothing released)
+    ctl, wall = control(paused=True)  # (returns() stopped that one)
+    assert ctl.play_next() and ctl.seek(2 * S)
+    assert returns(ctl, 1 * S) == SEEK and ctl.take_seek() == 2 * S
+    assert returns(ctl, 3 * S) is None  # (nor does it outlive a seek)
+
+
+def test_a_seek_asked_before_playback_starts_wins_over_the_start():
+    ctl, wall = control()
+    assert ctl.seek(5 * S)
+    wall.t += 3.0  # (--wait-for, --delay)
+    ctl.restart(0)  # playback starts: the pending seek is not undone
+    assert returns(ctl, 0) == SEEK and ctl.take_seek() == 5 * S
+    assert ctl.time_ns() == 5 * S  # taken now: the time is the seek's, not start + the wait
+    wall.t += 0.5
+    assert ctl.time_ns() == pytest.approx(5.5 * S)
+
+
+def test_the_rate_is_bounded():
+    ctl, wall = control()
+    assert not ctl.set_rate(1e300) and ctl.get_rate() == 1.0
+    assert ctl.set_rate(1e6)

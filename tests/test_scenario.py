@@ -140,3 +140,7 @@ def test_best_effort_topics_are_topics_of_the_graph():
         load(path, ["qos.best_effort_topics=[/sensors/typo]"])
     with pytest.raises(ScenarioError, match="expected a list of topic names"):
         load(path, ["qos.best_effort_topics=/sensors/relative_position"])
+    with pytest.raises(ScenarioError, match="latched or control topic"):
+        load(path, [f"qos.best_effort_topics=[{T.READY.name}]"])
+    with pytest.raises(ScenarioError, match="latched or control topic"):
+        load(path, [f"qos.best_effort_topics=[{T.CLOCK.name}]"])

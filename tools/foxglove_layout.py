@@ -94,7 +94,9 @@ def tension_tab() -> fl.TabItem:
     paths = []
     for i, a in enumerate(ACTUATORS):
         paths.append(series(f'{T.ACTUATOR_STATES.name}.actuators[:]{{actuator_id=="{a}"}}.tension_n', f"{a} tension"))
-        paths.append(series(f"{T.SETPOINTS.name}.tension_n[{i}]", f"{a} setpoint", line_style="dashed"))
+        # (the setpoints are a parallel array in the allocator's actuator order, actuator_ids[]: front
+        # actuators first, then aft - the names hold for the complete system's 2 + 2)
+        paths.append(series(f"{T.SETPOINTS.name}.tension_n[{i}]", f"setpoint [{i}] ({a} of 2+2)", line_style="dashed"))
     lines = [series(f"{T.LINE_STATES.name}.lines[:].tension_n", "standard lines", array_expansion="byIndex")]
     return fl.TabItem(
         title="Line tension",

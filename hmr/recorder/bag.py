@@ -351,7 +351,7 @@ def read_raw(bag_dir: str | Path, topics: set[str] | None = None, start_ns: int 
     with open(path, "rb") as f:
         reader = make_reader(f)
         it = reader.iter_messages(
-            topics=list(topics) if topics else None,
+            topics=list(topics) if topics is not None else None,  # (an empty set: no topic, not all)
             log_time_order=True,
             starting_at=start_ns,
         )

@@ -190,15 +190,28 @@ class RecorderNode(GraphNode):
         else:
             log_ns = self.sim_ns
         self.bag.write(topic, data, log_ns)
-        if self.live is not None:
-            self.live.time(self.sim_ns)
-            self.live.log(topic, data, log_ns)
         if is_tick:
             # Answer the plant's barrier: everything up to this step is in the bag's hands.
             progress = Clock(clock=stamp)
             self.publish(PROGRESS_TOPIC, progress)
             self.bag.write(PROGRESS_TOPIC, serialize_message(progress), self.sim_ns)
         self.received[topic] = self.received.get(topic, 0) + 1
+        if self.live is not None:  # (after the answer: the live view is never on the barrier's path)
+            self._serve(topic, data, log_ns)
+
+    def _serve(self, topic: str, data: bytes, log_ns: int) -> None:
+        """Hand a recorded message to the live view; a failure there ends the view, not the recording."""
+        assert self.live is not None
+        try:
+            self.live.time(self.sim_ns)
+            self.live.log(topic, data, log_ns)
+        except Exception as e:  # noqa: BLE001 - (foxglove-sdk's errors: whatever they are, the bag goes on)
+            self.get_logger().error(f"live view stopped: {e} (the recording goes on)")
+            live, self.live = self.live, None
+            try:
+                live.close()
+            except Exception:  # noqa: BLE001
+                pass
 
     # --- lifetime --------------------------------------------------------------------------
     def run(self) -> int:

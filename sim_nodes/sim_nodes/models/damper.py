@@ -47,7 +47,7 @@ class DamperParameters:
     piston_mass_kg: float = 5000.0  # piston, rod and pad
     laminar_dp_pa: float = 1e4  # orifice laminar region (numerics, SPEC 3)
     vapour_pressure_pa: float = 2e3  # pressure floor (cavitation)
-    vapour_band_pa: float = 1e3  # a falling pressure slows to 0 over this band above the floor (numerics)
+    vapour_band_pa: float = 1e3  # e-folding scale of the floor: a falling rate x (1 - exp(-(P-Pv)/band))
     end_stop_stiffness_n_m: float = 5e9
     end_stop_damping_n_s_m: float = 5e6
 
@@ -227,7 +227,8 @@ class DampingDevice:
         right-hand side: with the chamber emptying faster than the valves fill it, the state sits on
         the switch and an adaptive integrator chatters there (tests/test_clamping_stall.py). This
         floor is continuous, the pressure approaches Pv without crossing it, and 40 bands above
-        the floor the factor is 1.0 exactly in floating point (exp(-40) < 2^-53)."""
+        the floor the factor is 1.0 exactly in floating point (exp(-40) < 2^-53). No vapour volume
+        is tracked (nor was it by the hard floor): a cavitating chamber gains liquid mass."""
         x = (pressure_pa - self.p.vapour_pressure_pa) / self.p.vapour_band_pa
         if x >= 40.0:
             return 1.0
