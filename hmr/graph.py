@@ -5,7 +5,6 @@ every node's start gate counts its peers from it."""
 
 from __future__ import annotations
 
-import json
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -28,6 +27,7 @@ from hmr_runtime.topics import (
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 
 from . import safeyaml
+from .faults import faults_json
 from .schema import (
     Entry,
     ScenarioError,
@@ -133,8 +133,9 @@ SCHEMA: dict[str, Entry] = {
     "faults": (
         fault_list(),
         [],
-        "injected sensor faults: a list of {kind, t_s, duration_s (default: to the end), parameters} "
-        "(kinds and parameters: sim_nodes/models/faults.py; docs/faults.md)",
+        "injected faults: a list of {kind, t_s, duration_s (default: to the end), [target,] parameters} - "
+        "the position sensor's (sim_nodes/models/faults.py) and a valve's, target its id "
+        "(control_nodes/core/valve.py); docs/faults.md",
     ),
     "qos.best_effort_topics": (
         topic_names(),
@@ -165,17 +166,6 @@ SCHEMA: dict[str, Entry] = {
         "wall time for every node to start and match its peers",
     ),
 }
-
-
-def faults_json(faults: list[dict[str, Any]], duration_s: float) -> str:
-    """The scenario's faults as the sensors node's `faults_json` parameter (each with its window:
-    a fault without duration_s lasts past the run's end)."""
-    out = []
-    for f in faults:
-        end = f["t_s"] + f["duration_s"] if "duration_s" in f else duration_s + 1.0
-        params = {k: v for k, v in f.items() if k not in ("kind", "t_s", "duration_s")}
-        out.append({"kind": f["kind"], "start_s": f["t_s"], "end_s": end, "params": params})
-    return json.dumps(out)
 
 
 def node_specs(sc: Scenario) -> list[NodeSpec]:

@@ -231,6 +231,13 @@ def _check_consistency(v: dict[str, Any]) -> None:
             f"summary.settle_after_s = {v['summary.settle_after_s']!r}: must be < duration_s = {v['duration_s']!r}"
         )
     system = systems.get(v["system"])
+    ids = system.actuator_ids(v)
+    for i, f in enumerate(v["faults"]):
+        if "target" in f and f["target"] not in ids:
+            raise ScenarioError(
+                f"faults[{i}].target = {f['target']!r}: not a valve of this run (system {v['system']}: "
+                f"{', '.join(ids) if ids else 'no valves'})"
+            )
     if v["estimator.model"] == "wave_force" and not system.actuated:
         raise ScenarioError(
             "estimator.model = wave_force: needs the measured line forces of a line_tension system, not system = "

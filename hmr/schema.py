@@ -125,7 +125,13 @@ def topic_names() -> Checker:
     return check
 
 
-FAULT_PARAM_CHECKS: dict[str, Checker] = {"offset_m": number(), "rate_m_s": number(), "probability": number(0.0, 1.0)}
+FAULT_PARAM_CHECKS: dict[str, Checker] = {
+    "offset_m": number(),
+    "rate_m_s": number(),
+    "probability": number(0.0, 1.0),
+    "factor": number(1.0),  # (valve_slow: its time constant x factor)
+    "limit": number(0.0, 1.0),  # (valve_saturated: travel +-limit of full opening)
+}
 
 
 def fault_list() -> Checker:
@@ -133,24 +139,29 @@ def fault_list() -> Checker:
     kind's parameters} (sim_nodes.models.faults.POSITION_KINDS), every field named when wrong."""
 
     def check(key: str, v: Any) -> list[dict[str, Any]]:
+        from control_nodes.core.valve import VALVE_KINDS
         from sim_nodes.models.faults import POSITION_KINDS
 
+        kinds = {**POSITION_KINDS, **VALVE_KINDS}
         if not isinstance(v, list):
             raise ScenarioError(f"{key} = {str(v)[:60]!r}: expected a list of {{kind, t_s, duration_s, ...}}")
         out = []
         for i, f in enumerate(v):
             where = f"{key}[{i}]"
-            if not isinstance(f, dict) or f.get("kind") not in POSITION_KINDS:
+            if not isinstance(f, dict) or f.get("kind") not in kinds:
                 kind = f.get("kind") if isinstance(f, dict) else f
-                raise ScenarioError(f"{where}.kind = {kind!r}: must be one of {', '.join(POSITION_KINDS)}")
-            names = POSITION_KINDS[f["kind"]]
-            extra = set(f) - {"kind", "t_s", "duration_s", *names}
+                raise ScenarioError(f"{where}.kind = {kind!r}: must be one of {', '.join(kinds)}")
+            names = kinds[f["kind"]]
+            targeted = f["kind"] in VALVE_KINDS  # (a valve's fault names the valve: target, its id)
+            extra = set(f) - {"kind", "t_s", "duration_s", *names, *(("target",) if targeted else ())}
             if extra:
                 raise ScenarioError(f"{where} ({f['kind']}): unknown keys {sorted(extra)} (takes {list(names)})")
-            missing = [n for n in ("t_s", *names) if n not in f]
+            missing = [n for n in ("t_s", *names, *(("target",) if targeted else ())) if n not in f]
             if missing:
                 raise ScenarioError(f"{where} ({f['kind']}): missing {missing}")
             g: dict[str, Any] = {"kind": f["kind"], "t_s": non_negative()(f"{where}.t_s", f["t_s"])}
+            if targeted:
+                g["target"] = text()(f"{where}.target", f["target"])  # (an actuator id of the run: scenario checks)
             if "duration_s" in f:
                 g["duration_s"] = positive()(f"{where}.duration_s", f["duration_s"])
             for n in names:  # (offsets and rates signed; spreads and magnitudes >= 0; a probability in 0..1)

@@ -129,3 +129,77 @@ def test_through_the_graph_the_estimator_refuses_outliers_and_predicts_through_a
     assert not any(est[ns].measurement_used for ns in dropped)  # predicted through the dropout
     sc = scenario.load(SWAY, [*short, faults])
     assert json.loads(node_specs(sc)[1].params["faults_json"])[1]["end_s"] == 25.0
+
+
+# --- valve faults (control_nodes/core/valve.py) -------------------------------------------------
+SURGE = SCENARIOS / "line_tension_ideal_surge.yaml"
+
+
+def test_a_valve_fault_names_a_valve_of_the_run():
+    sc = scenario.load(SURGE, ["faults=[{kind: valve_stuck, t_s: 3, target: front_1}]"])
+    assert sc["faults"] == [{"kind": "valve_stuck", "t_s": 3.0, "target": "front_1"}]
+    with pytest.raises(ScenarioError, match=r"faults\[0\] \(valve_stuck\): missing \['target'\]"):
+        scenario.load(SURGE, ["faults=[{kind: valve_stuck, t_s: 3}]"])
+    with pytest.raises(ScenarioError, match=r"faults\[0\].target = 'front_9': not a valve of this run"):
+        scenario.load(SURGE, ["faults=[{kind: valve_stuck, t_s: 3, target: front_9}]"])
+    with pytest.raises(ScenarioError, match="no valves"):
+        scenario.load(SWAY, ["faults=[{kind: valve_stuck, t_s: 3, target: front_1}]"])
+    with pytest.raises(ScenarioError, match=r"factor = 0.5: must be >= 1"):
+        scenario.load(SURGE, ["faults=[{kind: valve_slow, t_s: 3, target: front_1, factor: 0.5}]"])
+    with pytest.raises(ScenarioError, match=r"unknown keys \['target'\]"):
+        scenario.load(SWAY, ["faults=[{kind: position_freeze, t_s: 3, target: front_1}]"])
+
+
+def _valve(faults_json):
+    from control_nodes.core.valve import ValveDriver, ValveFaults
+
+    v, faults = ValveDriver(0.5), ValveFaults(faults_json)
+    out = []
+    for k in range(100):  # 5 s at 20 Hz, command 0.8 from the start, the fault from 2 s to 3 s
+        t = k * 0.05
+        v.set_command(0.8)
+        out.append(v.advance(0.05, faults.state(t)))
+    return np.array(out)
+
+
+def _fj(kind, **params):
+    return json.dumps([{"kind": kind, "start_s": 2.0, "end_s": 3.0, "params": params}])
+
+
+def test_each_valve_fault_acts_on_the_spool_inside_its_window_only():
+    clean = _valve("")
+    w = slice(40, 60)  # 2 .. 3 s
+    stuck = _valve(_fj("valve_stuck"))
+    assert np.array_equal(stuck[:40], clean[:40]) and np.ptp(stuck[w]) == 0.0  # it does not move
+    slow = _valve(_fj("valve_slow", factor=4.0))
+    assert np.array_equal(slow[:40], clean[:40]) and (np.abs(0.8 - slow[w]) >= np.abs(0.8 - clean[w])).all()
+    sat = _valve(_fj("valve_saturated", limit=0.3))
+    assert np.array_equal(sat[:40], clean[:40]) and np.abs(sat[w]).max() <= 0.3 and sat[-1] > 0.7
+    # a stuck valve does not close on a trip either (the fail-safe cannot move it)
+    from control_nodes.core.valve import ValveDriver, ValveFaults
+
+    v, f = ValveDriver(0.5, opening=0.6), ValveFaults(_fj("valve_stuck"))
+    v.trip()
+    assert v.advance(0.05, f.state(2.5)) == 0.6 and v.advance(0.05, f.state(3.5)) < 0.6
+    for bad in (_fj("valve_slow", factor=0.5), _fj("valve_saturated", limit=2.0), _fj("valve_stuck", x=1.0)):
+        with pytest.raises(ValueError):
+            ValveFaults(bad)
+
+
+def test_through_the_graph_a_stuck_valve_holds_its_opening_and_the_others_do_not():
+    short = ["duration_s=8", "summary.settle_after_s=4", "excitation.ramp_s=2"]
+    fault = "faults=[{kind: valve_stuck, t_s: 3, duration_s: 2, target: front_1}]"
+    clean = inprocess.run_graph(scenario.load(SURGE, short))
+    sent = inprocess.run_graph(scenario.load(SURGE, [*short, fault]))
+    for vid in ("front_1", "aft_1"):
+        topic = T.valve_state(vid).name
+        got, ref = _by_stamp(sent[topic]), _by_stamp(clean[topic])
+        before = [ns for ns in got if ns < 3e9]
+        assert [got[ns].opening for ns in before] == [ref[ns].opening for ns in before]  # nothing before it
+        inside = [got[ns].opening for ns in sorted(got) if 3e9 <= ns < 5e9]
+        if vid == "front_1":
+            assert len(set(inside)) == 1  # stuck: one opening for 2 s, whatever its commands
+            cmds = [got[ns].command for ns in sorted(got) if 3e9 <= ns < 5e9]
+            assert np.ptp(cmds) > 0.0  # (the loop kept commanding it, changing commands)
+        else:
+            assert len(set(inside)) > 10  # the others move on

@@ -4,7 +4,11 @@ system's sway run (40 s, in process, lockstep), and what the Kalman estimator's 
 how many it refuses in all (after estimator.gate_max_consecutive refusals in a row it takes the
 next sample as a real jump).
 
-    python tools/fault_table.py        # prints the markdown table (about 20 s)"""
+And the valve faults: each injected into actuator front_1's valve for 5 s from 20 s in the
+idealised line-tension system's surge run (40 s): the motion it costs, and the symptom a supervisor
+could watch (the valve's opening against its command; none watches it yet, issue 11 item 4).
+
+    python tools/fault_table.py        # prints both markdown tables (about 2 minutes)"""
 
 from __future__ import annotations
 
@@ -52,7 +56,39 @@ def main() -> int:
         faulty_taken = [ns for ns in window if est[ns].measurement_used and meas[ns].y_m != clean[ns].y_m]
         first = f"{refused[0] / 1e9 - T0:.1f} s" if refused else "never"
         print(f"| {label} | {len(window)} | {len(invalid)} | {len(refused)} | {first} | {len(faulty_taken)} |")
+    valve_table()
     return 0
+
+
+SURGE = REPO / "ros_ws" / "scenarios" / "line_tension_ideal_surge.yaml"
+VALVE_CASES = [
+    ("valve_stuck", "{kind: valve_stuck, t_s: 20, duration_s: 5, target: front_1}"),
+    ("valve_slow x10", "{kind: valve_slow, t_s: 20, duration_s: 5, target: front_1, factor: 10}"),
+    ("valve_saturated 0.1", "{kind: valve_saturated, t_s: 20, duration_s: 5, target: front_1, limit: 0.1}"),
+]
+
+
+def valve_table() -> None:
+    import numpy as np
+
+    print()
+    print("| fault (front_1's valve, 5 s from t = 20 s) | max abs x, 20 .. 30 s: clean -> faulted | "
+          "max abs(command - opening) of front_1, 20 .. 25 s: clean -> faulted |")  # fmt: skip
+    print("|---|---|---|")
+
+    def figures(sets: list[str]) -> tuple[float, float]:
+        sent = inprocess.run_graph(scenario.load(SURGE, sets))
+        x = [(stamp_ns(m.header.stamp) / 1e9, m.pose.pose.position.x) for m in sent[T.RELATIVE_MOTION.name]]
+        v = [(stamp_ns(m.header.stamp) / 1e9, m.command - m.opening) for m in sent[T.valve_state("front_1").name]]
+        return (
+            max(abs(a) for t, a in x if 20.0 <= t < 30.0),
+            float(np.max([abs(d) for t, d in v if 20.0 <= t < 25.0])),
+        )
+
+    x0, d0 = figures(SHORT)
+    for label, fault in VALVE_CASES:
+        x1, d1 = figures([*SHORT, f"faults=[{fault}]"])
+        print(f"| {label} | {x0:.3f} -> {x1:.3f} m | {d0:.3f} -> {d1:.3f} |")
 
 
 if __name__ == "__main__":

@@ -11,12 +11,21 @@ from hmr_msgs.msg import ValveCommand, ValveState
 from rclpy.clock import Clock, ClockType
 
 from hmr_runtime import topics as T
-from hmr_runtime.node import GraphNode, main_for
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import FLOAT, STR, ParamSpec
 
 from .core.build import VALVE_PARAMS, valve_from_params
+from .core.valve import ValveFaults
 
-PARAMS: ParamSpec = {"dt_s": FLOAT, "valve_id": STR, "mode": STR, **VALVE_PARAMS, "stale_timeout_s": FLOAT}
+# faults_json: this valve's injected faults (stuck, slow, saturated; hmr.graph.faults_json)
+PARAMS: ParamSpec = {
+    "dt_s": FLOAT,
+    "valve_id": STR,
+    "mode": STR,
+    **VALVE_PARAMS,
+    "stale_timeout_s": FLOAT,
+    "faults_json": STR,
+}
 
 
 class ValveNode(GraphNode):
@@ -26,6 +35,7 @@ class ValveNode(GraphNode):
         if not self.vid:
             raise ValueError("parameter valve_id is empty: which valve is this?")
         self.core = valve_from_params(self.p)
+        self.faults = ValveFaults(self.p["faults_json"])
         self.topic = T.valve_state(self.vid).name
         self.publisher(self.topic, ValveState)
         self.subscription(T.valve_command(self.vid).name, ValveCommand, self.on_command)
@@ -40,7 +50,7 @@ class ValveNode(GraphNode):
         self._last_stamp = msg.header.stamp
         if not self.core.fail_safe:
             self.core.set_command(msg.command)
-        mean = self.core.advance(self.p["dt_s"])
+        mean = self.core.advance(self.p["dt_s"], self.faults.state(stamp_ns(msg.header.stamp) / 1e9))
         self._publish(msg.header.stamp, msg.command, mean)
 
     def _publish(self, stamp, command: float, opening: float) -> None:
@@ -56,7 +66,8 @@ class ValveNode(GraphNode):
         if age_s > self.p["stale_timeout_s"]:
             self.core.trip()
             self.get_logger().error(f"valve {self.vid}: command stream stale for {age_s:.2f} s, closing (fail-safe)")
-            self._publish(self._last_stamp, 0.0, self.core.advance(self.p["dt_s"]))
+            t_s = stamp_ns(self._last_stamp) / 1e9 if self._last_stamp is not None else 0.0
+            self._publish(self._last_stamp, 0.0, self.core.advance(self.p["dt_s"], self.faults.state(t_s)))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -9,9 +9,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
+from control_nodes.core.valve import VALVE_KINDS
 from hmr_runtime.topics import ESTIMATOR_STATE, MEAS_TENSIONS, SETPOINTS, Topic, valve_command, valve_state
 from sim_nodes.models.line_actuator import ActuatorParameters
 
+from ..faults import faults_json
 from ..schema import Entry, ScenarioError, integer, non_negative, number, positive
 from .base import NodeSpec, System
 
@@ -203,6 +205,7 @@ class LineTensionIdeal(System):
                         "time_constant_s": v["valves.time_constant_s"],
                         "rate_limit_per_s": v["valves.rate_limit_per_s"],
                         "stale_timeout_s": v["valves.stale_timeout_s"],
+                        "faults_json": faults_json(v["faults"], v["duration_s"], VALVE_KINDS, target=a),
                     },
                     [valve_state(a)],
                     [valve_command(a)],

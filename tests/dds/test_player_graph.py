@@ -96,7 +96,7 @@ def test_paused_playback_is_driven_by_its_services(bag, domain):
     try:
         assert call(node, ex, "is_paused").paused
         # (/clock starts with the playback, after --wait-for and --delay)
-        wait_for(lambda: ex.spin_once(timeout_sec=0.05) or len(clocks) > 10, 30, "/clock while paused")
+        wait_for(lambda: ex.spin_once(timeout_sec=0.05) or len(clocks) > 10, 30, "the clock while paused")
         assert not got and len(set(clocks)) == 1  # paused: nothing played, the clock stands still
         logged = [  # (log time, header stamp): seek goes by log time, the subscriber sees stamps
             (m.log_time_ns, stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp))
