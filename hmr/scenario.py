@@ -235,8 +235,8 @@ def _check_consistency(v: dict[str, Any]) -> None:
     for i, f in enumerate(v["faults"]):
         if "target" in f and f["target"] not in ids:
             raise ScenarioError(
-                f"faults[{i}].target = {f['target']!r}: not a valve of this run (system {v['system']}: "
-                f"{', '.join(ids) if ids else 'no valves'})"
+                f"faults[{i}].target = {f['target']!r}: not an actuator (valve, load cell) of this run "
+                f"(system {v['system']}: {', '.join(ids) if ids else 'none'})"
             )
     if v["estimator.model"] == "wave_force" and not system.actuated:
         raise ScenarioError(

@@ -129,6 +129,7 @@ FAULT_PARAM_CHECKS: dict[str, Checker] = {
     "offset_m": number(),
     "rate_m_s": number(),
     "probability": number(0.0, 1.0),
+    "offset_kn": number(),
     "factor": number(1.0),  # (valve_slow: its time constant x factor)
     "limit": number(0.0, 1.0),  # (valve_saturated: travel +-limit of full opening)
 }
@@ -140,9 +141,9 @@ def fault_list() -> Checker:
 
     def check(key: str, v: Any) -> list[dict[str, Any]]:
         from control_nodes.core.valve import VALVE_KINDS
-        from sim_nodes.models.faults import POSITION_KINDS
+        from sim_nodes.models.faults import SENSOR_KINDS, TENSION_KINDS
 
-        kinds = {**POSITION_KINDS, **VALVE_KINDS}
+        kinds = {**SENSOR_KINDS, **VALVE_KINDS}
         if not isinstance(v, list):
             raise ScenarioError(f"{key} = {str(v)[:60]!r}: expected a list of {{kind, t_s, duration_s, ...}}")
         out = []
@@ -152,7 +153,7 @@ def fault_list() -> Checker:
                 kind = f.get("kind") if isinstance(f, dict) else f
                 raise ScenarioError(f"{where}.kind = {kind!r}: must be one of {', '.join(kinds)}")
             names = kinds[f["kind"]]
-            targeted = f["kind"] in VALVE_KINDS  # (a valve's fault names the valve: target, its id)
+            targeted = f["kind"] in VALVE_KINDS or f["kind"] in TENSION_KINDS  # (names the actuator: target)
             extra = set(f) - {"kind", "t_s", "duration_s", *names, *(("target",) if targeted else ())}
             if extra:
                 raise ScenarioError(f"{where} ({f['kind']}): unknown keys {sorted(extra)} (takes {list(names)})")

@@ -140,9 +140,9 @@ def test_a_valve_fault_names_a_valve_of_the_run():
     assert sc["faults"] == [{"kind": "valve_stuck", "t_s": 3.0, "target": "front_1"}]
     with pytest.raises(ScenarioError, match=r"faults\[0\] \(valve_stuck\): missing \['target'\]"):
         scenario.load(SURGE, ["faults=[{kind: valve_stuck, t_s: 3}]"])
-    with pytest.raises(ScenarioError, match=r"faults\[0\].target = 'front_9': not a valve of this run"):
+    with pytest.raises(ScenarioError, match=r"faults\[0\].target = 'front_9': not an actuator"):
         scenario.load(SURGE, ["faults=[{kind: valve_stuck, t_s: 3, target: front_9}]"])
-    with pytest.raises(ScenarioError, match="no valves"):
+    with pytest.raises(ScenarioError, match="standard: none"):
         scenario.load(SWAY, ["faults=[{kind: valve_stuck, t_s: 3, target: front_1}]"])
     with pytest.raises(ScenarioError, match=r"factor = 0.5: must be >= 1"):
         scenario.load(SURGE, ["faults=[{kind: valve_slow, t_s: 3, target: front_1, factor: 0.5}]"])
@@ -203,3 +203,47 @@ def test_through_the_graph_a_stuck_valve_holds_its_opening_and_the_others_do_not
             assert np.ptp(cmds) > 0.0  # (the loop kept commanding it, changing commands)
         else:
             assert len(set(inside)) > 10  # the others move on
+
+
+# --- load-cell faults (sim_nodes/models/faults.py, TensionFaults) ------------------------------
+def test_each_load_cell_fault_acts_on_its_target_inside_its_window_only():
+    from sim_nodes.models.faults import TensionFaults
+
+    names = ["standard_1", "front_1", "aft_1"]
+
+    def run(kind, **params):
+        tf = TensionFaults([Fault(kind, 2.0, 3.0, params, "front_1")], seed=3)
+        return np.array([tf.apply(k, k * 0.1, names, np.array([1e6, 2e6 + 1e4 * k, 3e6])) for k in range(50)])
+
+    clean = np.array([[1e6, 2e6 + 1e4 * k, 3e6] for k in range(50)])
+    for kind, params in (("tension_bias", {"offset_kn": 200.0}), ("tension_freeze", {}),
+                         ("tension_noise_burst", {"sigma_kn": 50.0})):  # fmt: skip
+        got = run(kind, **params)
+        outside = np.r_[0:20, 30:50]
+        assert np.array_equal(got[outside], clean[outside]), kind
+        assert np.array_equal(got[:, [0, 2]], clean[:, [0, 2]]), kind  # the other cells untouched
+        inside = got[20:30, 1]
+        if kind == "tension_bias":
+            assert np.allclose(inside - clean[20:30, 1], 2e5)
+        elif kind == "tension_freeze":
+            assert (inside == clean[19, 1]).all()
+        else:
+            assert 10e3 < np.std(inside - clean[20:30, 1]) < 150e3
+    assert np.array_equal(run("tension_bias", offset_kn=-5000.0)[20:30, 1], np.zeros(10))  # never below 0
+
+
+def test_through_the_graph_a_biased_load_cell_makes_its_force_loop_pull_that_much_less():
+    """The actuator's force loop closes on the measured tension: a load cell reading 200 kN high
+    makes the real tension settle ~200 kN lower than the fault-free run's, on that actuator."""
+    short = ["duration_s=8", "summary.settle_after_s=4", "excitation.ramp_s=2"]
+    fault = "faults=[{kind: tension_bias, t_s: 3, duration_s: 4, target: front_1, offset_kn: 200}]"
+    r0 = inprocess.run(scenario.load(SURGE, short))
+    r1 = inprocess.run(scenario.load(SURGE, [*short, fault]))
+    sc = scenario.load(SURGE, short)
+    j = sc.actuator_ids.index("front_1")
+    settled = (r0.t_s >= 5.0) & (r0.t_s < 7.0)  # (2 s into the fault: the loop has settled)
+    before = r0.t_s < 3.0
+    assert np.array_equal(r1.tensions_n[before], r0.tensions_n[before])
+    err0 = r0.tensions_n[settled, j] - r0.setpoints_n[settled, j]
+    err1 = r1.tensions_n[settled, j] - r1.setpoints_n[settled, j]
+    assert np.mean(err1 - err0) == pytest.approx(-200e3, rel=0.15)

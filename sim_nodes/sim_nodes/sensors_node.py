@@ -12,7 +12,7 @@ from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import BOOL, FLOAT, STR, ParamSpec
 
-from .models.faults import PositionFaults, faults_from_json
+from .models.faults import PositionFaults, TensionFaults, faults_from_json
 from .models.sensors import SENSORS_PARAMS, sensors_from_params
 
 # faults_json: the scenario's injected faults (hmr.graph.faults_json; models/faults.py checks them)
@@ -23,7 +23,9 @@ class SensorsNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("sensors", PARAMS)
         self.position, self.tension = sensors_from_params(self.p)
-        self.faults = PositionFaults(faults_from_json(self.p["faults_json"]), int(self.p["seed"]))
+        faults = faults_from_json(self.p["faults_json"])
+        self.faults = PositionFaults(faults, int(self.p["seed"]))
+        self.tension_faults = TensionFaults(faults, int(self.p["seed"]))
         self.dt_ns = int(round(self.p["dt_s"] * 1e9))
         self.publisher(T.MEAS_POSITION.name, PositionMeasurement)
         self.subscription(T.PLANT_STATE.name, PlantState, self.on_motion)
@@ -44,7 +46,12 @@ class SensorsNode(GraphNode):
 
     def on_lines(self, msg: LineStateArray) -> None:
         k = self.step_of(msg.header.stamp)
-        measured = self.tension.sample(k, [line.tension_n for line in msg.lines])
+        measured = self.tension_faults.apply(
+            k,
+            stamp_ns(msg.header.stamp) / 1e9,
+            [line.name for line in msg.lines],
+            self.tension.sample(k, [line.tension_n for line in msg.lines]),
+        )
         out = LineStateArray()
         out.header = msg.header
         for line, t in zip(msg.lines, measured, strict=True):

@@ -1,5 +1,6 @@
 """Injected faults of the instruments (issue 11 item 5, the sensor part): what the scenario's
-`faults:` list does to the relative-position sensor between its start and its end.
+`faults:` list does to the relative-position sensor and to an actuator's load cell between its
+start and its end.
 
 Each fault is (kind, start, end, parameters); several may overlap (applied in list order). Like the
 sensor noise, every random draw is seeded by (seed, a stream of its own, the fault's index, the
@@ -13,6 +14,9 @@ step), so a lockstep run with faults repeats exactly and a fault changes nothing
 | position_drift | every sample offset by rate x (t - start) | rate_m_s |
 | position_noise_burst | every sample with more noise | sigma_m |
 | position_outliers | a sample, with the probability, off by +-magnitude | magnitude_m, probability |
+| tension_bias | the target actuator's load cell offset (never below 0) | target, offset_kn |
+| tension_freeze | its last reading before the fault, again and again | target |
+| tension_noise_burst | its readings with more noise (never below 0) | target, sigma_kn |
 
 This module is pure (the sensors node applies it; hmr.faults checks a scenario's list)."""
 
@@ -37,6 +41,13 @@ POSITION_KINDS: dict[str, tuple[str, ...]] = {
     "position_noise_burst": ("sigma_m",),
     "position_outliers": ("magnitude_m", "probability"),
 }
+# an actuator's load cell (target: the actuator's id, the line's name in the line tensions)
+TENSION_KINDS: dict[str, tuple[str, ...]] = {
+    "tension_bias": ("offset_kn",),
+    "tension_freeze": (),
+    "tension_noise_burst": ("sigma_kn",),
+}
+SENSOR_KINDS = {**POSITION_KINDS, **TENSION_KINDS}
 
 
 @dataclass(frozen=True)
@@ -45,6 +56,7 @@ class Fault:
     start_s: float
     end_s: float  # (inf: to the end of the run)
     params: dict[str, float] = field(default_factory=dict)
+    target: str = ""  # (a tension fault's load cell: the actuator's id)
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s < self.end_s
@@ -61,9 +73,12 @@ def faults_from_json(text: str) -> list[Fault]:
         raise ValueError("faults_json: expected a list of faults")
     out = []
     for i, f in enumerate(raw):
-        if not isinstance(f, dict) or f.get("kind") not in POSITION_KINDS:
-            raise ValueError(f"faults_json[{i}]: kind must be one of {', '.join(POSITION_KINDS)}")
-        names = POSITION_KINDS[f["kind"]]
+        if not isinstance(f, dict) or f.get("kind") not in SENSOR_KINDS:
+            raise ValueError(f"faults_json[{i}]: kind must be one of {', '.join(SENSOR_KINDS)}")
+        names = SENSOR_KINDS[f["kind"]]
+        target = f.get("target", "")
+        if (f["kind"] in TENSION_KINDS) != (isinstance(target, str) and bool(target)):
+            raise ValueError(f"faults_json[{i}] ({f['kind']}): a tension fault has a target, a position fault none")
         params = f.get("params", {})
         if not isinstance(params, dict) or set(params) != set(names):
             raise ValueError(f"faults_json[{i}] ({f['kind']}): expected the parameters {list(names)}")
@@ -72,7 +87,8 @@ def faults_from_json(text: str) -> list[Fault]:
             raise ValueError(f"faults_json[{i}] ({f['kind']}): start_s, end_s and parameters must be numbers")
         if not 0.0 <= f["start_s"] < f["end_s"]:
             raise ValueError(f"faults_json[{i}] ({f['kind']}): needs 0 <= start_s < end_s")
-        out.append(Fault(f["kind"], float(f["start_s"]), float(f["end_s"]), {k: float(v) for k, v in params.items()}))
+        values_ = {k: float(v) for k, v in params.items()}
+        out.append(Fault(f["kind"], float(f["start_s"]), float(f["end_s"]), values_, target))
     return out
 
 
@@ -123,3 +139,39 @@ class PositionFaults:
             d = f.params["magnitude_m"] * (1.0 if rng.uniform() < 0.5 else -1.0)
             return replace(s, x_m=s.x_m + d, y_m=s.y_m + d)
         raise ValueError(f"unknown fault kind {k!r}")  # (faults_from_json refuses it first)
+
+
+class TensionFaults:
+    """Applies the active load-cell faults to each step's readings (freeze keeps the target's last
+    reading before its window), in step order."""
+
+    def __init__(self, faults: list[Fault], seed: int) -> None:
+        self.faults = [f for f in faults if f.kind in TENSION_KINDS]
+        self.seed = seed
+        self._last: dict[str, float] = {}
+        self._held: dict[int, float | None] = {}
+
+    def apply(self, step: int, t_s: float, names: list[str], values_n: np.ndarray) -> np.ndarray:
+        if not self.faults:
+            return values_n
+        out = np.array(values_n, dtype=float)
+        index = {n: j for j, n in enumerate(names)}
+        for i, f in enumerate(self.faults):
+            j = index.get(f.target)
+            if j is None:
+                continue
+            if not f.active(t_s):
+                self._held.pop(i, None)
+                continue
+            if f.kind == "tension_bias":
+                out[j] = max(0.0, out[j] + f.params["offset_kn"] * 1e3)
+            elif f.kind == "tension_freeze":
+                held = self._held.setdefault(i, self._last.get(f.target))
+                out[j] = out[j] if held is None else held
+            elif f.kind == "tension_noise_burst":
+                rng = np.random.default_rng([self.seed, _FAULT_STREAM, i, step])
+                out[j] = max(0.0, out[j] + float(rng.normal(0.0, f.params["sigma_kn"] * 1e3)))
+        for n, j in index.items():
+            if not any(f.active(t_s) and f.target == n for f in self.faults):
+                self._last[n] = float(values_n[j])
+        return out
