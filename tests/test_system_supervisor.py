@@ -1,0 +1,120 @@
+"""The supervisor for every system, its pure core (issue 11 item 4; control_nodes/core/
+system_supervisor.py): limits with warning and fault levels and persistence, heartbeats in sim
+time, and the state machine NORMAL -> DEGRADED -> NORMAL, and -> FAIL_SAFE (latched). Not wired
+into the graph yet (said so in its module)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from control_nodes.core.system_supervisor import (
+    DEGRADED,
+    FAIL_SAFE,
+    FAIL_SAFE_ACTIONS,
+    NORMAL,
+    Heartbeat,
+    Limit,
+    SystemSupervisor,
+    line_tension_limits,
+)
+
+DT = 0.05
+
+
+def run(sup, readings_at, t_end=10.0):
+    """Step the supervisor every DT with readings_at(t) -> dict; the state at each step."""
+    states = []
+    for k in range(int(round(t_end / DT))):
+        t = k * DT
+        states.append((round(t, 6), sup.update(t, readings_at(t))))
+    return states
+
+
+def test_a_warning_degrades_and_clearing_it_long_enough_recovers():
+    sup = SystemSupervisor([Limit("tension", "T", warn=90.0, fault=100.0)], recover_s=1.0)
+    states = run(sup, lambda t: {"T": 95.0 if 2.0 <= t < 3.0 else 50.0})
+    at = dict(states)
+    assert at[1.95] == NORMAL and at[2.0] == DEGRADED and at[2.95] == DEGRADED
+    assert at[3.5] == DEGRADED and at[4.0] == NORMAL  # clear from 3.0 s, for 1 s
+    assert [(round(t, 2), a, b) for t, a, b, _ in sup.transitions] == [(2.0, NORMAL, DEGRADED), (4.0, DEGRADED, NORMAL)]
+    assert "tension warning: 95" in sup.transitions[0][3]
+
+
+def test_a_fault_latches_fail_safe_and_names_why():
+    sup = SystemSupervisor([Limit("tension front_1", "T", warn=90.0, fault=100.0, unit=" kN")])
+    states = run(sup, lambda t: {"T": 120.0 if 5.0 <= t < 5.1 else 50.0})
+    at = dict(states)
+    assert at[4.95] == NORMAL and at[5.0] == FAIL_SAFE and at[9.95] == FAIL_SAFE  # latched
+    assert sup.fail_safe_time_s == 5.0 and "tension front_1 fault: 120 kN above 100 kN" in sup.reason
+
+
+def test_persistence_and_direction():
+    # a fault level that must hold 1 s: a 0.5 s excursion only warns
+    lim = Limit("valve", "e", warn=0.2, fault=0.2, fault_persist_s=1.0)
+    sup = SystemSupervisor([lim], recover_s=0.5)
+    at = dict(run(sup, lambda t: {"e": 0.5 if 2.0 <= t < 2.5 else 0.0}))
+    assert at[2.0] == DEGRADED and FAIL_SAFE not in at.values()
+    sup = SystemSupervisor([lim])
+    at = dict(run(sup, lambda t: {"e": 0.5 if t >= 2.0 else 0.0}))
+    assert at[2.95] == DEGRADED and at[3.0] == FAIL_SAFE  # held 1 s
+    # below: a supply pressure falling
+    sup = SystemSupervisor([Limit("supply", "p", warn=110.0, fault=100.0, below=True)])
+    at = dict(run(sup, lambda t: {"p": 200.0 - 20.0 * t}))
+    assert at[4.0] == NORMAL and at[4.55] == DEGRADED and at[5.05] == FAIL_SAFE
+    # a reading that is not a number is a fault
+    sup = SystemSupervisor([Limit("x", "x", warn=1.0)])
+    assert sup.update(0.0, {"x": math.nan}) == FAIL_SAFE
+
+
+def test_a_silent_reading_is_a_fault_after_its_timeout():
+    sup = SystemSupervisor([Limit("motion", "x", warn=0.15)], [Heartbeat("position sensor", "x", 0.5)])
+    at = dict(run(sup, lambda t: {"x": 0.0} if t < 3.0 else {}))
+    assert at[3.4] == NORMAL and at[3.5] == FAIL_SAFE  # last seen at 2.95 s: 0.5 s later (sim time)
+    assert "position sensor: no x for 0.5" in sup.reason
+    # and one that never came at all counts from the start
+    sup = SystemSupervisor([], [Heartbeat("load cell", "T", 0.5)])
+    at = dict(run(sup, lambda t: {"other": 1.0}))
+    assert at[0.45] == NORMAL and at[0.55] == FAIL_SAFE
+
+
+@pytest.mark.parametrize(
+    "limit",
+    [
+        dict(name="a", key="a"),  # no level
+        dict(name="a", key="a", warn=2.0, fault=1.0),  # warning after the fault
+        dict(name="a", key="a", warn=1.0, fault=2.0, below=True),  # the same, below
+        dict(name="a", key="a", warn=1.0, warn_persist_s=-1.0),
+    ],
+)
+def test_a_bad_limit_is_refused(limit):
+    with pytest.raises(ValueError, match="limit a"):
+        Limit(**limit)
+
+
+def test_the_line_tension_monitors_catch_each_fault_kind_they_are_for():
+    limits, beats = line_tension_limits(
+        ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, stroke_m=2.0, relief_pa=350e5, supply_min_pa=150e5
+    )
+    normal = {"tension:front_1": 1e6, "pressure:front_1": 200e5, "stroke:front_1": 1.0, "valve_error:front_1": 0.01,
+              "motion": 0.1, "supply": 200e5, "refusals": 0}  # fmt: skip
+    cases = {
+        "tension:front_1": (3.8e6, DEGRADED, 4.2e6),  # 90 % of 2 x 2000 kN warns, over it faults
+        "pressure:front_1": (330e5, DEGRADED, 360e5),
+        "stroke:front_1": (1.85, DEGRADED, 1.95),
+        "supply": (160e5, DEGRADED, 140e5),
+        "refusals": (3, DEGRADED, 5),
+        "motion": (0.2, DEGRADED, None),  # the requirement: it warns, never fails safe
+    }
+    for key, (warn_value, warn_state, fault_value) in cases.items():
+        sup = SystemSupervisor(limits, beats)
+        assert sup.update(0.0, normal) == NORMAL
+        assert sup.update(0.05, {**normal, key: warn_value}) == warn_state, key
+        if fault_value is not None:
+            assert sup.update(0.1, {**normal, key: fault_value}) == FAIL_SAFE, key
+    # a stuck valve: its opening off its command by more than 0.2 - warns, fails safe after 1 s
+    sup = SystemSupervisor(limits, beats)
+    at = dict(run(sup, lambda t: {**normal, "valve_error:front_1": 0.3 if t >= 1.0 else 0.0}, t_end=3.0))
+    assert at[1.0] == DEGRADED and at[1.95] == DEGRADED and at[2.0] == FAIL_SAFE
+    assert set(FAIL_SAFE_ACTIONS) >= {"clamping", "line_tension", "line_tension_ideal", "standard"}
