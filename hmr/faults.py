@@ -10,18 +10,16 @@ from typing import Any
 from sim_nodes.models.faults import SENSOR_KINDS
 
 
-def faults_json(
-    faults: list[dict[str, Any]], duration_s: float, kinds: Any = SENSOR_KINDS, target: str | None = None
-) -> str:
+def faults_json(faults: list[dict[str, Any]], kinds: Any = SENSOR_KINDS, target: str | None = None) -> str:
     """The scenario's faults of these kinds (and, given, this target) as a node's `faults_json`
-    parameter, each with its window (a fault without duration_s lasts past the run's end): the
+    parameter, each with its window (a fault without duration_s: end_s null, to the end): the
     sensors node takes the instruments' (the position sensor's, the load cells'), each valve node
     its own."""
     out = []
     for f in faults:
         if f["kind"] not in kinds or (target is not None and f.get("target") != target):
             continue
-        end = f["t_s"] + f["duration_s"] if "duration_s" in f else duration_s + 1.0
+        end = f["t_s"] + f["duration_s"] if "duration_s" in f else None  # (null: to the end of the run)
         params = {k: v for k, v in f.items() if k not in ("kind", "t_s", "duration_s", "target")}
         g = {"kind": f["kind"], "start_s": f["t_s"], "end_s": end, "params": params}
         if "target" in f and f["kind"] in SENSOR_KINDS:

@@ -134,8 +134,8 @@ SCHEMA: dict[str, Entry] = {
         fault_list(),
         [],
         "injected faults: a list of {kind, t_s, duration_s (default: to the end), [target,] parameters} - "
-        "the position sensor's (sim_nodes/models/faults.py) and a valve's, target its id "
-        "(control_nodes/core/valve.py); docs/faults.md",
+        "the position sensor's and a load cell's (sim_nodes/models/faults.py), a valve's "
+        "(control_nodes/core/valve.py); a load cell's or valve's names its actuator (target); docs/faults.md",
     ),
     "qos.best_effort_topics": (
         topic_names(),
@@ -235,7 +235,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
                 "dropout_probability": v["sensors.dropout_probability"],
                 "tension_noise_n": v["sensors.tension_noise_kn"] * 1e3,
                 "actuated": bool(act),
-                "faults_json": faults_json(v["faults"], v["duration_s"]),
+                "faults_json": faults_json(v["faults"]),
             },
             [MEAS_POSITION] + ([MEAS_TENSIONS] if act else []),
             [PLANT_STATE] + ([LINE_STATES] if act else []),

@@ -233,6 +233,12 @@ def _check_consistency(v: dict[str, Any]) -> None:
     system = systems.get(v["system"])
     ids = system.actuator_ids(v)
     for i, f in enumerate(v["faults"]):
+        if f["t_s"] >= v["duration_s"]:
+            raise ScenarioError(
+                f"faults[{i}].t_s = {f['t_s']!r}: at or after the run's end (duration_s = {v['duration_s']!r})"
+            )
+        if f["kind"].startswith("position_") and system.tracking(v):
+            raise ScenarioError(f"faults[{i}] ({f['kind']}): a tension-tracking run has no estimator to feed")
         if "target" in f and f["target"] not in ids:
             raise ScenarioError(
                 f"faults[{i}].target = {f['target']!r}: not an actuator (valve, load cell) of this run "

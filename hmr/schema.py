@@ -125,31 +125,34 @@ def topic_names() -> Checker:
     return check
 
 
-FAULT_PARAM_CHECKS: dict[str, Checker] = {
-    "offset_m": number(),
-    "rate_m_s": number(),
-    "probability": number(0.0, 1.0),
-    "offset_kn": number(),
-    "factor": number(1.0),  # (valve_slow: its time constant x factor)
-    "limit": number(0.0, 1.0),  # (valve_saturated: travel +-limit of full opening)
-}
+def _fault_param_checks() -> dict[str, Checker]:
+    """Every fault parameter's checker, from the bounds the nodes check them against again."""
+    from control_nodes.core.valve import MAX_SLOW_FACTOR
+    from sim_nodes.models.faults import PARAM_BOUNDS
+
+    out = {n: number(lo, hi) for n, (lo, hi) in PARAM_BOUNDS.items()}
+    out["factor"] = number(1.0, MAX_SLOW_FACTOR)  # (valve_slow: its time constant x factor)
+    out["limit"] = number(0.0, 1.0)  # (valve_saturated: the drive's command at most +-limit)
+    return out
 
 
 def fault_list() -> Checker:
-    """The scenario's `faults:` - a list of {kind, t_s, duration_s (default: to the end), and the
-    kind's parameters} (sim_nodes.models.faults.POSITION_KINDS), every field named when wrong."""
+    """The scenario's `faults:` - a list of {kind, t_s, duration_s (default: to the end), target (a
+    load cell's or valve's fault: the actuator's id), and the kind's parameters} (sim_nodes.models.
+    faults.SENSOR_KINDS, control_nodes.core.valve.VALVE_KINDS), every field named when wrong."""
 
     def check(key: str, v: Any) -> list[dict[str, Any]]:
         from control_nodes.core.valve import VALVE_KINDS
         from sim_nodes.models.faults import SENSOR_KINDS, TENSION_KINDS
 
         kinds = {**SENSOR_KINDS, **VALVE_KINDS}
+        checks = _fault_param_checks()
         if not isinstance(v, list):
             raise ScenarioError(f"{key} = {str(v)[:60]!r}: expected a list of {{kind, t_s, duration_s, ...}}")
         out = []
         for i, f in enumerate(v):
             where = f"{key}[{i}]"
-            if not isinstance(f, dict) or f.get("kind") not in kinds:
+            if not isinstance(f, dict) or not isinstance(f.get("kind"), str) or f.get("kind") not in kinds:
                 kind = f.get("kind") if isinstance(f, dict) else f
                 raise ScenarioError(f"{where}.kind = {kind!r}: must be one of {', '.join(kinds)}")
             names = kinds[f["kind"]]
@@ -166,7 +169,7 @@ def fault_list() -> Checker:
             if "duration_s" in f:
                 g["duration_s"] = positive()(f"{where}.duration_s", f["duration_s"])
             for n in names:  # (offsets and rates signed; spreads and magnitudes >= 0; a probability in 0..1)
-                g[n] = FAULT_PARAM_CHECKS.get(n, non_negative())(f"{where}.{n}", f[n])
+                g[n] = checks[n](f"{where}.{n}", f[n])
             out.append(g)
         return out
 

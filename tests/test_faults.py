@@ -34,11 +34,13 @@ SWAY = SCENARIOS / "standard_sway.yaml"
         ("[{kind: position_outliers, t_s: 1, magnitude_m: 0.5, probability: 2}]", r"probability = 2"),
         ("[{kind: position_noise_burst, t_s: 1, sigma_m: -0.1}]", r"sigma_m = -0.1"),
         ("{kind: position_freeze}", r"faults = .*expected a list"),
+        ("[{kind: [a], t_s: 1}]", r"faults\[0\].kind = \['a'\]: must be one of"),
+        ("[{kind: position_freeze, t_s: 31}]", r"faults\[0\].t_s = 31.0: at or after the run's end"),
     ],
 )
 def test_a_bad_fault_is_refused_naming_it(faults, message):
     with pytest.raises(ScenarioError, match=message):
-        scenario.load(SWAY, [f"faults={faults}"])
+        scenario.load(SWAY, ["duration_s=30", "summary.settle_after_s=10", f"faults={faults}"])
 
 
 def test_the_sensors_node_checks_its_faults_parameter_again():
@@ -49,22 +51,32 @@ def test_the_sensors_node_checks_its_faults_parameter_again():
         ('[{"kind": "x"}]', "kind must be"),
         ('[{"kind": "position_bias", "start_s": 0, "end_s": 1, "params": {}}]', "offset_m"),
         ('[{"kind": "position_freeze", "start_s": 2, "end_s": 1, "params": {}}]', "start_s < end_s"),
-    ]
+        ('[{"kind": ["a"]}]', "kind must be"),
+        ('[{"kind": "position_outliers", "start_s": 0, "end_s": null, "params": {"magnitude_m": 1, "probability": 7}}]',
+         "probability = 7"),
+        ('[{"kind": "position_noise_burst", "start_s": 0, "end_s": 1, "params": {"sigma_m": -1}}]', "sigma_m = -1"),
+        ('[{"kind": "position_bias", "start_s": true, "end_s": 1, "params": {"offset_m": 1}}]', "start_s"),
+    ]  # fmt: skip
     for bad, msg in bad_ones:
         with pytest.raises(ValueError, match=msg):
             faults_from_json(bad)
 
 
 SENSOR = PositionSensor(0.002, 1, 0.0, 7)
+S = 1_000_000_000
 
 
-def stream(faults, steps=200, dt=0.1):
+def F(kind, start_s, end_s, params=None, target=""):  # noqa: N802 - (a Fault in seconds)
+    return Fault(kind, round(start_s * S), None if end_s is None else round(end_s * S), params or {}, target)
+
+
+def stream(faults, steps=200, dt=0.1, sensor=SENSOR):
     """Samples of a sensor on y = sin(t) through the faults, step by step."""
     pf = PositionFaults(faults, seed=7)
     out = []
     for k in range(steps):
         t = k * dt
-        out.append(pf.apply(k, t, SENSOR.sample(k, 0.0, math.sin(t))))
+        out.append(pf.apply(k, round(t * S), sensor.sample(k, 0.0, math.sin(t))))
     return out
 
 
@@ -73,7 +85,7 @@ def test_each_kind_acts_inside_its_window_only():
     window = range(50, 100)  # t = 5 .. 10 s
     for kind, names in POSITION_KINDS.items():
         params = {"offset_m": 0.3, "rate_m_s": 0.05, "sigma_m": 0.2, "magnitude_m": 0.5, "probability": 0.5}
-        got = stream([Fault(kind, 5.0, 10.0, {n: params[n] for n in names})])
+        got = stream([F(kind, 5.0, 10.0, {n: params[n] for n in names})])
         for k in range(200):
             if k not in window:
                 assert got[k] == clean[k], (kind, k)  # outside the window, exactly the sensor's
@@ -93,9 +105,28 @@ def test_each_kind_acts_inside_its_window_only():
         elif kind == "position_outliers":
             jumps = np.abs(dy) > 1e-12
             assert 10 < jumps.sum() < 40 and np.allclose(np.abs(dy[jumps]), 0.5)
-    assert stream([Fault("position_noise_burst", 5.0, 10.0, {"sigma_m": 0.2})]) == stream(
-        [Fault("position_noise_burst", 5.0, 10.0, {"sigma_m": 0.2})]
+    assert stream([F("position_noise_burst", 5.0, 10.0, {"sigma_m": 0.2})]) == stream(
+        [F("position_noise_burst", 5.0, 10.0, {"sigma_m": 0.2})]
     )  # seeded: the same run twice
+
+
+def test_a_fault_acts_only_where_the_sensor_samples_and_a_freeze_holds_what_was_given():
+    """(Review findings: a freeze once gave a valid sample on every exchange step of a sensor that
+    samples every tenth, and held nothing when it started at 0 or under another fault.)"""
+    slow = PositionSensor(0.002, 10, 0.0, 7)  # one sample in ten steps
+    clean = stream([], sensor=slow)
+    for kind in POSITION_KINDS:
+        params = {"offset_m": 0.3, "rate_m_s": 0.05, "sigma_m": 0.2, "magnitude_m": 0.5, "probability": 0.5}
+        got = stream([F(kind, 5.0, 10.0, {n: params[n] for n in POSITION_KINDS[kind]})], sensor=slow)
+        assert [g.valid for g in got] <= [c.valid for c in clean] or kind == "position_dropout"
+        assert sum(g.valid for g in got) <= sum(c.valid for c in clean), kind  # never more samples
+    # a freeze from t = 0 holds its first sample; under an earlier bias it holds the biased one
+    got = stream([F("position_freeze", 0.0, 5.0)], sensor=slow)
+    assert len({(g.x_m, g.y_m) for g in got[:50] if g.valid}) == 1 and got[0].valid
+    bias_then_freeze = [F("position_bias", 1.0, None, {"offset_m": 0.5}), F("position_freeze", 2.0, 3.0)]
+    got = stream(bias_then_freeze, sensor=slow)
+    held = {g.y_m for g in got[20:30] if g.valid}
+    assert held == {got[10].y_m} and got[10].y_m == clean[10].y_m + 0.5  # the last sample given: biased
 
 
 def _by_stamp(msgs):
@@ -158,7 +189,7 @@ def _valve(faults_json):
     for k in range(100):  # 5 s at 20 Hz, command 0.8 from the start, the fault from 2 s to 3 s
         t = k * 0.05
         v.set_command(0.8)
-        out.append(v.advance(0.05, faults.state(t)))
+        out.append(v.advance(0.05, faults.state(round(t * S))))
     return np.array(out)
 
 
@@ -174,14 +205,20 @@ def test_each_valve_fault_acts_on_the_spool_inside_its_window_only():
     slow = _valve(_fj("valve_slow", factor=4.0))
     assert np.array_equal(slow[:40], clean[:40]) and (np.abs(0.8 - slow[w]) >= np.abs(0.8 - clean[w])).all()
     sat = _valve(_fj("valve_saturated", limit=0.3))
-    assert np.array_equal(sat[:40], clean[:40]) and np.abs(sat[w]).max() <= 0.3 and sat[-1] > 0.7
+    assert np.array_equal(sat[:40], clean[:40]) and sat[-1] > 0.7  # (and back to its command after)
+    assert (np.diff(sat[40:60]) < 0).all() and 0.3 < sat[
+        59
+    ] < 0.4  # down toward the limit with its lag (0.5 s), no snap
+    assert sat[40] > 0.5  # (one step in: still near where it was)
     # a stuck valve does not close on a trip either (the fail-safe cannot move it)
     from control_nodes.core.valve import ValveDriver, ValveFaults
 
     v, f = ValveDriver(0.5, opening=0.6), ValveFaults(_fj("valve_stuck"))
     v.trip()
-    assert v.advance(0.05, f.state(2.5)) == 0.6 and v.advance(0.05, f.state(3.5)) < 0.6
-    for bad in (_fj("valve_slow", factor=0.5), _fj("valve_saturated", limit=2.0), _fj("valve_stuck", x=1.0)):
+    assert v.advance(0.05, f.state(round(2.5 * S))) == 0.6 and v.advance(0.05, f.state(round(3.5 * S))) < 0.6
+    bads = (_fj("valve_slow", factor=0.5), _fj("valve_slow", factor=1e15), _fj("valve_saturated", limit=2.0),
+            _fj("valve_stuck", x=1.0), '[{"kind": ["valve_stuck"]}]')  # fmt: skip
+    for bad in bads:
         with pytest.raises(ValueError):
             ValveFaults(bad)
 
@@ -211,14 +248,16 @@ def test_each_load_cell_fault_acts_on_its_target_inside_its_window_only():
 
     names = ["standard_1", "front_1", "aft_1"]
 
-    def run(kind, **params):
-        tf = TensionFaults([Fault(kind, 2.0, 3.0, params, "front_1")], seed=3)
-        return np.array([tf.apply(k, k * 0.1, names, np.array([1e6, 2e6 + 1e4 * k, 3e6])) for k in range(50)])
+    def run(*faults):
+        tf = TensionFaults(list(faults), seed=3)
+        return np.array(
+            [tf.apply(k, round(k * 0.1 * S), names, np.array([1e6, 2e6 + 1e4 * k, 3e6])) for k in range(50)]
+        )
 
     clean = np.array([[1e6, 2e6 + 1e4 * k, 3e6] for k in range(50)])
     for kind, params in (("tension_bias", {"offset_kn": 200.0}), ("tension_freeze", {}),
                          ("tension_noise_burst", {"sigma_kn": 50.0})):  # fmt: skip
-        got = run(kind, **params)
+        got = run(F(kind, 2.0, 3.0, params, "front_1"))
         outside = np.r_[0:20, 30:50]
         assert np.array_equal(got[outside], clean[outside]), kind
         assert np.array_equal(got[:, [0, 2]], clean[:, [0, 2]]), kind  # the other cells untouched
@@ -229,7 +268,19 @@ def test_each_load_cell_fault_acts_on_its_target_inside_its_window_only():
             assert (inside == clean[19, 1]).all()
         else:
             assert 10e3 < np.std(inside - clean[20:30, 1]) < 150e3
-    assert np.array_equal(run("tension_bias", offset_kn=-5000.0)[20:30, 1], np.zeros(10))  # never below 0
+    assert np.array_equal(run(F("tension_bias", 2.0, 3.0, {"offset_kn": -5000.0}, "front_1"))[20:30, 1], np.zeros(10))
+    # a freeze from 0 holds the first reading; after a bias, the biased reading it was given
+    assert (run(F("tension_freeze", 0.0, 1.0, {}, "front_1"))[:10, 1] == 2e6).all()
+    got = run(
+        F("tension_bias", 1.0, None, {"offset_kn": 100.0}, "front_1"), F("tension_freeze", 2.0, 3.0, {}, "front_1")
+    )
+    assert (got[20:30, 1] == clean[19, 1] + 1e5).all()
+    # the position and the tension noise bursts draw from streams of their own
+    from sim_nodes.models.faults import PositionFaults as PF
+
+    p = PF([F("position_noise_burst", 0.0, None, {"sigma_m": 1.0})], 3).apply(0, 0, SENSOR.sample(0, 0.0, 0.0))
+    t = run(F("tension_noise_burst", 0.0, None, {"sigma_kn": 1.0}, "front_1"))[0, 1] - 2e6
+    assert not math.isclose(p.y_m - SENSOR.sample(0, 0.0, 0.0).y_m, t / 1e3, rel_tol=1e-2)
 
 
 def test_through_the_graph_a_biased_load_cell_makes_its_force_loop_pull_that_much_less():

@@ -3,6 +3,7 @@ reads one (the graph runs are in tests/dds/test_rehearse_graph.py and test_graph
 
 from __future__ import annotations
 
+import json
 import shutil
 import struct
 
@@ -158,6 +159,18 @@ def test_an_override_of_what_the_bag_replays_is_refused_naming_it(tmp_path, key,
     bag, _, _ = recorded_bag(tmp_path)
     with pytest.raises(rehearse.RehearsalError, match=named):
         rehearse.plan(bag, [key])
+
+
+def test_a_sensor_fault_is_refused_in_a_rehearsal_and_a_valve_fault_is_rehearsed(tmp_path):
+    """Issue 11 item 5: the sensors are the bag's, so a sensor fault cannot be rehearsed; a valve's
+    fault is applied by its valve node, a node of the stack (open loop: only its state changes)."""
+    bag, _, _ = recorded_bag(tmp_path)
+    with pytest.raises(rehearse.RehearsalError, match="sensors's faults_json"):
+        rehearse.plan(bag, ["faults=[{kind: position_freeze, t_s: 1}]"])
+    p = rehearse.plan(bag, ["faults=[{kind: valve_stuck, t_s: 1, target: front_1}]"])
+    (valve,) = [s for s in p.specs if s.name == "valve_front_1"]
+    assert json.loads(valve.params["faults_json"])[0]["kind"] == "valve_stuck"
+    assert all(json.loads(s.params["faults_json"]) == [] for s in p.specs if s.name.startswith("valve_aft"))
 
 
 def test_a_bag_without_its_scenario_or_a_fed_topic_is_refused(tmp_path):

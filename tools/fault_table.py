@@ -39,7 +39,7 @@ CASES = [
 
 def main() -> int:
     print(
-        "| fault (5 s from t = 20 s) | samples in the window | invalid (known lost) | refused by the gate "
+        "| fault (5 s from t = 20 s) | samples the healthy sensor gives | samples given | refused by the gate "
         "| first refusal after the start | taken although faulty |"
     )
     print("|---|---|---|---|---|---|")
@@ -50,12 +50,15 @@ def main() -> int:
         sent = inprocess.run_graph(scenario.load(SCENARIO, [*SHORT, f"faults=[{fault}]"]))
         meas = {stamp_ns(m.header.stamp): m for m in sent[T.MEAS_POSITION.name]}
         est = {stamp_ns(m.header.stamp): m for m in sent[T.ESTIMATOR_STATE.name]}
-        window = [ns for ns in sorted(meas) if T0 <= ns / 1e9 < T0 + 5.0 and clean[ns].valid]
-        invalid = [ns for ns in window if not meas[ns].valid]
+        window = [ns for ns in sorted(meas) if T0 <= ns / 1e9 < T0 + 5.0]  # (every exchange step in it)
+        healthy = [ns for ns in window if clean[ns].valid]
+        given = [ns for ns in window if meas[ns].valid]
         refused = [ns for ns in window if est[ns].measurement_rejected]
-        faulty_taken = [ns for ns in window if est[ns].measurement_used and meas[ns].y_m != clean[ns].y_m]
+        faulty = [
+            ns for ns in given if est[ns].measurement_used and (not clean[ns].valid or meas[ns].y_m != clean[ns].y_m)
+        ]
         first = f"{refused[0] / 1e9 - T0:.1f} s" if refused else "never"
-        print(f"| {label} | {len(window)} | {len(invalid)} | {len(refused)} | {first} | {len(faulty_taken)} |")
+        print(f"| {label} | {len(healthy)} | {len(given)} | {len(refused)} | {first} | {len(faulty)} |")
     valve_table()
     return 0
 
@@ -73,22 +76,31 @@ def valve_table() -> None:
 
     print()
     print("| fault (front_1's valve, 5 s from t = 20 s) | max abs x, 20 .. 30 s: clean -> faulted | "
-          "max abs(command - opening) of front_1, 20 .. 25 s: clean -> faulted |")  # fmt: skip
-    print("|---|---|---|")
+          "front_1's tension min, 20 .. 30 s: clean -> faulted | front_1 under 10 kN | "
+          "max abs(command - opening), 20 .. 25 s: clean -> faulted |")  # fmt: skip
+    print("|---|---|---|---|---|")
 
-    def figures(sets: list[str]) -> tuple[float, float]:
-        sent = inprocess.run_graph(scenario.load(SURGE, sets))
-        x = [(stamp_ns(m.header.stamp) / 1e9, m.pose.pose.position.x) for m in sent[T.RELATIVE_MOTION.name]]
+    def figures(sets: list[str]) -> tuple[float, float, float, float]:
+        sc = scenario.load(SURGE, sets)
+        r = inprocess.run(sc)
+        j = sc.actuator_ids.index("front_1")
+        w = (r.t_s >= 20.0) & (r.t_s < 30.0)
+        sent = inprocess.run_graph(sc)
         v = [(stamp_ns(m.header.stamp) / 1e9, m.command - m.opening) for m in sent[T.valve_state("front_1").name]]
         return (
-            max(abs(a) for t, a in x if 20.0 <= t < 30.0),
-            float(np.max([abs(d) for t, d in v if 20.0 <= t < 25.0])),
+            float(np.max(np.abs(r.x_m[w]))),
+            float(np.min(r.tensions_n[w, j])) / 1e3,
+            float(np.sum(r.tensions_n[w, j] < 10e3)) * sc.dt_s,  # (the stand-in's slack band: 10 kN)
+            max(abs(d) for t, d in v if 20.0 <= t < 25.0),
         )
 
-    x0, d0 = figures(SHORT)
+    x0, t0, s0, d0 = figures(SHORT)
     for label, fault in VALVE_CASES:
-        x1, d1 = figures([*SHORT, f"faults=[{fault}]"])
-        print(f"| {label} | {x0:.3f} -> {x1:.3f} m | {d0:.3f} -> {d1:.3f} |")
+        x1, t1, s1, d1 = figures([*SHORT, f"faults=[{fault}]"])
+        print(
+            f"| {label} | {x0:.3f} -> {x1:.3f} m | {t0:.1f} -> {t1:.1f} kN | {s0:.2f} -> {s1:.2f} s "
+            f"| {d0:.3f} -> {d1:.3f} |"
+        )
 
 
 if __name__ == "__main__":

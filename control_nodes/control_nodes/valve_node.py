@@ -50,7 +50,7 @@ class ValveNode(GraphNode):
         self._last_stamp = msg.header.stamp
         if not self.core.fail_safe:
             self.core.set_command(msg.command)
-        mean = self.core.advance(self.p["dt_s"], self.faults.state(stamp_ns(msg.header.stamp) / 1e9))
+        mean = self.core.advance(self.p["dt_s"], self.faults.state(stamp_ns(msg.header.stamp)))
         self._publish(msg.header.stamp, msg.command, mean)
 
     def _publish(self, stamp, command: float, opening: float) -> None:
@@ -66,8 +66,8 @@ class ValveNode(GraphNode):
         if age_s > self.p["stale_timeout_s"]:
             self.core.trip()
             self.get_logger().error(f"valve {self.vid}: command stream stale for {age_s:.2f} s, closing (fail-safe)")
-            t_s = stamp_ns(self._last_stamp) / 1e9 if self._last_stamp is not None else 0.0
-            self._publish(self._last_stamp, 0.0, self.core.advance(self.p["dt_s"], self.faults.state(t_s)))
+            t_ns = stamp_ns(self._last_stamp) if self._last_stamp is not None else 0
+            self._publish(self._last_stamp, 0.0, self.core.advance(self.p["dt_s"], self.faults.state(t_ns)))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -205,7 +205,7 @@ class LineTensionIdeal(System):
                         "time_constant_s": v["valves.time_constant_s"],
                         "rate_limit_per_s": v["valves.rate_limit_per_s"],
                         "stale_timeout_s": v["valves.stale_timeout_s"],
-                        "faults_json": faults_json(v["faults"], v["duration_s"], VALVE_KINDS, target=a),
+                        "faults_json": faults_json(v["faults"], VALVE_KINDS, target=a),
                     },
                     [valve_state(a)],
                     [valve_command(a)],

@@ -38,7 +38,7 @@ class SensorsNode(GraphNode):
 
     def on_motion(self, msg: PlantState) -> None:
         k = self.step_of(msg.header.stamp)
-        s = self.faults.apply(k, stamp_ns(msg.header.stamp) / 1e9, self.position.sample(k, msg.x_m, msg.y_m))
+        s = self.faults.apply(k, stamp_ns(msg.header.stamp), self.position.sample(k, msg.x_m, msg.y_m))
         out = PositionMeasurement(valid=s.valid, x_m=s.x_m, y_m=s.y_m, sigma_m=s.sigma_m)
         out.header.stamp = msg.header.stamp
         out.header.frame_id = msg.header.frame_id
@@ -48,7 +48,7 @@ class SensorsNode(GraphNode):
         k = self.step_of(msg.header.stamp)
         measured = self.tension_faults.apply(
             k,
-            stamp_ns(msg.header.stamp) / 1e9,
+            stamp_ns(msg.header.stamp),
             [line.name for line in msg.lines],
             self.tension.sample(k, [line.tension_n for line in msg.lines]),
         )

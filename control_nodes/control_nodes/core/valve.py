@@ -37,10 +37,10 @@ class ValveDriver:
         injected faults do to the spool over this step (ValveFaults.state; None: nothing)."""
         if dt_s <= 0.0 or (faults is not None and faults.stuck):
             return self.opening  # (a stuck spool does not move - not even to its fail-safe)
-        lim = self.max_opening if faults is None else min(self.max_opening, faults.limit)
         start = self.opening
         target = 0.0 if self.fail_safe else self.command
-        target = max(-lim, min(lim, target))  # (no fault: the command is within max_opening already)
+        if faults is not None and faults.limit < self.max_opening:  # (saturated: the drive commands
+            target = max(-faults.limit, min(faults.limit, target))  # no more; the spool goes there with its lag)
         tau = self.time_constant_s if faults is None else self.time_constant_s * faults.slow_factor
         if tau > 0.0:
             decay = math.exp(-dt_s / tau)
@@ -53,13 +53,15 @@ class ValveDriver:
             limited = start + max(-dmax, min(dmax, new - start))
             if limited != new:
                 new, mean = limited, 0.5 * (start + limited)
-        self.opening = max(-lim, min(lim, new))
-        return max(-lim, min(lim, mean))
+        self.opening = max(-self.max_opening, min(self.max_opening, new))
+        return max(-self.max_opening, min(self.max_opening, mean))
 
 
 # --- injected valve faults (issue 11 item 5; the scenario's faults:, hmr.graph) ----------------
-# kind -> its parameters: stuck (the spool does not move), slow (its time constant x factor),
-# saturated (its travel limited to +-limit of full opening)
+# kind -> its parameters: stuck (the spool does not move), slow (its time constant x factor; the
+# rate limit, if any, stays), saturated (the drive commands at most +-limit: the spool goes there
+# with its own lag)
+MAX_SLOW_FACTOR = 1e3  # (a time constant 1000 times its own: as good as stuck; beyond, the lag's arithmetic cancels)
 VALVE_KINDS: dict[str, tuple[str, ...]] = {
     "valve_stuck": (),
     "valve_slow": ("factor",),
@@ -77,8 +79,8 @@ class ValveFaultState:
 @dataclass(frozen=True)
 class ValveFault:
     kind: str
-    start_s: float
-    end_s: float
+    start_ns: int
+    end_ns: int | None  # (None: to the end of the run)
     params: dict[str, float] = field(default_factory=dict)
 
 
@@ -88,9 +90,9 @@ class ValveFaults:
     def __init__(self, text: str) -> None:
         self.faults = _parse(text)
 
-    def state(self, t_s: float) -> ValveFaultState | None:
-        """What the faults active at t_s do (None: none active)."""
-        active = [f for f in self.faults if f.start_s <= t_s < f.end_s]
+    def state(self, t_ns: int) -> ValveFaultState | None:
+        """What the faults active at sim time t_ns do (None: none active); windows [start, end)."""
+        active = [f for f in self.faults if f.start_ns <= t_ns and (f.end_ns is None or t_ns < f.end_ns)]
         if not active:
             return None
         slow = 1.0
@@ -116,21 +118,22 @@ def _parse(text: str) -> list[ValveFault]:
         raise ValueError("faults_json: expected a list of faults")
     out = []
     for i, f in enumerate(raw):
-        if not isinstance(f, dict) or f.get("kind") not in VALVE_KINDS:
+        kind = f.get("kind") if isinstance(f, dict) else None
+        if not isinstance(kind, str) or kind not in VALVE_KINDS:
             raise ValueError(f"faults_json[{i}]: kind must be one of {', '.join(VALVE_KINDS)}")
         params = f.get("params", {})
-        if not isinstance(params, dict) or set(params) != set(VALVE_KINDS[f["kind"]]):
-            raise ValueError(f"faults_json[{i}] ({f['kind']}): expected the parameters {list(VALVE_KINDS[f['kind']])}")
-        values = [f.get("start_s"), f.get("end_s"), *params.values()]
-        if not all(isinstance(x, int | float) and math.isfinite(x) for x in values):
-            raise ValueError(f"faults_json[{i}] ({f['kind']}): start_s, end_s and parameters must be finite numbers")
-        if not 0.0 <= f["start_s"] < f["end_s"]:
-            raise ValueError(f"faults_json[{i}] ({f['kind']}): needs 0 <= start_s < end_s")
-        if f["kind"] == "valve_slow" and not params["factor"] >= 1.0:
-            raise ValueError(f"faults_json[{i}] (valve_slow): factor must be >= 1")
-        if f["kind"] == "valve_saturated" and not 0.0 <= params["limit"] <= 1.0:
+        if not isinstance(params, dict) or set(params) != set(VALVE_KINDS[kind]):
+            raise ValueError(f"faults_json[{i}] ({kind}): expected the parameters {list(VALVE_KINDS[kind])}")
+        start, end = f.get("start_s"), f.get("end_s")
+        values = [start, *([] if end is None else [end]), *params.values()]
+        if not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in values):
+            raise ValueError(f"faults_json[{i}] ({kind}): start_s, end_s and parameters must be finite numbers")
+        if not (0.0 <= start and (end is None or start < end)):
+            raise ValueError(f"faults_json[{i}] ({kind}): needs 0 <= start_s < end_s (or end_s null)")
+        if kind == "valve_slow" and not 1.0 <= params["factor"] <= MAX_SLOW_FACTOR:
+            raise ValueError(f"faults_json[{i}] (valve_slow): factor must be 1 .. {MAX_SLOW_FACTOR:g}")
+        if kind == "valve_saturated" and not 0.0 <= params["limit"] <= 1.0:
             raise ValueError(f"faults_json[{i}] (valve_saturated): limit must be 0 .. 1")
-        out.append(
-            ValveFault(f["kind"], float(f["start_s"]), float(f["end_s"]), {k: float(v) for k, v in params.items()})
-        )
+        values_ = {k: float(x) for k, x in params.items()}
+        out.append(ValveFault(kind, int(round(start * 1e9)), None if end is None else int(round(end * 1e9)), values_))
     return out

@@ -2,20 +2,24 @@
 `faults:` list does to the relative-position sensor and to an actuator's load cell between its
 start and its end.
 
-Each fault is (kind, start, end, parameters); several may overlap (applied in list order). Like the
-sensor noise, every random draw is seeded by (seed, a stream of its own, the fault's index, the
-step), so a lockstep run with faults repeats exactly and a fault changes nothing outside its window.
+Each fault is (kind, start, end, parameters); its window is [start, end) in integer nanoseconds of
+sim time (end none: to the end of the run). Several may overlap, applied in list order (a freeze
+holds what the faults before it made). A fault acts only where the sensor gives a sample (the
+position sensor samples every few exchange steps; between samples there is nothing to fault). Like
+the sensor noise, every random draw is seeded by (seed, a stream of its own - 3 position, 4
+tension - the fault's index, the step), so a lockstep run with faults repeats exactly and a fault
+changes nothing outside its window.
 
 | kind | what the sensor then gives | parameters |
 |---|---|---|
 | position_dropout | no sample (valid = false), as a lost sample | - |
-| position_freeze | the last valid sample before the fault, again and again, claimed valid | - |
+| position_freeze | at each sample, the last sample given before the fault (or its first, if none), claimed valid | - |
 | position_bias | every sample offset | offset_m |
 | position_drift | every sample offset by rate x (t - start) | rate_m_s |
 | position_noise_burst | every sample with more noise | sigma_m |
 | position_outliers | a sample, with the probability, off by +-magnitude | magnitude_m, probability |
 | tension_bias | the target actuator's load cell offset (never below 0) | target, offset_kn |
-| tension_freeze | its last reading before the fault, again and again | target |
+| tension_freeze | its last reading before the fault (or its first, if none), again and again | target |
 | tension_noise_burst | its readings with more noise (never below 0) | target, sigma_kn |
 
 This module is pure (the sensors node applies it; hmr.faults checks a scenario's list)."""
@@ -25,12 +29,14 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
 from .sensors import PositionSample
 
 _FAULT_STREAM = 3  # (the position noise is stream 1, the tension noise 2: hmr sensors)
+_TENSION_FAULT_STREAM = 4
 
 # kind -> its parameters (each a number; the checker gives the bounds)
 POSITION_KINDS: dict[str, tuple[str, ...]] = {
@@ -53,18 +59,39 @@ SENSOR_KINDS = {**POSITION_KINDS, **TENSION_KINDS}
 @dataclass(frozen=True)
 class Fault:
     kind: str
-    start_s: float
-    end_s: float  # (inf: to the end of the run)
+    start_ns: int
+    end_ns: int | None  # (None: to the end of the run)
     params: dict[str, float] = field(default_factory=dict)
     target: str = ""  # (a tension fault's load cell: the actuator's id)
 
-    def active(self, t_s: float) -> bool:
-        return self.start_s <= t_s < self.end_s
+    def active(self, t_ns: int) -> bool:
+        return self.start_ns <= t_ns and (self.end_ns is None or t_ns < self.end_ns)
+
+    @property
+    def start_s(self) -> float:
+        return self.start_ns / 1e9
+
+
+# the parameters' bounds, here and in hmr.schema (one table): (lowest, highest), None: unbounded
+PARAM_BOUNDS: dict[str, tuple[float | None, float | None]] = {
+    "offset_m": (None, None),
+    "rate_m_s": (None, None),
+    "sigma_m": (0.0, None),
+    "magnitude_m": (0.0, None),
+    "probability": (0.0, 1.0),
+    "offset_kn": (None, None),
+    "sigma_kn": (0.0, None),
+}
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def faults_from_json(text: str) -> list[Fault]:
-    """The sensors node's `faults_json` parameter -> faults, every field checked again (a parameter
-    file is input from outside; hmr.faults wrote it, but nothing here trusts that)."""
+    """The sensors node's `faults_json` parameter -> faults, every field checked again with the
+    scenario's bounds (a parameter file is input from outside; hmr.faults wrote it, but nothing
+    here trusts that)."""
     try:
         raw = json.loads(text) if text else []
     except json.JSONDecodeError as e:
@@ -73,61 +100,68 @@ def faults_from_json(text: str) -> list[Fault]:
         raise ValueError("faults_json: expected a list of faults")
     out = []
     for i, f in enumerate(raw):
-        if not isinstance(f, dict) or f.get("kind") not in SENSOR_KINDS:
+        kind = f.get("kind") if isinstance(f, dict) else None
+        if not isinstance(kind, str) or kind not in SENSOR_KINDS:
             raise ValueError(f"faults_json[{i}]: kind must be one of {', '.join(SENSOR_KINDS)}")
-        names = SENSOR_KINDS[f["kind"]]
+        names = SENSOR_KINDS[kind]
         target = f.get("target", "")
-        if (f["kind"] in TENSION_KINDS) != (isinstance(target, str) and bool(target)):
-            raise ValueError(f"faults_json[{i}] ({f['kind']}): a tension fault has a target, a position fault none")
+        if (kind in TENSION_KINDS) != (isinstance(target, str) and bool(target)):
+            raise ValueError(f"faults_json[{i}] ({kind}): a tension fault has a target, a position fault none")
         params = f.get("params", {})
         if not isinstance(params, dict) or set(params) != set(names):
-            raise ValueError(f"faults_json[{i}] ({f['kind']}): expected the parameters {list(names)}")
-        values = [f.get("start_s"), f.get("end_s"), *params.values()]
-        if not all(isinstance(x, int | float) and not math.isnan(x) for x in values):
-            raise ValueError(f"faults_json[{i}] ({f['kind']}): start_s, end_s and parameters must be numbers")
-        if not 0.0 <= f["start_s"] < f["end_s"]:
-            raise ValueError(f"faults_json[{i}] ({f['kind']}): needs 0 <= start_s < end_s")
-        values_ = {k: float(v) for k, v in params.items()}
-        out.append(Fault(f["kind"], float(f["start_s"]), float(f["end_s"]), values_, target))
+            raise ValueError(f"faults_json[{i}] ({kind}): expected the parameters {list(names)}")
+        start, end = f.get("start_s"), f.get("end_s")
+        if not (_number(start) and start >= 0.0 and (end is None or (_number(end) and end > start))):
+            raise ValueError(f"faults_json[{i}] ({kind}): needs 0 <= start_s < end_s (or end_s null)")
+        for n, v in params.items():
+            lo, hi = PARAM_BOUNDS[n]
+            if not _number(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+                raise ValueError(f"faults_json[{i}] ({kind}): {n} = {v!r} out of its bounds {lo} .. {hi}")
+        out.append(
+            Fault(
+                kind,
+                int(round(start * 1e9)),
+                None if end is None else int(round(end * 1e9)),
+                {k: float(v) for k, v in params.items()},
+                target,
+            )
+        )
     return out
 
 
 class PositionFaults:
-    """Applies the active position faults to each sample, in step order (freeze keeps the last
-    valid sample it saw before its window)."""
+    """Applies the active position faults to each sample, in step order."""
 
     def __init__(self, faults: list[Fault], seed: int) -> None:
         self.faults = [f for f in faults if f.kind in POSITION_KINDS]
         self.seed = seed
-        self._last_valid: PositionSample | None = None
-        self._held: dict[int, PositionSample | None] = {}  # freeze fault index -> the sample it holds
+        self._last_out: PositionSample | None = None  # the last sample given (after every fault)
+        self._held: dict[int, PositionSample] = {}  # freeze fault index -> the sample it holds
 
-    def apply(self, step: int, t_s: float, s: PositionSample) -> PositionSample:
+    def apply(self, step: int, t_ns: int, s: PositionSample) -> PositionSample:
         out = s
         for i, f in enumerate(self.faults):
-            if not f.active(t_s):
-                if f.kind == "position_freeze":
-                    self._held.pop(i, None)
+            if not f.active(t_ns):
+                self._held.pop(i, None)
                 continue
-            out = self._one(i, f, step, t_s, out)
-        if s.valid and not any(f.active(t_s) for f in self.faults):
-            self._last_valid = s
+            out = self._one(i, f, step, t_ns, out)
+        if out.valid:
+            self._last_out = out
         return out
 
-    def _one(self, i: int, f: Fault, step: int, t_s: float, s: PositionSample) -> PositionSample:
+    def _one(self, i: int, f: Fault, step: int, t_ns: int, s: PositionSample) -> PositionSample:
         k = f.kind
+        if not s.valid:  # (no sample this step - between samples, or dropped: nothing to fault)
+            return s
         if k == "position_dropout":
             return replace(s, valid=False, x_m=0.0, y_m=0.0)
-        if k == "position_freeze":
-            held = self._held.setdefault(i, self._last_valid)
-            return held if held is not None else s  # (nothing valid before it: nothing to hold)
-        if not s.valid:  # (no sample this step: nothing to offset)
-            return s
+        if k == "position_freeze":  # (held: the last sample given before it, else its first)
+            return self._held.setdefault(i, self._last_out if self._last_out is not None else s)
         if k == "position_bias":
             d = f.params["offset_m"]
             return replace(s, x_m=s.x_m + d, y_m=s.y_m + d)
         if k == "position_drift":
-            d = f.params["rate_m_s"] * (t_s - f.start_s)
+            d = f.params["rate_m_s"] * (t_ns - f.start_ns) / 1e9
             return replace(s, x_m=s.x_m + d, y_m=s.y_m + d)
         rng = np.random.default_rng([self.seed, _FAULT_STREAM, i, step])
         if k == "position_noise_burst":
@@ -142,16 +176,15 @@ class PositionFaults:
 
 
 class TensionFaults:
-    """Applies the active load-cell faults to each step's readings (freeze keeps the target's last
-    reading before its window), in step order."""
+    """Applies the active load-cell faults to each step's readings, in step order."""
 
     def __init__(self, faults: list[Fault], seed: int) -> None:
         self.faults = [f for f in faults if f.kind in TENSION_KINDS]
         self.seed = seed
-        self._last: dict[str, float] = {}
-        self._held: dict[int, float | None] = {}
+        self._last_out: dict[str, float] = {}  # load cell -> its last reading given
+        self._held: dict[int, float] = {}
 
-    def apply(self, step: int, t_s: float, names: list[str], values_n: np.ndarray) -> np.ndarray:
+    def apply(self, step: int, t_ns: int, names: list[str], values_n: np.ndarray) -> np.ndarray:
         if not self.faults:
             return values_n
         out = np.array(values_n, dtype=float)
@@ -160,18 +193,16 @@ class TensionFaults:
             j = index.get(f.target)
             if j is None:
                 continue
-            if not f.active(t_s):
+            if not f.active(t_ns):
                 self._held.pop(i, None)
                 continue
             if f.kind == "tension_bias":
                 out[j] = max(0.0, out[j] + f.params["offset_kn"] * 1e3)
-            elif f.kind == "tension_freeze":
-                held = self._held.setdefault(i, self._last.get(f.target))
-                out[j] = out[j] if held is None else held
+            elif f.kind == "tension_freeze":  # (the last reading given before it, else its first)
+                out[j] = self._held.setdefault(i, self._last_out.get(f.target, float(out[j])))
             elif f.kind == "tension_noise_burst":
-                rng = np.random.default_rng([self.seed, _FAULT_STREAM, i, step])
+                rng = np.random.default_rng([self.seed, _TENSION_FAULT_STREAM, i, step])
                 out[j] = max(0.0, out[j] + float(rng.normal(0.0, f.params["sigma_kn"] * 1e3)))
         for n, j in index.items():
-            if not any(f.active(t_s) and f.target == n for f in self.faults):
-                self._last[n] = float(values_n[j])
+            self._last_out[n] = float(out[j])
         return out
