@@ -394,7 +394,7 @@ def _keys(ctl: PlaybackControl, done: threading.Event) -> None:
     except termios.error:
         return
     try:
-        tty.setcbreak(fd)
+        tty.setcbreak(fd, termios.TCSANOW)  # (TCSANOW: a key typed before this is kept, not flushed)
         buf = ""
         while not done.is_set():
             if not select.select([fd], [], [], 0.1)[0]:

@@ -146,6 +146,10 @@ def test_recorded_qos_duration_and_keys(bag, domain):
         (q,) = offered(T.RELATIVE_MOTION.name)
         assert (q.durability, q.reliability) == (DurabilityPolicy.VOLATILE, ReliabilityPolicy.RELIABLE)
         wait_for(lambda: call(node, ex, "is_paused").paused, 30, "paused")
+        import termios
+
+        # (once the player has put its terminal in cbreak mode - the pty's settings, read from our side)
+        wait_for(lambda: not termios.tcgetattr(master)[3] & termios.ICANON, 30, "the player's keys")
         os.write(master, b" ")  # the space key: resume
         out, err = p.communicate(timeout=120)
     finally:
