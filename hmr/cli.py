@@ -25,6 +25,27 @@ def domain_id(text: str) -> int:
     return d
 
 
+def ros_namespace(text: str) -> str:
+    """--namespace: an absolute ROS namespace (/rig1), checked as rclpy would."""
+    from hmr_runtime.topics import check_namespace
+
+    try:
+        return check_namespace(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def add_namespace_arg(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument(
+        "--namespace",
+        type=ros_namespace,
+        default="/",
+        metavar="NS",
+        help=f"{what} under namespace NS (-r __ns:=NS on every node; /clock and /diagnostics too; "
+        "the bag keeps the plain names)",
+    )
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     sc = load(args.scenario, args.set or [])
     sys.stdout.write(sc.to_yaml())
@@ -63,7 +84,14 @@ def _launch(sc: Any, bag: Path, args: argparse.Namespace, what: str, **launcher_
         if port or getattr(args, "foxglove_port", None) is not None:
             check_port(port)  # (taken, or out of range - 0 too: refused now, before any process starts)
         launcher = Launcher(
-            sc, bag, quiet=args.quiet, domain_id=args.domain_id, command=what, foxglove_port=port, **launcher_kw
+            sc,
+            bag,
+            quiet=args.quiet,
+            domain_id=args.domain_id,
+            command=what,
+            foxglove_port=port,
+            namespace=args.namespace,
+            **launcher_kw,
         )
     except LiveViewError as e:
         print(f"hmr {what}: {e}", file=sys.stderr)
@@ -193,6 +221,7 @@ def cmd_play(args: argparse.Namespace) -> int:
             start_paused=args.start_paused,
             playback_duration_s=args.playback_duration,
             keys=False if args.no_keys else None,
+            namespace=args.namespace,
         )
     except (LiveViewError, PlayError) as e:
         print(f"hmr play: {e}", file=sys.stderr)
@@ -535,6 +564,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
+    add_namespace_arg(r, "run the whole graph")
     add_foxglove_args(r)
     r.set_defaults(func=cmd_run)
     rh = sub.add_parser(
@@ -556,6 +586,7 @@ def parser() -> argparse.ArgumentParser:
     rh.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     rh.add_argument("--quiet", action="store_true", help="no progress lines")
     rh.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID (default: a free one, held for the run)")
+    add_namespace_arg(rh, "run the stack and the bag's replay")
     add_foxglove_args(rh)
     rh.set_defaults(func=cmd_rehearse)
     c = sub.add_parser("check", help="validate a scenario and print it with every default filled in")
@@ -601,6 +632,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--domain-id", type=domain_id, help="ROS_DOMAIN_ID to publish on (default: $ROS_DOMAIN_ID or a free one)"
     )
+    add_namespace_arg(p, "publish every topic")
     add_foxglove_args(p)
     p.set_defaults(func=cmd_play)
     bg = sub.add_parser("bag", help="bag tools: info; recover a recording that was cut off")

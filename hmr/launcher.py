@@ -24,7 +24,15 @@ from hmr_runtime import auth
 from hmr_runtime.dds import LEASE_MARGIN_S, DomainLease, profile_with_lease, ros_environment
 from hmr_runtime.lockstep import FAULT
 from hmr_runtime.node import AUTH_PARAM, BEST_EFFORT_PARAM, DEADLINE_PARAM, DIAGNOSTICS_PARAM, peer_params
-from hmr_runtime.topics import DIAGNOSTICS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, READY, RECORDER_PROGRESS, Topic
+from hmr_runtime.topics import (
+    DIAGNOSTICS,
+    LOCKSTEP_FAULT,
+    LOCKSTEP_PROGRESS,
+    READY,
+    RECORDER_PROGRESS,
+    Topic,
+    check_namespace,
+)
 
 from . import summary as summary_mod
 from .graph import NodeSpec, close_barrier, expected_peers, node_specs, override_params
@@ -167,9 +175,11 @@ def write_params(
     key_file: Path | None = None,
     deadline_s: float = 0.0,
     best_effort: list[str] | tuple[str, ...] = (),
+    namespace: str = "/",
 ) -> None:
     """The node's params file; deadline_s > 0 (real time, a graph node): it publishes /diagnostics;
-    best_effort: the topics its subscriptions take best effort (qos.best_effort_topics)."""
+    best_effort: the topics its subscriptions take best effort (qos.best_effort_topics); namespace:
+    the node's (its parameters are keyed by its fully qualified name, /rig1/plant, as rcl matches)."""
     params = dict(spec.params)
     if best_effort:
         params[BEST_EFFORT_PARAM] = ",".join(best_effort)
@@ -182,7 +192,8 @@ def write_params(
     # subscribe to /clock: one Python callback less per node per step (the 13-process graph steps 1.5x faster).
     params["use_sim_time"] = False
     params.update(peer_params(peers))
-    path.write_text(yaml.safe_dump({spec.name: {"ros__parameters": params}}, sort_keys=False))
+    key = spec.name if namespace == "/" else f"{namespace}/{spec.name}"
+    path.write_text(yaml.safe_dump({key: {"ros__parameters": params}}, sort_keys=False))
 
 
 class Launcher:
@@ -201,16 +212,20 @@ class Launcher:
         params: list[str] | tuple[str, ...] = (),
         judge: Callable[[RunResult], None] | None = None,
         foxglove_port: int = 0,
+        namespace: str = "/",
     ) -> None:
         """specs: the graph, the clock owner first (default: the scenario's, hmr.graph.node_specs);
         summarise(bag_dir, wall_s): the run's summary (default: hmr.summary.compute's);
-        foxglove_port > 0: serve the run live to Foxglove on 127.0.0.1:port (hmr.live)."""
+        foxglove_port > 0: serve the run live to Foxglove on 127.0.0.1:port (hmr.live);
+        namespace: every node starts with `-r __ns:=namespace`, which moves all its topics
+        (hmr_runtime.topics.in_namespace); the bag keeps the contract's names."""
         self.sc = sc
         self.specs = specs
         self.command = command  # (the progress header's: hmr run, hmr rehearse)
         self.params = list(params)  # --param NODE.KEY=VALUE (graph.override_params)
         self.judge = judge  # a last word on the result, after _judge (a rehearsal's divergence)
         self.foxglove_port = foxglove_port
+        self.namespace = check_namespace(namespace)
         self.summarise = summarise or (
             lambda bag, wall: summary_mod.compute(bag, sc, wall_s=wall, stats_dir=bag / "stats")
         )
@@ -219,7 +234,7 @@ class Launcher:
         self.quiet = quiet
         self.out = progress_stream
         self.python = python
-        self.lease = DomainLease(domain_id)
+        self.lease = DomainLease(domain_id, self.namespace)
         self.hold_fds: tuple[int, ...] = ()  # descriptors every node inherits (the bag's run lock)
         self.key_file: Path | None = None  # the run's secret (hmr_runtime.auth), while it runs
         self.procs: list[NodeProcess] = []
@@ -242,6 +257,7 @@ class Launcher:
             self.key_file,
             deadline_s=self.sc.dt_s if realtime else 0.0,
             best_effort=self.sc["qos.best_effort_topics"],
+            namespace=self.namespace,
         )
         log = self.bag_dir / "logs" / f"{spec.name}.log"
         # Started the ROS way: its package's console script, ROS arguments after --ros-args.
@@ -249,6 +265,8 @@ class Launcher:
         if not exe.is_file():
             raise FileNotFoundError(f"node {spec.name}: no console script {exe} (is its package installed?)")
         cmd = [str(exe), "--ros-args", "-r", f"__node:={spec.name}", "--params-file", str(params)]
+        if self.namespace != "/":
+            cmd[2:2] = ["-r", f"__ns:={self.namespace}"]
         popen: subprocess.Popen[Any]
         f = open(log, "w")
         popen = subprocess.Popen(
@@ -345,7 +363,8 @@ class Launcher:
         if not self.quiet:
             self.out.write(
                 f"hmr {self.command} {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
-                f"({self.sc['mode']}), bag {self.bag_dir}\n"
+                f"({self.sc['mode']}{', namespace ' + self.namespace if self.namespace != '/' else ''}), "
+                f"bag {self.bag_dir}\n"
             )
             if self.foxglove_port:
                 self.out.write(f"  live view: Foxglove, open connection ws://127.0.0.1:{self.foxglove_port}\n")
@@ -365,7 +384,7 @@ class Launcher:
             for spec in order:
                 self.procs.append(self._start(spec, peers[spec.name], env))
             (self.bag_dir / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.procs}, indent=1))
-            self.monitor = RunMonitor(self.lease.domain_id, profile)
+            self.monitor = RunMonitor(self.lease.domain_id, profile, namespace=self.namespace)
             result = self._watch()
         finally:
             self.stop_all()
@@ -381,6 +400,8 @@ class Launcher:
             result.summary["stepping_real_time_factor"] = self.stepping_rtf
             if self.params:
                 result.summary["param_overrides"] = self.params
+            if self.namespace != "/":  # (the bag's topics are the contract's names; the run's were under it)
+                result.summary["namespace"] = self.namespace
             self._judge(result)
             if self.judge is not None:
                 self.judge(result)

@@ -19,7 +19,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from hmr_runtime.dds import PROFILE, ros_environment
 from hmr_runtime.lockstep import values
-from hmr_runtime.topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
+from hmr_runtime.topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS, in_namespace
 
 ENV_KEYS = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_DEFAULT_PROFILES_FILE", "RMW_IMPLEMENTATION")
 ENV_DROPPED = ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
@@ -35,7 +35,7 @@ class Report:
 
 
 class RunMonitor:
-    def __init__(self, domain_id: int, profile: Path = PROFILE) -> None:
+    def __init__(self, domain_id: int, profile: Path = PROFILE, namespace: str = "/") -> None:
         # This process's DDS participant keeps to the run's loopback profile, like the nodes' (the
         # profile and RMW are read from the environment when the participant is created); the
         # domain is passed to rclpy.init. The environment is restored in close().
@@ -51,9 +51,13 @@ class RunMonitor:
         self._down = threading.Event()  # the node torn down (in the spin thread)
         try:
             rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-            self.node = rclpy.create_node("hmr_launcher", context=self.context, start_parameter_services=False)
+            self.node = rclpy.create_node(
+                "hmr_launcher", namespace=namespace, context=self.context, start_parameter_services=False
+            )
             for topic in (LOCKSTEP_PROGRESS.name, LOCKSTEP_FAULT.name):
-                self.node.create_subscription(DiagnosticStatus, topic, lambda m, t=topic: self._put(t, m), LATCHED_QOS)
+                self.node.create_subscription(
+                    DiagnosticStatus, in_namespace(topic), lambda m, t=topic: self._put(t, m), LATCHED_QOS
+                )
             self.executor = SingleThreadedExecutor(context=self.context)
             self.executor.add_node(self.node)
         except Exception:

@@ -126,13 +126,15 @@ def play(
     start_paused: bool = False,
     playback_duration_s: float | None = None,
     keys: bool | None = None,
+    namespace: str = "/",
 ) -> int:
     """Publish the bag's messages paced by log time / rate. Publishers for every topic are created
     first; `wait_for` topics must each have matched a subscriber before the first message goes out
     (otherwise, as with any DDS publisher, messages sent before discovery completes are not seen),
     then `delay_s` more passes so the subscriber's side of the match completes too. `foxglove_port`
     > 0: every played message is also served to Foxglove (hmr.live), the bag's time as the server's.
-    keys: read control keys from the terminal (default: when stdin is one)."""
+    keys: read control keys from the terminal (default: when stdin is one); namespace: the player
+    node's, and every topic it publishes goes under it (as a graph started with --namespace listens)."""
     try:
         check_rate(rate)
     except ValueError as e:
@@ -204,14 +206,16 @@ def play(
     from hmr_runtime.node import message_type
 
     rclpy.init()
-    node = rclpy.create_node(NODE, start_parameter_services=False)
+    node = rclpy.create_node(NODE, namespace=namespace, start_parameter_services=False)
     ctl = PlaybackControl(start_ns, rate=rate, paused=start_paused, bounds_ns=(first_ns, last_ns))
     for sig in (signal.SIGINT, signal.SIGTERM):  # (stopped at the next message; the keys' terminal restored)
         signal.signal(sig, lambda *a: ctl.stop())
     pubs: dict[str, Any] = {}
     for topic, (type_name, _, meta) in channels.items():
-        pubs[topic] = node.create_publisher(message_type(type_name), sel.name(topic), recorded_qos(meta))
-    clock_pub = node.create_publisher(Clock, T.CLOCK.name, 10) if own_clock else None
+        pubs[topic] = node.create_publisher(
+            message_type(type_name), T.in_namespace(sel.name(topic)), recorded_qos(meta)
+        )
+    clock_pub = node.create_publisher(Clock, T.in_namespace(T.CLOCK.name), 10) if own_clock else None
     _services(node, ctl)
     executor = SingleThreadedExecutor()
     executor.add_node(node)

@@ -181,8 +181,10 @@ def _recorded_parameters(
             continue
         try:
             doc = safeyaml.load_file(f)
-            ran = doc[spec.name]["ros__parameters"]
-        except (safeyaml.SafeYAMLError, KeyError, TypeError) as e:
+            # (keyed by the node's name, or its fully qualified name in a run with --namespace)
+            (key,) = [k for k in doc if k == spec.name or str(k).endswith("/" + spec.name)] or [spec.name]
+            ran = doc[key]["ros__parameters"]
+        except (safeyaml.SafeYAMLError, KeyError, TypeError, ValueError) as e:
             raise RehearsalError(f"{f}: not the parameters of node {spec.name} ({type(e).__name__}: {e})") from None
         changed = {k for k, v in spec.params.items() if before.params.get(k) != v}  # (what --set changed)
         spec.params = {k: (v if k in changed or k not in ran else ran[k]) for k, v in spec.params.items()}

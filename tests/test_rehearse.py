@@ -333,3 +333,18 @@ def test_rehearse_refuses_a_param_of_the_bag_source(tmp_path, capsys):
     bag, _, _ = recorded_bag(tmp_path)
     assert main(["rehearse", str(bag), "--bag", str(tmp_path / "n"), "--param", " source.n_steps=3"]) == 2
     assert "the source node is the bag's replay" in capsys.readouterr().err
+
+
+def test_a_recording_made_in_a_namespace_gives_its_parameters_too(tmp_path):
+    """`hmr run --namespace /rig1` keys each params file by the node's fully qualified name."""
+    bag, sc, _ = recorded_bag(tmp_path)
+    alloc = next(s for s in graph.node_specs(sc) if s.name == "allocator")
+    (bag / "params").mkdir()
+    ran = {**alloc.params, "ki_n_m_s": 12345.0}
+    (bag / "params" / "allocator.yaml").write_text(yaml.safe_dump({"/rig1/allocator": {"ros__parameters": ran}}))
+    got = next(s for s in rehearse.plan(bag).specs if s.name == "allocator").params
+    assert got["ki_n_m_s"] == 12345.0
+    two = {"/rig1/allocator": {"ros__parameters": ran}, "/rig2/allocator": {"ros__parameters": ran}}
+    (bag / "params" / "allocator.yaml").write_text(yaml.safe_dump(two))
+    with pytest.raises(rehearse.RehearsalError, match="not the parameters of node allocator"):
+        rehearse.plan(bag)

@@ -3,7 +3,8 @@
 Log time is sim time: the latest step of the plant's authenticated state (/sim/state) this recorder
 has seen (a /clock message is logged at its own value; /clock carries no MAC, so a forged one moves
 nothing but its own entry). It subscribes to the graph's topics up front and to any other topic that
-appears. In lockstep it answers each /sim/state on /recorder/progress, so the plant never runs ahead
+appears (with --namespace, in its namespace only, recorded under the graph's names: /rig1/sim/state
+as /sim/state). In lockstep it answers each /sim/state on /recorder/progress, so the plant never runs ahead
 of the recording - which is why nothing is lost. On SIGINT/SIGTERM it drains what is still in
 flight, then finalises the bag (summary, indexes, metadata.yaml).
 
@@ -114,7 +115,7 @@ class RecorderNode(GraphNode):
     def _record(self, topic: str, tname: str) -> None:
         if topic in self._subs or topic == PROGRESS_TOPIC:
             return
-        infos = self.get_publishers_info_by_topic(topic)
+        infos = self.get_publishers_info_by_topic(self.ros_name(topic))
         try:
             contract_latched = T.contract_for(topic).latched  # (whether or not its publisher is up yet)
         except KeyError:
@@ -133,20 +134,21 @@ class RecorderNode(GraphNode):
             status_check = auth.StatusVerifier(self._key, topic).check
             self._checks[topic] = lambda data: status_check(deserialize_message(data, cls))
         self._subs[topic] = self.create_subscription(
-            cls, topic, lambda data, t=topic, c=is_tick: self._on_raw(t, data, c), qos, raw=True
+            cls, self.ros_name(topic), lambda data, t=topic, c=is_tick: self._on_raw(t, data, c), qos, raw=True
         )
         self._types[topic] = tname
 
     def _ensure_topic(self, topic: str) -> None:
         if not self.bag.has_topic(topic):
-            offered = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            offered = [qos_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(self.ros_name(topic))]
             self.bag.add_topic(topic, self._types[topic], offered)
         if self.live is not None and not self.live.has_topic(topic) and topic != PROGRESS_TOPIC:
             self.live.add_topic(topic, self._types[topic], full_definition(self._types[topic]))
 
     def _discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
-            if topic not in self._subs and topic != PROGRESS_TOPIC and types:
+        for fq, types in self.get_topic_names_and_types():
+            topic = T.graph_name(fq, self.get_namespace())  # (with --namespace: this rig's topics only)
+            if topic is not None and topic not in self._subs and topic != PROGRESS_TOPIC and types:
                 try:
                     self._record(topic, types[0])
                 except ValueError as e:

@@ -21,36 +21,54 @@ class DomainInUse(RuntimeError):
 
 
 class DomainLease:
-    """Holds ROS_DOMAIN_ID `domain_id` for as long as this object (and its process) lives: an
-    exclusive flock on a file per id, so concurrent runs and tests on this host never share a
-    domain. The kernel drops the lock when the process dies, however it dies."""
+    """Holds ROS_DOMAIN_ID `domain_id` for as long as this object (and its process) lives, with
+    flocks on files per id, so concurrent runs and tests on this host never share a domain's
+    topics. The kernel drops the locks when the process dies, however it dies.
 
-    def __init__(self, preferred: int | None = None) -> None:
-        self._file: IO[str] | None = None
+    A domain picked here (no `preferred`) is held whole (an exclusive lock: no one else's run is on
+    it). A domain given is held for one namespace: a shared lock on the domain and an exclusive one
+    on (domain, namespace) - two graphs in different namespaces (--namespace /rig1, /rig2) share a
+    domain as two rigs do, and a second graph in the same namespace is refused."""
+
+    def __init__(self, preferred: int | None = None, namespace: str = "/") -> None:
+        self._files: list[IO[str]] = []
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        candidates = [preferred] if preferred is not None else list(DOMAIN_RANGE)
-        if preferred is None:
-            # Spread the start point so parallel launchers do not all race for the first id.
-            start = os.getpid() % len(candidates)
-            candidates = candidates[start:] + candidates[:start]
-        for d in candidates:
-            f = open(LOCK_DIR / f"domain-{d}.lock", "w")
-            try:
-                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                f.close()
-                continue
-            self.domain_id = d
-            self._file = f
-            return
         if preferred is not None:
-            raise DomainInUse(f"ROS_DOMAIN_ID {preferred} is in use by another run on this host (lock {LOCK_DIR})")
+            ns_tag = namespace.strip("/").replace("/", ".") or "root"
+            taken = self._lock(f"domain-{preferred}.lock", fcntl.LOCK_SH) and self._lock(
+                f"domain-{preferred}.ns-{ns_tag}.lock", fcntl.LOCK_EX
+            )
+            if not taken:
+                self.release()
+                where = "" if namespace == "/" else f" in namespace {namespace}"
+                raise DomainInUse(
+                    f"ROS_DOMAIN_ID {preferred} is in use{where} by another run on this host (lock {LOCK_DIR})"
+                )
+            self.domain_id = preferred
+            return
+        candidates = list(DOMAIN_RANGE)
+        # Spread the start point so parallel launchers do not all race for the first id.
+        start = os.getpid() % len(candidates)
+        for d in candidates[start:] + candidates[:start]:
+            if self._lock(f"domain-{d}.lock", fcntl.LOCK_EX):
+                self.domain_id = d
+                return
         raise RuntimeError(f"no free ROS_DOMAIN_ID in {candidates[0]}..{candidates[-1]} (lock files in {LOCK_DIR})")
 
+    def _lock(self, name: str, how: int) -> bool:
+        f = open(LOCK_DIR / name, "w")
+        try:
+            fcntl.flock(f, how | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            return False
+        self._files.append(f)
+        return True
+
     def release(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        for f in self._files:
+            f.close()
+        self._files = []
 
 
 # A paused process (SIGSTOP, a GC pause, a VM stall) sends no DDS announcements; once its

@@ -36,7 +36,7 @@ from . import auth, memory
 from .join import StampJoin
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .timing import NodeTiming
-from .topics import BEST_EFFORT_QOS, DATA_QOS, DIAGNOSTICS, LATCHED_QOS, READY
+from .topics import BEST_EFFORT_QOS, DATA_QOS, DIAGNOSTICS, LATCHED_QOS, READY, in_namespace
 
 # Set by SIGINT/SIGTERM. Nodes stop at their next safe point (between callbacks, between plant
 # steps), never in the middle of a publish: what a node counts as sent is what it sent.
@@ -303,7 +303,7 @@ class GraphNode(Node):
         self.rejected: dict[str, int] = {}  # topic -> inputs refused (forged, replayed, out of range, ...)
         self._joins: list[StampJoin] = []  # (their steps dropped incomplete go to the stats)
         self.ready = False
-        self._ready_pub = self.create_publisher(DiagnosticStatus, READY.name, LATCHED_QOS)
+        self._ready_pub = self.create_publisher(DiagnosticStatus, self.ros_name(READY.name), LATCHED_QOS)
         self.published[READY.name] = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._gate_timer = self.create_timer(0.05, self._check_gate, clock=self._wall)
@@ -363,9 +363,15 @@ class GraphNode(Node):
         if self._bus is None:
             super().destroy_node()
 
+    def ros_name(self, topic: str) -> str:
+        """The name to give rclpy for a graph topic: its relative form, so that the node's namespace
+        (-r __ns:=/rig1) moves it (topics.in_namespace); in a bus, the topic as it is. (rclpy's own
+        endpoints, /parameter_events and /rosout, keep their absolute names.)"""
+        return topic if self._bus is not None else in_namespace(topic)
+
     # --- endpoints -------------------------------------------------------------------------
     def publisher(self, topic: str, msg_type: type, qos: QoSProfile = DATA_QOS) -> None:
-        self._pubs[topic] = self.create_publisher(msg_type, topic, qos)
+        self._pubs[topic] = self.create_publisher(msg_type, self.ros_name(topic), qos)
         self.published.setdefault(topic, 0)
         if self._key is not None and auth.authenticated(type_name(msg_type)):
             self._signers[topic] = auth.Signer(self._key, topic, type_name(msg_type))
@@ -400,7 +406,7 @@ class GraphNode(Node):
         if timing is not None:
             callback = self._noting(callback, start=not checked)
         if not checked:
-            self._subs[topic] = self.create_subscription(msg_type, topic, callback, qos)
+            self._subs[topic] = self.create_subscription(msg_type, self.ros_name(topic), callback, qos)
             return
         check = auth.Verifier(self._key, topic).check  # type: ignore[arg-type]
 
@@ -417,7 +423,7 @@ class GraphNode(Node):
                 if timing is not None:
                     timing.callback_t0 = None
 
-        self._subs[topic] = self.create_subscription(msg_type, topic, on_raw, qos, raw=True)
+        self._subs[topic] = self.create_subscription(msg_type, self.ros_name(topic), on_raw, qos, raw=True)
 
     def _noting(self, callback: Callable[[Any], None], start: bool) -> Callable[[Any], None]:
         """Real time: note the input's stamp (the /diagnostics header) and, with start, when the
@@ -505,7 +511,7 @@ class GraphNode(Node):
             cb = auth.verified(
                 auth.StatusVerifier(self._key, READY.name).check, lambda why: self.reject_input(READY.name, why), cb
             )
-        self.create_subscription(DiagnosticStatus, READY.name, cb, LATCHED_QOS)
+        self.create_subscription(DiagnosticStatus, self.ros_name(READY.name), cb, LATCHED_QOS)
         return peers
 
     # --- end of run ------------------------------------------------------------------------

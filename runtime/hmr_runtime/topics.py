@@ -161,6 +161,38 @@ def contract_for(name: str) -> Contract:
     raise KeyError(f"topic {name!r} is not in the contract (hmr_runtime.topics)")
 
 
+def in_namespace(name: str) -> str:
+    """The name a node gives rclpy for a contract topic: its relative form (/sim/state -> sim/state).
+
+    The contract and the bags keep the absolute names; a node in the root namespace resolves the
+    relative form to the same topic, and one started with `-r __ns:=/rig1` to /rig1/sim/state - so
+    a namespace moves the whole graph, /clock and /diagnostics with it (two rigs on one domain never
+    see each other's steps). A private (~/) or already relative name is left as it is."""
+    return name[1:] if name.startswith("/") else name
+
+
+def graph_name(fq_name: str, namespace: str) -> str | None:
+    """A discovered (fully qualified) topic's name in the graph of `namespace`: /rig1/sim/state ->
+    /sim/state in /rig1; None for a topic outside it (another rig's). In the root namespace every
+    topic is the graph's (as `ros2 bag record -a` would take it)."""
+    if namespace == "/":
+        return fq_name
+    return fq_name[len(namespace) :] if fq_name.startswith(namespace + "/") else None
+
+
+def check_namespace(ns: str) -> str:
+    """A graph's namespace as given (--namespace): absolute, ROS name rules (rclpy's check); the
+    error names the input."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    try:
+        validate_namespace(ns)
+    except InvalidNamespaceException as e:
+        raise ValueError(f"namespace {ns!r} is not a ROS namespace: {str(e).splitlines()[0].rstrip(':')}") from None
+    return ns
+
+
 def kind_of(node_name: str) -> str:
     """valve_front_1 -> valve, clamp_valve_pos -> clamp_valve, plant -> plant."""
     for kind in ("clamp_valve", "actuator", "valve"):
