@@ -4,7 +4,7 @@ VENV := .venv
 HMR := $(VENV)/bin/hmr
 PY := $(VENV)/bin/python
 
-.PHONY: demo test setup bench clean test-fast
+.PHONY: demo test setup bench clean test-fast test-all
 
 setup:
 	@bash tools/bootstrap.sh
@@ -12,11 +12,15 @@ setup:
 demo: setup
 	@$(PY) tools/demo.py
 
+# make test: everything but the studies (pytest marker slow: full-length thesis runs); make test-all: all
 test: setup
+	@$(PY) -m pytest -q -p no:cacheprovider -m "not slow" tests
+
+test-all: setup
 	@$(PY) -m pytest -q -p no:cacheprovider tests
 
 test-fast: setup
-	@$(PY) -m pytest -q -p no:cacheprovider -m "not dds" tests
+	@$(PY) -m pytest -q -p no:cacheprovider -m "not dds and not slow" tests
 
 bench: setup
 	@$(PY) bench/lockstep_bench.py

@@ -7,6 +7,9 @@ import pytest
 
 from hmr.studies.clamp import free_decay
 
+# (a study: `make test-all`, not `make test` - see pyproject's markers)
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def decays():

@@ -8,6 +8,9 @@ import pytest
 
 from hmr import inprocess, scenario
 
+# (a study: `make test-all`, not `make test` - see pyproject's markers)
+pytestmark = pytest.mark.slow
+
 COMPRESSED = [
     "duration_s=300",
     "clamping.close_start_s=20",

@@ -12,6 +12,9 @@ from hmr import inprocess, scenario
 from hmr.summary import harmonic_amplitude
 from sim_nodes.models.excitation import jonswap, jonswap_force_per_wave_amplitude
 
+# (a study: `make test-all`, not `make test` - see pyproject's markers)
+pytestmark = pytest.mark.slow
+
 SWL_N, F_MIN_LINE_N = 2000e3, 10e3  # per line: safe working load; the thesis's floor "kept at 10 kN" (5.5)
 
 

@@ -45,5 +45,6 @@ def test_every_array_equals_the_reference_loop(name):
         ),
     ],
 )
+@pytest.mark.slow  # (minutes of sim time each: make test-all)
 def test_longer_and_unusual_runs_equal_the_reference_loop(name, sets):
     check(scenario.load(SCENARIOS / name, sets))

@@ -8,6 +8,9 @@ import pytest
 
 from hmr.studies.tension import THESIS_CASE_1, TrackingCase, run
 
+# (a study: `make test-all`, not `make test` - see pyproject's markers)
+pytestmark = pytest.mark.slow
+
 BASE = TrackingCase(duration_s=40.0, settle_s=20.0)  # two 10 s periods after settling
 KPS = (1e-7, 1e-6, 1e-5, 1e-4, 1e-3)
 

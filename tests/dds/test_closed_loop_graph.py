@@ -9,6 +9,9 @@ import pytest
 from hmr import inprocess, scenario, summary
 from hmr_runtime import topics as T
 
+# (a study: `make test-all`, not `make test` - see pyproject's markers)
+pytestmark = pytest.mark.slow
+
 
 @pytest.mark.dds
 def test_shortened_beyond_lee_base_case_over_dds_in_lockstep_meets_the_target(runs):

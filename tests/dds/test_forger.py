@@ -67,7 +67,11 @@ def free_domain() -> int:
     return d
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize(
+    "case",
+    # (make test: one system; the other, the longest DDS test, with the studies - make test-all)
+    [pytest.param(c, marks=pytest.mark.slow) if c == "line_tension" else c for c in sorted(CASES)],
+)
 def test_a_forger_on_the_run_s_domain_is_refused_and_leaves_the_run_bit_identical(runs, tmp_path, case):
     scenario_file, sets, must_refuse = CASES[case]
     rc, out, err, clean = runs.run(scenario_file, *sets, name="clean")

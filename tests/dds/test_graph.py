@@ -100,6 +100,7 @@ def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
     assert n == sum(counts.values())
 
 
+@pytest.mark.slow  # (a study: make test-all)
 def test_standard_sway_base_case_through_the_graph(runs):
     rc, out, err, bag = runs.run("standard_sway.yaml", "duration_s=300", "summary.settle_after_s=180")
     assert rc == 0, err
@@ -423,6 +424,7 @@ def test_killed_supervisor_closes_every_clamp_valve_and_the_run_goes_on(runs):
     assert (d["d"][d["t_s"] >= closed[0]] == 0.0).all()  # and stayed closed
 
 
+@pytest.mark.slow  # (a study: make test-all)
 def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop(runs):
     """Issue 4: the thesis's hydraulic cylinders in the plant, Lee's loop, four actuator and four
     valve nodes, in lockstep at 100 Hz: the bag's motion and tensions are bit-identical to the
@@ -480,6 +482,7 @@ def test_killed_valve_node_of_a_physical_actuator_leaves_its_valve_closed_and_th
     assert (st["o2"][after] != 0.0).any()  # the others still work
 
 
+@pytest.mark.slow  # (a study: make test-all)
 @pytest.mark.parametrize("medium", ["hydraulic", "pneumatic"])
 def test_tension_tracking_through_the_graph_gives_the_study_s_answer(runs, medium):
     """Issue 4: the thesis-like actuator-1 demand through the DDS graph (tension demand node,
