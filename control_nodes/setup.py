@@ -25,6 +25,7 @@ setup(
             'valve_node = control_nodes.valve_node:main',
             'clamp_valve_node = control_nodes.clamp_valve_node:main',
             'supervisor_node = control_nodes.supervisor_node:main',
+            'system_supervisor_node = control_nodes.system_supervisor_node:main',
             'demand_node = control_nodes.demand_node:main',
         ],
     },

@@ -404,6 +404,46 @@ def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
     return None
 
 
+def supervision(bag_dir: str | Path) -> dict[str, Any] | None:
+    """The line tension supervisor's statuses in the bag (control_nodes.system_supervisor_node):
+    the steps in each state, what warned, and its fail-safe {t_s, reason} (None: none); None
+    without a status."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    steps = {"normal": 0, "degraded": 0, "fail_safe": 0}
+    warned: set[str] = set()
+    fail_safe = None
+    for m in read_raw(bag_dir, {T.SUPERVISOR_STATUS.name}):
+        msg = deserialize_message(m.data, DiagnosticArray)
+        for st in msg.status:
+            state = {kv.key: kv.value for kv in st.values}.get("state")
+            if state not in steps:
+                continue
+            steps[state] += 1
+            if state == "degraded":
+                warned |= {part.split(" warning")[0] for part in st.message.split(": ", 1)[1].split("; ")}
+            elif state == "fail_safe" and fail_safe is None:
+                fail_safe = {"t_s": stamp_ns(msg.header.stamp) / 1e9, "reason": st.message.split(": ", 1)[1]}
+    if not sum(steps.values()):
+        return None
+    return {"steps": steps, "warned": sorted(warned), "fail_safe": fail_safe}
+
+
+def supervision_text(sv: dict[str, Any]) -> str:
+    n = sum(sv["steps"].values())
+    pct = {k: 100.0 * v / n for k, v in sv["steps"].items()}
+    text = f"normal {pct['normal']:.0f} %, degraded {pct['degraded']:.0f} %"
+    if sv["warned"]:
+        text += f" ({', '.join(sv['warned'])})"
+    fs = sv["fail_safe"]
+    if fs is None:
+        return text + "; no fail-safe"
+    return (
+        text + f"; FAIL-SAFE at {fs['t_s']:.2f} s: {fs['reason']} - valves closed and holding, allocator at the "
+        "pretension"
+    )
+
+
 def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, Any]:
     """Per-topic counts in the bag against what each publisher says it sent."""
     bag = topic_counts(bag_dir)
@@ -524,6 +564,8 @@ def format_summary(s: dict[str, Any]) -> str:
             "  supervisor        "
             + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault")
         )
+    if s.get("supervisor") is not None:
+        rows.append("supervisor          " + supervision_text(s["supervisor"]))
     if s.get("max_line_tension_kn") is not None:
         pk = s.get("system_peak_power_mw")
         rows.append(

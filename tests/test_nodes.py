@@ -263,3 +263,22 @@ def test_an_input_stamped_before_the_one_it_would_replace_is_refused(tmp_path):
         topic = T.valve_state("front_1").name
         io.deliver(topic, valve_state("front_1", 0, 1.0))  # an old step's stamp (a replay)
         assert plant.openings["front_1"] == kept and kept[0] == dt_ns and plant.stepper.rejected == {topic: 1}
+
+
+def test_the_bus_logger_refuses_a_second_severity_at_one_call_site_as_rclpy_does():
+    """rclpy raises when one call site logs at another severity than before (a node died of it over
+    DDS - the supervisor's state changes - while its in-process run was fine); the bus does too."""
+    from hmr_runtime.memory import MemoryBus, MemoryLogger
+
+    bus = MemoryBus()
+    log = MemoryLogger(bus, "n")
+
+    def one_site(method):
+        method("x")
+
+    one_site(log.info)
+    one_site(log.info)
+    with pytest.raises(ValueError, match="severity cannot be changed"):
+        one_site(log.error)
+    log.error("y")  # (another site: fine)
+    assert [lv for _, lv, _ in bus.logs] == ["info", "info", "error"]

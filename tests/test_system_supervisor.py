@@ -1,12 +1,13 @@
 """The supervisor for every system, its pure core (issue 11 item 4; control_nodes/core/
 system_supervisor.py): limits with warning and fault levels and persistence, heartbeats in sim
-time, and the state machine NORMAL -> DEGRADED -> NORMAL, and -> FAIL_SAFE (latched). Not wired
-into the graph yet (said so in its module)."""
+time, and the state machine NORMAL -> DEGRADED -> NORMAL, and -> FAIL_SAFE (latched); the line
+tension monitors and the valve model. (The node in the graph: tests/test_line_tension_supervisor.py.)"""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from control_nodes.core.system_supervisor import (
@@ -17,8 +18,10 @@ from control_nodes.core.system_supervisor import (
     Heartbeat,
     Limit,
     SystemSupervisor,
+    ValveModel,
     line_tension_limits,
 )
+from control_nodes.core.valve import ValveDriver, ValveFaultState
 
 DT = 0.05
 
@@ -95,15 +98,15 @@ def test_a_bad_limit_is_refused(limit):
 
 def test_the_line_tension_monitors_catch_each_fault_kind_they_are_for():
     limits, beats = line_tension_limits(
-        ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, stroke_m=2.0, relief_pa=350e5, supply_min_pa=150e5
+        ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, stroke_m=2.0, relief_pa=330e5, supply_min_pa=100e5
     )
-    normal = {"tension:front_1": 1e6, "pressure:front_1": 200e5, "stroke:front_1": 1.0, "valve_error:front_1": 0.01,
-              "motion": 0.1, "supply": 200e5, "refusals": 0}  # fmt: skip
+    normal = {"tension:front_1": 1e6, "pressure:front_1": 200e5, "stroke_margin:front_1": 0.5, "valve:front_1": 0.0,
+              "motion": 0.1, "supply": 300e5, "refusals": 0, "position": 1.0}  # fmt: skip
     cases = {
-        "tension:front_1": (3.8e6, DEGRADED, 4.2e6),  # 90 % of 2 x 2000 kN warns, over it faults
-        "pressure:front_1": (330e5, DEGRADED, 360e5),
-        "stroke:front_1": (1.85, DEGRADED, 1.95),
-        "supply": (160e5, DEGRADED, 140e5),
+        "tension:front_1": (4.2e6, DEGRADED, 6.1e6),  # past 2 x 2000 kN warns, past 1.5 x that fails safe
+        "pressure:front_1": (320e5, DEGRADED, 331e5),  # 95 % of the relief warns
+        "stroke_margin:front_1": (0.09, DEGRADED, 0.03),  # 5 % / 2 % of the stroke from an end
+        "supply": (105e5, DEGRADED, 99e5),
         "refusals": (3, DEGRADED, 5),
         "motion": (0.2, DEGRADED, None),  # the requirement: it warns, never fails safe
     }
@@ -113,8 +116,37 @@ def test_the_line_tension_monitors_catch_each_fault_kind_they_are_for():
         assert sup.update(0.05, {**normal, key: warn_value}) == warn_state, key
         if fault_value is not None:
             assert sup.update(0.1, {**normal, key: fault_value}) == FAIL_SAFE, key
-    # a stuck valve: its opening off its command by more than 0.2 - warns, fails safe after 1 s
+    # a valve off its model: warns at once, fails safe once that has lasted 0.1 s (two 20 Hz steps)
     sup = SystemSupervisor(limits, beats)
-    at = dict(run(sup, lambda t: {**normal, "valve_error:front_1": 0.3 if t >= 1.0 else 0.0}, t_end=3.0))
-    assert at[1.0] == DEGRADED and at[1.95] == DEGRADED and at[2.0] == FAIL_SAFE
+    at = dict(run(sup, lambda t: {**normal, "valve:front_1": 0.3 if t >= 1.0 else 0.0}, t_end=3.0))
+    assert at[1.0] == DEGRADED and at[1.05] == DEGRADED and at[1.1] == FAIL_SAFE
+    # the ideal stand-in: no stroke, relief or supply monitors
+    limits, _ = line_tension_limits(["front_1"], swl_per_line_n=2e6, lines_per_actuator=2)
+    assert not {lim.key for lim in limits} & {"pressure:front_1", "stroke_margin:front_1", "supply"}
     assert set(FAIL_SAFE_ACTIONS) >= {"clamping", "line_tension", "line_tension_ideal", "standard"}
+
+
+def test_the_valve_model_is_the_valve_bit_for_bit_and_a_faulted_valve_leaves_it():
+    """The residual is exactly 0 for a healthy valve (the same law, the same command), whatever the
+    commands; a stuck, slow or saturated valve leaves the model as soon as its command moves."""
+    rng = np.random.default_rng(7)
+    commands = np.clip(np.cumsum(rng.normal(0.0, 0.1, 400)), -1.2, 1.2)
+    for tau, rate in ((0.5, 0.0), (0.05, 0.0), (0.5, 0.4)):
+        valve = ValveDriver(tau, 1.0, rate)
+        model = ValveModel(ValveDriver(tau, 1.0, rate))
+        for k, c in enumerate(commands):
+            if k == 300:
+                valve.trip()
+            if not valve.fail_safe:
+                valve.set_command(float(c))
+            opening = valve.advance(DT)
+            assert model.expected_mean(float(c), DT, valve.fail_safe) == opening
+    for kind, state in (("stuck", ValveFaultState(stuck=True)), ("slow", ValveFaultState(slow_factor=10.0)),
+                        ("saturated", ValveFaultState(limit=0.2))):  # fmt: skip
+        valve, model = ValveDriver(0.5), ValveModel(ValveDriver(0.5))
+        residual = []
+        for k in range(60):
+            c = 0.8 if k >= 20 else 0.0  # (a step: nothing shows while the command stands still)
+            valve.set_command(c)
+            residual.append(abs(valve.advance(DT, state) - model.expected_mean(c, DT, False)))
+        assert max(residual[:20]) == 0.0 and max(residual) > 0.05, kind

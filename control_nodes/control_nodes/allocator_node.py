@@ -1,19 +1,29 @@
 """Tension allocator node (Lee's active tension control, and beyond): the motion controller on the
-estimated relative motion, its force allocated as actuator line tensions."""
+estimated relative motion, its force allocated as actuator line tensions.
+
+Supervised (the line tension supervisor's /supervisor/status): the estimate of step k is joined
+with the status of step k-1 (a lockstep run repeats exactly); from the first FAIL_SAFE status, or
+once the supervisor is lost, it holds the pretension - every actuator at allocator.min_tension_kn,
+the controller no longer stepped (latched, as the valves are)."""
 
 from __future__ import annotations
 
 import sys
+from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hmr_msgs.msg import MotionEstimate, TensionSetpoints
+from rclpy.clock import Clock, ClockType
 
 from hmr_runtime import topics as T
-from hmr_runtime.node import GraphNode, main_for
-from hmr_runtime.params import ParamSpec
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.params import BOOL, ParamSpec
 
 from .core.build import ALLOCATOR_PARAMS, allocator_from_params
 
-PARAMS: ParamSpec = ALLOCATOR_PARAMS
+PARAMS: ParamSpec = {**ALLOCATOR_PARAMS, "supervised": BOOL}
+STATUS_TOPIC = T.SUPERVISOR_STATUS.name
+(SUPERVISOR,) = T.contract_for(STATUS_TOPIC).publisher
 
 
 class AllocatorNode(GraphNode):
@@ -24,13 +34,56 @@ class AllocatorNode(GraphNode):
         self.saturated = False
         self.publisher(T.SETPOINTS.name, TensionSetpoints)
         self.subscription(T.ESTIMATOR_STATE.name, MotionEstimate, self.on_estimate)
+        self.holding = False  # (fail-safe: the pretension held)
+        self.join = None
+        if self.p["supervised"]:
+            self.dt_ns = int(round(self.p["dt_s"] * 1e9))
+            self.join = self.stamp_join(["estimate", "status"])
+            self.join.put("status", 0, False)  # (step 0: no status judged before it)
+            self.supervisor_lost = False
+            self.peers = self.watch_peer_processes()
+            self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
+            self.create_timer(0.2, self._watch_supervisor, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def on_estimate(self, msg: MotionEstimate) -> None:
+        if self.join is None:
+            self._step(msg)
+        else:
+            self._fire(self.join.put("estimate", stamp_ns(msg.header.stamp), msg))
+
+    def on_status(self, msg: DiagnosticArray) -> None:
+        faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)
+        assert self.join is not None
+        self._fire(self.join.put("status", stamp_ns(msg.header.stamp) + self.dt_ns, faulted))
+
+    def _watch_supervisor(self) -> None:
+        if not self.ready or self.supervisor_lost or self.join is None:
+            return
+        if self._subs[STATUS_TOPIC].get_publisher_count() == 0 or self.peers.gone(SUPERVISOR):
+            self.supervisor_lost = True
+            self._hold("supervisor gone (its publisher left the graph or its process ended)")
+            self._fire(self.join.require(["estimate"]))
+
+    def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
+        for _, v in steps:
+            if v.get("status"):
+                self._hold("supervisor fail-safe")
+            self._step(v["estimate"])
+
+    def _hold(self, why: str) -> None:
+        if not self.holding:
+            self.get_logger().error(f"{why}: holding the pretension setpoints")
+        self.holding = True
+
+    def _step(self, msg: MotionEstimate) -> None:
         dt = self.p["dt_s"]
-        demand = self.pid.force_n(
-            msg.position_m, msg.velocity_m_s, dt, self.saturated, msg.acceleration_m_s2, msg.wave_force_predicted_n
-        )
-        alloc = self.allocator.allocate(demand, dt)
+        if self.holding:
+            alloc = self.allocator.pretension()
+        else:
+            demand = self.pid.force_n(
+                msg.position_m, msg.velocity_m_s, dt, self.saturated, msg.acceleration_m_s2, msg.wave_force_predicted_n
+            )
+            alloc = self.allocator.allocate(demand, dt)
         self.saturated = alloc.saturated
         out = TensionSetpoints(
             axis=self.p["axis"],

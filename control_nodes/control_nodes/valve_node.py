@@ -1,18 +1,23 @@
 """Valve node (one per valve): the actuation-side HIL boundary. In simulation it models the valve
 driver and spool (first-order lag, saturation, rate limit); on hardware it would drive the valve.
-Fail-safe: in real-time mode a command stream older than stale_timeout_s closes the valve."""
+Fail-safe (closed and latched; a closed 3-way valve holds its cylinder's fluid and the tension): in
+real-time mode a command stream older than stale_timeout_s; supervised (Lee's loop), the line
+tension supervisor's FAIL_SAFE - its status of step k-1 is joined with the command of step k, so
+a lockstep run repeats exactly - and the supervisor lost (its publisher gone or, on this host, its
+process ended: then the valve answers its commands alone)."""
 
 from __future__ import annotations
 
 import sys
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hmr_msgs.msg import ValveCommand, ValveState
 from rclpy.clock import Clock, ClockType
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import FLOAT, STR, ParamSpec
+from hmr_runtime.params import BOOL, FLOAT, STR, ParamSpec
 
 from .core.build import VALVE_PARAMS, valve_from_params
 from .core.valve import ValveFaults
@@ -25,7 +30,10 @@ PARAMS: ParamSpec = {
     **VALVE_PARAMS,
     "stale_timeout_s": FLOAT,
     "faults_json": STR,
+    "supervised": BOOL,  # acts on the line tension supervisor's /supervisor/status
 }
+STATUS_TOPIC = T.SUPERVISOR_STATUS.name
+(SUPERVISOR,) = T.contract_for(STATUS_TOPIC).publisher  # (its node name: one per run)
 
 
 class ValveNode(GraphNode):
@@ -40,6 +48,15 @@ class ValveNode(GraphNode):
         self.publisher(self.topic, ValveState)
         self.subscription(T.valve_command(self.vid).name, ValveCommand, self.on_command)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.join = None
+        if self.p["supervised"]:
+            self.dt_ns = int(round(self.p["dt_s"] * 1e9))
+            self.join = self.stamp_join(["command", "status"])
+            self.join.put("status", 0, False)  # (step 0: no status judged before it)
+            self.supervisor_lost = False
+            self.peers = self.watch_peer_processes()
+            self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
+            self.create_timer(0.2, self._watch_supervisor, clock=self._steady)
         self._last_rx: int | None = None
         self._last_stamp: Any = None
         if self.p["mode"] == "realtime":
@@ -48,6 +65,38 @@ class ValveNode(GraphNode):
     def on_command(self, msg: ValveCommand) -> None:
         self._last_rx = self._steady.now().nanoseconds
         self._last_stamp = msg.header.stamp
+        if self.join is None:
+            self._act(msg)
+        else:
+            self._fire(self.join.put("command", stamp_ns(msg.header.stamp), msg))
+
+    def on_status(self, msg: DiagnosticArray) -> None:
+        """The supervisor's status of step k: acted on with the command of step k + 1."""
+        faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)
+        why = "; ".join(s.message for s in msg.status) if faulted else ""
+        assert self.join is not None
+        self._fire(self.join.put("status", stamp_ns(msg.header.stamp) + self.dt_ns, why))
+
+    def _watch_supervisor(self) -> None:
+        if not self.ready or self.supervisor_lost or self.join is None:
+            return
+        if self._subs[STATUS_TOPIC].get_publisher_count() == 0 or self.peers.gone(SUPERVISOR):
+            self.supervisor_lost = True
+            self._trip("supervisor gone (its publisher left the graph or its process ended)")
+            self._fire(self.join.require(["command"]))
+
+    def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
+        for _, v in steps:
+            if v.get("status"):
+                self._trip(f"supervisor fail-safe ({v['status']})")
+            self._act(v["command"])
+
+    def _trip(self, why: str) -> None:
+        if not self.core.fail_safe:
+            self.get_logger().error(f"valve {self.vid}: {why}: closing and holding (fail-safe)")
+        self.core.trip()
+
+    def _act(self, msg: ValveCommand) -> None:
         if not self.core.fail_safe:
             self.core.set_command(msg.command)
         mean = self.core.advance(self.p["dt_s"], self.faults.state(stamp_ns(msg.header.stamp)))

@@ -93,6 +93,7 @@ class LineTension(LineTensionIdeal):
     schema = SCHEMA
     defaults = {"valves.time_constant_s": 0.5}  # the thesis's spool (5-22)
     plant_type = "line_tension"
+    cylinders = True
     valve_fail_safe = True  # a lost valve driver: its valve closes, a closed 3-way valve holds the tension
 
     def tracking(self, v: Mapping[str, Any]) -> bool:
@@ -155,6 +156,7 @@ class LineTension(LineTensionIdeal):
     def summarize(self, bag_dir: Path, sc: Scenario, out: dict[str, Any], t: Any, x: Any) -> None:
         from ..summary import physical_actuators
 
+        super().summarize(bag_dir, sc, out, t, x)
         out["actuators"], out["actuator_system"] = physical_actuators(
             bag_dir, sc, out["actuators"], sc["summary.settle_after_s"]
         )

@@ -10,7 +10,16 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from control_nodes.core.valve import VALVE_KINDS
-from hmr_runtime.topics import ESTIMATOR_STATE, MEAS_TENSIONS, SETPOINTS, Topic, valve_command, valve_state
+from hmr_runtime.topics import (
+    ACTUATOR_STATES,
+    ESTIMATOR_STATE,
+    MEAS_TENSIONS,
+    SETPOINTS,
+    SUPERVISOR_STATUS,
+    Topic,
+    valve_command,
+    valve_state,
+)
 from sim_nodes.models.line_actuator import ActuatorParameters
 
 from ..faults import faults_json
@@ -74,6 +83,50 @@ SCHEMA: dict[str, Entry] = {
     ),
     "valves.rate_limit_per_s": (non_negative(), 0.0, "spool rate limit, fraction of full opening per s (0: none)"),
     "valves.stale_timeout_s": (positive(), 0.5, "realtime mode: a valve closes when its command is older than this"),
+    # the line tension supervisor (control_nodes.system_supervisor_node; docs/supervisor.md)
+    "supervisor.line_swl_kn": (
+        positive(),
+        2000.0,
+        "line tension supervisor: SWL of one line (past it: degraded)",
+    ),
+    "supervisor.line_fault_factor": (
+        number(1.0, 10.0),
+        1.5,
+        "line tension supervisor: a line past this x its SWL fails safe (a choice, not the thesis's)",
+    ),
+    "supervisor.motion_limit_m": (
+        positive(),
+        0.15,
+        "line tension supervisor: |estimated motion| past it degrades (the requirement; never fails safe)",
+    ),
+    "supervisor.valve_residual": (
+        number(0.0, 2.0, lo_open=True),
+        0.05,
+        "line tension supervisor: a valve's opening off the supervisor's model of it by more than this (of full "
+        "opening) warns, and fails safe once it lasts supervisor.valve_residual_s",
+    ),
+    "supervisor.valve_residual_s": (non_negative(), 0.1, "line tension supervisor: see supervisor.valve_residual"),
+    "supervisor.position_timeout_s": (
+        positive(),
+        0.5,
+        "line tension supervisor: no position sample (used or refused) for this long fails safe",
+    ),
+    "supervisor.load_cell_timeout_s": (
+        positive(),
+        0.5,
+        "line tension supervisor: no load cell reading for this long fails safe",
+    ),
+    "supervisor.recover_s": (non_negative(), 2.0, "line tension supervisor: degraded -> normal once clear this long"),
+    "supervisor.relief_bar": (
+        positive(),
+        330.0,
+        "line tension supervisor (cylinders): chamber pressure warns at 95 % of it, fails safe at it",
+    ),
+    "supervisor.supply_min_bar": (
+        positive(),
+        100.0,
+        "line tension supervisor (cylinders): supply pressure warns below 110 % of it, fails safe below it",
+    ),
 }
 
 
@@ -160,15 +213,54 @@ class LineTensionIdeal(System):
                 "actuator_ids": act,
                 "actuator_directions": [direction(a) for a in act],
                 "actuator_max_tension_n": max_act_n,
+                "supervised": True,  # (holds the pretension on the supervisor's fail-safe)
             },
             [SETPOINTS],
-            [ESTIMATOR_STATE],
+            [ESTIMATOR_STATE, SUPERVISOR_STATUS],
             answer=SETPOINTS,
+        )
+
+    cylinders = False  # the thesis's cylinders (line_tension): pressures, strokes and a supply to watch
+
+    def supervisor_node(self, sc: Scenario) -> NodeSpec:
+        """The line tension supervisor (Lee's loop; a tension-tracking run has none)."""
+        v, act = sc.values, sc.actuator_ids
+        ap = ActuatorParameters(medium=v["actuators.medium"])
+        return NodeSpec(
+            "supervisor",
+            "control_nodes.system_supervisor_node",
+            {
+                "dt_s": sc.dt_s,
+                "actuator_ids": act,
+                "cylinders": self.cylinders,
+                "swl_per_line_n": v["supervisor.line_swl_kn"] * 1e3,
+                "lines_per_actuator": v["actuators.lines_per_actuator"],
+                "line_fault_factor": v["supervisor.line_fault_factor"],
+                "stroke_m": ap.stroke_m,
+                "relief_pa": v["supervisor.relief_bar"] * 1e5,
+                "supply_min_pa": v["supervisor.supply_min_bar"] * 1e5,
+                "motion_limit_m": v["supervisor.motion_limit_m"],
+                "valve_residual": v["supervisor.valve_residual"],
+                "valve_residual_s": v["supervisor.valve_residual_s"],
+                "refusals_in_a_row": v["estimator.gate_max_consecutive"],
+                "position_timeout_s": v["supervisor.position_timeout_s"],
+                "load_cell_timeout_s": v["supervisor.load_cell_timeout_s"],
+                "recover_s": v["supervisor.recover_s"],
+                "valve_time_constant_s": v["valves.time_constant_s"],
+                "valve_rate_limit_per_s": v["valves.rate_limit_per_s"],
+            },
+            [SUPERVISOR_STATUS],
+            [MEAS_TENSIONS, ESTIMATOR_STATE, ACTUATOR_STATES, *[valve_state(a) for a in act]],
+            answer=SUPERVISOR_STATUS,
+            fail_safe_on_loss=True,  # (lost: the valves close and hold, the allocator holds the pretension)
         )
 
     def nodes(self, sc: Scenario) -> list[NodeSpec]:
         v, act = sc.values, sc.actuator_ids
+        supervised = not sc.tracking
         specs = [self.controller_node(sc)]
+        if supervised:
+            specs.append(self.supervisor_node(sc))
         ap = ActuatorParameters(medium=v["actuators.medium"])
         for a in act:
             specs.append(
@@ -206,9 +298,10 @@ class LineTensionIdeal(System):
                         "rate_limit_per_s": v["valves.rate_limit_per_s"],
                         "stale_timeout_s": v["valves.stale_timeout_s"],
                         "faults_json": faults_json(v["faults"], VALVE_KINDS, target=a),
+                        "supervised": supervised,
                     },
                     [valve_state(a)],
-                    [valve_command(a)],
+                    [valve_command(a), *([SUPERVISOR_STATUS] if supervised else [])],
                     answer=valve_state(a),
                     fail_safe_on_loss=self.valve_fail_safe,
                 )
@@ -216,6 +309,12 @@ class LineTensionIdeal(System):
         return specs
 
     # --- results ----------------------------------------------------------------------------
+    def summarize(self, bag_dir: Any, sc: Scenario, out: dict[str, Any], t: Any, x: Any) -> None:
+        from ..summary import supervision
+
+        if not sc.tracking:
+            out["supervisor"] = supervision(bag_dir)
+
     def report_after(self, bag_dir, sc, out_dir, written) -> None:
         from ..report import tension_figure
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextvars
 import importlib
+import sys
 from collections import deque
 from collections.abc import Callable
 from typing import Any
@@ -90,10 +91,18 @@ class MemoryTimer:
 
 
 class MemoryLogger:
+    """A node's logger in the bus: what it logs goes to bus.logs. As rclpy's, one call site logs at
+    one severity (rclpy raises at a site that changes it - a node once died of that over DDS while
+    its in-process run was fine)."""
+
     def __init__(self, bus: MemoryBus, name: str) -> None:
         self.bus, self.name = bus, name
 
     def _log(self, level: str, text: str) -> None:
+        caller = sys._getframe(2)
+        site = (caller.f_code.co_filename, caller.f_lineno)
+        if self.bus.log_sites.setdefault(site, level) != level:
+            raise ValueError("Logger severity cannot be changed between calls.")
         self.bus.logs.append((self.name, level, text))
 
     def debug(self, text: str) -> None:
@@ -123,6 +132,7 @@ class MemoryBus:
         self.tap = tap  # called with (topic, msg) for every message published
         self.sent: dict[str, list[Any]] = {}  # topic -> every message published on it, in order (keep)
         self.logs: list[tuple[str, str, str]] = []  # (node, level, text)
+        self.log_sites: dict[tuple[str, int], str] = {}  # (file, line) -> the severity logged there
         self.peers: dict[str, int] = {}  # topic -> matched-peer count to report instead of the real one
         self.nodes: list[Any] = []
         self._pubs: dict[str, list[MemoryPublisher]] = {}

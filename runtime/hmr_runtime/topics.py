@@ -105,14 +105,21 @@ CONTRACT: tuple[Contract, ...] = (
     ),
     Contract(EXCITATION, ("plant",), (), doc="external wave force"),
     Contract(LINE_STATES, ("plant",), ("sensors",), doc="every line's tension (standard lines, then actuators')"),
-    Contract(ACTUATOR_STATES, ("plant",), (), doc="per actuator: tension, pressure, stroke, flow, power, energy"),
+    Contract(
+        ACTUATOR_STATES, ("plant",), ("supervisor",), doc="per actuator: tension, pressure, stroke, flow, power, energy"
+    ),
     Contract(DAMPER_STATES, ("plant",), ("supervisor",), doc="clamping: per device pressures, stroke, force"),
     Contract(MEAS_POSITION, ("sensors",), ("estimator",), doc="noisy, decimated position samples"),
-    Contract(MEAS_TENSIONS, ("sensors",), ("estimator", "actuator"), doc="load cells"),
+    Contract(MEAS_TENSIONS, ("sensors",), ("estimator", "actuator", "supervisor"), doc="load cells"),
     Contract(ESTIMATE, ("estimator",), (), doc="the Kalman estimate as Odometry"),
-    Contract(ESTIMATOR_STATE, ("estimator",), ("allocator",), doc="state, covariance, NIS, wave force"),
+    Contract(ESTIMATOR_STATE, ("estimator",), ("allocator", "supervisor"), doc="state, covariance, NIS, wave force"),
     Contract(SETPOINTS, ("allocator", "tension_demand"), ("actuator",), doc="per actuator tension setpoint"),
-    Contract(SUPERVISOR_STATUS, ("supervisor",), ("clamp_valve",), doc="clamping supervisor: ok / fault (latched)"),
+    Contract(
+        SUPERVISOR_STATUS,
+        ("supervisor",),
+        ("clamp_valve", "valve", "allocator"),
+        doc="the system's supervisor: clamping ok / fault; line tension normal / degraded / fail-safe (latched)",
+    ),
     Contract(RECORDER_PROGRESS, ("recorder",), ("plant",), doc="the recorder's barrier answer"),
     Contract(READY, ("*",), ("plant",), latched=True, doc="start gate: a node's endpoints all matched"),
     Contract(
@@ -138,7 +145,12 @@ CONTRACT: tuple[Contract, ...] = (
     Contract(
         Topic(VALVE_COMMAND, "hmr_msgs/msg/ValveCommand"), ("actuator",), ("valve",), doc="signed opening command"
     ),
-    Contract(Topic(VALVE_STATE, "hmr_msgs/msg/ValveState"), ("valve",), ("plant",), doc="the valve's actual opening"),
+    Contract(
+        Topic(VALVE_STATE, "hmr_msgs/msg/ValveState"),
+        ("valve",),
+        ("plant", "supervisor"),
+        doc="the valve's actual opening",
+    ),
     Contract(
         Topic(CLAMP_COMMAND, "hmr_msgs/msg/ClampCommand"),
         ("clamp_valve",),

@@ -143,6 +143,12 @@ class TensionAllocator:
         self.max_rate_n_s = max_rate_n_s
         self._last: np.ndarray | None = None
 
+    def pretension(self) -> Allocation:
+        """The fail-safe's setpoints (the supervisor's FAIL_SAFE): every actuator at the minimum
+        tension, the pretension the run starts from; no demand."""
+        t = np.full(len(self.slots), self.min_tension_n)
+        return Allocation(t, 0.0, float(self._dir @ t), False)
+
     def allocate(self, force_demand_n: float, dt_s: float = 0.0) -> Allocation:
         g = force_demand_n - (self._n_f - self._n_a) * self.min_tension_n
         root = math.hypot(g, self._bias_total_n)

@@ -7,21 +7,25 @@ over what the control side can read, and the state machine they drive.
 
 - A **limit** watches one reading (a line's measured tension against its SWL, a chamber pressure
   against the relief setting, a stroke against its ends, the relative motion against 0.15 m, the
-  supply pressure from below, a valve's |command - opening|, the estimator's refusals in a row):
+  supply pressure from below, a valve's opening against a model of it, the estimator's refusals
+  in a row):
   a warning level and a fault level, each raised once the condition has held `persist_s`.
 - A **heartbeat** watches how old a reading is: a reading not updated for `timeout_s` of sim time
   (a sensor gone quiet, a node lost) is a fault.
 - The **fail-safe action** is each system's own (FAIL_SAFE_ACTIONS): the nodes that act on it are
   the valves and the allocator; this core only decides and says why.
 
-Not wired into the graph yet: no node runs it (the clamping system keeps its own supervisor,
-core/supervisor.py). Its tests: tests/test_system_supervisor.py."""
+The line tension systems run it (LineTensionWatch, in control_nodes.system_supervisor_node); the
+clamping system keeps its own supervisor (core/supervisor.py). Its tests:
+tests/test_system_supervisor.py."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+
+from .valve import ValveDriver
 
 NORMAL, DEGRADED, FAIL_SAFE = "normal", "degraded", "fail_safe"
 
@@ -189,43 +193,129 @@ def line_tension_limits(
     *,
     swl_per_line_n: float,
     lines_per_actuator: int,
-    stroke_m: float,
-    relief_pa: float,
-    supply_min_pa: float,
+    line_fault_factor: float = 1.5,
+    stroke_m: float = 0.0,
+    relief_pa: float = 0.0,
+    supply_min_pa: float = 0.0,
     motion_limit_m: float = 0.15,
-    valve_mismatch: float = 0.2,
-    valve_mismatch_s: float = 1.0,
+    valve_residual: float = 0.05,
+    valve_residual_s: float = 0.1,
     refusals_in_a_row: int = 5,
-    stale_s: float = 0.5,
+    position_timeout_s: float = 0.5,
+    load_cell_timeout_s: float = 0.5,
 ) -> tuple[list[Limit], list[Heartbeat]]:
-    """The line tension system's monitors (readings: tension:<id> [N, measured, all its lines],
-    pressure:<id> [Pa], stroke:<id> [m], valve_error:<id> |command - opening|, motion [m, the
-    estimate], supply [Pa], refusals [in a row]). Warn at 90 % of SWL, fault at the SWL; stroke ends
-    within 5 % of the stroke; a valve whose opening is off its command by more than valve_mismatch
-    warns at once and faults when that lasts valve_mismatch_s (stuck, slow, saturated); the motion
-    limit warns (it is the requirement, not a safety limit)."""
-    if swl_per_line_n <= 0 or lines_per_actuator < 1 or stroke_m <= 0 or relief_pa <= 0:
-        raise ValueError("line_tension_limits: SWL, lines per actuator, stroke and relief pressure must be > 0")
+    """The line tension system's monitors over its readings (LineTensionWatch makes them):
+
+    - tension:<id> [N], the load cell (all the actuator's lines): warns past their SWL, fails safe
+      past line_fault_factor x SWL. (Not at the SWL: closing and holding the valves stops the
+      actuator pulling but does not lower an overload the cargo makes - the thesis's own runs go a
+      few per cent past the SWL on the P loop's overshoot, which is reported, not a reason to lock
+      the lines. A tension far past it - a jammed line, a runaway loop - is.);
+    - valve:<id>, |reported opening - the supervisor's own model of that valve fed the reported
+      command| (analytical redundancy: exactly 0 for a healthy valve): fault once it exceeds
+      valve_residual for valve_residual_s (stuck, slow, saturated);
+    - motion [m], |the estimated position|: warns past motion_limit_m (the requirement, not a
+      safety limit: it never fails safe);
+    - refusals, the estimator's refused samples in a row: 3 warn, refusals_in_a_row fault;
+    - heartbeats: position (a position sample, used or refused) and tension:<id> (a load cell);
+    - with stroke_m > 0 (cylinders): stroke_margin:<id> [m], the piston's distance to the nearer
+      end, warns below 5 % of the stroke, faults below 2 %;
+    - with relief_pa > 0: pressure:<id> [Pa], the chamber, warns at 95 % of the relief, faults at it;
+    - with supply_min_pa > 0: supply [Pa], the lowest supply pressure, warns below 110 % of the
+      minimum, faults below it."""
+    if (
+        swl_per_line_n <= 0
+        or lines_per_actuator < 1
+        or line_fault_factor < 1
+        or min(stroke_m, relief_pa, supply_min_pa) < 0
+    ):
+        raise ValueError(
+            "line_tension_limits: the SWL and lines per actuator must be > 0, line_fault_factor >= 1, stroke, relief "
+            "and supply minimum >= 0"
+        )
+    if valve_residual <= 0 or valve_residual_s < 0 or refusals_in_a_row < 3:
+        raise ValueError("line_tension_limits: valve_residual > 0, valve_residual_s >= 0, refusals_in_a_row >= 3")
     swl = swl_per_line_n * lines_per_actuator
     limits: list[Limit] = [
         Limit("relative motion", "motion", warn=motion_limit_m, unit=" m"),
-        Limit("supply pressure", "supply", warn=1.1 * supply_min_pa, fault=supply_min_pa, below=True, unit=" Pa"),
         # (refused samples in a row: 3 warn, `refusals_in_a_row` fault - the gate takes the next as a jump)
         Limit("estimator refusals", "refusals", warn=2.5, fault=refusals_in_a_row - 0.5),
     ]
-    beats: list[Heartbeat] = [Heartbeat("position sensor", "motion", stale_s)]
+    if supply_min_pa > 0:
+        limits.append(Limit("supply pressure", "supply", warn=1.1 * supply_min_pa, fault=supply_min_pa, below=True,
+                            unit=" Pa"))  # fmt: skip
+    beats: list[Heartbeat] = [Heartbeat("position sensor", "position", position_timeout_s)]
     for a in actuator_ids:
         limits += [
-            Limit(f"tension {a}", f"tension:{a}", warn=0.9 * swl, fault=swl, unit=" N"),
-            Limit(f"pressure {a}", f"pressure:{a}", warn=0.9 * relief_pa, fault=relief_pa, unit=" Pa"),
-            Limit(f"stroke {a}", f"stroke:{a}", warn=0.9 * stroke_m, fault=0.95 * stroke_m, unit=" m"),
+            Limit(f"tension {a}", f"tension:{a}", warn=swl, fault=line_fault_factor * swl, unit=" N"),
             Limit(
-                f"valve {a}",
-                f"valve_error:{a}",
-                warn=valve_mismatch,
-                fault=valve_mismatch,
-                fault_persist_s=valve_mismatch_s,
+                f"valve {a}", f"valve:{a}", warn=valve_residual, fault=valve_residual, fault_persist_s=valve_residual_s
             ),  # fmt: skip
         ]
-        beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", stale_s))
+        if stroke_m > 0:
+            limits.append(Limit(f"stroke {a}", f"stroke_margin:{a}", warn=0.05 * stroke_m, fault=0.02 * stroke_m,
+                                below=True, unit=" m"))  # fmt: skip
+        if relief_pa > 0:
+            limits.append(Limit(f"pressure {a}", f"pressure:{a}", warn=0.95 * relief_pa, fault=relief_pa, unit=" Pa"))
+        beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", load_cell_timeout_s))
     return limits, beats
+
+
+@dataclass
+class ValveModel:
+    """The supervisor's own model of one valve: its driver's law (the lag, rate limit and
+    saturation of core/valve.py) fed the command the valve reports, tripped when it reports its
+    fail-safe; its mean opening over a step is what a healthy valve reports, bit for bit."""
+
+    driver: ValveDriver
+
+    def expected_mean(self, command: float, dt_s: float, fail_safe: bool) -> float:
+        if fail_safe and not self.driver.fail_safe:
+            self.driver.trip()
+        if not self.driver.fail_safe:
+            self.driver.set_command(command)
+        return self.driver.advance(dt_s)
+
+
+@dataclass
+class LineTensionWatch:
+    """The line tension system's supervisor over one step's messages (the node maps them here):
+    the readings its monitors take (line_tension_limits), into a SystemSupervisor."""
+
+    supervisor: SystemSupervisor
+    valves: dict[str, ValveModel]
+    dt_s: float
+    stroke_m: float = 0.0
+    _refusals: int = 0
+
+    def step(
+        self,
+        t_s: float,
+        tensions_n: Mapping[str, float],
+        estimate: tuple[float, bool, bool] | None,
+        actuators: Mapping[str, tuple[float, float, float]] | None,
+        valves: Mapping[str, tuple[float, float, bool]] | None,
+    ) -> str:
+        """tensions_n: actuator -> its load cell; estimate: (position, sample used, sample
+        refused); actuators: id -> (chamber pressure, retraction, supply pressure) - None for the
+        ideal stand-in; valves: the previous step's id -> (command, mean opening, fail-safe) -
+        None at the first step. Returns the state."""
+        r: dict[str, float] = {f"tension:{a}": float(t) for a, t in tensions_n.items()}
+        if estimate is not None:
+            pos, used, refused = estimate
+            r["motion"] = abs(float(pos))
+            if used or refused:
+                r["position"] = 1.0
+                self._refusals = self._refusals + 1 if refused else 0
+            r["refusals"] = float(self._refusals)
+        if actuators:
+            for a, (p, stroke, _) in actuators.items():
+                r[f"pressure:{a}"] = float(p)
+                if self.stroke_m > 0:
+                    r[f"stroke_margin:{a}"] = min(float(stroke), self.stroke_m - float(stroke))
+            r["supply"] = min(float(v[2]) for v in actuators.values())
+        if valves is not None:
+            for a, (command, opening, fail_safe) in valves.items():
+                model = self.valves[a]
+                r[f"valve:{a}"] = abs(float(opening) - model.expected_mean(float(command), self.dt_s, bool(fail_safe)))
+        return self.supervisor.update(t_s, r)

@@ -1,0 +1,176 @@
+"""Line tension supervisor node (issue 11 item 4): the system's limits and heartbeats over what the
+control side reads, and its state machine (core/system_supervisor.py: NORMAL -> DEGRADED -> NORMAL,
+-> FAIL_SAFE latched), published every step on /supervisor/status (diagnostic_msgs, one status:
+OK / WARN / ERROR) and, in real time, on /diagnostics beside every node's deadline statistics.
+
+Step k is judged once its load cells (/sensors/line_tensions), its estimate (/estimator/state),
+its actuator states and every valve's state of step k-1 are in (a stamp join, so a lockstep run
+repeats exactly; at step 0 no valve has reported yet). The valves and the allocator act on the
+status of step k-1 at step k - one exchange step after the fault is seen: the valves close and
+hold (a closed 3-way valve holds its cylinder's fluid, and with it the tension), the allocator
+holds the pretension setpoints. The actuator states stand in for the rig's pressure transducers
+and stroke sensors (the simulator's values; a rig publishes its own)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, ValveState
+
+from hmr_runtime import topics as T
+from hmr_runtime.node import GraphNode, main_for, stamp_ns
+from hmr_runtime.params import BOOL, FLOAT, INT, STRS, ParamSpec
+
+from .core.system_supervisor import (
+    DEGRADED,
+    FAIL_SAFE,
+    FAIL_SAFE_ACTIONS,
+    NORMAL,
+    LineTensionWatch,
+    SystemSupervisor,
+    ValveModel,
+    line_tension_limits,
+)
+from .core.valve import ValveDriver
+
+STATUS_TOPIC = T.SUPERVISOR_STATUS.name
+STATUS_NAME = "line_tension_supervisor"
+LEVEL = {NORMAL: DiagnosticStatus.OK, DEGRADED: DiagnosticStatus.WARN, FAIL_SAFE: DiagnosticStatus.ERROR}
+PARAMS: ParamSpec = {
+    "dt_s": FLOAT,
+    "actuator_ids": STRS,
+    "cylinders": BOOL,  # the thesis's cylinders (pressures, strokes, supply); false: the ideal stand-in
+    "swl_per_line_n": FLOAT,
+    "lines_per_actuator": INT,
+    "line_fault_factor": FLOAT,
+    "stroke_m": FLOAT,
+    "relief_pa": FLOAT,
+    "supply_min_pa": FLOAT,
+    "motion_limit_m": FLOAT,
+    "valve_residual": FLOAT,
+    "valve_residual_s": FLOAT,
+    "refusals_in_a_row": INT,
+    "position_timeout_s": FLOAT,
+    "load_cell_timeout_s": FLOAT,
+    "recover_s": FLOAT,
+    "valve_time_constant_s": FLOAT,
+    "valve_rate_limit_per_s": FLOAT,
+}
+
+
+def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
+    cyl = bool(p["cylinders"])
+    limits, beats = line_tension_limits(
+        list(p["actuator_ids"]),
+        swl_per_line_n=p["swl_per_line_n"],
+        lines_per_actuator=p["lines_per_actuator"],
+        line_fault_factor=p["line_fault_factor"],
+        stroke_m=p["stroke_m"] if cyl else 0.0,
+        relief_pa=p["relief_pa"] if cyl else 0.0,
+        supply_min_pa=p["supply_min_pa"] if cyl else 0.0,
+        motion_limit_m=p["motion_limit_m"],
+        valve_residual=p["valve_residual"],
+        valve_residual_s=p["valve_residual_s"],
+        refusals_in_a_row=p["refusals_in_a_row"],
+        position_timeout_s=p["position_timeout_s"],
+        load_cell_timeout_s=p["load_cell_timeout_s"],
+    )
+    valves = {
+        a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
+        for a in p["actuator_ids"]
+    }
+    return LineTensionWatch(
+        SystemSupervisor(limits, beats, recover_s=p["recover_s"]),
+        valves,
+        p["dt_s"],
+        stroke_m=p["stroke_m"] if cyl else 0.0,
+    )
+
+
+def status_message(watch: LineTensionWatch, stamp: Any) -> DiagnosticArray:
+    sup = watch.supervisor
+    out = DiagnosticArray()
+    out.header.stamp = stamp
+    st = DiagnosticStatus(
+        name=STATUS_NAME,
+        hardware_id="line_tension",
+        level=LEVEL[sup.state],
+        message=sup.state if sup.state == NORMAL else f"{sup.state}: {sup.reason}",
+    )
+    st.values = [KeyValue(key="state", value=sup.state)]
+    if sup.state == FAIL_SAFE:
+        st.values += [
+            KeyValue(key="fault_time_s", value=f"{sup.fail_safe_time_s:.6f}"),
+            KeyValue(key="action", value=FAIL_SAFE_ACTIONS["line_tension"]),
+        ]
+    out.status = [st]
+    return out
+
+
+class SystemSupervisorNode(GraphNode):
+    def __init__(self) -> None:
+        super().__init__("supervisor", PARAMS)
+        self.ids = list(self.p["actuator_ids"])
+        if not self.ids:
+            raise ValueError("parameter actuator_ids is empty: which actuators does this supervise?")
+        self.watch = watch_from_params(self.p)
+        self.dt_ns = int(round(self.p["dt_s"] * 1e9))
+        self.valve_inputs = [f"valve:{a}" for a in self.ids]
+        self.join = self.stamp_join(["tensions", "estimate", "actuators", *self.valve_inputs])
+        for name in self.valve_inputs:  # (step 0: no valve has reported yet)
+            self.join.put(name, 0, None)
+        self.publisher(STATUS_TOPIC, DiagnosticArray)
+        self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
+        self.subscription(T.ESTIMATOR_STATE.name, MotionEstimate, self.on_estimate)
+        self.subscription(T.ACTUATOR_STATES.name, ActuatorStateArray, self.on_actuators)
+        for a in self.ids:
+            self.subscription(T.valve_state(a).name, ValveState, self._valve_callback(a))
+        self.diagnostic_sources.append(lambda: list(status_message(self.watch, self._diag_stamp).status))
+
+    def on_tensions(self, msg: LineStateArray) -> None:
+        got = {line.name: line.tension_n for line in msg.lines if line.name in self.ids}
+        self._fire(self.join.put("tensions", stamp_ns(msg.header.stamp), (msg.header.stamp, got)))
+
+    def on_estimate(self, msg: MotionEstimate) -> None:
+        est = (msg.position_m, msg.measurement_used, msg.measurement_rejected)
+        self._fire(self.join.put("estimate", stamp_ns(msg.header.stamp), est))
+
+    def on_actuators(self, msg: ActuatorStateArray) -> None:
+        got = {s.actuator_id: (s.chamber_pressure_pa, s.stroke_m, s.supply_pressure_pa) for s in msg.actuators}
+        self._fire(self.join.put("actuators", stamp_ns(msg.header.stamp), got))
+
+    def _valve_callback(self, a: str) -> Any:
+        return lambda msg: self.on_valve(a, msg)
+
+    def on_valve(self, a: str, msg: ValveState) -> None:
+        # (judged with the next step: shifted by one exchange step)
+        value = (msg.command, msg.opening, msg.fail_safe)
+        self._fire(self.join.put(f"valve:{a}", stamp_ns(msg.header.stamp) + self.dt_ns, value))
+
+    def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
+        for ns, v in steps:
+            stamp, tensions = v["tensions"]
+            valves = None if ns == 0 else {a: v[f"valve:{a}"] for a in self.ids}
+            was = self.watch.supervisor.state
+            now = self.watch.step(
+                ns / 1e9, tensions, v["estimate"], v["actuators"] if self.p["cylinders"] else None, valves
+            )
+            if now != was:
+                # (a degraded run is reported on the status topic and in the summary: the log says it at
+                # info. One call site per severity: rclpy refuses another severity at the same site.)
+                text = f"{was} -> {now} at t = {ns / 1e9:.3f} s: {self.watch.supervisor.reason}"
+                if now == FAIL_SAFE:
+                    self.get_logger().error(text)
+                else:
+                    self.get_logger().info(text)
+            self.publish(STATUS_TOPIC, status_message(self.watch, stamp))
+
+
+def main(args: list[str] | None = None) -> None:
+    main_for(SystemSupervisorNode, args)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

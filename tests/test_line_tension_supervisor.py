@@ -1,0 +1,142 @@
+"""The line tension supervisor in the graph (issue 11 item 4; control_nodes.system_supervisor_node),
+run in process: what it reports without a fault, and for a fault it is there for, the detection
+time against its bound and the reaction - every valve closes and holds, the allocator holds the
+pretension - with the run complete to its end."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+from conftest import REPO, SCENARIOS
+
+from hmr import inprocess, scenario
+from hmr_runtime import topics as T
+from hmr_runtime.node import stamp_ns
+
+sys.path.insert(0, str(REPO / "tools"))
+import digests  # noqa: E402
+
+SURGE = SCENARIOS / "line_tension_ideal_surge.yaml"
+SHORT = ["duration_s=8", "summary.settle_after_s=4", "excitation.ramp_s=2"]
+
+
+def statuses(sent) -> dict[int, tuple[str, str]]:
+    """stamp (ns) -> (state, message) of the supervisor's status."""
+    out = {}
+    for m in sent[T.SUPERVISOR_STATUS.name]:
+        st = m.status[0]
+        out[stamp_ns(m.header.stamp)] = (dict((kv.key, kv.value) for kv in st.values)["state"], st.message)
+    return out
+
+
+def first(states: dict[int, tuple[str, str]], state: str, containing: str = "") -> int:
+    return min(ns for ns, (s, msg) in states.items() if s == state and containing in msg)
+
+
+def lee_loop_scenarios() -> list[str]:
+    names = []
+    for p in sorted(SCENARIOS.glob("*.yaml")):
+        sc = scenario.load(p)
+        if sc["system"] in ("line_tension", "line_tension_ideal") and not sc.tracking:
+            names.append(p.name)
+    return names
+
+
+@pytest.mark.parametrize("name", lee_loop_scenarios())
+def test_without_a_fault_no_shipped_lee_loop_fails_safe(name):
+    """Every step judged; a fault-free run may degrade (the motion past 0.15 m, a line past its
+    SWL, a piston near an end in the short run's hard start) - warnings, reported - never fails safe."""
+    sc = scenario.load(SCENARIOS / name, digests.short_overrides(SCENARIOS / name))
+    states = statuses(inprocess.run_graph(sc))
+    assert sorted(states) == [k * round(sc.dt_s * 1e9) for k in range(sc.n_steps + 1)]
+    assert {s for s, _ in states.values()} <= {"normal", "degraded"}, name
+    for s, msg in states.values():
+        if s == "degraded":
+            for part in msg.split(": ", 1)[1].split("; "):
+                assert " warning: " in part, part
+
+
+def _reaction(sent, sc, t_fail_ns: int) -> None:
+    """From the step after the fail-safe status: every valve reports its fail-safe, every setpoint
+    is the pretension; the plant stepped to the end."""
+    dt_ns = round(sc.dt_s * 1e9)
+    for a in sc.actuator_ids:
+        for m in sent[T.valve_state(a).name]:
+            assert m.fail_safe == (stamp_ns(m.header.stamp) > t_fail_ns), (a, stamp_ns(m.header.stamp))
+    pre = sc["allocator.min_tension_kn"] * 1e3
+    for m in sent[T.SETPOINTS.name]:
+        if stamp_ns(m.header.stamp) > t_fail_ns:
+            assert list(m.tension_n) == [pre] * len(sc.actuator_ids)
+        elif stamp_ns(m.header.stamp) == t_fail_ns:
+            assert list(m.tension_n) != [pre] * len(sc.actuator_ids)  # (still the loop's at that step)
+    assert len(sent[T.PLANT_STATE.name]) == sc.n_steps + 1
+    assert stamp_ns(sent[T.PLANT_STATE.name][-1].header.stamp) == sc.n_steps * dt_ns
+    assert t_fail_ns + dt_ns <= sc.n_steps * dt_ns
+
+
+def test_a_stuck_valve_is_seen_within_its_persistence_and_every_valve_closes_and_holds():
+    sc = scenario.load(SURGE, [*SHORT, "faults=[{kind: valve_stuck, t_s: 3, target: front_1}]"])
+    sent = inprocess.run_graph(sc)
+    states = statuses(sent)
+    dt_ns = round(sc.dt_s * 1e9)
+    seen = first(states, "degraded", "valve front_1")  # the opening leaves the model (its command moved)
+    failed = first(states, "fail_safe")
+    assert 3e9 <= seen and "valve front_1 fault" in states[failed][1]
+    # fail-safe once the residual has lasted supervisor.valve_residual_s: within it and one step
+    assert failed - seen <= round(sc["supervisor.valve_residual_s"] * 1e9) + dt_ns
+    print(
+        f"\nstuck valve at 3 s: seen {seen / 1e9 - 3:.2f} s later, fail-safe {failed / 1e9 - 3:.2f} s after the fault"
+    )
+    _reaction(sent, sc, failed)
+    # closed and holding: every opening goes to 0 and every tension stops moving - the stuck one's
+    # too: the plant closes a valve that reports its fail-safe (as an isolation valve would), the
+    # stuck spool does not have to move for it
+    tau = sc["valves.time_constant_s"]
+    settled = failed + round(10 * tau * 1e9)
+    late = [m for m in sent[T.ACTUATOR_STATES.name] if stamp_ns(m.header.stamp) >= settled]
+    assert len(late) > 20
+    for j, a in enumerate(sc.actuator_ids):
+        tension = np.array([m.actuators[j].tension_n for m in late])
+        assert max(abs(m.actuators[j].valve_opening) for m in late) < 1e-3, a
+        assert np.ptp(tension) < 0.01 * sc["allocator.min_tension_kn"] * 1e3, a
+
+
+def test_a_lost_position_sensor_fails_safe_at_its_timeout():
+    sc = scenario.load(SURGE, [*SHORT, "faults=[{kind: position_dropout, t_s: 3}]"])
+    sent = inprocess.run_graph(sc)
+    states = statuses(sent)
+    dt_ns = round(sc.dt_s * 1e9)
+    samples = [stamp_ns(m.header.stamp) for m in sent[T.MEAS_POSITION.name] if m.valid]
+    last = max(samples)
+    assert last < 3e9
+    failed = first(states, "fail_safe")
+    assert "position sensor" in states[failed][1]
+    timeout_ns = round(sc["supervisor.position_timeout_s"] * 1e9)
+    assert timeout_ns < failed - last <= timeout_ns + dt_ns  # the first step past the timeout
+    print(f"\nposition lost after {last / 1e9:.2f} s: fail-safe at {failed / 1e9:.2f} s")
+    _reaction(sent, sc, failed)
+
+
+def test_a_runaway_line_tension_fails_safe_and_the_swl_alone_degrades():
+    """The load cell past line_fault_factor x SWL (here a bias on it: the supervisor reads what
+    the cell says) fails safe; the SWL itself only degrades."""
+    sc = scenario.load(
+        SURGE,
+        [*SHORT, "faults=[{kind: tension_bias, t_s: 3, duration_s: 1, target: aft_1, offset_kn: 4000}]",
+         "supervisor.line_fault_factor=1.5"],
+    )  # fmt: skip
+    sent = inprocess.run_graph(sc)
+    states = statuses(sent)
+    failed = first(states, "fail_safe")
+    assert failed == round(3e9) and "tension aft_1 fault" in states[failed][1]  # the step the cell reads it
+    _reaction(sent, sc, failed)
+    sc = scenario.load(
+        SURGE,
+        [*SHORT, "faults=[{kind: tension_bias, t_s: 3, duration_s: 1, target: aft_1, offset_kn: 4000}]",
+         "supervisor.line_fault_factor=10"],
+    )  # fmt: skip
+    states = statuses(inprocess.run_graph(sc))
+    assert {s for s, _ in states.values()} == {"normal", "degraded"}
+    assert "tension aft_1 warning" in states[round(3e9)][1]
