@@ -404,17 +404,20 @@ def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
     return None
 
 
-def supervision(bag_dir: str | Path) -> dict[str, Any] | None:
+def supervision(bag_dir: str | Path, dt_s: float, n_steps: int) -> dict[str, Any] | None:
     """The line tension supervisor's statuses in the bag (control_nodes.system_supervisor_node):
-    the steps in each state, what warned, and its fail-safe {t_s, reason} (None: none); None
-    without a status."""
+    the steps in each state, what warned, its fail-safe {t_s, reason} (None: none), and lost_at_s:
+    the step after its last status when its statuses stop before the run's last step (the node
+    lost: the valves closed on it); None without a status."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     steps = {"normal": 0, "degraded": 0, "fail_safe": 0}
     warned: set[str] = set()
     fail_safe = None
+    last_ns = -1
     for m in read_raw(bag_dir, {T.SUPERVISOR_STATUS.name}):
         msg = deserialize_message(m.data, DiagnosticArray)
+        last_ns = max(last_ns, stamp_ns(msg.header.stamp))
         for st in msg.status:
             state = {kv.key: kv.value for kv in st.values}.get("state")
             if state not in steps:
@@ -426,7 +429,9 @@ def supervision(bag_dir: str | Path) -> dict[str, Any] | None:
                 fail_safe = {"t_s": stamp_ns(msg.header.stamp) / 1e9, "reason": st.message.split(": ", 1)[1]}
     if not sum(steps.values()):
         return None
-    return {"steps": steps, "warned": sorted(warned), "fail_safe": fail_safe}
+    dt_ns = round(dt_s * 1e9)
+    lost = (last_ns + dt_ns) / 1e9 if last_ns < n_steps * dt_ns else None
+    return {"steps": steps, "warned": sorted(warned), "fail_safe": fail_safe, "lost_at_s": lost}
 
 
 def supervision_text(sv: dict[str, Any]) -> str:
@@ -436,6 +441,8 @@ def supervision_text(sv: dict[str, Any]) -> str:
     if sv["warned"]:
         text += f" ({', '.join(sv['warned'])})"
     fs = sv["fail_safe"]
+    if sv.get("lost_at_s") is not None and fs is None:
+        return text + f"; LOST at {sv['lost_at_s']:.2f} s - valves closed and holding, allocator at the pretension"
     if fs is None:
         return text + "; no fail-safe"
     return (
@@ -445,18 +452,27 @@ def supervision_text(sv: dict[str, Any]) -> str:
 
 
 def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, Any]:
-    """Per-topic counts in the bag against what each publisher says it sent."""
+    """Per-topic counts in the bag against what each publisher says it sent. A node that left no
+    count (killed: a designed fail-safe loss) makes the sums low: a topic with more in the bag than
+    the counts say is then put down to it (`unreported`), not to the recording; a loss still counts."""
     bag = topic_counts(bag_dir)
     sent: dict[str, int] = {}
     rejected: dict[str, dict[str, int]] = {}  # node -> topic -> inputs it refused
+    reported: set[str] = set()
     if stats_dir is not None and stats_dir.is_dir():
         for f in sorted(stats_dir.glob("*.json")):
             stats = json.loads(f.read_text())
+            reported.add(stats["node"])
             for topic, n in stats["published"].items():
                 sent[topic] = sent.get(topic, 0) + n
             if stats.get("rejected"):
                 rejected[stats["node"]] = stats["rejected"]
+    pids = Path(bag_dir) / "pids.json"
+    started = set(json.loads(pids.read_text())) if pids.is_file() else set()
+    unreported_nodes = sorted(started - reported) if reported else []
     mismatched = {t: {"sent": n, "in_bag": bag.get(t, 0)} for t, n in sent.items() if bag.get(t, 0) != n}
+    unreported = {t: c for t, c in mismatched.items() if unreported_nodes and c["in_bag"] > c["sent"]}
+    mismatched = {t: c for t, c in mismatched.items() if t not in unreported}
     dropped = {t: c["sent"] - c["in_bag"] for t, c in mismatched.items() if c["sent"] > c["in_bag"]}
     return {
         "topics": len(bag),
@@ -473,6 +489,8 @@ def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, An
             else ""
         ),
         "rejected_inputs": rejected,
+        "unreported_nodes": unreported_nodes,  # (started, left no count: killed)
+        "unreported": unreported,
     }
 
 

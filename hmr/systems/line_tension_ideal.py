@@ -313,7 +313,7 @@ class LineTensionIdeal(System):
         from ..summary import supervision
 
         if not sc.tracking:
-            out["supervisor"] = supervision(bag_dir)
+            out["supervisor"] = supervision(bag_dir, sc.dt_s, sc.n_steps)
 
     def report_after(self, bag_dir, sc, out_dir, written) -> None:
         from ..report import tension_figure

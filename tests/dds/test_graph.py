@@ -424,6 +424,38 @@ def test_killed_supervisor_closes_every_clamp_valve_and_the_run_goes_on(runs):
     assert (d["d"][d["t_s"] >= closed[0]] == 0.0).all()  # and stayed closed
 
 
+def test_killed_line_tension_supervisor_closes_every_valve_holds_the_pretension_and_the_run_goes_on(runs):
+    """Issue 11 item 4: the line tension supervisor lost (SIGKILL) - every valve closes and holds,
+    the allocator holds the pretension, from the first step after the loss is seen; the run ends."""
+    bag, lost = kill_mid_run(
+        runs,
+        "line_tension_ideal_surge.yaml",
+        "supervisor",
+        "duration_s=20",
+        "summary.settle_after_s=10",
+        "excitation.ramp_s=2",
+        name="ltsupkill",
+        after_step=40,
+    )
+    sc = scenario.load(bag / "scenario.yaml")
+    lost_s = int(values(lost)["step"]) * sc.dt_s
+    assert "supervisor gone" in (bag / "logs" / "allocator.log").read_text()
+    firsts = []
+    for a in sc.actuator_ids:
+        assert "supervisor gone" in (bag / "logs" / f"valve_{a}.log").read_text()
+        v = summary.series(bag, T.valve_state(a).name, {"f": lambda m: float(m.fail_safe)})
+        tripped = v["t_s"][v["f"] == 1.0]
+        assert len(tripped) and (v["f"][v["t_s"] >= tripped[0]] == 1.0).all(), a  # closed, and stayed
+        firsts.append(tripped[0])
+    assert lost_s - 1.0 <= min(firsts)  # (not before the kill - the last status came before it)
+    pre = sc["allocator.min_tension_kn"] * 1e3
+    sp = summary.series(bag, T.SETPOINTS.name, {"t": lambda m: max(abs(x - pre) for x in m.tension_n)})
+    assert (sp["t"][sp["t_s"] > max(firsts)] == 0.0).all()  # the pretension, held
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["supervisor"]["lost_at_s"] is not None and s["supervisor"]["fail_safe"] is None
+    assert s["recording"]["complete"] and s["steps"] == sc.n_steps + 1  # (steps 0..n: the run went on to its end)
+
+
 @pytest.mark.slow  # (a study: make test-all)
 def test_line_tension_four_physical_actuators_over_dds_equal_the_in_process_loop(runs):
     """Issue 4: the thesis's hydraulic cylinders in the plant, Lee's loop, four actuator and four
