@@ -140,3 +140,20 @@ def test_a_runaway_line_tension_fails_safe_and_the_swl_alone_degrades():
     states = statuses(inprocess.run_graph(sc))
     assert {s for s, _ in states.values()} == {"normal", "degraded"}
     assert "tension aft_1 warning" in states[round(3e9)][1]
+
+
+def test_position_samples_refused_five_in_a_row_fail_safe_at_the_fifth():
+    """The estimator's gate refuses an outlier; five in a row (estimator.gate_max_consecutive) is a
+    sensor that cannot be trusted, not an outlier: the supervisor fails safe at the fifth."""
+    sc = scenario.load(
+        SURGE, [*SHORT, "faults=[{kind: position_outliers, t_s: 3, magnitude_m: 0.5, probability: 1.0}]"]
+    )
+    sent = inprocess.run_graph(sc)
+    refused = [stamp_ns(m.header.stamp) for m in sent[T.ESTIMATOR_STATE.name] if m.measurement_rejected]
+    n = sc["estimator.gate_max_consecutive"]
+    assert len(refused) >= n and refused[0] >= 3e9
+    states = statuses(sent)
+    failed = first(states, "fail_safe")
+    assert failed == refused[n - 1] and "estimator refusals fault" in states[failed][1]
+    assert first(states, "degraded", "estimator refusals warning") == refused[2]  # (3 in a row warn)
+    _reaction(sent, sc, failed)

@@ -5,8 +5,9 @@ how many it refuses in all (after estimator.gate_max_consecutive refusals in a r
 next sample as a real jump).
 
 And the valve faults: each injected into actuator front_1's valve for 5 s from 20 s in the
-idealised line-tension system's surge run (40 s): the motion it costs, and the symptom a supervisor
-could watch (the valve's opening against its command; none watches it yet, issue 11 item 4).
+idealised line-tension system's surge run (40 s): the motion it costs, what the line does, the gap
+between command and opening, and when the line tension supervisor fails safe on it (docs/supervisor.md:
+every valve then closes and holds, the allocator holds the pretension).
 
     python tools/fault_table.py        # prints both markdown tables (about 2 minutes)"""
 
@@ -77,29 +78,37 @@ def valve_table() -> None:
     print()
     print("| fault (front_1's valve, 5 s from t = 20 s) | max abs x, 20 .. 30 s: clean -> faulted | "
           "front_1's tension min, 20 .. 30 s: clean -> faulted | front_1 under 10 kN | "
-          "max abs(command - opening), 20 .. 25 s: clean -> faulted |")  # fmt: skip
-    print("|---|---|---|---|---|")
+          "max abs(command - opening), 20 .. 25 s: clean -> faulted | supervisor fail-safe |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
 
-    def figures(sets: list[str]) -> tuple[float, float, float, float]:
+    def figures(sets: list[str]) -> tuple[float, float, float, float, str]:
         sc = scenario.load(SURGE, sets)
         r = inprocess.run(sc)
         j = sc.actuator_ids.index("front_1")
         w = (r.t_s >= 20.0) & (r.t_s < 30.0)
         sent = inprocess.run_graph(sc)
         v = [(stamp_ns(m.header.stamp) / 1e9, m.command - m.opening) for m in sent[T.valve_state("front_1").name]]
+        failed = [
+            (stamp_ns(m.header.stamp) / 1e9, m.status[0].message)
+            for m in sent[T.SUPERVISOR_STATUS.name]
+            if m.status[0].message.startswith("fail_safe")
+        ]
+        fs = f"{failed[0][0] - 20.0:.2f} s after the start: {failed[0][1].split(': ', 1)[1]}" if failed else "none"
         return (
             float(np.max(np.abs(r.x_m[w]))),
             float(np.min(r.tensions_n[w, j])) / 1e3,
             float(np.sum(r.tensions_n[w, j] < 10e3)) * sc.dt_s,  # (the stand-in's slack band: 10 kN)
             max(abs(d) for t, d in v if 20.0 <= t < 25.0),
+            fs,
         )
 
-    x0, t0, s0, d0 = figures(SHORT)
+    x0, t0, s0, d0, f0 = figures(SHORT)
+    print(f"| (none) | {x0:.3f} m | {t0:.1f} kN | {s0:.2f} s | {d0:.3f} | {f0} |")
     for label, fault in VALVE_CASES:
-        x1, t1, s1, d1 = figures([*SHORT, f"faults=[{fault}]"])
+        x1, t1, s1, d1, f1 = figures([*SHORT, f"faults=[{fault}]"])
         print(
             f"| {label} | {x0:.3f} -> {x1:.3f} m | {t0:.1f} -> {t1:.1f} kN | {s0:.2f} -> {s1:.2f} s "
-            f"| {d0:.3f} -> {d1:.3f} |"
+            f"| {d0:.3f} -> {d1:.3f} | {f1} |"
         )
 
 
