@@ -540,6 +540,13 @@ def cmd_study_tradeoff(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_faults(args: argparse.Namespace) -> int:
+    """The fault catalogue, in process: detection and reaction per fault kind (hmr/faultcat.py)."""
+    from .faultcat import main as faults_main
+
+    return faults_main(args.directory, list(args.set or []), args.json)
+
+
 def cmd_campaign(args: argparse.Namespace) -> int:
     """Monte Carlo campaign of irregular seas through the in-process run, on Dask (hmr/campaign.py)."""
     from .campaign import main as campaign_main
@@ -725,6 +732,15 @@ def parser() -> argparse.ArgumentParser:
     tt.set_defaults(func=cmd_study_tension)
     from . import campaign as cp
 
+    fc = sub.add_parser(
+        "faults",
+        help="run the fault catalogue (one scenario per fault kind) in process: when the supervisor sees each, "
+        "when it fails safe, what the system does (docs/faults.md)",
+    )
+    fc.add_argument("directory", nargs="?", help="a directory of fault scenarios (default: ros_ws/scenarios/faults)")
+    fc.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of every scenario")
+    fc.add_argument("--json", action="store_true", help="the outcomes as JSON")
+    fc.set_defaults(func=cmd_faults)
     ca = sub.add_parser(
         "campaign",
         help="Monte Carlo campaign of JONSWAP seas (scenario x Hs x Tp x gamma x seeds), in-process, on Dask",

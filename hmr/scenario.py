@@ -211,6 +211,8 @@ def _derive(values: dict[str, Any], default_name: str) -> None:
             min(values["actuators.front"], values["actuators.aft"]) * (max_act - values["allocator.min_tension_kn"]),
             1.0,
         )
+    if values["supervisor.position_timeout_s"] is None:  # 0.5 s, at least 5 of the sensor's periods
+        values["supervisor.position_timeout_s"] = max(0.5, 5.0 / values["sensors.position_rate_hz"])
     if values["summary.settle_after_s"] is None:
         values["summary.settle_after_s"] = min(values["excitation.ramp_s"] + 100.0, 0.5 * values["duration_s"])
 

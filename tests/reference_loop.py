@@ -37,7 +37,14 @@ def run(sc: Scenario) -> InProcessResult:
         ctrls = [force_controller_from_params(specs[f"actuator_{a}"].params) for a in act]
         valves = [valve_from_params(specs[f"valve_{a}"].params) for a in act]
     clamps = [clamp_valve_from_params(s.params) for s in specs.values() if s.module == "control_nodes.clamp_valve_node"]
-    supervisor = supervisor_from_params(specs["supervisor"].params) if "supervisor" in specs else None
+    # (the clamping system's supervisor; a Lee loop's line tension supervisor acts only on a fault, and
+    # the reference loop runs none)
+    clamp_sup = specs.get("supervisor")
+    supervisor = (
+        supervisor_from_params(clamp_sup.params)
+        if clamp_sup is not None and clamp_sup.module == "control_nodes.supervisor_node"
+        else None
+    )
     n, dt = sc.n_steps, sc.dt_s
     dt_ns = int(round(dt * 1e9))
     sway = sc["axis"] == "sway"

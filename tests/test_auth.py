@@ -229,6 +229,12 @@ def test_a_node_refuses_what_the_run_did_not_sign_counts_it_and_takes_what_it_di
         assert valve.rejected == {TOPIC: 2} and io.sent.get(state, []) == []  # nothing taken, nothing done
         assert [log for log in io.logs if log[0] == "valve_front_1" and "rejected" in log[2]]
         io.deliver(TOPIC, auth.Signer(auth.load_key(key_file), TOPIC, VC).sign(command(0.5)))  # the run's
+        # (and the supervisor's status of the step before, which a supervised valve acts with)
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+        status = DiagnosticArray(status=[DiagnosticStatus(level=DiagnosticStatus.OK, name="line_tension_supervisor")])
+        status.header.stamp = to_stamp(10**9 - round(sc.dt_s * 1e9))
+        io.deliver(T.SUPERVISOR_STATUS.name, status)
         io.route()
         assert valve.rejected == {TOPIC: 2} and len(io.sent[state]) == 1
 

@@ -62,11 +62,13 @@ def test_two_namespaces_share_a_given_domain_one_namespace_does_not(tmp_path, mo
     monkeypatch.setattr(dds, "LOCK_DIR", tmp_path)
     rig1 = dds.DomainLease(40, "/rig1")
     rig2 = dds.DomainLease(40, "/rig2")
-    root = dds.DomainLease(40)
     with pytest.raises(dds.DomainInUse, match="ROS_DOMAIN_ID 40 is in use in namespace /rig1"):
         dds.DomainLease(40, "/rig1")
     with pytest.raises(dds.DomainInUse, match="ROS_DOMAIN_ID 40 is in use by"):
-        dds.DomainLease(40)
+        dds.DomainLease(40)  # the root namespace takes a domain whole (its recorder records all of it)
+    root = dds.DomainLease(41)
+    with pytest.raises(dds.DomainInUse):
+        dds.DomainLease(41, "/rig1")  # (nor a namespaced graph beside it)
     picked = dds.DomainLease()  # a domain picked is held whole: never the one the rigs are on
     assert picked.domain_id != 40
     with pytest.raises(dds.DomainInUse):

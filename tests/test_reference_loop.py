@@ -41,7 +41,14 @@ def test_every_array_equals_the_reference_loop(name):
         ("standard_surge.yaml", ["mode=realtime", "duration_s=60", "summary.settle_after_s=30"]),
         (
             "closed_loop_lee_hydraulic.yaml",
-            ["sensors.dropout_probability=0.5", "duration_s=60", "summary.settle_after_s=30"],
+            # (half the samples lost: the line tension supervisor would fail safe on a silent sensor,
+            # which the reference loop does not model - its timeout out of the way)
+            [
+                "sensors.dropout_probability=0.5",
+                "duration_s=60",
+                "summary.settle_after_s=30",
+                "supervisor.position_timeout_s=60",
+            ],  # fmt: skip
         ),
     ],
 )

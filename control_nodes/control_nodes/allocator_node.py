@@ -17,11 +17,11 @@ from rclpy.clock import Clock, ClockType
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import BOOL, ParamSpec
+from hmr_runtime.params import BOOL, STR, ParamSpec
 
 from .core.build import ALLOCATOR_PARAMS, allocator_from_params
 
-PARAMS: ParamSpec = {**ALLOCATOR_PARAMS, "supervised": BOOL}
+PARAMS: ParamSpec = {**ALLOCATOR_PARAMS, "supervised": BOOL, "mode": STR}
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 (SUPERVISOR,) = T.contract_for(STATUS_TOPIC).publisher
 
@@ -38,8 +38,9 @@ class AllocatorNode(GraphNode):
         self.join = None
         if self.p["supervised"]:
             self.dt_ns = int(round(self.p["dt_s"] * 1e9))
-            self.join = self.stamp_join(["estimate", "status"])
-            self.join.put("status", 0, False)  # (step 0: no status judged before it)
+            if self.p["mode"] != "realtime":  # (lockstep: exactly repeatable; real time: the latest status)
+                self.join = self.stamp_join(["estimate", "status"])
+                self.join.put("status", 0, False)  # (step 0: no status judged before it)
             self.supervisor_lost = False
             self.peers = self.watch_peer_processes()
             self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
@@ -53,16 +54,20 @@ class AllocatorNode(GraphNode):
 
     def on_status(self, msg: DiagnosticArray) -> None:
         faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)
-        assert self.join is not None
+        if self.join is None:
+            if faulted:
+                self._hold("supervisor fail-safe")
+            return
         self._fire(self.join.put("status", stamp_ns(msg.header.stamp) + self.dt_ns, faulted))
 
     def _watch_supervisor(self) -> None:
-        if not self.ready or self.supervisor_lost or self.join is None:
+        if not self.ready or self.supervisor_lost:
             return
         if self._subs[STATUS_TOPIC].get_publisher_count() == 0 or self.peers.gone(SUPERVISOR):
             self.supervisor_lost = True
             self._hold("supervisor gone (its publisher left the graph or its process ended)")
-            self._fire(self.join.require(["estimate"]))
+            if self.join is not None:
+                self._fire(self.join.require(["estimate"]))
 
     def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         for _, v in steps:

@@ -21,7 +21,7 @@ from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, Val
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import BOOL, FLOAT, INT, STRS, ParamSpec
+from hmr_runtime.params import BOOL, FLOAT, INT, STR, STRS, ParamSpec
 
 from .core.system_supervisor import (
     DEGRADED,
@@ -40,6 +40,7 @@ STATUS_NAME = "line_tension_supervisor"
 LEVEL = {NORMAL: DiagnosticStatus.OK, DEGRADED: DiagnosticStatus.WARN, FAIL_SAFE: DiagnosticStatus.ERROR}
 PARAMS: ParamSpec = {
     "dt_s": FLOAT,
+    "mode": STR,
     "actuator_ids": STRS,
     "cylinders": BOOL,  # the thesis's cylinders (pressures, strokes, supply); false: the ideal stand-in
     "swl_per_line_n": FLOAT,
@@ -117,16 +118,23 @@ class SystemSupervisorNode(GraphNode):
             raise ValueError("parameter actuator_ids is empty: which actuators does this supervise?")
         self.watch = watch_from_params(self.p)
         self.dt_ns = int(round(self.p["dt_s"] * 1e9))
-        self.valve_inputs = [f"valve:{a}" for a in self.ids]
+        # Lockstep: step k waits for every valve's state of k-1 (exactly repeatable). Real time: a
+        # step is judged on the latest residuals that came - a lost valve state must not stall it.
+        self.lockstep = self.p["mode"] != "realtime"
+        self.valve_inputs = [f"valve:{a}" for a in self.ids] if self.lockstep else []
         self.join = self.stamp_join(["tensions", "estimate", "actuators", *self.valve_inputs])
         for name in self.valve_inputs:  # (step 0: no valve has reported yet)
             self.join.put(name, 0, None)
+        self.residuals: dict[str, float] = {}  # real time: each valve's latest
+        self.lost: list[str] = []  # valves whose driver is gone (the plant holds them closed)
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
         self.subscription(T.ESTIMATOR_STATE.name, MotionEstimate, self.on_estimate)
         self.subscription(T.ACTUATOR_STATES.name, ActuatorStateArray, self.on_actuators)
         for a in self.ids:
             self.subscription(T.valve_state(a).name, ValveState, self._valve_callback(a))
+        self.peers = self.watch_peer_processes()
+        self.create_timer(0.2, self._watch_valves, clock=self._wall)
         self.diagnostic_sources.append(lambda: list(status_message(self.watch, self._diag_stamp).status))
 
     def on_tensions(self, msg: LineStateArray) -> None:
@@ -145,17 +153,42 @@ class SystemSupervisorNode(GraphNode):
         return lambda msg: self.on_valve(a, msg)
 
     def on_valve(self, a: str, msg: ValveState) -> None:
-        # (judged with the next step: shifted by one exchange step)
-        value = (msg.command, msg.opening, msg.fail_safe)
-        self._fire(self.join.put(f"valve:{a}", stamp_ns(msg.header.stamp) + self.dt_ns, value))
+        # (the model advances on each report, in the order the valve sent them; judged with the next step)
+        e = self.watch.residual(a, msg.command, msg.opening, msg.fail_safe)
+        if self.lockstep:
+            self._fire(self.join.put(f"valve:{a}", stamp_ns(msg.header.stamp) + self.dt_ns, e))
+        else:
+            self.residuals[a] = e
+
+    def _watch_valves(self) -> None:
+        """A valve driver gone (its publisher left, or its process ended on this host): its valve is
+        held closed by the plant (a designed fail-safe); judged without it from now on, degraded."""
+        if not self.ready:
+            return
+        for a in self.ids:
+            if a in self.lost:
+                continue
+            if self._subs[T.valve_state(a).name].get_publisher_count() == 0 or self.peers.gone(f"valve_{a}"):
+                self.lost.append(a)
+                self.get_logger().warning(f"valve {a}'s driver is gone: judged without it (the plant holds it closed)")
+                if self.lockstep:
+                    self._fire(self.join.require([i for i in self.join.inputs if i[6:] not in self.lost]))
 
     def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         for ns, v in steps:
             stamp, tensions = v["tensions"]
-            valves = None if ns == 0 else {a: v[f"valve:{a}"] for a in self.ids}
+            if self.lockstep:
+                residuals = {a: v[f"valve:{a}"] for a in self.ids if v.get(f"valve:{a}") is not None}
+            else:
+                residuals = dict(self.residuals)
             was = self.watch.supervisor.state
             now = self.watch.step(
-                ns / 1e9, tensions, v["estimate"], v["actuators"] if self.p["cylinders"] else None, valves
+                ns / 1e9,
+                tensions,
+                v["estimate"],
+                v["actuators"] if self.p["cylinders"] else None,
+                residuals or None,
+                self.lost,
             )
             if now != was:
                 # (a degraded run is reported on the status topic and in the summary: the log says it at

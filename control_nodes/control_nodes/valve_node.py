@@ -49,10 +49,13 @@ class ValveNode(GraphNode):
         self.subscription(T.valve_command(self.vid).name, ValveCommand, self.on_command)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.join = None
-        if self.p["supervised"]:
+        self.supervised = bool(self.p["supervised"])
+        self.status_ns = 0  # real time: the newest supervisor status's step
+        if self.supervised:
             self.dt_ns = int(round(self.p["dt_s"] * 1e9))
-            self.join = self.stamp_join(["command", "status"])
-            self.join.put("status", 0, False)  # (step 0: no status judged before it)
+            if self.p["mode"] != "realtime":  # (lockstep: exactly repeatable; real time: the latest status)
+                self.join = self.stamp_join(["command", "status"])
+                self.join.put("status", 0, False)  # (step 0: no status judged before it)
             self.supervisor_lost = False
             self.peers = self.watch_peer_processes()
             self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
@@ -63,27 +66,36 @@ class ValveNode(GraphNode):
             self.create_timer(self.p["dt_s"], self.watchdog, clock=self._steady)
 
     def on_command(self, msg: ValveCommand) -> None:
-        self._last_rx = self._steady.now().nanoseconds
-        self._last_stamp = msg.header.stamp
-        if self.join is None:
-            self._act(msg)
-        else:
+        if self.join is not None:
             self._fire(self.join.put("command", stamp_ns(msg.header.stamp), msg))
+            return
+        if self.supervised and not self.supervisor_lost:
+            # real time: a supervisor whose statuses stop (hung, its messages lost) is a lost one
+            behind_s = (stamp_ns(msg.header.stamp) - self.status_ns) / 1e9
+            if behind_s > self.p["stale_timeout_s"]:
+                self._trip(f"supervisor status {behind_s:.2f} s behind the commands (stale)")
+        self._act(msg)
 
     def on_status(self, msg: DiagnosticArray) -> None:
-        """The supervisor's status of step k: acted on with the command of step k + 1."""
+        """The supervisor's status of step k: acted on with the command of step k + 1 (real time:
+        from the next command on)."""
         faulted = any(s.level >= DiagnosticStatus.ERROR for s in msg.status)
         why = "; ".join(s.message for s in msg.status) if faulted else ""
-        assert self.join is not None
+        if self.join is None:
+            self.status_ns = max(self.status_ns, stamp_ns(msg.header.stamp))
+            if why:
+                self._trip(f"supervisor fail-safe ({why})")
+            return
         self._fire(self.join.put("status", stamp_ns(msg.header.stamp) + self.dt_ns, why))
 
     def _watch_supervisor(self) -> None:
-        if not self.ready or self.supervisor_lost or self.join is None:
+        if not self.ready or self.supervisor_lost:
             return
         if self._subs[STATUS_TOPIC].get_publisher_count() == 0 or self.peers.gone(SUPERVISOR):
             self.supervisor_lost = True
             self._trip("supervisor gone (its publisher left the graph or its process ended)")
-            self._fire(self.join.require(["command"]))
+            if self.join is not None:
+                self._fire(self.join.require(["command"]))
 
     def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         for _, v in steps:
@@ -97,6 +109,8 @@ class ValveNode(GraphNode):
         self.core.trip()
 
     def _act(self, msg: ValveCommand) -> None:
+        self._last_rx = self._steady.now().nanoseconds  # (the watchdog: the commands acted on)
+        self._last_stamp = msg.header.stamp
         if not self.core.fail_safe:
             self.core.set_command(msg.command)
         mean = self.core.advance(self.p["dt_s"], self.faults.state(stamp_ns(msg.header.stamp)))

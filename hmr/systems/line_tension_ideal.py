@@ -108,8 +108,9 @@ SCHEMA: dict[str, Entry] = {
     "supervisor.valve_residual_s": (non_negative(), 0.1, "line tension supervisor: see supervisor.valve_residual"),
     "supervisor.position_timeout_s": (
         positive(),
-        0.5,
-        "line tension supervisor: no position sample (used or refused) for this long fails safe",
+        None,
+        "line tension supervisor: no position sample (used or refused) for this long fails safe (default: "
+        "0.5 s, at least 5 of the sensor's sample periods)",
     ),
     "supervisor.load_cell_timeout_s": (
         positive(),
@@ -214,6 +215,7 @@ class LineTensionIdeal(System):
                 "actuator_directions": [direction(a) for a in act],
                 "actuator_max_tension_n": max_act_n,
                 "supervised": True,  # (holds the pretension on the supervisor's fail-safe)
+                "mode": v["mode"],
             },
             [SETPOINTS],
             [ESTIMATOR_STATE, SUPERVISOR_STATUS],
@@ -231,6 +233,7 @@ class LineTensionIdeal(System):
             "control_nodes.system_supervisor_node",
             {
                 "dt_s": sc.dt_s,
+                "mode": v["mode"],
                 "actuator_ids": act,
                 "cylinders": self.cylinders,
                 "swl_per_line_n": v["supervisor.line_swl_kn"] * 1e3,

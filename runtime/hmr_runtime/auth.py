@@ -199,10 +199,15 @@ def zero_padding(type_name: str, data: bytes) -> bytes:
 def canonical(type_name: str, data: bytes) -> bytes:
     """A payload as compared between runs (the digests, `hmr rehearse`): an authenticated message
     with its MAC zeroed - it is keyed by each run's own secret, so it differs from run to run by
-    design; its sequence number and every other byte are kept (the signer zeroes the padding)."""
+    design; its sequence number and every other byte are kept (the signer zeroes the padding).
+    Any other message with its alignment bytes zeroed: its publisher's serializer leaves in them
+    whatever its buffer held (a status whose text changes length: the bytes of the last one)."""
     if authenticated(type_name):
         return data[: MAC_AT.start] + _ZERO_MAC + data[MAC_AT.stop :]
-    return data
+    try:
+        return zero_padding(type_name, data)
+    except (ValueError, IndexError, KeyError, struct.error):
+        return data  # (a type the CDR walk does not know: as it is)
 
 
 class Signer:

@@ -25,19 +25,25 @@ class DomainLease:
     flocks on files per id, so concurrent runs and tests on this host never share a domain's
     topics. The kernel drops the locks when the process dies, however it dies.
 
-    A domain picked here (no `preferred`) is held whole (an exclusive lock: no one else's run is on
-    it). A domain given is held for one namespace: a shared lock on the domain and an exclusive one
-    on (domain, namespace) - two graphs in different namespaces (--namespace /rig1, /rig2) share a
-    domain as two rigs do, and a second graph in the same namespace is refused."""
+    A domain picked here (no `preferred`), or given for the root namespace, is held whole (an
+    exclusive lock: no one else's run is on it - a root graph's recorder records every topic of
+    the domain). A domain given with a namespace is held for that namespace: a shared lock on the
+    domain and an exclusive one on (domain, namespace) - two graphs in different namespaces
+    (--namespace /rig1, /rig2) share a domain as two rigs do, a second graph in the same namespace
+    is refused. (Nested namespaces, /rig1 and /rig1/a, are not told apart: do not nest rigs.)"""
 
     def __init__(self, preferred: int | None = None, namespace: str = "/") -> None:
         self._files: list[IO[str]] = []
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
         if preferred is not None:
-            ns_tag = namespace.strip("/").replace("/", ".") or "root"
-            taken = self._lock(f"domain-{preferred}.lock", fcntl.LOCK_SH) and self._lock(
-                f"domain-{preferred}.ns-{ns_tag}.lock", fcntl.LOCK_EX
-            )
+            # (the root namespace's graph takes the domain whole: its recorder records every topic on it)
+            if namespace == "/":
+                taken = self._lock(f"domain-{preferred}.lock", fcntl.LOCK_EX)
+            else:
+                ns_tag = namespace.strip("/").replace("/", ".")
+                taken = self._lock(f"domain-{preferred}.lock", fcntl.LOCK_SH) and self._lock(
+                    f"domain-{preferred}.ns-{ns_tag}.lock", fcntl.LOCK_EX
+                )
             if not taken:
                 self.release()
                 where = "" if namespace == "/" else f" in namespace {namespace}"

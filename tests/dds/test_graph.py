@@ -60,6 +60,7 @@ def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
         "sensors",
         "estimator",
         "allocator",
+        "supervisor",  # (the line tension supervisor)
         "recorder",
         *{f"{k}_{a}" for k in ("actuator", "valve") for a in ("front_1", "front_2", "aft_1", "aft_2")},
     }
@@ -447,12 +448,14 @@ def test_killed_line_tension_supervisor_closes_every_valve_holds_the_pretension_
         tripped = v["t_s"][v["f"] == 1.0]
         assert len(tripped) and (v["f"][v["t_s"] >= tripped[0]] == 1.0).all(), a  # closed, and stayed
         firsts.append(tripped[0])
-    assert lost_s - 1.0 <= min(firsts)  # (not before the kill - the last status came before it)
+    s = json.loads((bag / "summary.json").read_text())
+    assert s["supervisor"]["fail_safe"] is None  # (no fail-safe status before the kill: the loss did it)
+    gone = s["supervisor"]["lost_at_s"]  # the first step without a status
+    assert gone is not None and gone <= lost_s + sc.dt_s
+    assert min(firsts) >= gone - 1e-9  # not before its statuses stopped
     pre = sc["allocator.min_tension_kn"] * 1e3
     sp = summary.series(bag, T.SETPOINTS.name, {"t": lambda m: max(abs(x - pre) for x in m.tension_n)})
     assert (sp["t"][sp["t_s"] > max(firsts)] == 0.0).all()  # the pretension, held
-    s = json.loads((bag / "summary.json").read_text())
-    assert s["supervisor"]["lost_at_s"] is not None and s["supervisor"]["fail_safe"] is None
     assert s["recording"]["complete"] and s["steps"] == sc.n_steps + 1  # (steps 0..n: the run went on to its end)
 
 

@@ -33,8 +33,8 @@ NORMAL, DEGRADED, FAIL_SAFE = "normal", "degraded", "fail_safe"
 # stiff, never loose).
 FAIL_SAFE_ACTIONS: dict[str, str] = {
     "clamping": "every clamp control valve closes (the devices lock)",
-    "line_tension": "every 3-way valve closes and holds its actuator's fluid (the tension holds); "
-    "the allocator holds the pretension setpoints",
+    "line_tension": "every 3-way valve closes and holds its actuator's fluid (the piston holds; the line "
+    "then follows the cargo on its own stiffness); the allocator holds the pretension setpoints",
     "line_tension_ideal": "every valve closes and holds (the tension holds); the allocator holds the pretension",
     "standard": "nothing to act on (the standard lines are passive); the state is reported",
 }
@@ -258,6 +258,8 @@ def line_tension_limits(
         if relief_pa > 0:
             limits.append(Limit(f"pressure {a}", f"pressure:{a}", warn=0.95 * relief_pa, fault=relief_pa, unit=" Pa"))
         beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", load_cell_timeout_s))
+        # (its driver lost: the plant holds that valve closed, the loop runs on with the others - degraded)
+        limits.append(Limit(f"valve {a} driver lost", f"lost:{a}", warn=0.5))
     return limits, beats
 
 
@@ -288,18 +290,24 @@ class LineTensionWatch:
     stroke_m: float = 0.0
     _refusals: int = 0
 
+    def residual(self, a: str, command: float, opening: float, fail_safe: bool) -> float:
+        """One state report of valve a (in the order it sent them): |reported mean opening - the
+        model's|, the model advanced one exchange step on the reported command."""
+        return abs(float(opening) - self.valves[a].expected_mean(float(command), self.dt_s, bool(fail_safe)))
+
     def step(
         self,
         t_s: float,
         tensions_n: Mapping[str, float],
         estimate: tuple[float, bool, bool] | None,
         actuators: Mapping[str, tuple[float, float, float]] | None,
-        valves: Mapping[str, tuple[float, float, bool]] | None,
+        residuals: Mapping[str, float] | None,
+        lost: Sequence[str] = (),
     ) -> str:
         """tensions_n: actuator -> its load cell; estimate: (position, sample used, sample
         refused); actuators: id -> (chamber pressure, retraction, supply pressure) - None for the
-        ideal stand-in; valves: the previous step's id -> (command, mean opening, fail-safe) -
-        None at the first step. Returns the state."""
+        ideal stand-in; residuals: valve -> its latest residual (None: none yet); lost: the valves
+        whose driver is gone. Returns the state."""
         r: dict[str, float] = {f"tension:{a}": float(t) for a, t in tensions_n.items()}
         if estimate is not None:
             pos, used, refused = estimate
@@ -314,8 +322,9 @@ class LineTensionWatch:
                 if self.stroke_m > 0:
                     r[f"stroke_margin:{a}"] = min(float(stroke), self.stroke_m - float(stroke))
             r["supply"] = min(float(v[2]) for v in actuators.values())
-        if valves is not None:
-            for a, (command, opening, fail_safe) in valves.items():
-                model = self.valves[a]
-                r[f"valve:{a}"] = abs(float(opening) - model.expected_mean(float(command), self.dt_s, bool(fail_safe)))
+        for a, e in (residuals or {}).items():
+            if a not in lost:
+                r[f"valve:{a}"] = float(e)
+        for a in self.valves:
+            r[f"lost:{a}"] = 1.0 if a in lost else 0.0
         return self.supervisor.update(t_s, r)

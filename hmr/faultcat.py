@@ -1,0 +1,134 @@
+"""`hmr faults [DIR]`: the fault catalogue - every scenario of DIR (default ros_ws/scenarios/faults/,
+one per fault kind) run in process (lockstep, bit for bit the graph's run), and for each what a
+user of the control stack wants to know: when the fault starts, when the line tension supervisor
+first shows it (its first warning or fault other than the motion requirement, which a fault-free
+run may show too), when it fails safe and why, what the system then does, and that the run went on
+to its end. docs/faults.md holds the table it prints."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from hmr_runtime import topics as T
+from hmr_runtime.node import stamp_ns
+
+from . import inprocess, scenario
+from .schema import ScenarioError
+
+REPO = Path(__file__).resolve().parents[1]
+CATALOGUE = REPO / "ros_ws" / "scenarios" / "faults"
+MOTION = "relative motion"  # (the requirement: a fault-free run may warn on it; not a sign of a fault)
+
+
+@dataclass
+class Outcome:
+    scenario: str
+    kind: str
+    start_s: float
+    first_sign_s: float | None  # after the start: the supervisor's first warning or fault but the motion's
+    first_sign: str
+    fail_safe_s: float | None  # after the start
+    fail_safe_reason: str
+    valves_closed: bool  # every valve reports its fail-safe from the step after the fail-safe to the end
+    pretension_held: bool  # every setpoint at the pretension from that step to the end
+    complete: bool  # the plant stepped to the end of the run
+
+
+def _parts(message: str) -> list[str]:
+    return message.split(": ", 1)[1].split("; ") if ": " in message else []
+
+
+def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome:
+    """One catalogue scenario, in process. A scenario without exactly one fault, or not a Lee loop
+    (no supervisor), is refused by name."""
+    sc = scenario.load(path, list(overrides))
+    if len(sc["faults"]) != 1:
+        raise ScenarioError(f"{path}: a catalogue scenario holds one fault, it has {len(sc['faults'])}")
+    if sc["system"] not in ("line_tension", "line_tension_ideal") or sc.tracking:
+        raise ScenarioError(f"{path}: the catalogue runs Lee's loop (system line_tension or line_tension_ideal)")
+    (fault,) = sc["faults"]
+    start_ns = round(fault["t_s"] * 1e9)
+    sent = inprocess.run_graph(sc)
+    sign_ns, sign, fail_ns, why = None, "", None, ""
+    for m in sent[T.SUPERVISOR_STATUS.name]:
+        ns = stamp_ns(m.header.stamp)
+        st = m.status[0]
+        if ns < start_ns:
+            continue
+        other = [p for p in _parts(st.message) if not p.startswith(MOTION)]
+        if sign_ns is None and other:
+            sign_ns, sign = ns, "; ".join(other)
+        if fail_ns is None and st.message.startswith("fail_safe"):
+            fail_ns, why = ns, "; ".join(_parts(st.message))
+    closed = held = False
+    if fail_ns is not None:
+        closed = all(
+            m.fail_safe == (stamp_ns(m.header.stamp) > fail_ns)
+            for a in sc.actuator_ids
+            for m in sent[T.valve_state(a).name]
+            if stamp_ns(m.header.stamp) >= fail_ns
+        )
+        pre = [sc["allocator.min_tension_kn"] * 1e3] * len(sc.actuator_ids)
+        held = all(list(m.tension_n) == pre for m in sent[T.SETPOINTS.name] if stamp_ns(m.header.stamp) > fail_ns)
+    dt_ns = round(sc.dt_s * 1e9)
+    plant = sent[T.PLANT_STATE.name]
+    complete = len(plant) == sc.n_steps + 1 and stamp_ns(plant[-1].header.stamp) == sc.n_steps * dt_ns
+    return Outcome(
+        path.stem,
+        fault["kind"],
+        fault["t_s"],
+        None if sign_ns is None else (sign_ns - start_ns) / 1e9,
+        sign,
+        None if fail_ns is None else (fail_ns - start_ns) / 1e9,
+        why,
+        closed,
+        held,
+        complete,
+    )
+
+
+def table(outcomes: list[Outcome]) -> str:
+    rows = [
+        "| fault | injected | first sign (after the start) | fail-safe (after the start) | reaction | run complete |",
+        "|---|---|---|---|---|---|",
+    ]
+    for o in outcomes:
+        sign = f"{o.first_sign_s:.2f} s: {o.first_sign}" if o.first_sign_s is not None else "none"
+        fs = f"{o.fail_safe_s:.2f} s: {o.fail_safe_reason}" if o.fail_safe_s is not None else "none"
+        if o.fail_safe_s is None:
+            reaction = "none (the loop runs on)"
+        elif o.valves_closed and o.pretension_held:
+            reaction = "every valve closed and holding, the allocator at the pretension"
+        else:
+            reaction = "INCOMPLETE: " + ", ".join(
+                w for w, ok in (("valves", o.valves_closed), ("pretension", o.pretension_held)) if not ok
+            )
+        name = f"`{o.kind}`" + ("" if o.scenario == o.kind else f" ({o.scenario})")
+        rows.append(f"| {name} | {o.start_s:g} s | {sign} | {fs} | {reaction} | {'yes' if o.complete else 'NO'} |")
+    return "\n".join(rows)
+
+
+def main(directory: str | None, overrides: list[str], as_json: bool) -> int:
+    d = Path(directory) if directory else CATALOGUE
+    files = sorted(d.glob("*.yaml")) if d.is_dir() else []
+    if not files:
+        print(f"hmr faults: {d}: no scenario (*.yaml) to run", file=sys.stderr)
+        return 2
+    outcomes = []
+    try:
+        for i, f in enumerate(files):
+            if not as_json:
+                print(f"  [{i + 1}/{len(files)}] {f.stem} ...", file=sys.stderr, flush=True)
+            outcomes.append(run_case(f, overrides))
+    except ScenarioError as e:
+        print(f"hmr faults: {e}", file=sys.stderr)
+        return 2
+    if as_json:
+        print(json.dumps([asdict(o) for o in outcomes], indent=1))
+    else:
+        print(table(outcomes))
+    bad = [o.scenario for o in outcomes if not o.complete or (o.fail_safe_s is not None and not o.valves_closed)]
+    return 1 if bad else 0

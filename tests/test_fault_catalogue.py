@@ -1,0 +1,54 @@
+"""The fault catalogue (`hmr faults`, hmr/faultcat.py; ros_ws/scenarios/faults/: one scenario per
+fault kind) in process: for each kind the supervisor is there for, the detection bound asserted -
+within the persistence and one exchange step of the first sign (the valves), the first step past
+the timeout (a silent sensor), the refused samples in a row (a position it cannot trust), the step
+the reading comes (a runaway load cell) - and the reaction: every valve closed and holding, the
+allocator at the pretension, the run complete to its end. Every catalogue run is complete."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import REPO
+
+from hmr import faultcat, scenario
+
+FILES = sorted((REPO / "ros_ws" / "scenarios" / "faults").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_safe(path):
+    sc = scenario.load(path)
+    dt = sc.dt_s
+    sample = dt * round(sc["exchange_rate_hz"] / sc["sensors.position_rate_hz"])  # (the position sensor's period)
+    o = faultcat.run_case(path)
+    assert o.complete, o
+    kind = o.kind
+    bound = {
+        "valve_stuck": None,  # (after its first sign: below)
+        "valve_slow": None,
+        "valve_saturated": None,
+        "position_dropout": sc["supervisor.position_timeout_s"] + sample + dt,
+        "position_outliers": sc["estimator.gate_max_consecutive"] * sample,
+        "position_bias": sc["estimator.gate_max_consecutive"] * sample,
+        "tension_bias": 0.0,
+    }
+    if kind not in bound:  # (not what the supervisor is for: drift, freeze, ... - docs/faults.md says so)
+        return
+    assert o.fail_safe_s is not None, o
+    if kind.startswith("valve_"):
+        assert o.first_sign.startswith("valve front_1 warning"), o
+        assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + dt + 1e-9, o
+    else:
+        assert o.fail_safe_s <= bound[kind] + 1e-9, o
+    assert o.valves_closed and o.pretension_held, o
+
+
+def test_the_catalogue_table_names_every_fault_and_a_bad_directory_is_refused(tmp_path, capsys):
+    assert faultcat.main(str(tmp_path), [], False) == 2
+    assert "no scenario" in capsys.readouterr().err
+    (tmp_path / "two.yaml").write_text(
+        (REPO / "ros_ws" / "scenarios" / "faults" / "valve_stuck.yaml").read_text()
+        + "  - {kind: position_dropout, t_s: 20}\n"
+    )
+    assert faultcat.main(str(tmp_path), [], False) == 2
+    assert "holds one fault, it has 2" in capsys.readouterr().err
