@@ -22,7 +22,7 @@ sys.path.insert(0, str(REPO / "tools"))
 import digests  # noqa: E402
 
 pytestmark = pytest.mark.dds
-CASE = "closed_loop_beyond_lee_pneumatic"  # (13 processes per rig: the largest line-tension graph)
+CASE = "closed_loop_beyond_lee_pneumatic"  # (14 processes per rig: the largest line-tension graph)
 BAG_DIGESTS = json.loads(digests.DIGESTS.read_text())["bags"]
 
 
