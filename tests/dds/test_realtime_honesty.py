@@ -15,6 +15,7 @@ from conftest import HMR, pause, stepping, wait_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.serialization import deserialize_message
 
+from hmr import scenario
 from hmr.recorder.bag import read_raw
 from hmr_runtime import topics as T
 
@@ -65,8 +66,15 @@ def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(run
     windows, missed = latency_windows(bag)
     v = windows["valve_front_1"]
     assert max(v["max"]) > 1500 and min(v["p50"]) < max(v["max"]) / 10  # (the pause stands out of its windows)
-    # (the last status is up to a second old at the end: it has counted the pause's misses, maybe not all)
-    assert 20 <= missed["missed"][-1] <= rt["missed_steps"]
+    # (the last status is up to a second old at the end: it has counted the pause's misses, maybe not
+    # all.) The pause's: its steps until the valves' command streams go stale and they fail safe
+    # (valves.stale_timeout_s: 10 steps at 20 Hz, less the watchdog's own period and the step in
+    # flight) - a closed valve's late state is no miss. (Once
+    # ">= 20", from 40 paused steps: measured, the pause gave 8 counted misses in one run (19 -> 27),
+    # the rest were the start-up's; on CI's quiet machine 13 in all, and it failed.)
+    sc = scenario.load(bag / "scenario.yaml")
+    stale_steps = round(sc["valves.stale_timeout_s"] / sc.dt_s)
+    assert stale_steps - 2 <= missed["missed"][-1] <= rt["missed_steps"]
     rc = subprocess.run([*HMR, "report", str(bag), "--no-reference"], capture_output=True, text=True, timeout=300)
     assert rc.returncode == 0, rc.stderr
     assert (bag / "report" / "report_latency.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
