@@ -13,7 +13,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hmr_msgs.msg import MotionEstimate, TensionSetpoints
-from rclpy.clock import Clock, ClockType
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
@@ -42,9 +41,8 @@ class AllocatorNode(GraphNode):
                 self.join = self.stamp_join(["estimate", "status"])
                 self.join.put("status", 0, False)  # (step 0: no status judged before it)
             self.supervisor_lost = False
-            self.peers = self.watch_peer_processes()
             self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
-            self.create_timer(0.2, self._watch_supervisor, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.on_publisher_lost(STATUS_TOPIC, SUPERVISOR, self._supervisor_gone)
 
     def on_estimate(self, msg: MotionEstimate) -> None:
         if self.join is None:
@@ -60,14 +58,11 @@ class AllocatorNode(GraphNode):
             return
         self._fire(self.join.put("status", stamp_ns(msg.header.stamp) + self.dt_ns, faulted))
 
-    def _watch_supervisor(self) -> None:
-        if not self.ready or self.supervisor_lost:
-            return
-        if self._subs[STATUS_TOPIC].get_publisher_count() == 0 or self.peers.gone(SUPERVISOR):
-            self.supervisor_lost = True
-            self._hold("supervisor gone (its publisher left the graph or its process ended)")
-            if self.join is not None:
-                self._fire(self.join.require(["estimate"]))
+    def _supervisor_gone(self) -> None:
+        self.supervisor_lost = True
+        self._hold("supervisor gone (its publisher left the graph or its process ended)")
+        if self.join is not None:
+            self._fire(self.join.require(["estimate"]))
 
     def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         for _, v in steps:

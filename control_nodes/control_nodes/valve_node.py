@@ -57,9 +57,8 @@ class ValveNode(GraphNode):
                 self.join = self.stamp_join(["command", "status"])
                 self.join.put("status", 0, False)  # (step 0: no status judged before it)
             self.supervisor_lost = False
-            self.peers = self.watch_peer_processes()
             self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
-            self.create_timer(0.2, self._watch_supervisor, clock=self._steady)
+            self.on_publisher_lost(STATUS_TOPIC, SUPERVISOR, self._supervisor_gone)
         self._last_rx: int | None = None
         self._last_stamp: Any = None
         if self.p["mode"] == "realtime":
@@ -88,14 +87,11 @@ class ValveNode(GraphNode):
             return
         self._fire(self.join.put("status", stamp_ns(msg.header.stamp) + self.dt_ns, why))
 
-    def _watch_supervisor(self) -> None:
-        if not self.ready or self.supervisor_lost:
-            return
-        if self._subs[STATUS_TOPIC].get_publisher_count() == 0 or self.peers.gone(SUPERVISOR):
-            self.supervisor_lost = True
-            self._trip("supervisor gone (its publisher left the graph or its process ended)")
-            if self.join is not None:
-                self._fire(self.join.require(["command"]))
+    def _supervisor_gone(self) -> None:
+        self.supervisor_lost = True
+        self._trip("supervisor gone (its publisher left the graph or its process ended)")
+        if self.join is not None:
+            self._fire(self.join.require(["command"]))
 
     def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         for _, v in steps:

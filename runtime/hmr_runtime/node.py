@@ -514,6 +514,21 @@ class GraphNode(Node):
         self.create_subscription(DiagnosticStatus, self.ros_name(READY.name), cb, LATCHED_QOS)
         return peers
 
+    def on_publisher_lost(self, topic: str, node_name: str, on_lost: Callable[[], None]) -> None:
+        """Call on_lost() once, when `topic` (subscribed already) has no publisher left or, on this
+        host, node `node_name`'s process has ended - checked every 0.2 s of wall time once ready."""
+        peers = self.watch_peer_processes()
+        lost = [False]
+
+        def check() -> None:
+            if not self.ready or lost[0]:
+                return
+            if self._subs[topic].get_publisher_count() == 0 or peers.gone(node_name):
+                lost[0] = True
+                on_lost()
+
+        self.create_timer(0.2, check, clock=self._wall)
+
     # --- end of run ------------------------------------------------------------------------
     def write_stats(self) -> None:
         run_dir = os.environ.get("HMR_RUN_DIR")
