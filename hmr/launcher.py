@@ -63,6 +63,9 @@ def _die_with(launcher_pid: int, sig: int) -> Any:
     return preexec
 
 
+STACKS_SHOWN = 3  # (a start-up fault shows the stacks of at most this many nodes not ready)
+
+
 @dataclass
 class NodeProcess:
     name: str
@@ -431,6 +434,22 @@ class Launcher:
             result.exit_code = DEADLINES_MISSED
             result.reason = "; ".join(problems)
 
+    def _stacks_of(self, names: list[str]) -> str:
+        """The log tails of nodes that never became ready, each with its Python stacks (SIGUSR1,
+        hmr_runtime.node.install_stop_handlers) and the endpoints it last said it waits for."""
+        procs = [p for p in self.procs if p.name in names and p.alive()][:STACKS_SHOWN]
+        for p in procs:
+            try:
+                os.kill(p.popen.pid, signal.SIGUSR1)
+            except ProcessLookupError:
+                pass
+        if procs:
+            time.sleep(1.0)  # (the dump is written by the node's own signal handler)
+        more = len(names) - len(procs)
+        return "".join(f"\nlast lines of {p.log} (stacks on SIGUSR1):\n{p.tail(40)}" for p in procs) + (
+            f"\n(and {more} more not ready: logs in {self.bag_dir / 'logs'})" if more > 0 and procs else ""
+        )
+
     def _watch(self) -> RunResult:
         plant = next(p for p in self.procs if p.name == self.owner)  # (the clock owner)
         while True:
@@ -473,7 +492,8 @@ class Launcher:
                         fault=fault,
                         reason=f"node {fault['node']} "
                         + ("stopped answering" if "topic" in fault else "faulted")
-                        + f": {fault['reason']}",
+                        + f": {fault['reason']}"
+                        + self._stacks_of(fault.get("waiting_for", []) if "start-up" in fault["reason"] else []),
                     )
                 return RunResult(
                     1,

@@ -95,6 +95,7 @@ def test_the_start_gate_waits_for_every_ready_and_names_who_is_missing():
         assert st.wait_ready() == FAULT
         (f,) = reports(io, T.LOCKSTEP_FAULT.name)
         assert f.level == DiagnosticStatus.ERROR and f.name == "echo1" and "no ready from echo1" in f.message
+        assert values(f)["waiting_for"] == "echo1"  # (the launcher asks these for their stacks)
 
 
 def test_a_ready_that_arrives_in_the_last_spin_before_the_timeout_is_no_fault():

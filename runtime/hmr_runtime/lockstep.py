@@ -243,6 +243,7 @@ class Lockstep:
                     f"start-up: no ready from {', '.join(missing)} within {self.startup_timeout_s:g} s"
                     + (f"; {self.node.get_name()} endpoints short of peers: {short}" if short else ""),
                     missing[0] if missing else self.node.get_name(),
+                    waiting_for=",".join(missing),
                 )
         startup = time.monotonic() - t0
         self._wall0 = time.monotonic()

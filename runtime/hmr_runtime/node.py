@@ -7,6 +7,7 @@ a fixed sleep (late joiners would miss the first messages)."""
 
 from __future__ import annotations
 
+import faulthandler
 import importlib
 import json
 import os
@@ -46,6 +47,7 @@ STOP = threading.Event()
 # SIGTERM when it dies: hmr.launcher). Longer than the recorder's drain (20 s) and bag finalisation.
 STOP_GRACE_S = 45.0
 HARD_EXIT = 137
+GATE_LOG_S = 10.0  # (wall s: how often a node not yet ready logs the endpoints it waits for)
 
 
 def install_stop_handlers(grace_s: float = STOP_GRACE_S) -> None:
@@ -58,6 +60,9 @@ def install_stop_handlers(grace_s: float = STOP_GRACE_S) -> None:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    # SIGUSR1 writes every thread's Python stack to stderr (the node's log): the launcher asks for
+    # it before it stops a node that never became ready, so a hang says where it hangs.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 
 class LeanExecutor:
@@ -306,6 +311,8 @@ class GraphNode(Node):
         self._ready_pub = self.create_publisher(DiagnosticStatus, self.ros_name(READY.name), LATCHED_QOS)
         self.published[READY.name] = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._gate_t0 = time.monotonic()
+        self._gate_next_log = GATE_LOG_S
         self._gate_timer = self.create_timer(0.05, self._check_gate, clock=self._wall)
         if diag_period > 0:
             self.timing = NodeTiming(float(self.get_parameter(DEADLINE_PARAM).value))
@@ -472,7 +479,15 @@ class GraphNode(Node):
     def _check_gate(self) -> None:
         if self.ready:
             return
-        if self.unmatched():
+        short = self.unmatched()
+        if short:
+            # A node still short of its peers says which, every GATE_LOG_S of wall time: a start-up
+            # that times out in the stepper then names the endpoint that never matched.
+            waited = time.monotonic() - self._gate_t0
+            if waited >= self._gate_next_log:
+                self._gate_next_log += GATE_LOG_S
+                text = ", ".join(f"{t} {a}/{b}" for t, (a, b) in sorted(short.items()))
+                self.get_logger().warning(f"not ready after {waited:.0f} s: endpoints short of peers: {text}")
             return
         self.ready = True
         self._gate_timer.cancel()
