@@ -387,7 +387,9 @@ class Launcher:
             for spec in order:
                 self.procs.append(self._start(spec, peers[spec.name], env))
             (self.bag_dir / "pids.json").write_text(json.dumps({p.name: p.popen.pid for p in self.procs}, indent=1))
-            self.monitor = RunMonitor(self.lease.domain_id, profile, namespace=self.namespace)
+            self.monitor = RunMonitor(
+                self.lease.domain_id, profile, namespace=self.namespace, arm=tuple(s.name for s in specs)
+            )
             result = self._watch()
         finally:
             self.stop_all()
@@ -454,6 +456,16 @@ class Launcher:
         plant = next(p for p in self.procs if p.name == self.owner)  # (the clock owner)
         while True:
             self._take_reports()
+            refused = self.monitor.armer.poll() if self.monitor is not None else None
+            if refused is not None:
+                node = refused.split()[0]
+                proc = next((p for p in self.procs if p.name == node), None)
+                return RunResult(
+                    1,
+                    self.bag_dir,
+                    fault={"node": node, "reason": refused},
+                    reason=refused + (f"; last lines of {proc.log}:\n{proc.tail()}" if proc else ""),
+                )
             if self.interrupted:
                 return RunResult(130, self.bag_dir, reason="interrupted (Ctrl-C): graph stopped, bag finalised")
             for p in self.procs:

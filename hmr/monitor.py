@@ -35,7 +35,9 @@ class Report:
 
 
 class RunMonitor:
-    def __init__(self, domain_id: int, profile: Path = PROFILE, namespace: str = "/") -> None:
+    def __init__(
+        self, domain_id: int, profile: Path = PROFILE, namespace: str = "/", arm: tuple[str, ...] = ()
+    ) -> None:
         # This process's DDS participant keeps to the run's loopback profile, like the nodes' (the
         # profile and RMW are read from the environment when the participant is created); the
         # domain is passed to rclpy.init. The environment is restored in close().
@@ -58,6 +60,9 @@ class RunMonitor:
                 self.node.create_subscription(
                     DiagnosticStatus, in_namespace(topic), lambda m, t=topic: self._put(t, m), LATCHED_QOS
                 )
+            # The launcher arms the managed nodes (hmr_runtime.lifecycle): a change_state client for
+            # each node of the run (those that serve none are not managed, and are never called).
+            self.armer = Armer(self.node, arm, namespace)
             self.executor = SingleThreadedExecutor(context=self.context)
             self.executor.add_node(self.node)
         except Exception:
@@ -109,6 +114,46 @@ class RunMonitor:
             rclpy.try_shutdown(context=self.context)
         self._restore_env()
         return clean
+
+
+class Armer:
+    """Configures then activates every managed node of the run, as ros2_control's controller
+    manager or nav2's lifecycle manager do: poll() from the launcher's loop sends each node's next
+    transition once its ~/change_state service is up, and says which node refused one."""
+
+    def __init__(self, node: Any, names: tuple[str, ...], namespace: str) -> None:
+        from lifecycle_msgs.srv import ChangeState
+
+        self._req = ChangeState.Request
+        prefix = "" if namespace == "/" else namespace.rstrip("/")
+        self.clients = {n: node.create_client(ChangeState, f"{prefix}/{n}/change_state") for n in names}
+        self.next: dict[str, str] = {n: "configure" for n in names}  # node -> its next transition
+        self.pending: dict[str, Any] = {}  # node -> the future of the transition sent
+        self.armed: list[str] = []
+
+    def poll(self) -> str | None:
+        """Advance every node's arming one step; None, or why one node cannot be armed."""
+        for n, c in self.clients.items():
+            if n in self.armed:
+                continue
+            f = self.pending.get(n)
+            if f is None:
+                if c.service_is_ready():
+                    req = self._req()
+                    req.transition.label = self.next[n]
+                    self.pending[n] = c.call_async(req)
+                continue
+            if not f.done():
+                continue
+            del self.pending[n]
+            r = f.result()
+            if r is None or not r.success:
+                return f"{n} refused the lifecycle transition {self.next[n]!r}"
+            if self.next[n] == "configure":
+                self.next[n] = "activate"
+            else:
+                self.armed.append(n)
+        return None
 
 
 def fault_of(r: Report) -> dict[str, Any]:

@@ -4,6 +4,7 @@
 #   2. mends the ROS wheels' exported CMake files (they name the wheel builder's Python paths)
 #   3. builds msgs/ (hmr_msgs) with colcon, merged into the venv prefix so no sourcing is needed
 #   4. installs hmr_runtime, sim_nodes, control_nodes and the hmr CLI as editable packages
+#   5. pins OpenBLAS's kernel (results bit for bit the same on every x86_64 host)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -61,5 +62,13 @@ if [ "$(cat "$VENV/.hmr-packages" 2>/dev/null)" != "$want" ]; then
     -e runtime -e sim_nodes -e control_nodes -e .
   echo "$want" > "$VENV/.hmr-packages"
 fi
+# 5. One BLAS kernel on every x86_64 host: OpenBLAS picks its kernels by CPU (SkylakeX on an Intel
+# AVX-512 host, others on an AMD one), and the Kalman filter's and the integrators' matrix products
+# then differ in their last bits between machines - the bit-exact digests with them. Haswell's
+# (AVX2 + FMA) runs on every x86_64 server CPU of the last decade. Set at every interpreter start of
+# the venv (a .pth line runs before numpy loads OpenBLAS); a value already set is kept.
+SITE=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+echo 'import os; os.uname().machine == "x86_64" and os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")' \
+  > "$SITE/hmr_blas_kernel.pth"
 "$VENV/bin/python" -c "import rclpy, hmr_msgs.msg, hmr_runtime, sim_nodes, control_nodes, hmr" \
   || { echo "bootstrap: import check failed" >&2; exit 1; }

@@ -37,6 +37,13 @@ SHORT = ("duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2")
 # Topics whose payloads carry wall-clock or process facts by design: the rosout log and parameter
 # events (wall-time stamps), readiness announcements (process ids). Not digested, not compared.
 NON_DETERMINISTIC = {T.READY.name, T.LOCKSTEP_PROGRESS.name, "/rosout", "/parameter_events"}
+# and each managed node's lifecycle transitions (wall-clock timestamps; tests/dds/test_lifecycle_graph.py)
+NON_DETERMINISTIC_SUFFIX = "/transition_event"
+
+
+def deterministic(topic: str) -> bool:
+    """Is this topic's payload a function of the run's inputs alone (digested, compared)?"""
+    return topic not in NON_DETERMINISTIC and not topic.endswith(NON_DETERMINISTIC_SUFFIX)
 
 
 # One short run per system through the DDS graph (tests/dds/test_graph.py checks each bag).
@@ -113,7 +120,7 @@ def bag_digest(bag_dir: Path) -> dict[str, str]:
 
     h: dict[str, hashlib._Hash] = {}
     for m in read_raw(bag_dir):
-        if m.topic not in NON_DETERMINISTIC:
+        if deterministic(m.topic):
             data = canonical(m.type, m.data)
             h.setdefault(m.topic, hashlib.sha256()).update(len(data).to_bytes(4, "little") + data)
     return {t: d.hexdigest()[:16] for t, d in sorted(h.items())}

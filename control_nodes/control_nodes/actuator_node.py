@@ -19,7 +19,8 @@ PARAMS: ParamSpec = {"actuator_id": STR, **FORCE_LOOP_PARAMS}
 
 class ActuatorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("actuator", PARAMS)  # the launcher remaps the name to actuator_<id>
+        # managed (hmr_runtime.lifecycle): not active, it commands its valve closed (0), its loop not stepped
+        super().__init__("actuator", PARAMS, managed=True)  # the launcher remaps the name to actuator_<id>
         self.aid = self.p["actuator_id"]
         if not self.aid:
             raise ValueError("parameter actuator_id is empty: which actuator does this controller drive?")
@@ -47,7 +48,8 @@ class ActuatorNode(GraphNode):
 
     def _fire(self, steps: list[tuple[int, dict[str, float]]]) -> None:
         for ns, v in steps:
-            out = ValveCommand(valve_id=self.aid, command=self.core.command(v["setpoint"], v["measured"]))
+            command = self.core.command(v["setpoint"], v["measured"]) if self.active else 0.0
+            out = ValveCommand(valve_id=self.aid, command=command)
             out.header.stamp = to_stamp(ns)
             self.publish(self.topic, out)
 

@@ -27,7 +27,7 @@ STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 
 class AllocatorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("allocator", PARAMS)
+        super().__init__("allocator", PARAMS, managed=True)  # (not active: the pretension, as held)
         self.pid, self.allocator = allocator_from_params(self.p)
         self.ids = list(self.p["actuator_ids"])
         self.saturated = False
@@ -77,7 +77,7 @@ class AllocatorNode(GraphNode):
 
     def _step(self, msg: MotionEstimate) -> None:
         dt = self.p["dt_s"]
-        if self.holding:
+        if self.holding or not self.active:
             alloc = self.allocator.pretension()
         else:
             demand = self.pid.force_n(

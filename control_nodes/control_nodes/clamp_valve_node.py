@@ -26,7 +26,8 @@ STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 
 class ClampValveNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("clamp_valve", PARAMS)  # the launcher remaps the name to clamp_valve_<side>
+        # managed (hmr_runtime.lifecycle): not active, its valves are commanded closed (not latched)
+        super().__init__("clamp_valve", PARAMS, managed=True)  # the launcher remaps the name to clamp_valve_<side>
         self.side = self.p["side_id"]
         if not self.side:
             raise ValueError("parameter side_id is empty: which side's clamp valves is this?")
@@ -69,7 +70,7 @@ class ClampValveNode(GraphNode):
                 self.core.trip()
             out = ClampCommand(
                 side_id=self.side,
-                control_valve_diameter_m=self.core.diameter_m(ns / 1e9),
+                control_valve_diameter_m=self.core.diameter_m(ns / 1e9) if self.active else 0.0,
                 fail_safe=self.core.fail_safe,
             )
             out.header.stamp = to_stamp(ns)

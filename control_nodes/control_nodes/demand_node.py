@@ -19,7 +19,7 @@ PARAMS: ParamSpec = {"axis": STR, "actuator_ids": STRS, **DEMAND_PARAMS}
 
 class DemandNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("tension_demand", PARAMS)
+        super().__init__("tension_demand", PARAMS, managed=True)  # (armed; it commands through the managed actuators)
         p = self.p
         self.core = demand_from_params(p)
         self.ids = list(p["actuator_ids"])

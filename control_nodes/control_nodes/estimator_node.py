@@ -32,7 +32,7 @@ def line_force_n(msg: LineStateArray) -> float:
 
 class EstimatorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("estimator", ESTIMATOR_PARAMS)
+        super().__init__("estimator", ESTIMATOR_PARAMS, managed=True)  # (armed; it estimates, inactive too)
         self.wave = self.p["model"] == "wave_force"
         if self.wave:
             self.declare_params(WAVE_PARAMS)  # the controller's own model of its cargo and sea

@@ -39,7 +39,7 @@ def status_message(sup: ClampSupervisor, stamp) -> DiagnosticArray:
 
 class SupervisorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("supervisor", PARAMS)
+        super().__init__("supervisor", PARAMS, managed=True)  # (armed; it judges, inactive too)
         self.core = supervisor_from_params(self.p)
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.DAMPER_STATES.name, DamperStateArray, self.on_dampers)

@@ -112,7 +112,7 @@ def status_message(watch: LineTensionWatch, stamp: Any) -> DiagnosticArray:
 
 class SystemSupervisorNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("supervisor", PARAMS)
+        super().__init__("supervisor", PARAMS, managed=True)  # (armed; it judges, inactive too)
         self.ids = list(self.p["actuator_ids"])
         if not self.ids:
             raise ValueError("parameter actuator_ids is empty: which actuators does this supervise?")

@@ -38,7 +38,9 @@ STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 
 class ValveNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("valve", PARAMS)  # the launcher remaps the name to valve_<id>
+        # managed (hmr_runtime.lifecycle): until active, and when deactivated, the valve is driven
+        # closed (it holds its cylinder) and reports the zero command it acts on
+        super().__init__("valve", PARAMS, managed=True)  # the launcher remaps the name to valve_<id>
         self.vid = self.p["valve_id"]
         if not self.vid:
             raise ValueError("parameter valve_id is empty: which valve is this?")
@@ -107,10 +109,11 @@ class ValveNode(GraphNode):
     def _act(self, msg: ValveCommand) -> None:
         self._last_rx = self._steady.now().nanoseconds  # (the watchdog: the commands acted on)
         self._last_stamp = msg.header.stamp
+        command = msg.command if self.active else 0.0  # (not active: commands refused, closed)
         if not self.core.fail_safe:
-            self.core.set_command(msg.command)
+            self.core.set_command(command)
         mean = self.core.advance(self.p["dt_s"], self.faults.state(stamp_ns(msg.header.stamp)))
-        self._publish(msg.header.stamp, msg.command, mean)
+        self._publish(msg.header.stamp, command, mean)
 
     def _publish(self, stamp, command: float, opening: float) -> None:
         out = ValveState(valve_id=self.vid, command=command, opening=opening, fail_safe=self.core.fail_safe)

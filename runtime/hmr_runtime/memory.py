@@ -141,9 +141,10 @@ class MemoryBus:
         self._outbox: deque[tuple[MemoryPublisher, Any]] = deque()
 
     # --- making nodes ----------------------------------------------------------------------
-    def make(self, cls: Callable[[], Any], params: dict[str, Any], name: str | None = None) -> Any:
+    def make(self, cls: Callable[[], Any], params: dict[str, Any], name: str | None = None, arm: bool = True) -> Any:
         """Make a node of class cls with these parameters (and this node name, as the launcher's
-        remapping gives it; default: the class's own)."""
+        remapping gives it; default: the class's own). A managed node is armed (configured and
+        activated, hmr_runtime.lifecycle) as the launcher arms it, unless arm is False."""
         token = _CURRENT.set(self)
         self._pending = (name, {k: Parameter(k, value=v) for k, v in params.items()})
         try:
@@ -151,6 +152,11 @@ class MemoryBus:
         finally:
             _CURRENT.reset(token)
         self.nodes.append(node)
+        if arm and getattr(node, "lifecycle", None) is not None:
+            for label in ("configure", "activate"):
+                ok, why = node.change_lifecycle(0, label)
+                if not ok:
+                    raise RuntimeError(f"{node.get_name()}: {why}")
         return node
 
     def attach(self, node: Any, name: str) -> tuple[str, dict[str, Parameter]]:

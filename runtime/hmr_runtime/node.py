@@ -29,12 +29,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
 from . import auth, memory
 from .join import StampJoin
+from .lifecycle import STATE_LABELS, Lifecycle
+from .lifecycle import TRANSITIONS as LIFECYCLE_TRANSITIONS
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .timing import NodeTiming
 from .topics import BEST_EFFORT_QOS, DATA_QOS, DIAGNOSTICS, LATCHED_QOS, READY, in_namespace
@@ -47,6 +49,12 @@ STOP = threading.Event()
 # SIGTERM when it dies: hmr.launcher). Longer than the recorder's drain (20 s) and bag finalisation.
 STOP_GRACE_S = 45.0
 HARD_EXIT = 137
+TRANSITION_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 GATE_LOG_S = 10.0  # (wall s: how often a node not yet ready logs the endpoints it waits for)
 
 
@@ -70,9 +78,10 @@ class LeanExecutor:
     then take-and-call, nothing else. rclpy's SingleThreadedExecutor builds tasks, callback-group
     checks and a generator per callback; in a lockstep graph that per-call cost, not DDS, bounds
     the step rate (the bench shows it: hops of ~160 us, steps of ~15 ms). What it gives up is
-    nothing these nodes use: no services, clients, guard conditions, waitables (QoS event
-    handlers) or coroutines. (rclpy's experimental EventsExecutor of these wheels was tried: a
-    reactive node on it spun one core at 100 % and its spin_once never returned.)
+    nothing these nodes use: no clients, guard conditions, waitables (QoS event handlers) or
+    coroutines; services only for a managed node's lifecycle (called synchronously). (rclpy's
+    experimental EventsExecutor of these wheels was tried: a reactive node on it spun one core at
+    100 % and its spin_once never returned.)
 
     Order within one wake-up: timers, then each subscription in creation order, every queued
     message of it in arrival order (rclpy's executor runs one callback per spin_once instead).
@@ -86,6 +95,7 @@ class LeanExecutor:
         self._key: tuple = ()
         self._subs: list[Any] = []
         self._timers: list[Any] = []
+        self._srvs: list[Any] = []
         self._ws: Any = None
 
     def add_node(self, node: Node) -> None:
@@ -94,16 +104,20 @@ class LeanExecutor:
             self._key = ()
 
     def _entities(self) -> None:
-        key = tuple((id(n), tuple(map(id, n.subscriptions)), tuple(map(id, n.timers))) for n in self._nodes)
+        key = tuple(
+            (id(n), tuple(map(id, n.subscriptions)), tuple(map(id, n.timers)), tuple(map(id, n.services)))
+            for n in self._nodes
+        )
         if key == self._key:
             return
         self._key = key
         self._subs = [s for n in self._nodes for s in n.subscriptions]
         self._timers = [t for n in self._nodes for t in n.timers]
+        self._srvs = [s for n in self._nodes for s in n.services]
         context = self._nodes[0].context.handle
         if context is None:
             raise RuntimeError("LeanExecutor: the node's context is shut down")
-        self._ws = _rclpy.WaitSet(len(self._subs), 0, len(self._timers), 0, 0, 0, context)
+        self._ws = _rclpy.WaitSet(len(self._subs), 0, len(self._timers), 0, len(self._srvs), 0, context)
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
         """Wait up to timeout_sec (None: forever) for work, then do all of it."""
@@ -117,6 +131,8 @@ class LeanExecutor:
             ws.add_subscription(s.handle)
         for t in self._timers:
             ws.add_timer(t.handle)
+        for v in self._srvs:
+            ws.add_service(v.handle)
         ws.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
         if self._timers:
             ready_t = ws.get_ready_entities("timer")
@@ -136,6 +152,13 @@ class LeanExecutor:
                         s.callback(*taken)
                     else:
                         s.callback(taken[0])
+        if self._srvs:  # (a managed node's lifecycle services, between its messages: never mid-step)
+            ready_v = ws.get_ready_entities("service")
+            for v in self._srvs:
+                if v.handle.pointer in ready_v:
+                    request, header = v.handle.service_take_request(v.srv_type.Request)
+                    if header is not None:
+                        v.send_response(v.callback(request, v.srv_type.Response()), header)
 
     def spin(self) -> None:
         while rclpy.ok() and not STOP.is_set():
@@ -270,7 +293,7 @@ class GraphNode(Node):
     no context, no DDS; the rclpy calls below go to the bus instead (a call to any other rclpy
     Node method fails loudly: the node would need DDS)."""
 
-    def __init__(self, name: str, params: ParamSpec) -> None:
+    def __init__(self, name: str, params: ParamSpec, *, managed: bool = False) -> None:
         self._bus = memory.current()
         if self._bus is None:
             # No parameter services: parameters come from the launcher's file and never change at run
@@ -313,6 +336,10 @@ class GraphNode(Node):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._gate_t0 = time.monotonic()
         self._gate_next_log = GATE_LOG_S
+        # A managed node (hmr_runtime.lifecycle) starts unconfigured and is ready only once active.
+        self.lifecycle: Lifecycle | None = Lifecycle(self._on_transition) if managed else None
+        if self.lifecycle is not None and self._bus is None:
+            self._serve_lifecycle()
         self._gate_timer = self.create_timer(0.05, self._check_gate, clock=self._wall)
         if diag_period > 0:
             self.timing = NodeTiming(float(self.get_parameter(DEADLINE_PARAM).value))
@@ -480,14 +507,19 @@ class GraphNode(Node):
         if self.ready:
             return
         short = self.unmatched()
-        if short:
-            # A node still short of its peers says which, every GATE_LOG_S of wall time: a start-up
-            # that times out in the stepper then names the endpoint that never matched.
+        unarmed = self.lifecycle is not None and not self.lifecycle.active
+        if short or unarmed:
+            # A node still short of its peers, or not yet activated, says so every GATE_LOG_S of
+            # wall time: a start-up that times out in the stepper then names what never came.
             waited = time.monotonic() - self._gate_t0
             if waited >= self._gate_next_log:
                 self._gate_next_log += GATE_LOG_S
                 text = ", ".join(f"{t} {a}/{b}" for t, (a, b) in sorted(short.items()))
-                self.get_logger().warning(f"not ready after {waited:.0f} s: endpoints short of peers: {text}")
+                why = f"endpoints short of peers: {text}" if short else ""
+                if unarmed:
+                    assert self.lifecycle is not None
+                    why += ("; " if why else "") + f"lifecycle state {self.lifecycle.label} (not activated)"
+                self.get_logger().warning(f"not ready after {waited:.0f} s: {why}")
             return
         self.ready = True
         self._gate_timer.cancel()
@@ -510,7 +542,93 @@ class GraphNode(Node):
         self.on_ready()
 
     def on_ready(self) -> None:
-        """Hook: called once, when every endpoint has its peers."""
+        """Hook: called once, when every endpoint has its peers (and a managed node is active)."""
+
+    # --- lifecycle (a managed node: hmr_runtime.lifecycle) ------------------------------------
+    @property
+    def active(self) -> bool:
+        """May this node act on what it is given? (An unmanaged node always may.)"""
+        return self.lifecycle is None or self.lifecycle.active
+
+    def on_lifecycle(self, label: str, goal: int) -> str | None:
+        """Hook: this node's part of a transition (label) to state goal; None, or why it refuses."""
+        return None
+
+    def _on_transition(self, label: str, start: int, goal: int) -> str | None:
+        why = self.on_lifecycle(label, goal)
+        if why is None:
+            self.get_logger().info(f"lifecycle: {label}: {STATE_LABELS[start]} -> {STATE_LABELS[goal]}")
+        return why
+
+    def change_lifecycle(self, tid: int, label: str = "") -> tuple[bool, str]:
+        """Take a lifecycle transition (by id, or by label with id 0); published on ~/transition_event."""
+        if self.lifecycle is None:
+            return False, f"{self.get_name()} is not a managed node"
+        ok, why = self.lifecycle.trigger(tid, label)
+        if not ok:
+            self.get_logger().warning(f"lifecycle: {why}")
+        elif self._bus is None:
+            from lifecycle_msgs.msg import State, Transition, TransitionEvent
+
+            taken, name, start, goal = self.lifecycle.history[-1]
+            self._transition_pub.publish(
+                TransitionEvent(
+                    timestamp=time.time_ns(),
+                    transition=Transition(id=taken, label=name),
+                    start_state=State(id=start, label=STATE_LABELS[start]),
+                    goal_state=State(id=goal, label=STATE_LABELS[goal]),
+                )
+            )
+        return ok, why
+
+    def _serve_lifecycle(self) -> None:
+        """The standard managed-node interface: `ros2 lifecycle get/set/list` work on this node."""
+        from lifecycle_msgs.msg import State, Transition, TransitionDescription, TransitionEvent
+        from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetAvailableTransitions, GetState
+
+        lc = self.lifecycle
+        assert lc is not None
+
+        def state(i: int) -> State:
+            return State(id=i, label=STATE_LABELS[i])
+
+        def change_state(req: Any, resp: Any) -> Any:
+            resp.success = self.change_lifecycle(int(req.transition.id), str(req.transition.label))[0]
+            return resp
+
+        def get_state(req: Any, resp: Any) -> Any:
+            resp.current_state = state(lc.state)
+            return resp
+
+        def get_available_states(req: Any, resp: Any) -> Any:
+            resp.available_states = [state(i) for i in STATE_LABELS]
+            return resp
+
+        def descriptions(tids: list[int]) -> list[Any]:
+            return [
+                TransitionDescription(
+                    transition=Transition(id=t, label=LIFECYCLE_TRANSITIONS[t][0]),
+                    start_state=state(LIFECYCLE_TRANSITIONS[t][1]),
+                    goal_state=state(LIFECYCLE_TRANSITIONS[t][2]),
+                )
+                for t in tids
+            ]
+
+        def get_available_transitions(req: Any, resp: Any) -> Any:
+            resp.available_transitions = descriptions(lc.available())
+            return resp
+
+        def get_transition_graph(req: Any, resp: Any) -> Any:
+            resp.available_transitions = descriptions(list(LIFECYCLE_TRANSITIONS))
+            return resp
+
+        self.create_service(ChangeState, "~/change_state", change_state)
+        self.create_service(GetState, "~/get_state", get_state)
+        self.create_service(GetAvailableStates, "~/get_available_states", get_available_states)
+        self.create_service(GetAvailableTransitions, "~/get_available_transitions", get_available_transitions)
+        self.create_service(GetAvailableTransitions, "~/get_transition_graph", get_transition_graph)
+        # (latched, depth 10: the recorder, which subscribes to what it discovers, gets the arming too)
+        self._transition_pub = self.create_publisher(TransitionEvent, "~/transition_event", TRANSITION_QOS)
 
     def stamp_join(self, inputs: list[str]) -> StampJoin:
         """The fire rule of a node with several inputs per step (hmr_runtime.join), counted in the stats."""

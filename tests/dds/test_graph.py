@@ -30,14 +30,14 @@ SHORT_CONTROL = ("duration_s=20", "summary.settle_after_s=10", "excitation.ramp_
 sys.path.insert(0, str(REPO / "tools"))
 import digests  # noqa: E402
 
-# Topics whose payloads carry wall-clock or process facts by design (one list: tools/digests.py).
-NON_DETERMINISTIC = digests.NON_DETERMINISTIC
+# Topics whose payloads carry wall-clock or process facts by design (one rule: tools/digests.py).
+deterministic = digests.deterministic
 
 
 def payloads(bag):
     out: dict[str, list[bytes]] = {}
     for m in read_raw(bag):
-        if m.topic not in NON_DETERMINISTIC:
+        if deterministic(m.topic):
             out.setdefault(m.topic, []).append(digests.canonical(m.type, m.data))
     return out
 
