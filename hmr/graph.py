@@ -25,6 +25,7 @@ from hmr_runtime.topics import (
     Topic,
 )
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
+from sim_nodes.models.faults import PLANT_KINDS
 
 from . import safeyaml
 from .faults import faults_json
@@ -205,6 +206,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "lockstep_timeout_s": v["lockstep.timeout_s"],
         "startup_timeout_s": v["lockstep.startup_timeout_s"],
         "step_budget_s": v["lockstep.step_budget_s"],
+        "faults_json": faults_json(v["faults"], PLANT_KINDS),
     }
     if v["excitation.type"] == "jonswap":
         plant_params.update(

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sim_nodes.models.faults import PLANT_KIND_PLANTS
+
 from . import graph, safeyaml, systems
 from .graph import ESTIMATOR_MODELS, EXCITATIONS  # noqa: F401  (public names here too)
 from .schema import (  # noqa: F401  (ScenarioError and the checkers are this module's public names too)
@@ -241,6 +243,19 @@ def _check_consistency(v: dict[str, Any]) -> None:
             )
         if f["kind"].startswith("position_") and system.tracking(v):
             raise ScenarioError(f"faults[{i}] ({f['kind']}): a tension-tracking run has no estimator to feed")
+        modelled = PLANT_KIND_PLANTS.get(f["kind"])
+        if modelled is not None and system.plant_type not in modelled:
+            raise ScenarioError(
+                f"faults[{i}] ({f['kind']}): modelled on the system(s) whose plant is {', '.join(modelled)}, "
+                f"not system = {v['system']!r}"
+            )
+        if f["kind"] == "line_break" and "duration_s" in f:
+            raise ScenarioError(f"faults[{i}] (line_break): a parted line stays parted (no duration_s)")
+        if f["kind"] == "supply_loss" and v.get("bank.volume_m3", 0.0) > 0:
+            raise ScenarioError(
+                f"faults[{i}] (supply_loss): the ideal supply only, not with a pressure bank (bank.volume_m3 = "
+                f"{v['bank.volume_m3']!r})"
+            )
         if "target" in f and f["target"] not in ids:
             raise ScenarioError(
                 f"faults[{i}].target = {f['target']!r}: not an actuator (valve, load cell) of this run "

@@ -2,8 +2,9 @@
 fault kind) in process: for each kind the supervisor is there for, the detection bound asserted -
 within the persistence and one exchange step of the first sign (the valves), the first step past
 the timeout (a silent sensor), the refused samples in a row (a position it cannot trust), the step
-the reading comes (a runaway load cell) - and the reaction: every valve closed and holding, the
-allocator at the pretension, the run complete to its end. Every catalogue run is complete."""
+the reading comes (a runaway load cell, a parted line, a lost supply) - and the reaction: every
+valve closed and holding, the allocator at the pretension, the run complete to its end. Every
+catalogue run is complete."""
 
 from __future__ import annotations
 
@@ -31,6 +32,8 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         "position_outliers": sc["estimator.gate_max_consecutive"] * sample,
         "position_bias": sc["estimator.gate_max_consecutive"] * sample,
         "tension_bias": 0.0,
+        "line_break": dt,  # (the plant parts the line over the step from t_s: the next reading is 0)
+        "supply_loss": dt,  # (the next actuator states carry the supply pressure)
     }
     if kind not in bound:  # (not what the supervisor is for: drift, freeze, ... - docs/faults.md says so)
         return

@@ -298,3 +298,78 @@ def test_through_the_graph_a_biased_load_cell_makes_its_force_loop_pull_that_muc
     err0 = r0.tensions_n[settled, j] - r0.setpoints_n[settled, j]
     err1 = r1.tensions_n[settled, j] - r1.setpoints_n[settled, j]
     assert np.mean(err1 - err0) == pytest.approx(-200e3, rel=0.15)
+
+
+# --- the plant's own faults: a line that parts, a supply lost (sim_nodes/models/faults.py) ----------
+HYDRAULIC = SCENARIOS / "line_tension_surge_hydraulic.yaml"
+SHORT = ["duration_s=8", "summary.settle_after_s=4", "excitation.ramp_s=2"]
+
+
+@pytest.mark.parametrize(
+    "path, fault, message",
+    [
+        (SURGE, "{kind: line_break, t_s: 3}", r"faults\[0\] \(line_break\): missing \['target'\]"),
+        (SURGE, "{kind: line_break, t_s: 3, target: front_9}", r"target = 'front_9': not an actuator"),
+        (SURGE, "{kind: line_break, t_s: 3, duration_s: 1, target: front_1}", r"a parted line stays parted"),
+        (SURGE, "{kind: supply_loss, t_s: 3, pressure_bar: 50}", r"\(supply_loss\): modelled on .*line_tension, not"),
+        (HYDRAULIC, "{kind: line_break, t_s: 3, target: front_1}", r"modelled on .*ideal_actuators, not system"),
+        (HYDRAULIC, "{kind: supply_loss, t_s: 3, pressure_bar: -1}", r"pressure_bar = -1"),
+        (HYDRAULIC, "{kind: supply_loss, t_s: 3}", r"missing \['pressure_bar'\]"),
+        (SWAY, "{kind: line_break, t_s: 3, target: front_1}", r"modelled on"),
+    ],
+)
+def test_a_plant_fault_the_system_does_not_model_or_that_is_malformed_is_refused_naming_it(path, fault, message):
+    with pytest.raises(ScenarioError, match=message):
+        scenario.load(path, [*SHORT, f"faults=[{fault}]"])
+    with pytest.raises(ScenarioError, match=r"not with a pressure bank"):
+        scenario.load(
+            HYDRAULIC, [*SHORT, "bank.volume_m3=50", "faults=[{kind: supply_loss, t_s: 3, pressure_bar: 50}]"]
+        )
+
+
+def test_the_plant_checks_its_faults_parameter_again():
+    from sim_nodes.models.faults import PlantFaults
+
+    ok = json.dumps([{"kind": "line_break", "start_s": 1.0, "end_s": None, "params": {}, "target": "front_1"}])
+    assert PlantFaults.from_json(ok).broken(999_999_999) == [] and PlantFaults.from_json(ok).broken(10**9) == [
+        "front_1"
+    ]
+    for bad, why in [
+        ([{"kind": "line_break", "start_s": 1.0, "end_s": 2.0, "params": {}, "target": "a"}], "stays parted"),
+        ([{"kind": "line_break", "start_s": 1.0, "end_s": None, "params": {}}], "take a target"),
+        (
+            [{"kind": "supply_loss", "start_s": 1.0, "end_s": None, "params": {"pressure_bar": 1e9}}],
+            "out of its bounds",
+        ),
+        ([{"kind": "position_bias", "start_s": 1.0, "end_s": None, "params": {"offset_m": 1}}], "kind must be one of"),
+    ]:
+        with pytest.raises(ValueError, match=why):
+            PlantFaults.from_json(json.dumps(bad))
+    s = json.dumps([{"kind": "supply_loss", "start_s": 1.0, "end_s": 2.0, "params": {"pressure_bar": 50.0}}])
+    f = PlantFaults.from_json(s)
+    assert [f.supply_pa(t) for t in (0, 10**9, 2 * 10**9 - 1, 2 * 10**9)] == [None, 50e5, 50e5, None]
+
+
+def test_through_the_graph_a_parted_line_carries_nothing_from_its_step_to_the_end_and_the_rest_is_unchanged():
+    fault = "faults=[{kind: line_break, t_s: 3, target: front_1}]"
+    r0 = inprocess.run(scenario.load(SURGE, SHORT))
+    r1 = inprocess.run(scenario.load(SURGE, [*SHORT, fault]))
+    j = scenario.load(SURGE, SHORT).actuator_ids.index("front_1")
+    before, after = r0.t_s < 3.0, r0.t_s > 3.0
+    assert np.array_equal(r1.tensions_n[before], r0.tensions_n[before]) and np.array_equal(
+        r1.x_m[before], r0.x_m[before]
+    )
+    assert np.all(r1.tensions_n[after, j] == 0.0)  # at every step, whatever its valve does
+    assert np.all(r0.tensions_n[after, j] > 50e3)  # (the fault-free line was taut throughout)
+
+
+def test_through_the_graph_a_lost_supply_is_what_the_cylinders_report_and_they_then_pull_less():
+    fault = "faults=[{kind: supply_loss, t_s: 3, duration_s: 2, pressure_bar: 50}]"
+    short = ["duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2"]
+    sent = inprocess.run_graph(scenario.load(HYDRAULIC, [*short, fault, "supervisor.supply_min_bar=10"]))
+    supply = {
+        stamp_ns(m.header.stamp): {a.supply_pressure_pa for a in m.actuators} for m in sent[T.ACTUATOR_STATES.name]
+    }
+    for ns, ps in supply.items():
+        want = 50e5 if 3 * 10**9 < ns <= 5 * 10**9 else 300e5  # (the state after the step from t_s)
+        assert ps == {want}, (ns / 1e9, ps)

@@ -132,14 +132,24 @@ def test_a_runaway_line_tension_fails_safe_and_the_swl_alone_degrades():
     failed = first(states, "fail_safe")
     assert failed == round(3e9) and "tension aft_1 fault" in states[failed][1]  # the step the cell reads it
     _reaction(sent, sc, failed)
+    # The SWL alone (the parted-line monitor off: the force loop, fed the biased reading, slackens
+    # the real line to ~0, which that monitor sees as the bias ends - checked below)
+    sc = scenario.load(
+        SURGE,
+        [*SHORT, "faults=[{kind: tension_bias, t_s: 3, duration_s: 1, target: aft_1, offset_kn: 4000}]",
+         "supervisor.line_fault_factor=10", "supervisor.parted_fraction=0"],
+    )  # fmt: skip
+    states = statuses(inprocess.run_graph(sc))
+    assert {s for s, _ in states.values()} == {"normal", "degraded"}
+    assert "tension aft_1 warning" in states[round(3e9)][1]
     sc = scenario.load(
         SURGE,
         [*SHORT, "faults=[{kind: tension_bias, t_s: 3, duration_s: 1, target: aft_1, offset_kn: 4000}]",
          "supervisor.line_fault_factor=10"],
     )  # fmt: skip
     states = statuses(inprocess.run_graph(sc))
-    assert {s for s, _ in states.values()} == {"normal", "degraded"}
-    assert "tension aft_1 warning" in states[round(3e9)][1]
+    slack = first(states, "fail_safe")
+    assert slack == round(4e9) and "line aft_1 parted" in states[slack][1]  # (the first unbiased reading)
 
 
 def test_position_samples_refused_five_in_a_row_fail_safe_at_the_fifth():

@@ -55,6 +55,7 @@ PARAMS: ParamSpec = {
     "refusals_in_a_row": INT,
     "position_timeout_s": FLOAT,
     "load_cell_timeout_s": FLOAT,
+    "parted_below_n": FLOAT,  # a load cell below it: the lines parted (0: not watched)
     "recover_s": FLOAT,
     "valve_time_constant_s": FLOAT,
     "valve_rate_limit_per_s": FLOAT,
@@ -77,6 +78,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         refusals_in_a_row=p["refusals_in_a_row"],
         position_timeout_s=p["position_timeout_s"],
         load_cell_timeout_s=p["load_cell_timeout_s"],
+        parted_below_n=p["parted_below_n"],
     )
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))

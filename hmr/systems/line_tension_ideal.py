@@ -118,6 +118,12 @@ SCHEMA: dict[str, Entry] = {
         "line tension supervisor: no load cell reading for this long fails safe",
     ),
     "supervisor.recover_s": (non_negative(), 2.0, "line tension supervisor: degraded -> normal once clear this long"),
+    "supervisor.parted_fraction": (
+        number(0.0, 1.0),
+        0.25,
+        "line tension supervisor (idealised actuators): a load cell below this x allocator.min_tension_kn fails "
+        "safe - the actuator's lines parted (0: not watched; the cylinders': not watched, their lines go slack)",
+    ),
     "supervisor.relief_bar": (
         positive(),
         330.0,
@@ -248,6 +254,9 @@ class LineTensionIdeal(System):
                 "refusals_in_a_row": v["estimator.gate_max_consecutive"],
                 "position_timeout_s": v["supervisor.position_timeout_s"],
                 "load_cell_timeout_s": v["supervisor.load_cell_timeout_s"],
+                "parted_below_n": 0.0
+                if self.plant_type == "line_tension"
+                else v["supervisor.parted_fraction"] * v["allocator.min_tension_kn"] * 1e3,
                 "recover_s": v["supervisor.recover_s"],
                 "valve_time_constant_s": v["valves.time_constant_s"],
                 "valve_rate_limit_per_s": v["valves.rate_limit_per_s"],

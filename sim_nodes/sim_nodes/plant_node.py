@@ -31,6 +31,7 @@ from hmr_runtime.params import BOOLS, FLOAT, STR, STRS, ParamSpec, records
 
 from .models.build import plant_from_params, plant_params
 from .models.clamping import SIDES
+from .models.faults import PLANT_KIND_PLANTS, PlantFaults
 from .models.interface import ActuatedPlant, ClampedPlant, PhysicalActuators
 
 CLAMP_SIDE_IDS = ("pos", "neg")  # order of ClampingPlant.SIDES (+1, -1)
@@ -51,6 +52,8 @@ PARAMS: ParamSpec = {
     "barrier_fail_safe": BOOLS,
     # Nodes whose /hmr/ready must arrive before the first step.
     "ready_nodes": STRS,
+    # the plant's own injected faults (models.faults.PLANT_KINDS: a line that parts, a supply lost)
+    "faults_json": STR,
 }
 
 
@@ -68,6 +71,17 @@ class PlantNode(GraphNode):
         p = self.p
         self.declare_params({k: t for k, t in plant_params(p).items() if k not in p})
         self.core = plant_from_params(p)
+        self.faults = PlantFaults.from_json(p["faults_json"])
+        for f in self.faults.faults:  # (what this plant does not model is refused, named)
+            if p["plant_type"] not in PLANT_KIND_PLANTS[f.kind]:
+                raise ValueError(
+                    f"faults_json ({f.kind}): modelled on plant_type {', '.join(PLANT_KIND_PLANTS[f.kind])}, "
+                    f"not {p['plant_type']!r}"
+                )
+            if f.kind == "supply_loss" and getattr(self.core, "bank", None) is not None:
+                raise ValueError("faults_json (supply_loss): the ideal supply only, not with a pressure bank")
+            if f.target and f.target not in p.get("actuator_ids", []):
+                raise ValueError(f"faults_json ({f.kind}): target {f.target!r} is not an actuator of this plant")
         self.dt_ns = int(round(p["dt_s"] * 1e9))
         self.last_ns = int(p["n_steps"]) * self.dt_ns  # the last step (real time: no deadline after it)
         self.sway = p["axis"] == "sway"
@@ -294,6 +308,14 @@ class PlantNode(GraphNode):
         return [0.0 if a in closed else self.openings.get(a, (0, 0.0))[1] for a in self.actuator_ids]
 
     def _advance(self, k: int, t_ns: int) -> str | None:
+        if self.faults.faults:  # (the plant's own faults over the step from t_ns)
+            core: Any = self.core
+            for a in self.faults.broken(t_ns):
+                i = self.actuator_ids.index(a)
+                if i not in core.broken:
+                    core.break_line(i)
+            if any(f.kind == "supply_loss" for f in self.faults.faults):
+                core.supply_override_pa = self.faults.supply_pa(t_ns)
         self.core.step(self.p["dt_s"], self._inputs(t_ns))
         if not all(math.isfinite(v) for v in self.core.y):
             return f"plant state not finite at step {k}"

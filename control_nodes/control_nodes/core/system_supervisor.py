@@ -203,6 +203,7 @@ def line_tension_limits(
     refusals_in_a_row: int = 5,
     position_timeout_s: float = 0.5,
     load_cell_timeout_s: float = 0.5,
+    parted_below_n: float = 0.0,
 ) -> tuple[list[Limit], list[Heartbeat]]:
     """The line tension system's monitors over its readings (LineTensionWatch makes them):
 
@@ -222,12 +223,15 @@ def line_tension_limits(
       end, warns below 5 % of the stroke, faults below 2 %;
     - with relief_pa > 0: pressure:<id> [Pa], the chamber, warns at 95 % of the relief, faults at it;
     - with supply_min_pa > 0: supply [Pa], the lowest supply pressure, warns below 110 % of the
-      minimum, faults below it."""
+      minimum, faults below it;
+    - with parted_below_n > 0: tension:<id> below it fails safe - the actuator's lines parted (the
+      idealised actuators, whose tension never leaves its setpoints' range, from the minimum up; a
+      cylinder's line goes slack in service, and telling that from a parted one is not built)."""
     if (
         swl_per_line_n <= 0
         or lines_per_actuator < 1
         or line_fault_factor < 1
-        or min(stroke_m, relief_pa, supply_min_pa) < 0
+        or min(stroke_m, relief_pa, supply_min_pa, parted_below_n) < 0
     ):
         raise ValueError(
             "line_tension_limits: the SWL and lines per actuator must be > 0, line_fault_factor >= 1, stroke, relief "
@@ -257,6 +261,8 @@ def line_tension_limits(
                                 below=True, unit=" m"))  # fmt: skip
         if relief_pa > 0:
             limits.append(Limit(f"pressure {a}", f"pressure:{a}", warn=0.95 * relief_pa, fault=relief_pa, unit=" Pa"))
+        if parted_below_n > 0:
+            limits.append(Limit(f"line {a} parted", f"tension:{a}", fault=parted_below_n, below=True, unit=" N"))
         beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", load_cell_timeout_s))
         # (its driver lost: the plant holds that valve closed, the loop runs on with the others - degraded)
         limits.append(Limit(f"valve {a} driver lost", f"lost:{a}", warn=0.5))

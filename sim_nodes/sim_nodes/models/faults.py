@@ -22,6 +22,13 @@ changes nothing outside its window.
 | tension_freeze | its last reading before the fault (or its first, if none), again and again | target |
 | tension_noise_burst | its readings with more noise (never below 0) | target, sigma_kn |
 
+And the plant's own (PLANT_KINDS: the plant node applies them, PlantFaults):
+
+| kind | what the plant then does | parameters |
+|---|---|---|
+| line_break | the target's lines part: no tension from the start to the end (idealised actuators) | target |
+| supply_loss | the cylinders' supply pressure at pressure_bar (the ideal supply, not a bank) | pressure_bar |
+
 This module is pure (the sensors node applies it; hmr.faults checks a scenario's list)."""
 
 from __future__ import annotations
@@ -54,6 +61,10 @@ TENSION_KINDS: dict[str, tuple[str, ...]] = {
     "tension_noise_burst": ("sigma_kn",),
 }
 SENSOR_KINDS = {**POSITION_KINDS, **TENSION_KINDS}
+# the plant's own faults, and the plant types that model each (models.build.PLANTS)
+PLANT_KINDS: dict[str, tuple[str, ...]] = {"line_break": (), "supply_loss": ("pressure_bar",)}
+PLANT_TARGETED = frozenset({"line_break"})  # (names the actuator: target)
+PLANT_KIND_PLANTS: dict[str, tuple[str, ...]] = {"line_break": ("ideal_actuators",), "supply_loss": ("line_tension",)}
 
 
 @dataclass(frozen=True)
@@ -81,6 +92,7 @@ PARAM_BOUNDS: dict[str, tuple[float | None, float | None]] = {
     "probability": (0.0, 1.0),
     "offset_kn": (None, None),
     "sigma_kn": (0.0, None),
+    "pressure_bar": (0.0, 1000.0),
 }
 
 
@@ -88,10 +100,12 @@ def _number(x: Any) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def faults_from_json(text: str) -> list[Fault]:
-    """The sensors node's `faults_json` parameter -> faults, every field checked again with the
-    scenario's bounds (a parameter file is input from outside; hmr.faults wrote it, but nothing
-    here trusts that)."""
+def faults_from_json(
+    text: str, kinds: dict[str, tuple[str, ...]] = SENSOR_KINDS, targeted: Any = TENSION_KINDS
+) -> list[Fault]:
+    """A node's `faults_json` parameter -> faults of these kinds (the sensors node's by default; the
+    plant's: PLANT_KINDS, PLANT_TARGETED), every field checked again with the scenario's bounds (a
+    parameter file is input from outside; hmr.faults wrote it, but nothing here trusts that)."""
     try:
         raw = json.loads(text) if text else []
     except json.JSONDecodeError as e:
@@ -101,12 +115,12 @@ def faults_from_json(text: str) -> list[Fault]:
     out = []
     for i, f in enumerate(raw):
         kind = f.get("kind") if isinstance(f, dict) else None
-        if not isinstance(kind, str) or kind not in SENSOR_KINDS:
-            raise ValueError(f"faults_json[{i}]: kind must be one of {', '.join(SENSOR_KINDS)}")
-        names = SENSOR_KINDS[kind]
+        if not isinstance(kind, str) or kind not in kinds:
+            raise ValueError(f"faults_json[{i}]: kind must be one of {', '.join(kinds)}")
+        names = kinds[kind]
         target = f.get("target", "")
-        if (kind in TENSION_KINDS) != (isinstance(target, str) and bool(target)):
-            raise ValueError(f"faults_json[{i}] ({kind}): a tension fault has a target, a position fault none")
+        if (kind in targeted) != (isinstance(target, str) and bool(target)):
+            raise ValueError(f"faults_json[{i}] ({kind}): {', '.join(sorted(targeted))} take a target, the others none")
         params = f.get("params", {})
         if not isinstance(params, dict) or set(params) != set(names):
             raise ValueError(f"faults_json[{i}] ({kind}): expected the parameters {list(names)}")
@@ -206,3 +220,28 @@ class TensionFaults:
         for n, j in index.items():
             self._last_out[n] = float(out[j])
         return out
+
+
+@dataclass
+class PlantFaults:
+    """The plant's own faults (PLANT_KINDS) from its `faults_json`, and what they make of the plant
+    at a step: the actuators whose lines have parted, and the supply pressure, if one is forced."""
+
+    faults: list[Fault]
+
+    @classmethod
+    def from_json(cls, text: str) -> PlantFaults:
+        faults = faults_from_json(text, PLANT_KINDS, PLANT_TARGETED)
+        for f in faults:
+            if f.kind == "line_break" and f.end_ns is not None:
+                raise ValueError("faults_json (line_break): a parted line stays parted (no end_s)")
+        return cls(faults)
+
+    def broken(self, t_ns: int) -> list[str]:
+        """The actuators whose lines have parted by t_ns."""
+        return [f.target for f in self.faults if f.kind == "line_break" and f.start_ns <= t_ns]
+
+    def supply_pa(self, t_ns: int) -> float | None:
+        """The supply pressure forced at t_ns (the last active supply_loss), or None."""
+        active = [f for f in self.faults if f.kind == "supply_loss" and f.active(t_ns)]
+        return active[-1].params["pressure_bar"] * 1e5 if active else None

@@ -34,6 +34,7 @@ class LineTensionPlant(CargoState):
     rtol: float = 1e-6
     t: float = 0.0
     y: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    supply_override_pa: float | None = None  # the supply pressure forced by a fault (faults.supply_loss)
 
     def __post_init__(self) -> None:
         if len(self.actuator_ids) != len(self.actuators):
@@ -72,6 +73,8 @@ class LineTensionPlant(CargoState):
     def supply_pa(self, y: np.ndarray | list[float] | None = None) -> float:
         y = self.y if y is None else y
         if self.bank is None:
+            if self.supply_override_pa is not None:
+                return self.supply_override_pa
             return self.actuators[0].p.supply_pa if self.actuators else 0.0
         return self.bank.pressure_pa(float(y[self._bank_index]))
 

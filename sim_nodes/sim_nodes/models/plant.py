@@ -60,6 +60,7 @@ class Plant1Dof(CargoState):
     atol: float = 1e-10
     t: float = 0.0
     y: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    broken: set[int] = field(default_factory=set)  # actuators whose lines have parted (faults.line_break)
 
     def __post_init__(self) -> None:
         y = np.zeros(2 + len(self.actuators))
@@ -80,11 +81,16 @@ class Plant1Dof(CargoState):
         for i, act in enumerate(self.actuators):
             tension = y[2 + i]
             f_act += act.direction * tension
-            dy[2 + i] = act.tension_rate_n_s(tension, openings[i])
+            dy[2 + i] = 0.0 if i in self.broken else act.tension_rate_n_s(tension, openings[i])
         force = self.excitation.force_n(t) - self.body.damping_n_s_m * v + self.line_force_n(x) + f_act
         dy[0] = v
         dy[1] = force / self.body.total_mass_kg  # (B-12)
         return dy
+
+    def break_line(self, i: int) -> None:
+        """Actuator i's lines part: no tension from now on, whatever its valve does."""
+        self.broken.add(i)
+        self.y[2 + i] = 0.0
 
     # --- stepping ------------------------------------------------------------------------
     def step(self, dt_s: float, openings: Sequence[float] | None = None) -> None:
