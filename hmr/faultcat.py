@@ -11,9 +11,11 @@ import json
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 from hmr_runtime import topics as T
 from hmr_runtime.node import stamp_ns
+from hmr_runtime.node_faults import NODE_KINDS
 
 from . import inprocess, scenario
 from .schema import ScenarioError
@@ -35,15 +37,45 @@ class Outcome:
     valves_closed: bool  # every valve reports its fail-safe from the step after the fail-safe to the end
     pretension_held: bool  # every setpoint at the pretension from that step to the end
     complete: bool  # the plant stepped to the end of the run
+    stopped: str = ""  # a run through the graph that stopped: why (the launcher's reason's first line)
+    stopped_at_s: float | None = None  # after the start: the plant's last step
+    target: str = ""  # a node fault's node
+    recording_dropped: dict[str, Any] | None = None  # through the graph: topic -> published, not in the bag
 
 
 def _parts(message: str) -> list[str]:
     return message.split(": ", 1)[1].split("; ") if ": " in message else []
 
 
+def _through_graph(sc: scenario.Scenario) -> tuple[dict[str, list[Any]], str, dict[str, Any] | None]:
+    """A node fault's scenario through the DDS graph (a process to kill): every recorded message by
+    topic, in order, why the run stopped ("" when it completed), and the messages the recording
+    check found missing (None: no summary)."""
+    import io
+    import tempfile
+
+    from rclpy.serialization import deserialize_message
+
+    from hmr_runtime.node import message_type
+
+    from .launcher import Launcher
+    from .recorder.bag import read_raw
+
+    with tempfile.TemporaryDirectory(prefix="hmr-faults-") as tmp:
+        bag = Path(tmp) / "bag"
+        result = Launcher(sc, bag, quiet=True, progress_stream=io.StringIO()).run()
+        sent: dict[str, list[Any]] = {}
+        for m in read_raw(bag):
+            if m.topic.startswith("/hmr/") or m.topic.endswith("/transition_event") or m.topic.startswith("/ros"):
+                continue
+            sent.setdefault(m.topic, []).append(deserialize_message(m.data, message_type(m.type)))
+    dropped = result.summary["recording"]["dropped"] if result.summary else None
+    return sent, "" if result.exit_code == 0 else result.reason.splitlines()[0], dropped
+
+
 def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome:
-    """One catalogue scenario, in process. A scenario without exactly one fault, or not a Lee loop
-    (no supervisor), is refused by name."""
+    """One catalogue scenario, in process (a node fault: through the DDS graph). A scenario without
+    exactly one fault, or not a Lee loop (no supervisor), is refused by name."""
     sc = scenario.load(path, list(overrides))
     if len(sc["faults"]) != 1:
         raise ScenarioError(f"{path}: a catalogue scenario holds one fault, it has {len(sc['faults'])}")
@@ -51,7 +83,11 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
         raise ScenarioError(f"{path}: the catalogue runs Lee's loop (system line_tension or line_tension_ideal)")
     (fault,) = sc["faults"]
     start_ns = round(fault["t_s"] * 1e9)
-    sent = inprocess.run_graph(sc)
+    stopped, dropped = "", None
+    if fault["kind"] in NODE_KINDS:
+        sent, stopped, dropped = _through_graph(sc)
+    else:
+        sent = inprocess.run_graph(sc)
     sign_ns, sign, fail_ns, why = None, "", None, ""
     for m in sent[T.SUPERVISOR_STATUS.name]:
         ns = stamp_ns(m.header.stamp)
@@ -63,6 +99,16 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
             sign_ns, sign = ns, "; ".join(other)
         if fail_ns is None and st.message.startswith("fail_safe"):
             fail_ns, why = ns, "; ".join(_parts(st.message))
+    if fail_ns is None:  # (no status said so - a supervisor lost: did the valves trip on it?)
+        tripped = [
+            stamp_ns(m.header.stamp)
+            for a in sc.actuator_ids
+            for m in sent.get(T.valve_state(a).name, [])
+            if m.fail_safe and stamp_ns(m.header.stamp) >= start_ns
+        ]
+        if tripped:
+            # (from the step whose status never came: the valves trip on the next)
+            fail_ns, why = min(tripped) - round(sc.dt_s * 1e9), "no status for the step: supervisor lost, valves trip"
     closed = held = False
     if fail_ns is not None:
         closed = all(
@@ -76,6 +122,7 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
     dt_ns = round(sc.dt_s * 1e9)
     plant = sent[T.PLANT_STATE.name]
     complete = len(plant) == sc.n_steps + 1 and stamp_ns(plant[-1].header.stamp) == sc.n_steps * dt_ns
+    last_s = (stamp_ns(plant[-1].header.stamp) - start_ns) / 1e9 if plant else None
     return Outcome(
         path.stem,
         fault["kind"],
@@ -87,6 +134,10 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
         closed,
         held,
         complete,
+        stopped,
+        None if complete else last_s,
+        fault.get("target", "") if fault["kind"] in NODE_KINDS else "",
+        dropped,
     )
 
 
@@ -106,8 +157,12 @@ def table(outcomes: list[Outcome]) -> str:
             reaction = "INCOMPLETE: " + ", ".join(
                 w for w, ok in (("valves", o.valves_closed), ("pretension", o.pretension_held)) if not ok
             )
-        name = f"`{o.kind}`" + ("" if o.scenario == o.kind else f" ({o.scenario})")
-        rows.append(f"| {name} | {o.start_s:g} s | {sign} | {fs} | {reaction} | {'yes' if o.complete else 'NO'} |")
+        if o.stopped:  # (a node fault the graph stops on: the stepper names the node)
+            reaction = f"the run stops at {o.stopped_at_s:.2f} s: {o.stopped}"
+        name = f"`{o.kind}`" + (f" of {o.target}" if o.target else "")
+        name += "" if o.scenario == o.kind else f" ({o.scenario})"
+        done = "yes" if o.complete else ("stopped, bag complete to there" if o.stopped else "NO")
+        rows.append(f"| {name} | {o.start_s:g} s | {sign} | {fs} | {reaction} | {done} |")
     return "\n".join(rows)
 
 
@@ -130,5 +185,10 @@ def main(directory: str | None, overrides: list[str], as_json: bool) -> int:
         print(json.dumps([asdict(o) for o in outcomes], indent=1))
     else:
         print(table(outcomes))
-    bad = [o.scenario for o in outcomes if not o.complete or (o.fail_safe_s is not None and not o.valves_closed)]
+    bad = [
+        o.scenario
+        for o in outcomes
+        if (not o.complete and not (o.target and o.target in o.stopped))  # (a node fault may stop it, naming it)
+        or (o.fail_safe_s is not None and not o.valves_closed)
+    ]
     return 1 if bad else 0

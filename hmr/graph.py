@@ -5,9 +5,11 @@ every node's start gate counts its peers from it."""
 
 from __future__ import annotations
 
+import json
 import math
 from typing import TYPE_CHECKING, Any
 
+from hmr_runtime.node_faults import NODE_KINDS
 from hmr_runtime.topics import (
     ACTUATOR_STATES,
     CLOCK,
@@ -279,7 +281,16 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
                 answer=ESTIMATOR_STATE,
             )
         )
-    return specs + system.nodes(sc)
+    specs += system.nodes(sc)
+    for s in specs:  # the process faults of the node each names (hmr_runtime.node_faults)
+        mine = [
+            {"kind": f["kind"], "start_s": f["t_s"], "end_s": None}
+            for f in v["faults"]
+            if f["kind"] in NODE_KINDS and f["target"] == s.name
+        ]
+        if mine:
+            s.params["node_faults_json"] = json.dumps(mine)
+    return specs
 
 
 def close_barrier(specs: list[NodeSpec], extra: tuple[tuple[str, Topic, bool], ...] = ()) -> None:

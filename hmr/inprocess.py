@@ -18,9 +18,11 @@ from hmr_runtime import topics as T
 from hmr_runtime.lockstep import values
 from hmr_runtime.memory import MemoryBus, node_class
 from hmr_runtime.node import peer_params, stamp_ns
+from hmr_runtime.node_faults import NODE_KINDS
 
 from .graph import close_barrier, expected_peers, node_specs
 from .scenario import Scenario
+from .schema import ScenarioError
 
 
 class InProcessFault(RuntimeError):
@@ -71,6 +73,9 @@ def run_graph(sc: Scenario) -> dict[str, list[Any]]:
 
 
 def _run(sc: Scenario, bus: MemoryBus) -> None:
+    crash = [f["kind"] for f in sc["faults"] if f["kind"] in NODE_KINDS]
+    if crash:  # (a node that dies or hangs needs a process of its own)
+        raise ScenarioError(f"faults: {', '.join(crash)} act on a node's process: through the DDS graph (hmr run)")
     specs = node_specs(sc)
     close_barrier(specs)
     peers = expected_peers(specs, recorder=False)

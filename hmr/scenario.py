@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hmr_runtime.node_faults import NODE_KINDS
 from sim_nodes.models.faults import PLANT_KIND_PLANTS
 
 from . import graph, safeyaml, systems
@@ -179,7 +180,17 @@ def validate(raw: dict[str, Any], *, source: str = "<dict>", default_name: str =
         values.setdefault(key, copy.deepcopy(default))
     _derive(values, default_name)
     _check_consistency(values)
-    return Scenario(values, source)
+    sc = Scenario(values, source)
+    node_faults = [(i, f) for i, f in enumerate(values["faults"]) if f["kind"] in NODE_KINDS]
+    if node_faults:
+        names = [s.name for s in graph.node_specs(sc)]
+        for i, f in node_faults:
+            if f["target"] not in names[1:]:  # (not the plant: the clock owner's end is the run's)
+                raise ScenarioError(
+                    f"faults[{i}].target = {f['target']!r}: not a node of this run's graph but the plant "
+                    f"({', '.join(names[1:])})"
+                )
+    return sc
 
 
 def _derive(values: dict[str, Any], default_name: str) -> None:
@@ -256,6 +267,10 @@ def _check_consistency(v: dict[str, Any]) -> None:
                 f"faults[{i}] (supply_loss): the ideal supply only, not with a pressure bank (bank.volume_m3 = "
                 f"{v['bank.volume_m3']!r})"
             )
+        if f["kind"] in NODE_KINDS:
+            if "duration_s" in f:
+                raise ScenarioError(f"faults[{i}] ({f['kind']}): lasts to the end of the run (no duration_s)")
+            continue  # (its target, a node of the graph: checked in validate, once the graph is known)
         if "target" in f and f["target"] not in ids:
             raise ScenarioError(
                 f"faults[{i}].target = {f['target']!r}: not an actuator (valve, load cell) of this run "

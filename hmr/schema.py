@@ -143,9 +143,10 @@ def fault_list() -> Checker:
 
     def check(key: str, v: Any) -> list[dict[str, Any]]:
         from control_nodes.core.valve import VALVE_KINDS
+        from hmr_runtime.node_faults import NODE_KINDS
         from sim_nodes.models.faults import PLANT_KINDS, PLANT_TARGETED, SENSOR_KINDS, TENSION_KINDS
 
-        kinds = {**SENSOR_KINDS, **VALVE_KINDS, **PLANT_KINDS}
+        kinds = {**SENSOR_KINDS, **VALVE_KINDS, **PLANT_KINDS, **NODE_KINDS}
         checks = _fault_param_checks()
         if not isinstance(v, list):
             raise ScenarioError(f"{key} = {str(v)[:60]!r}: expected a list of {{kind, t_s, duration_s, ...}}")
@@ -156,7 +157,12 @@ def fault_list() -> Checker:
                 kind = f.get("kind") if isinstance(f, dict) else f
                 raise ScenarioError(f"{where}.kind = {kind!r}: must be one of {', '.join(kinds)}")
             names = kinds[f["kind"]]
-            targeted = f["kind"] in VALVE_KINDS or f["kind"] in TENSION_KINDS or f["kind"] in PLANT_TARGETED
+            targeted = (
+                f["kind"] in VALVE_KINDS
+                or f["kind"] in TENSION_KINDS
+                or f["kind"] in PLANT_TARGETED
+                or f["kind"] in NODE_KINDS  # (a node's name)
+            )
             extra = set(f) - {"kind", "t_s", "duration_s", *names, *(("target",) if targeted else ())}
             if extra:
                 raise ScenarioError(f"{where} ({f['kind']}): unknown keys {sorted(extra)} (takes {list(names)})")

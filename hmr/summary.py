@@ -430,7 +430,13 @@ def supervision(bag_dir: str | Path, dt_s: float, n_steps: int) -> dict[str, Any
     if not sum(steps.values()):
         return None
     dt_ns = round(dt_s * 1e9)
-    lost = (last_ns + dt_ns) / 1e9 if last_ns < n_steps * dt_ns else None
+    # lost: its statuses stop before the plant's - not where the run itself stopped (a node died)
+    plant_ns = max(
+        (stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp)
+         for m in read_raw(bag_dir, {T.PLANT_STATE.name})),
+        default=n_steps * dt_ns,
+    )  # fmt: skip
+    lost = (last_ns + dt_ns) / 1e9 if last_ns < min(plant_ns, n_steps * dt_ns) else None
     return {"steps": steps, "warned": sorted(warned), "fail_safe": fail_safe, "lost_at_s": lost}
 
 

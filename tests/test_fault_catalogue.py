@@ -13,7 +13,9 @@ from conftest import REPO
 
 from hmr import faultcat, scenario
 
-FILES = sorted((REPO / "ros_ws" / "scenarios" / "faults").glob("*.yaml"))
+ALL = sorted((REPO / "ros_ws" / "scenarios" / "faults").glob("*.yaml"))
+# (a node's crash or hang needs its process: through the DDS graph, tests/dds/test_node_faults_graph.py)
+FILES = [p for p in ALL if not p.stem.startswith("node_")]
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])

@@ -373,3 +373,47 @@ def test_through_the_graph_a_lost_supply_is_what_the_cylinders_report_and_they_t
     for ns, ps in supply.items():
         want = 50e5 if 3 * 10**9 < ns <= 5 * 10**9 else 300e5  # (the state after the step from t_s)
         assert ps == {want}, (ns / 1e9, ps)
+
+
+# --- a node's process: crash, hang (hmr_runtime.node_faults; through the graph: tests/dds/test_node_faults_graph.py)
+@pytest.mark.parametrize(
+    "fault, message",
+    [
+        ("{kind: node_crash, t_s: 3}", r"faults\[0\] \(node_crash\): missing \['target'\]"),
+        (
+            "{kind: node_crash, t_s: 3, target: plant}",
+            r"target = 'plant': not a node of this run's graph but the plant",
+        ),
+        ("{kind: node_hang, t_s: 3, target: valve_front_9}", r"target = 'valve_front_9': not a node"),
+        ("{kind: node_hang, t_s: 3, duration_s: 1, target: allocator}", r"lasts to the end of the run"),
+    ],
+)
+def test_a_node_fault_names_a_node_of_the_graph_or_is_refused(fault, message):
+    with pytest.raises(ScenarioError, match=message):
+        scenario.load(SURGE, [*SHORT, f"faults=[{fault}]"])
+
+
+def test_a_node_fault_goes_to_its_node_alone_and_an_in_process_run_refuses_it():
+    sc = scenario.load(SURGE, [*SHORT, "faults=[{kind: node_crash, t_s: 3, target: allocator}]"])
+    given = {s.name: s.params.get("node_faults_json") for s in node_specs(sc)}
+    assert json.loads(given.pop("allocator")) == [{"kind": "node_crash", "start_s": 3.0, "end_s": None}]
+    assert set(given.values()) == {None}
+    with pytest.raises(ScenarioError, match=r"node_crash act on a node's process: through the DDS graph"):
+        inprocess.run(sc)
+
+
+def test_a_node_checks_its_node_faults_parameter_again():
+    from hmr_runtime import node_faults as nf
+
+    assert nf.parse("") == [] and nf.due(nf.parse('[{"kind": "node_hang", "start_s": 2}]'), 1_999_999_999) is None
+    assert nf.due(nf.parse('[{"kind": "node_hang", "start_s": 2}]'), 2_000_000_000).kind == "node_hang"
+    for bad, why in [
+        ("{}", "expected a list"),
+        ('[{"kind": "node_explode", "start_s": 1}]', "kind must be one of"),
+        ('[{"kind": "node_crash", "start_s": -1}]', "start_s >= 0"),
+        ('[{"kind": "node_crash", "start_s": 1, "end_s": 2}]', "no end_s"),
+        ('[{"kind": "node_crash", "start_s": 1, "params": {"x": 1}}]', "takes no parameters"),
+        ("[", "not JSON"),
+    ]:
+        with pytest.raises(ValueError, match=why):
+            nf.parse(bad)

@@ -33,7 +33,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
-from . import auth, memory
+from . import auth, memory, node_faults
 from .join import StampJoin
 from .lifecycle import STATE_LABELS, Lifecycle
 from .lifecycle import TRANSITIONS as LIFECYCLE_TRANSITIONS
@@ -273,6 +273,7 @@ DIAGNOSTICS_PARAM = "diagnostics_period_s"
 # every node's: the topics its data subscriptions take best effort (comma-joined; the scenario's
 # qos.best_effort_topics), so a hardware driver's best-effort writer matches them too
 BEST_EFFORT_PARAM = "best_effort_topics"
+NODE_FAULTS_PARAM = "node_faults_json"  # every node's: its injected process faults (hmr_runtime.node_faults)
 DEADLINE_PARAM = "diagnostics_deadline_s"
 
 # The start gate's table: topic -> matched peers to wait for (every node has at least one endpoint).
@@ -315,6 +316,11 @@ class GraphNode(Node):
         self._key: bytes | None = auth.load_key(key_file) if key_file else None
         if self._key is None and self._bus is None:
             self.get_logger().warning("no auth_key_file: messages are neither signed nor checked")
+        # injected faults of this node's process (hmr_runtime.node_faults: crash, hang), DDS only
+        self.declare_parameter(NODE_FAULTS_PARAM, "")
+        self._node_faults = node_faults.parse(str(self.get_parameter(NODE_FAULTS_PARAM).value))
+        if self._node_faults and self._bus is not None:
+            raise ValueError(f"{self.get_name()}: node faults (crash, hang) need a process of its own (the DDS graph)")
         self.declare_parameter(BEST_EFFORT_PARAM, "")
         self.best_effort = {t for t in str(self.get_parameter(BEST_EFFORT_PARAM).value).split(",") if t}
         self.declare_parameter(DIAGNOSTICS_PARAM, 0.0)
@@ -435,6 +441,8 @@ class GraphNode(Node):
         deserialized for the callback (a refused message counts in self.rejected, reject_input)."""
         if topic in self.best_effort and qos is DATA_QOS:
             qos = BEST_EFFORT_QOS
+        if self._node_faults:
+            callback = self._with_node_faults(callback)
         checked = self._key is not None and auth.authenticated(type_name(msg_type))
         timing = self.timing
         if timing is not None:
@@ -480,6 +488,26 @@ class GraphNode(Node):
                 timing.callback_t0 = None
 
         return noted
+
+    def _with_node_faults(self, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        """callback, unless an injected node fault is due by the input's stamp: then this process
+        dies (node_crash) or stops taking and answering anything until it is stopped (node_hang)."""
+
+        def gated(msg: Any) -> None:
+            stamp = msg.header.stamp if hasattr(msg, "header") else getattr(msg, "clock", None)
+            f = node_faults.due(self._node_faults, stamp_ns(stamp)) if stamp is not None else None
+            if f is None:
+                callback(msg)
+                return
+            t_s = stamp_ns(stamp) / 1e9
+            if f.kind == "node_crash":
+                self.get_logger().error(f"injected node_crash at {t_s:.3f} s: this process dies now (SIGKILL)")
+                os.kill(os.getpid(), signal.SIGKILL)
+            self.get_logger().error(f"injected node_hang at {t_s:.3f} s: this node takes and answers nothing more")
+            while not STOP.is_set():
+                time.sleep(0.05)
+
+        return gated
 
     def reject_input(self, topic: str, why: str) -> None:
         """Count a refused input on topic; its first refusal is logged (the plant also reports it)."""

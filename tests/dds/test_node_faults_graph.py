@@ -1,0 +1,34 @@
+"""The catalogue's node faults (issue 11 item 5; hmr_runtime.node_faults) through the DDS graph -
+a process to kill or hang: the line tension supervisor killed (SIGKILL) at 15 s is detected at the
+step whose status never comes, every valve then closed and holding, the allocator at the pretension,
+the run complete; the allocator hung at 15 s is named by the stepper with its topic and step
+within the lockstep timeout, the run stopped there, and the bag holds everything published up to
+it. (The in-process catalogue: tests/test_fault_catalogue.py.)"""
+
+from __future__ import annotations
+
+import pytest
+from conftest import REPO
+
+from hmr import faultcat, scenario
+
+pytestmark = pytest.mark.dds
+CATALOGUE = REPO / "ros_ws" / "scenarios" / "faults"
+
+
+def test_a_killed_supervisor_is_seen_at_its_missing_step_and_every_valve_closes_and_holds():
+    path = CATALOGUE / "node_crash.yaml"
+    dt = scenario.load(path).dt_s
+    o = faultcat.run_case(path)
+    assert o.complete and not o.stopped, o  # (a designed fail-safe: the run goes on without it)
+    assert o.fail_safe_s is not None and 0.0 <= o.fail_safe_s <= dt + 1e-9, o  # (killed at its first input >= 15 s)
+    assert "supervisor lost" in o.fail_safe_reason and o.valves_closed and o.pretension_held, o
+    assert o.recording_dropped == {}, o  # (the recording check: nothing published is missing)
+
+
+def test_a_hung_allocator_is_named_with_its_topic_and_step_and_the_bag_is_complete_to_there():
+    path = CATALOGUE / "node_hang.yaml"
+    o = faultcat.run_case(path)
+    assert not o.complete and o.stopped_at_s == 0.0, o  # (it takes nothing from the step of t_s on)
+    assert "node allocator stopped answering" in o.stopped and "step 300 (t = 15.000 s)" in o.stopped, o
+    assert o.recording_dropped == {}, o  # (the recording check: nothing published is missing)
