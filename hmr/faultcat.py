@@ -16,12 +16,14 @@ from typing import Any
 from hmr_runtime import topics as T
 from hmr_runtime.node import stamp_ns
 from hmr_runtime.node_faults import NODE_KINDS
+from hmr_runtime.topics import contract_for
 
 from . import inprocess, scenario
 from .schema import ScenarioError
 
 REPO = Path(__file__).resolve().parents[1]
 CATALOGUE = REPO / "ros_ws" / "scenarios" / "faults"
+(SUPERVISOR,) = contract_for(T.SUPERVISOR_STATUS.name).publisher  # (its node name)
 MOTION = "relative motion"  # (the requirement: a fault-free run may warn on it; not a sign of a fault)
 
 
@@ -89,7 +91,7 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
     else:
         sent = inprocess.run_graph(sc)
     sign_ns, sign, fail_ns, why = None, "", None, ""
-    for m in sent[T.SUPERVISOR_STATUS.name]:
+    for m in sent.get(T.SUPERVISOR_STATUS.name, []):
         ns = stamp_ns(m.header.stamp)
         st = m.status[0]
         if ns < start_ns:
@@ -99,7 +101,10 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
             sign_ns, sign = ns, "; ".join(other)
         if fail_ns is None and st.message.startswith("fail_safe"):
             fail_ns, why = ns, "; ".join(_parts(st.message))
-    if fail_ns is None:  # (no status said so - a supervisor lost: did the valves trip on it?)
+    # The valves close the step after a fail-safe status; a supervisor that died says nothing, and
+    # then what is measured is the valves' own trip: their first fail-safe state (no status after it)
+    closes_ns = None if fail_ns is None else fail_ns + round(sc.dt_s * 1e9)
+    if fail_ns is None and fault["kind"] in NODE_KINDS and fault["target"] == SUPERVISOR:
         tripped = [
             stamp_ns(m.header.stamp)
             for a in sc.actuator_ids
@@ -107,20 +112,22 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
             if m.fail_safe and stamp_ns(m.header.stamp) >= start_ns
         ]
         if tripped:
-            # (from the step whose status never came: the valves trip on the next)
-            fail_ns, why = min(tripped) - round(sc.dt_s * 1e9), "no status for the step: supervisor lost, valves trip"
+            fail_ns = closes_ns = min(tripped)
+            why = "the valves trip: their supervisor lost (no status after its last)"
     closed = held = False
-    if fail_ns is not None:
+    if fail_ns is not None and closes_ns is not None:
         closed = all(
-            m.fail_safe == (stamp_ns(m.header.stamp) > fail_ns)
+            m.fail_safe == (stamp_ns(m.header.stamp) >= closes_ns)
             for a in sc.actuator_ids
-            for m in sent[T.valve_state(a).name]
+            for m in sent.get(T.valve_state(a).name, [])
             if stamp_ns(m.header.stamp) >= fail_ns
         )
         pre = [sc["allocator.min_tension_kn"] * 1e3] * len(sc.actuator_ids)
-        held = all(list(m.tension_n) == pre for m in sent[T.SETPOINTS.name] if stamp_ns(m.header.stamp) > fail_ns)
+        held = all(
+            list(m.tension_n) == pre for m in sent.get(T.SETPOINTS.name, []) if stamp_ns(m.header.stamp) >= closes_ns
+        )
     dt_ns = round(sc.dt_s * 1e9)
-    plant = sent[T.PLANT_STATE.name]
+    plant = sent.get(T.PLANT_STATE.name, [])
     complete = len(plant) == sc.n_steps + 1 and stamp_ns(plant[-1].header.stamp) == sc.n_steps * dt_ns
     last_s = (stamp_ns(plant[-1].header.stamp) - start_ns) / 1e9 if plant else None
     return Outcome(
@@ -188,7 +195,9 @@ def main(directory: str | None, overrides: list[str], as_json: bool) -> int:
     bad = [
         o.scenario
         for o in outcomes
-        if (not o.complete and not (o.target and o.target in o.stopped))  # (a node fault may stop it, naming it)
+        if (
+            not o.complete and not (o.target and o.stopped.startswith(f"node {o.target} "))
+        )  # (a node fault may stop it, naming it)
         or (o.fail_safe_s is not None and not o.valves_closed)
     ]
     return 1 if bad else 0

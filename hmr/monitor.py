@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import queue
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -116,43 +117,84 @@ class RunMonitor:
         return clean
 
 
+ARM_RETRY_S = 2.0  # (wall: a transition's or a state query's answer not in by then is asked again)
+ARM_NEXT = {"unconfigured": "configure", "inactive": "activate"}  # state -> the transition toward active
+ARM_GOAL = {"configure": "inactive", "activate": "active"}
+
+
 class Armer:
     """Configures then activates every managed node of the run, as ros2_control's controller
-    manager or nav2's lifecycle manager do: poll() from the launcher's loop sends each node's next
-    transition once its ~/change_state service is up, and says which node refused one."""
+    manager or nav2's lifecycle manager do: poll() from the launcher's loop sends each node the
+    transition its state needs, once its ~/change_state service is up, and says which node refused
+    one. An answer not in within ARM_RETRY_S is asked again, by ~/get_state first: a ROS 2 service
+    can take a request before its reply has matched the client (Fast DDS then drops the reply,
+    "failed to send response (timeout)"), and the transition may have happened all the same. A
+    refusal counts only once get_state confirms the node stayed where it was."""
 
     def __init__(self, node: Any, names: tuple[str, ...], namespace: str) -> None:
-        from lifecycle_msgs.srv import ChangeState
+        from lifecycle_msgs.srv import ChangeState, GetState
 
-        self._req = ChangeState.Request
+        self._change_req, self._get_req = ChangeState.Request, GetState.Request
         prefix = "" if namespace == "/" else namespace.rstrip("/")
-        self.clients = {n: node.create_client(ChangeState, f"{prefix}/{n}/change_state") for n in names}
-        self.next: dict[str, str] = {n: "configure" for n in names}  # node -> its next transition
-        self.pending: dict[str, Any] = {}  # node -> the future of the transition sent
+        self.change = {n: node.create_client(ChangeState, f"{prefix}/{n}/change_state") for n in names}
+        self.get = {n: node.create_client(GetState, f"{prefix}/{n}/get_state") for n in names}
+        self.state: dict[str, str | None] = {n: "unconfigured" for n in names}  # last known; None: ask
+        self.pending: dict[str, tuple[str, Any, float]] = {}  # node -> (transition label or "", future, sent at)
+        self.refused: dict[str, tuple[str, str | None]] = {}  # node -> (transition refused, from state)
         self.armed: list[str] = []
+        self.retries = 0
 
     def poll(self) -> str | None:
         """Advance every node's arming one step; None, or why one node cannot be armed."""
-        for n, c in self.clients.items():
+        now = time.monotonic()
+        for n in self.change:
             if n in self.armed:
                 continue
-            f = self.pending.get(n)
-            if f is None:
-                if c.service_is_ready():
-                    req = self._req()
-                    req.transition.label = self.next[n]
-                    self.pending[n] = c.call_async(req)
+            p = self.pending.get(n)
+            if p is not None:
+                label, fut, t0 = p
+                if fut.done():
+                    del self.pending[n]
+                    why = self._answer(n, label, fut.result())
+                    if why is not None:
+                        return why
+                elif now - t0 > ARM_RETRY_S:
+                    (self.change if label else self.get)[n].remove_pending_request(fut)
+                    del self.pending[n]
+                    self.state[n] = None  # (ask where it is now)
+                    self.retries += 1
                 continue
-            if not f.done():
-                continue
-            del self.pending[n]
-            r = f.result()
-            if r is None or not r.success:
-                return f"{n} refused the lifecycle transition {self.next[n]!r}"
-            if self.next[n] == "configure":
-                self.next[n] = "activate"
-            else:
+            st = self.state[n]
+            if st is None:
+                if self.get[n].service_is_ready():
+                    self.pending[n] = ("", self.get[n].call_async(self._get_req()), now)
+            elif self.change[n].service_is_ready():
+                req = self._change_req()
+                req.transition.label = ARM_NEXT[st]
+                self.pending[n] = (req.transition.label, self.change[n].call_async(req), now)
+        return None
+
+    def _answer(self, n: str, label: str, r: Any) -> str | None:
+        if not label:  # a state query's answer
+            now = r.current_state.label if r is not None else None
+            if now == "active":
                 self.armed.append(n)
+                return None
+            if n in self.refused:
+                what, was = self.refused.pop(n)
+                if now == was:
+                    return f"{n} refused the lifecycle transition {what!r} (its state stayed {now!r})"
+            if now not in ARM_NEXT:
+                return f"{n} cannot be armed from its lifecycle state {now!r}"
+            self.state[n] = now
+            return None
+        if r is not None and r.success:
+            self.state[n] = ARM_GOAL[label]
+            if self.state[n] == "active":
+                self.armed.append(n)
+            return None
+        self.refused[n] = (label, self.state[n])  # (confirmed by a state query first)
+        self.state[n] = None
         return None
 
 

@@ -4,6 +4,7 @@ run before a refactor and only re-run, said in the commit, when a figure is mean
 DDS graph's bags are checked against digests in tests/dds/test_graph.py."""
 
 import json
+import os
 import sys
 
 import pytest
@@ -22,4 +23,8 @@ def test_every_shipped_scenario_has_a_digest():
 @pytest.mark.parametrize("name", sorted(STORED))
 def test_in_process_results_are_bit_identical_to_the_recorded_digest(name):
     now = digests.inprocess_digest(digests.SCENARIOS / name)
-    assert now == STORED[name], sorted(k for k in now if now[k] != STORED[name].get(k))
+    assert now == STORED[name], (
+        sorted(k for k in now if now[k] != STORED[name].get(k)),
+        # (the floating-point paths the digests depend on: tools/bootstrap.sh pins them)
+        {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")},
+    )

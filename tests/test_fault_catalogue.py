@@ -1,6 +1,6 @@
 """The fault catalogue (`hmr faults`, hmr/faultcat.py; ros_ws/scenarios/faults/: one scenario per
 fault kind) in process: for each kind the supervisor is there for, the detection bound asserted -
-within the persistence and one exchange step of the first sign (the valves), the first step past
+within the persistence of the first sign (the valves), the first step past
 the timeout (a silent sensor), the refused samples in a row (a position it cannot trust), the step
 the reading comes (a runaway load cell, a parted line, a lost supply) - and the reaction: every
 valve closed and holding, the allocator at the pretension, the run complete to its end. Every
@@ -34,7 +34,7 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         "position_outliers": sc["estimator.gate_max_consecutive"] * sample,
         "position_bias": sc["estimator.gate_max_consecutive"] * sample,
         "tension_bias": 0.0,
-        "line_break": dt,  # (the plant parts the line over the step from t_s: the next reading is 0)
+        "line_break": 2 * dt,  # (parted over the step from t_s: the next two readings are 0 - one is noise)
         "supply_loss": dt,  # (the next actuator states carry the supply pressure)
     }
     if kind not in bound:  # (not what the supervisor is for: drift, freeze, ... - docs/faults.md says so)
@@ -42,7 +42,7 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
     assert o.fail_safe_s is not None, o
     if kind.startswith("valve_"):
         assert o.first_sign.startswith("valve front_1 warning"), o
-        assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + dt + 1e-9, o
+        assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + 1e-9, o  # (held its persistence)
     else:
         assert o.fail_safe_s <= bound[kind] + 1e-9, o
     assert o.valves_closed and o.pretension_held, o

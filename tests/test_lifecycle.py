@@ -34,6 +34,8 @@ def test_the_state_machine_takes_the_ros_transitions_and_refuses_the_rest_naming
     assert not lc.trigger(0, "configure")[0]
     assert [h[1] for h in lc.history] == ["configure", "activate", "deactivate", "cleanup", "shutdown"]
     assert not L.Lifecycle().trigger(0, "no_such")[0]
+    lc = L.Lifecycle()
+    assert lc.trigger(L.ACTIVATE, "configure")[0] and lc.state == L.INACTIVE  # (the label wins, as in rclcpp)
 
 
 def test_a_node_s_refusal_or_error_in_a_transition_leaves_the_state_where_it_was():
@@ -163,3 +165,88 @@ def test_every_control_and_driver_node_is_managed_and_the_simulator_is_not(name)
             managed[s.name] = n.lifecycle is not None
     sim = {"plant", "sensors"}
     assert {n for n, m in managed.items() if not m} == sim & set(managed)
+
+
+class FakeFuture:
+    def __init__(self):
+        self.result_ = None
+        self.is_done = False
+
+    def done(self):
+        return self.is_done
+
+    def result(self):
+        return self.result_
+
+
+class FakeService:
+    """A stand-in for one managed node's lifecycle services as the launcher's clients see them: a
+    real Lifecycle behind them; `lose` drops the next n replies (as Fast DDS does when a service's
+    reply writer has not matched the client yet) although the request took effect."""
+
+    def __init__(self, lc, lose=0, refuse=()):
+        self.lc, self.lose, self.refuse = lc, lose, set(refuse)
+
+    def client(self, kind):
+        svc = self
+
+        class Client:
+            def service_is_ready(self):
+                return True
+
+            def remove_pending_request(self, fut):
+                pass
+
+            def call_async(self, req):
+                from lifecycle_msgs.msg import State
+                from lifecycle_msgs.srv import ChangeState, GetState
+
+                f = FakeFuture()
+                if kind == "change":
+                    label = req.transition.label
+                    ok = label not in svc.refuse and svc.lc.trigger(0, label)[0]
+                    f.result_ = ChangeState.Response(success=ok)
+                else:
+                    f.result_ = GetState.Response(current_state=State(id=svc.lc.state, label=svc.lc.label))
+                if svc.lose:
+                    svc.lose -= 1  # (never answered)
+                else:
+                    f.is_done = True
+                return f
+
+        return Client()
+
+
+def armer_for(services, monkeypatch):
+    from hmr import monitor
+
+    clock = [0.0]
+    monkeypatch.setattr(monitor.time, "monotonic", lambda: clock[0])
+    a = monitor.Armer.__new__(monitor.Armer)
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    a._change_req, a._get_req = ChangeState.Request, GetState.Request
+    a.change = {n: s.client("change") for n, s in services.items()}
+    a.get = {n: s.client("get") for n, s in services.items()}
+    a.state = {n: "unconfigured" for n in services}
+    a.pending, a.refused, a.armed, a.retries = {}, {}, [], 0
+    return a, clock
+
+
+def test_the_launcher_arms_through_lost_replies_and_names_a_real_refusal(monkeypatch):
+    from hmr import monitor
+
+    ok, lossy = L.Lifecycle(), L.Lifecycle()
+    a, clock = armer_for({"v1": FakeService(ok), "v2": FakeService(lossy, lose=1)}, monkeypatch)
+    for _ in range(5):
+        assert a.poll() is None
+    assert ok.active and a.armed == ["v1"] and lossy.state == L.INACTIVE  # (configured; its reply lost)
+    clock[0] += monitor.ARM_RETRY_S + 0.1  # no answer: ask its state, go on from there
+    for _ in range(5):
+        assert a.poll() is None
+    assert lossy.active and sorted(a.armed) == ["v1", "v2"] and a.retries == 1
+    bad = L.Lifecycle()
+    a, clock = armer_for({"v3": FakeService(bad, refuse={"activate"})}, monkeypatch)
+    out = [a.poll() for _ in range(6)]
+    why = next(w for w in out if w)
+    assert "v3 refused the lifecycle transition 'activate'" in why and "stayed 'inactive'" in why

@@ -132,24 +132,22 @@ def test_a_runaway_line_tension_fails_safe_and_the_swl_alone_degrades():
     failed = first(states, "fail_safe")
     assert failed == round(3e9) and "tension aft_1 fault" in states[failed][1]  # the step the cell reads it
     _reaction(sent, sc, failed)
-    # The SWL alone (the parted-line monitor off: the force loop, fed the biased reading, slackens
-    # the real line to ~0, which that monitor sees as the bias ends - checked below)
-    sc = scenario.load(
-        SURGE,
-        [*SHORT, "faults=[{kind: tension_bias, t_s: 3, duration_s: 1, target: aft_1, offset_kn: 4000}]",
-         "supervisor.line_fault_factor=10", "supervisor.parted_fraction=0"],
-    )  # fmt: skip
-    states = statuses(inprocess.run_graph(sc))
-    assert {s for s, _ in states.values()} == {"normal", "degraded"}
-    assert "tension aft_1 warning" in states[round(3e9)][1]
+    # The SWL alone only degrades. (When the bias ends the force loop, fed the biased reading, has
+    # slackened the real line to ~0: one such reading is not a parted line - that monitor needs two.)
     sc = scenario.load(
         SURGE,
         [*SHORT, "faults=[{kind: tension_bias, t_s: 3, duration_s: 1, target: aft_1, offset_kn: 4000}]",
          "supervisor.line_fault_factor=10"],
     )  # fmt: skip
-    states = statuses(inprocess.run_graph(sc))
-    slack = first(states, "fail_safe")
-    assert slack == round(4e9) and "line aft_1 parted" in states[slack][1]  # (the first unbiased reading)
+    sent = inprocess.run_graph(sc)
+    states = statuses(sent)
+    assert {s for s, _ in states.values()} == {"normal", "degraded"}
+    assert "tension aft_1 warning" in states[round(3e9)][1]
+    aft_1 = {
+        stamp_ns(m.header.stamp): next(line.tension_n for line in m.lines if line.name == "aft_1")
+        for m in sent[T.MEAS_TENSIONS.name]
+    }
+    assert aft_1[round(4e9)] < 25e3 < aft_1[round(4.05e9)]  # (one slack reading, below the threshold)
 
 
 def test_position_samples_refused_five_in_a_row_fail_safe_at_the_fifth():

@@ -4,7 +4,7 @@
 #   2. mends the ROS wheels' exported CMake files (they name the wheel builder's Python paths)
 #   3. builds msgs/ (hmr_msgs) with colcon, merged into the venv prefix so no sourcing is needed
 #   4. installs hmr_runtime, sim_nodes, control_nodes and the hmr CLI as editable packages
-#   5. pins OpenBLAS's kernel (results bit for bit the same on every x86_64 host)
+#   5. pins OpenBLAS's kernel and numpy's SIMD loops (bit for bit the same on every x86_64 AVX2 host)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -62,13 +62,16 @@ if [ "$(cat "$VENV/.hmr-packages" 2>/dev/null)" != "$want" ]; then
     -e runtime -e sim_nodes -e control_nodes -e .
   echo "$want" > "$VENV/.hmr-packages"
 fi
-# 5. One BLAS kernel on every x86_64 host: OpenBLAS picks its kernels by CPU (SkylakeX on an Intel
-# AVX-512 host, others on an AMD one), and the Kalman filter's and the integrators' matrix products
-# then differ in their last bits between machines - the bit-exact digests with them. Haswell's
-# (AVX2 + FMA) runs on every x86_64 server CPU of the last decade. Set at every interpreter start of
-# the venv (a .pth line runs before numpy loads OpenBLAS); a value already set is kept.
+# 5. The same floating-point code paths on every x86_64 host with AVX2 and FMA (the digests are bit
+# for bit): OpenBLAS picks its kernels by CPU (SkylakeX on an Intel AVX-512 host, others on an AMD
+# one) and numpy its SIMD loops (AVX-512 or AVX2 exp, log, power), and the Kalman filter's and the
+# integrators' results then differ in their last bits between machines. Pinned to OpenBLAS's
+# Haswell kernels and numpy's AVX2 loops - only where the CPU has them (a forced kernel the CPU
+# lacks would be an illegal instruction); elsewhere (no AVX2, not x86_64) nothing is pinned and the
+# digests may differ in their last bits. A .pth line runs at every start of the venv's interpreter,
+# before numpy loads; a value already set in the environment is kept.
 SITE=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
-echo 'import os; os.uname().machine == "x86_64" and os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")' \
+echo 'import os; _f = set(open("/proc/cpuinfo").read().split()) if os.path.isfile("/proc/cpuinfo") else set(); ("avx2" in _f and "fma" in _f) and os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell"); "avx512f" in _f and os.environ.setdefault("NPY_DISABLE_CPU_FEATURES", "X86_V4 AVX512_ICL AVX512_SPR"); del _f' \
   > "$SITE/hmr_blas_kernel.pth"
 "$VENV/bin/python" -c "import rclpy, hmr_msgs.msg, hmr_runtime, sim_nodes, control_nodes, hmr" \
   || { echo "bootstrap: import check failed" >&2; exit 1; }

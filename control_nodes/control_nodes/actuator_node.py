@@ -31,6 +31,11 @@ class ActuatorNode(GraphNode):
         self.subscription(T.SETPOINTS.name, TensionSetpoints, self.on_setpoints)
         self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
 
+    def on_lifecycle(self, label: str, goal: int) -> str | None:
+        if label == "activate":  # bumpless: a fresh loop, not the state it had when it was deactivated
+            self.core = force_controller_from_params(self.p)
+        return None
+
     def on_setpoints(self, msg: TensionSetpoints) -> None:
         try:
             i = list(msg.actuator_ids).index(self.aid)

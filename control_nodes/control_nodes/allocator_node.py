@@ -44,6 +44,11 @@ class AllocatorNode(GraphNode):
             self.subscription(STATUS_TOPIC, DiagnosticArray, self.on_status)
             self.on_publisher_lost(STATUS_TOPIC, SUPERVISOR, self._supervisor_gone)
 
+    def on_lifecycle(self, label: str, goal: int) -> str | None:
+        if label == "activate":  # bumpless: a fresh controller (no integral, no rate memory from before)
+            self.pid, self.allocator = allocator_from_params(self.p)
+        return None
+
     def on_estimate(self, msg: MotionEstimate) -> None:
         if self.join is None:
             self._step(msg)

@@ -19,7 +19,7 @@ PARAMS: ParamSpec = {"axis": STR, "actuator_ids": STRS, **DEMAND_PARAMS}
 
 class DemandNode(GraphNode):
     def __init__(self) -> None:
-        super().__init__("tension_demand", PARAMS, managed=True)  # (armed; it commands through the managed actuators)
+        super().__init__("tension_demand", PARAMS, managed=True)  # (not active: the minimum tension, f_min)
         p = self.p
         self.core = demand_from_params(p)
         self.ids = list(p["actuator_ids"])
@@ -29,7 +29,7 @@ class DemandNode(GraphNode):
         self.subscription(T.PLANT_STATE.name, PlantState, self.on_clock)  # (the step's authenticated tick)
 
     def on_clock(self, msg: PlantState) -> None:
-        f = self.core.tension_n(stamp_ns(msg.header.stamp) / 1e9)
+        f = self.core.tension_n(stamp_ns(msg.header.stamp) / 1e9) if self.active else self.core.f_min_n
         out = TensionSetpoints(
             axis=self.p["axis"],
             force_demand_n=f,

@@ -79,6 +79,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         position_timeout_s=p["position_timeout_s"],
         load_cell_timeout_s=p["load_cell_timeout_s"],
         parted_below_n=p["parted_below_n"],
+        parted_persist_s=p["dt_s"],  # (two readings in a row)
     )
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))

@@ -254,9 +254,7 @@ class LineTensionIdeal(System):
                 "refusals_in_a_row": v["estimator.gate_max_consecutive"],
                 "position_timeout_s": v["supervisor.position_timeout_s"],
                 "load_cell_timeout_s": v["supervisor.load_cell_timeout_s"],
-                "parted_below_n": 0.0
-                if self.plant_type == "line_tension"
-                else v["supervisor.parted_fraction"] * v["allocator.min_tension_kn"] * 1e3,
+                "parted_below_n": self.parted_below_n(sc),
                 "recover_s": v["supervisor.recover_s"],
                 "valve_time_constant_s": v["valves.time_constant_s"],
                 "valve_rate_limit_per_s": v["valves.rate_limit_per_s"],
@@ -265,6 +263,18 @@ class LineTensionIdeal(System):
             [MEAS_TENSIONS, ESTIMATOR_STATE, ACTUATOR_STATES, *[valve_state(a) for a in act]],
             answer=SUPERVISOR_STATUS,
             fail_safe_on_loss=True,  # (lost: the valves close and hold, the allocator holds the pretension)
+        )
+
+    def parted_below_n(self, sc: Scenario) -> float:
+        """The parted-line monitor's threshold (0: off; the cylinders': off, their lines go slack in
+        service): supervisor.parted_fraction x the minimum tension, and never within 5 sigma of the
+        load cell's noise (a taut line's noisy reading is not a parted one)."""
+        v = sc.values
+        if self.plant_type == "line_tension" or v["supervisor.parted_fraction"] <= 0:
+            return 0.0
+        return (
+            max(v["supervisor.parted_fraction"] * v["allocator.min_tension_kn"], 5.0 * v["sensors.tension_noise_kn"])
+            * 1e3
         )
 
     def nodes(self, sc: Scenario) -> list[NodeSpec]:

@@ -2,7 +2,7 @@
 lifecycle_msgs): unconfigured -> inactive -> active, and back; shutdown from any of them to
 finalized. Pure: the node (hmr_runtime.node.GraphNode, managed=True) serves it on the standard
 services (~/change_state, ~/get_state, ~/get_available_states, ~/get_available_transitions) and
-publishes each transition on ~/transition_event, so `ros2 lifecycle get/set` work on it; the
+publishes each transition on ~/transition_event - the services `ros2 lifecycle get/set` call; the
 launcher arms every managed node (configure, activate) before the start gate opens.
 
 What a node does while not active is its own (docs/lifecycle.md): every node that commands
@@ -57,14 +57,11 @@ class Lifecycle:
         return [tid for tid, (_, start, _) in TRANSITIONS.items() if start == self.state]
 
     def resolve(self, tid: int, label: str = "") -> int | None:
-        """A change_state request's transition - by id, or by label when the id is 0 (as rcl_lifecycle
-        takes it) - as an id available from the current state, else None."""
-        if tid:
-            return tid if tid in self.available() else None
-        for t in self.available():
-            if TRANSITIONS[t][0] == label:
-                return t
-        return None
+        """A change_state request's transition - by label when it has one (as rclcpp takes it), else
+        by id - as an id available from the current state, else None."""
+        if label:
+            return next((t for t in self.available() if TRANSITIONS[t][0] == label), None)
+        return tid if tid in self.available() else None
 
     def trigger(self, tid: int, label: str = "") -> tuple[bool, str]:
         """Take a transition: (done, why not). Nothing changes when it is refused."""

@@ -35,7 +35,7 @@ from rclpy.subscription import Subscription
 
 from . import auth, memory, node_faults
 from .join import StampJoin
-from .lifecycle import STATE_LABELS, Lifecycle
+from .lifecycle import FINALIZED, STATE_LABELS, Lifecycle
 from .lifecycle import TRANSITIONS as LIFECYCLE_TRANSITIONS
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .timing import NodeTiming
@@ -68,9 +68,12 @@ def install_stop_handlers(grace_s: float = STOP_GRACE_S) -> None:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    # SIGUSR1 writes every thread's Python stack to stderr (the node's log): the launcher asks for
-    # it before it stops a node that never became ready, so a hang says where it hangs.
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
+
+
+# SIGUSR1 writes every thread's Python stack to stderr (a node's log): the launcher asks for it
+# before it stops a node that never became ready, so a hang says where it hangs. Registered as
+# this module loads (before rclpy.init: a node hung there still answers it, and is not killed).
+faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 
 class LeanExecutor:
@@ -417,6 +420,8 @@ class GraphNode(Node):
             self._signers[topic] = auth.Signer(self._key, topic, type_name(msg_type))
 
     def publish(self, topic: str, msg: Any) -> None:
+        if self._node_faults and topic != DIAGNOSTICS.name:
+            self._node_fault_due(msg)
         signer = self._signers.get(topic)
         self._pubs[topic].publish(msg if signer is None else signer.sign(msg))
         self.published[topic] += 1
@@ -441,8 +446,6 @@ class GraphNode(Node):
         deserialized for the callback (a refused message counts in self.rejected, reject_input)."""
         if topic in self.best_effort and qos is DATA_QOS:
             qos = BEST_EFFORT_QOS
-        if self._node_faults:
-            callback = self._with_node_faults(callback)
         checked = self._key is not None and auth.authenticated(type_name(msg_type))
         timing = self.timing
         if timing is not None:
@@ -489,25 +492,22 @@ class GraphNode(Node):
 
         return noted
 
-    def _with_node_faults(self, callback: Callable[[Any], None]) -> Callable[[Any], None]:
-        """callback, unless an injected node fault is due by the input's stamp: then this process
-        dies (node_crash) or stops taking and answering anything until it is stopped (node_hang)."""
-
-        def gated(msg: Any) -> None:
-            stamp = msg.header.stamp if hasattr(msg, "header") else getattr(msg, "clock", None)
-            f = node_faults.due(self._node_faults, stamp_ns(stamp)) if stamp is not None else None
-            if f is None:
-                callback(msg)
-                return
-            t_s = stamp_ns(stamp) / 1e9
-            if f.kind == "node_crash":
-                self.get_logger().error(f"injected node_crash at {t_s:.3f} s: this process dies now (SIGKILL)")
-                os.kill(os.getpid(), signal.SIGKILL)
-            self.get_logger().error(f"injected node_hang at {t_s:.3f} s: this node takes and answers nothing more")
-            while not STOP.is_set():
-                time.sleep(0.05)
-
-        return gated
+    def _node_fault_due(self, msg: Any) -> None:
+        """Before an output stamped at or after an injected node fault's start (so every output of the
+        steps before it is out): this process dies (node_crash) or takes and answers nothing more
+        until it is stopped (node_hang)."""
+        stamp = msg.header.stamp if hasattr(msg, "header") else getattr(msg, "clock", None)
+        f = node_faults.due(self._node_faults, stamp_ns(stamp)) if stamp is not None else None
+        if f is None:
+            return
+        t_s = stamp_ns(stamp) / 1e9
+        if f.kind == "node_crash":
+            self.get_logger().error(f"injected node_crash at {t_s:.3f} s: this process dies now (SIGKILL)")
+            os.kill(os.getpid(), signal.SIGKILL)
+        self.get_logger().error(f"injected node_hang at {t_s:.3f} s: this node takes and answers nothing more")
+        while not STOP.is_set():
+            time.sleep(0.05)
+        raise ExternalShutdownException()  # (stopped while hung: nothing more is published)
 
     def reject_input(self, topic: str, why: str) -> None:
         """Count a refused input on topic; its first refusal is logged (the plant also reports it)."""
@@ -586,6 +586,8 @@ class GraphNode(Node):
         why = self.on_lifecycle(label, goal)
         if why is None:
             self.get_logger().info(f"lifecycle: {label}: {STATE_LABELS[start]} -> {STATE_LABELS[goal]}")
+            if goal == FINALIZED and self._bus is None:  # (shut down: the process ends, as a lost node)
+                STOP.set()
         return why
 
     def change_lifecycle(self, tid: int, label: str = "") -> tuple[bool, str]:
@@ -610,7 +612,7 @@ class GraphNode(Node):
         return ok, why
 
     def _serve_lifecycle(self) -> None:
-        """The standard managed-node interface: `ros2 lifecycle get/set/list` work on this node."""
+        """The standard managed-node interface (the services `ros2 lifecycle get/set/list` call)."""
         from lifecycle_msgs.msg import State, Transition, TransitionDescription, TransitionEvent
         from lifecycle_msgs.srv import ChangeState, GetAvailableStates, GetAvailableTransitions, GetState
 

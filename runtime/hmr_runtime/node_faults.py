@@ -1,5 +1,6 @@
 """Injected faults of a node's process (issue 11 item 5): what the scenario's `faults:` list does
-to the node it names (target: the node's name), from the first input stamped at or after its start.
+to the node it names (target: the node's name), at its first output stamped at or after the start
+(every output of the steps before it is out).
 
 | kind | what the node then does |
 |---|---|

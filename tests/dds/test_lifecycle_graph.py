@@ -8,6 +8,8 @@ tests/dds/test_dds_watchdogs.py.)"""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 import rclpy
 from conftest import wait_for
@@ -69,7 +71,12 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
         assert labels == {"deactivate", "shutdown"}
         req = ChangeState.Request()
         req.transition.label = "deactivate"
+        t_before = sim_ns[0]  # (the probe's clock lags the plant's: the call comes after this step)
         assert call(ex, change, req).success
+        t_end = time.monotonic() + 0.5  # (then the clock past the step the valve was at when it answered)
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        t_after = sim_ns[0]
         assert call(ex, get, GetState.Request()).current_state.label == "inactive"
         bad = ChangeState.Request()
         bad.transition.label = "deactivate"  # (not from inactive: refused, and nothing changes)
@@ -98,6 +105,9 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
         i for i, s in enumerate(states) if i > 0 and s.command == 0.0 and all(x.command == 0.0 for x in states[i:])
     )
     before, after = states[:k], states[k:]
+    first = stamp_ns(after[0].header.stamp)
+    dt_ns = stamp_ns(states[1].header.stamp) - stamp_ns(states[0].header.stamp)
+    assert t_before <= first <= t_after + dt_ns, (t_before, first, t_after)  # (refused from its call on)
     assert any(abs(s.command) > 0.05 for s in before), "the valve never acted before its deactivation"
     assert len(after) > 20, f"deactivated at {stamp_ns(after[0].header.stamp) / 1e9:.2f} s: too late to judge"
     assert all(abs(b.opening) <= abs(a.opening) + 1e-12 for a, b in zip(after, after[1:], strict=False))

@@ -1,6 +1,6 @@
 """The catalogue's node faults (issue 11 item 5; hmr_runtime.node_faults) through the DDS graph -
-a process to kill or hang: the line tension supervisor killed (SIGKILL) at 15 s is detected at the
-step whose status never comes, every valve then closed and holding, the allocator at the pretension,
+a process to kill or hang: the line tension supervisor killed (SIGKILL) at 15 s - the valves trip
+within two control periods, every valve then closed and holding, the allocator at the pretension,
 the run complete; the allocator hung at 15 s is named by the stepper with its topic and step
 within the lockstep timeout, the run stopped there, and the bag holds everything published up to
 it. (The in-process catalogue: tests/test_fault_catalogue.py.)"""
@@ -21,7 +21,9 @@ def test_a_killed_supervisor_is_seen_at_its_missing_step_and_every_valve_closes_
     dt = scenario.load(path).dt_s
     o = faultcat.run_case(path)
     assert o.complete and not o.stopped, o  # (a designed fail-safe: the run goes on without it)
-    assert o.fail_safe_s is not None and 0.0 <= o.fail_safe_s <= dt + 1e-9, o  # (killed at its first input >= 15 s)
+    # killed before its status of 15 s: the valves, joined with the status of the step before, trip
+    # on the next step - within two control periods (the issue's bound), measured on their states
+    assert o.fail_safe_s is not None and 0.0 < o.fail_safe_s <= 2 * dt + 1e-9, o
     assert "supervisor lost" in o.fail_safe_reason and o.valves_closed and o.pretension_held, o
     assert o.recording_dropped == {}, o  # (the recording check: nothing published is missing)
 

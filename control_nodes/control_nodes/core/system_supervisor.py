@@ -28,6 +28,9 @@ from dataclasses import dataclass, field
 from .valve import ValveDriver
 
 NORMAL, DEGRADED, FAIL_SAFE = "normal", "degraded", "fail_safe"
+# (a persistence of n steps holds at the n-th step after the first: sim seconds from integer
+# nanoseconds differ from n x dt by round-off, which must not cost a step)
+PERSIST_EPS_S = 1e-6
 
 # What each system does on FAIL_SAFE (thesis 3.1, 2.6: a control failure leaves the cargo held
 # stiff, never loose).
@@ -159,9 +162,10 @@ class SystemSupervisor:
                 key = (lim.name, level)
                 if lv >= level:
                     since = self._pending.setdefault(key, t_s)
-                    if t_s - since >= (lim.fault_persist_s if level == 2 else lim.warn_persist_s):
+                    if t_s - since >= (lim.fault_persist_s if level == 2 else lim.warn_persist_s) - PERSIST_EPS_S:
                         word = "fault" if level == 2 else "warning"
-                        bound = lim.fault if level == 2 else lim.warn
+                        # (a fault level not yet held for its persistence warns, against that level)
+                        bound = lim.fault if level == 2 or lim.warn is None else lim.warn
                         rel = "below" if lim.below else "above"
                         out.append(
                             Alarm(
@@ -204,6 +208,7 @@ def line_tension_limits(
     position_timeout_s: float = 0.5,
     load_cell_timeout_s: float = 0.5,
     parted_below_n: float = 0.0,
+    parted_persist_s: float = 0.0,
 ) -> tuple[list[Limit], list[Heartbeat]]:
     """The line tension system's monitors over its readings (LineTensionWatch makes them):
 
@@ -224,7 +229,8 @@ def line_tension_limits(
     - with relief_pa > 0: pressure:<id> [Pa], the chamber, warns at 95 % of the relief, faults at it;
     - with supply_min_pa > 0: supply [Pa], the lowest supply pressure, warns below 110 % of the
       minimum, faults below it;
-    - with parted_below_n > 0: tension:<id> below it fails safe - the actuator's lines parted (the
+    - with parted_below_n > 0: tension:<id> below it for parted_persist_s (two readings: one low
+      reading is noise) fails safe - the actuator's lines parted (the
       idealised actuators, whose tension never leaves its setpoints' range, from the minimum up; a
       cylinder's line goes slack in service, and telling that from a parted one is not built)."""
     if (
@@ -262,7 +268,8 @@ def line_tension_limits(
         if relief_pa > 0:
             limits.append(Limit(f"pressure {a}", f"pressure:{a}", warn=0.95 * relief_pa, fault=relief_pa, unit=" Pa"))
         if parted_below_n > 0:
-            limits.append(Limit(f"line {a} parted", f"tension:{a}", fault=parted_below_n, below=True, unit=" N"))
+            limits.append(Limit(f"line {a} parted", f"tension:{a}", fault=parted_below_n, below=True,
+                                fault_persist_s=parted_persist_s, unit=" N"))  # fmt: skip
         beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", load_cell_timeout_s))
         # (its driver lost: the plant holds that valve closed, the loop runs on with the others - degraded)
         limits.append(Limit(f"valve {a} driver lost", f"lost:{a}", warn=0.5))
