@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import errno
 import socket
+from collections.abc import Sequence
 from typing import Any
 
 HOST = "127.0.0.1"
@@ -37,13 +38,25 @@ def check_port(port: int) -> None:
 
 
 class LiveView:
-    """One Foxglove WebSocket server on HOST:port, its own foxglove Context (nothing else logs to it)."""
+    """One Foxglove WebSocket server on HOST:port, its own foxglove Context (nothing else logs to it).
+    `topics` (topic, type, schema): its channels from the start - made before the server starts, so
+    a client that connects at once finds them all (a channel added while a client subscribes races
+    in foxglove-sdk: "attempted to subscribe to unknown channel", and that client gets nothing of
+    it - seen once in CI); add_topic adds the ones found later."""
 
-    def __init__(self, port: int = DEFAULT_PORT, name: str = "hmr") -> None:
+    def __init__(
+        self,
+        port: int = DEFAULT_PORT,
+        name: str = "hmr",
+        topics: Sequence[tuple[str, str, bytes | str]] = (),
+    ) -> None:
         import foxglove
 
         self._fg = foxglove
         self._ctx = foxglove.Context()
+        self._channels: dict[str, Any] = {}
+        for topic, type_name, schema_text in topics:
+            self.add_topic(topic, type_name, schema_text)
         try:
             self.server = foxglove.start_server(
                 name=name,
@@ -55,7 +68,6 @@ class LiveView:
         except Exception as e:  # noqa: BLE001 - (taken since check_port, say: foxglove-sdk's own error type)
             raise LiveViewError(f"--foxglove-port {port}: cannot serve on {HOST}:{port}: {e}") from None
         self.port = int(self.server.port)
-        self._channels: dict[str, Any] = {}
         self._time_ns = -1
 
     def add_topic(self, topic: str, type_name: str, schema_text: bytes | str) -> None:

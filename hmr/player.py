@@ -237,9 +237,11 @@ def play(
         if foxglove_port:
             from .live import LiveView
 
-            live = LiveView(foxglove_port, name=f"hmr play {bag_dir.name}")
-            for topic, (type_name, data, _) in channels.items():
-                live.add_topic(sel.name(topic), type_name, data)
+            live = LiveView(
+                foxglove_port,
+                name=f"hmr play {bag_dir.name}",
+                topics=[(sel.name(topic), type_name, data) for topic, (type_name, data, _) in channels.items()],
+            )
         _wait_for_subscribers(pubs, sel, wait_for or [], wait_timeout_s)
         threading.Event().wait(delay_s)
         print(

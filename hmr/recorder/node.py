@@ -84,16 +84,18 @@ class RecorderNode(GraphNode):
             chunk_wall_s=self.p["chunk_wall_s"],
         )
         self.write_error: BagWriteError | None = None
-        self.live = None
-        if self.p["foxglove_port"] > 0:
-            from ..live import LiveView
-
-            self.live = LiveView(self.p["foxglove_port"])  # (bound before the start gate: connect early)
-            self.get_logger().info(f"live view: Foxglove WebSocket on ws://127.0.0.1:{self.live.port}")
         # topic -> [type, number of publishers the graph will have]
         self.expected_topics: dict[str, list[Any]] = {
             t: [ty, n] for t, ty, n in records(self.get_name(), self.p, "topics", "topic_types", "topic_publishers")
         }
+        self.live = None
+        if self.p["foxglove_port"] > 0:
+            from ..live import LiveView
+
+            # (bound before the start gate: connect early; every expected topic a channel from the start)
+            channels = [(t, ty, full_definition(ty)) for t, (ty, _) in self.expected_topics.items()]
+            self.live = LiveView(self.p["foxglove_port"], topics=channels)
+            self.get_logger().info(f"live view: Foxglove WebSocket on ws://127.0.0.1:{self.live.port}")
         self.sim_ns = 0
         self.last_rx = time.monotonic()
         self.received: dict[str, int] = {}
@@ -106,8 +108,6 @@ class RecorderNode(GraphNode):
         self._expected.update({t: int(n) for t, (_, n) in self.expected_topics.items()})
         for topic, (tname, _) in self.expected_topics.items():
             self._record(topic, tname)
-            if self.live is not None:  # (advertised from the start: a client subscribes before the first step)
-                self.live.add_topic(topic, tname, full_definition(tname))
         self.create_timer(0.2, self._discover, clock=self._wall)
         self.create_timer(0.1, self._tick, clock=self._wall)
 
