@@ -29,7 +29,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
@@ -49,12 +49,6 @@ STOP = threading.Event()
 # SIGTERM when it dies: hmr.launcher). Longer than the recorder's drain (20 s) and bag finalisation.
 STOP_GRACE_S = 45.0
 HARD_EXIT = 137
-TRANSITION_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
 GATE_LOG_S = 10.0  # (wall s: how often a node not yet ready logs the endpoints it waits for)
 
 
@@ -657,8 +651,9 @@ class GraphNode(Node):
         self.create_service(GetAvailableStates, "~/get_available_states", get_available_states)
         self.create_service(GetAvailableTransitions, "~/get_available_transitions", get_available_transitions)
         self.create_service(GetAvailableTransitions, "~/get_transition_graph", get_transition_graph)
-        # (latched, depth 10: the recorder, which subscribes to what it discovers, gets the arming too)
-        self._transition_pub = self.create_publisher(TransitionEvent, "~/transition_event", TRANSITION_QOS)
+        # (latched, as the contract's announcements: the recorder, which subscribes to what it
+        # discovers, gets the arming too)
+        self._transition_pub = self.create_publisher(TransitionEvent, "~/transition_event", LATCHED_QOS)
 
     def stamp_join(self, inputs: list[str]) -> StampJoin:
         """The fire rule of a node with several inputs per step (hmr_runtime.join), counted in the stats."""
