@@ -25,10 +25,20 @@ S = 1_000_000_000
 
 
 def start(runs, name: str, chunks: int):
-    """A long standard_sway run, once `chunks` chunks of it are on disk."""
+    """A long standard_sway run, once `chunks` chunks of it are on disk and the run has stepped
+    for a second of sim time in them. (Counting chunks alone is not enough: the recorder flushes its
+    open chunk each second of wall time, so while the launcher arms the nodes a few chunks of
+    lifecycle events and /rosout can be on disk before the first /clock.)"""
     p, bag = runs.start("standard_sway.yaml", *SETS, name=name)
     mcap = bag / f"{name}_0.mcap"
-    wait_for(lambda: p.poll() is not None or (mcap.is_file() and walk(mcap).chunks >= chunks), 180, "chunks on disk")
+
+    def stepping() -> bool:
+        if not mcap.is_file():
+            return False
+        w = walk(mcap)
+        return w.chunks >= chunks and sum(m.topic == T.CLOCK.name for m in w.messages) > S // DT_NS
+
+    wait_for(lambda: p.poll() is not None or stepping(), 180, "chunks of a stepping run on disk")
     assert p.poll() is None, p.communicate()[1][-3000:]
     return p, bag, mcap, json.loads((bag / "pids.json").read_text())["recorder"]
 
