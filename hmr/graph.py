@@ -9,6 +9,7 @@ import json
 import math
 from typing import TYPE_CHECKING, Any
 
+from hmr_runtime.link_faults import LINK_KINDS, MAX_AGE_STEPS
 from hmr_runtime.node_faults import NODE_KINDS
 from hmr_runtime.topics import (
     ACTUATOR_STATES,
@@ -290,7 +291,35 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         ]
         if mine:
             s.params["node_faults_json"] = json.dumps(mine)
+    links = [(i, f) for i, f in enumerate(v["faults"]) if f["kind"] in LINK_KINDS]
+    for s in specs:  # a topic's faults, to every node that takes it (hmr_runtime.link_faults)
+        takes = {t.name for t in s.subscribes}
+        if s is specs[0]:  # (the plant takes every answer, for its barrier: close_barrier)
+            takes |= {o.answer.name for o in specs[1:] if o.answer is not None}
+        mine = [
+            {
+                "kind": f["kind"],
+                "topic": f["topic"],
+                "index": i,
+                "start_s": f["t_s"],
+                "end_s": f["t_s"] + f["duration_s"] if "duration_s" in f else None,
+                "params": {k: f[k] for k in LINK_KINDS[f["kind"]]},
+            }
+            for i, f in links
+            if f["topic"] in takes
+        ]
+        if mine:
+            s.params["link_faults_json"] = json.dumps(
+                {"max_age_s": MAX_AGE_STEPS * sc.dt_s, "seed": v["seed"], "faults": mine}
+            )
     return specs
+
+
+def link_topics(specs: list[NodeSpec]) -> set[str]:
+    """The topics a link fault may name: those a node of the graph takes (with a header stamp),
+    the plant's barrier answers included; not the clock, nor the run's own reports."""
+    out = {t.name for s in specs for t in s.subscribes} | {s.answer.name for s in specs[1:] if s.answer}
+    return {t for t in out if t != CLOCK.name and not t.startswith("/hmr/")}
 
 
 def close_barrier(specs: list[NodeSpec], extra: tuple[tuple[str, Topic, bool], ...] = ()) -> None:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hmr_runtime.link_faults import LINK_KINDS
 from hmr_runtime.node_faults import NODE_KINDS
 from sim_nodes.models.faults import PLANT_KIND_PLANTS
 
@@ -182,6 +183,15 @@ def validate(raw: dict[str, Any], *, source: str = "<dict>", default_name: str =
     _check_consistency(values)
     sc = Scenario(values, source)
     node_faults = [(i, f) for i, f in enumerate(values["faults"]) if f["kind"] in NODE_KINDS]
+    links = [(i, f) for i, f in enumerate(values["faults"]) if f["kind"] in LINK_KINDS]
+    if links:
+        taken = graph.link_topics(graph.node_specs(sc))
+        for i, f in links:
+            if f["topic"] not in taken:
+                raise ScenarioError(
+                    f"faults[{i}].topic = {f['topic']!r}: no node of this run's graph takes it (a link fault acts "
+                    f"at its subscribers: {', '.join(sorted(taken))})"
+                )
     if node_faults:
         names = [s.name for s in graph.node_specs(sc)]
         for i, f in node_faults:
@@ -267,6 +277,13 @@ def _check_consistency(v: dict[str, Any]) -> None:
                 f"faults[{i}] (supply_loss): the ideal supply only, not with a pressure bank (bank.volume_m3 = "
                 f"{v['bank.volume_m3']!r})"
             )
+        if f["kind"] == "message_delay" and not 0 < f["delay_s"] <= f["t_s"]:
+            raise ScenarioError(
+                f"faults[{i}].delay_s = {f['delay_s']!r}: must be > 0 and at most t_s = {f['t_s']!r} (a message "
+                "from before the run cannot be delivered)"
+            )
+        if f["kind"] in LINK_KINDS:
+            continue  # (its topic, one a node of the graph takes: checked in validate, once the graph is known)
         if f["kind"] in NODE_KINDS:
             if "duration_s" in f:
                 raise ScenarioError(f"faults[{i}] ({f['kind']}): lasts to the end of the run (no duration_s)")

@@ -128,11 +128,13 @@ def topic_names() -> Checker:
 def _fault_param_checks() -> dict[str, Checker]:
     """Every fault parameter's checker, from the bounds the nodes check them against again."""
     from control_nodes.core.valve import MAX_SLOW_FACTOR
+    from hmr_runtime.link_faults import MAX_DELAY_S
     from sim_nodes.models.faults import PARAM_BOUNDS
 
     out = {n: number(lo, hi) for n, (lo, hi) in PARAM_BOUNDS.items()}
     out["factor"] = number(1.0, MAX_SLOW_FACTOR)  # (valve_slow: its time constant x factor)
     out["limit"] = number(0.0, 1.0)  # (valve_saturated: the drive's command at most +-limit)
+    out["delay_s"] = number(0.0, MAX_DELAY_S)  # (message_delay; > 0: checked in the scenario)
     return out
 
 
@@ -143,10 +145,11 @@ def fault_list() -> Checker:
 
     def check(key: str, v: Any) -> list[dict[str, Any]]:
         from control_nodes.core.valve import VALVE_KINDS
+        from hmr_runtime.link_faults import LINK_KINDS
         from hmr_runtime.node_faults import NODE_KINDS
         from sim_nodes.models.faults import PLANT_KINDS, PLANT_TARGETED, SENSOR_KINDS, TENSION_KINDS
 
-        kinds = {**SENSOR_KINDS, **VALVE_KINDS, **PLANT_KINDS, **NODE_KINDS}
+        kinds = {**SENSOR_KINDS, **VALVE_KINDS, **PLANT_KINDS, **NODE_KINDS, **LINK_KINDS}
         checks = _fault_param_checks()
         if not isinstance(v, list):
             raise ScenarioError(f"{key} = {str(v)[:60]!r}: expected a list of {{kind, t_s, duration_s, ...}}")
@@ -163,15 +166,20 @@ def fault_list() -> Checker:
                 or f["kind"] in PLANT_TARGETED
                 or f["kind"] in NODE_KINDS  # (a node's name)
             )
-            extra = set(f) - {"kind", "t_s", "duration_s", *names, *(("target",) if targeted else ())}
+            linked = f["kind"] in LINK_KINDS  # (names its topic)
+            named = (("target",) if targeted else ()) + (("topic",) if linked else ())
+            extra = set(f) - {"kind", "t_s", "duration_s", *names, *named}
             if extra:
                 raise ScenarioError(f"{where} ({f['kind']}): unknown keys {sorted(extra)} (takes {list(names)})")
-            missing = [n for n in ("t_s", *names, *(("target",) if targeted else ())) if n not in f]
+            missing = [n for n in ("t_s", *names, *named) if n not in f]
             if missing:
                 raise ScenarioError(f"{where} ({f['kind']}): missing {missing}")
             g: dict[str, Any] = {"kind": f["kind"], "t_s": non_negative()(f"{where}.t_s", f["t_s"])}
             if targeted:
                 g["target"] = text()(f"{where}.target", f["target"])  # (an actuator id of the run: scenario checks)
+            if linked:
+                # (a data topic of the contract here; one a node of the run takes: the scenario checks)
+                g["topic"] = topic_names()(f"{where}.topic", [f["topic"]])[0]
             if "duration_s" in f:
                 g["duration_s"] = positive()(f"{where}.duration_s", f["duration_s"])
             for n in names:  # (offsets and rates signed; spreads and magnitudes >= 0; a probability in 0..1)

@@ -2,7 +2,8 @@
 fault kind) in process: for each kind the supervisor is there for, the detection bound asserted -
 within the persistence of the first sign (the valves), the first step past
 the timeout (a silent sensor), the refused samples in a row (a position it cannot trust), the step
-the reading comes (a runaway load cell, a parted line, a lost supply) - and the reaction: every
+the reading comes (a runaway load cell, a parted line, a lost supply), the first message older than
+two control periods (a topic's messages delayed, lost, blacked out) - and the reaction: every
 valve closed and holding, the allocator at the pretension, the run complete to its end. Every
 catalogue run is complete."""
 
@@ -12,10 +13,29 @@ import pytest
 from conftest import REPO
 
 from hmr import faultcat, scenario
+from hmr_runtime import link_faults
+from hmr_runtime import topics as T
+from hmr_runtime.link_faults import MAX_AGE_STEPS
 
 ALL = sorted((REPO / "ros_ws" / "scenarios" / "faults").glob("*.yaml"))
 # (a node's crash or hang needs its process: through the DDS graph, tests/dds/test_node_faults_graph.py)
 FILES = [p for p in ALL if not p.stem.startswith("node_")]
+
+
+def _first_stale_s(sc, dt: float) -> float | None:
+    """message_loss: after the start, the step whose message is older than the max age - more than
+    MAX_AGE_STEPS lost in a row, by the link's own draws - plus one exchange step when the topic is
+    a valve's state (the supervisor judges those with the next step)."""
+    (f,) = sc["faults"]
+    if f["kind"] != "message_loss":
+        return None
+    run = 0
+    for k in range(round(f["duration_s"] / dt)):
+        run = run + 1 if link_faults.lost(sc["seed"], 0, round((f["t_s"] + k * dt) * 1e9), f["probability"]) else 0
+        if run > MAX_AGE_STEPS:
+            valve_state = f["topic"] in {T.valve_state(a).name for a in sc.actuator_ids}
+            return k * dt + (dt if valve_state else 0.0)
+    pytest.fail("the catalogue's message_loss never holds a message past the max age: choose another seed")
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
@@ -36,6 +56,10 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         "tension_bias": 0.0,
         "line_break": 2 * dt,  # (parted over the step from t_s: the next two readings are 0 - one is noise)
         "supply_loss": dt,  # (the next actuator states carry the supply pressure)
+        # a link fault: the first message older than two control periods (hmr_runtime.link_faults)
+        "message_delay": 0.0,  # (delayed by more than that: the first delayed message)
+        "topic_blackout": MAX_AGE_STEPS * dt,  # (held since the step before the start)
+        "message_loss": _first_stale_s(sc, dt),
     }
     if kind not in bound:  # (not what the supervisor is for: drift, freeze, ... - docs/faults.md says so)
         return

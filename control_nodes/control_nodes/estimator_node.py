@@ -63,7 +63,9 @@ class EstimatorNode(GraphNode):
             self.get_logger().warning(f"{self.join.dropped - dropped} step(s) dropped incomplete (an input lost)")
 
     def process(self, msg: PositionMeasurement, force_n: float) -> None:
-        est = self.core.step((msg.x_m, msg.y_m) if msg.valid else None, force_n)
+        # (a stale sample - an injected link fault holding or delaying it past the max age - is none)
+        sample = (msg.x_m, msg.y_m) if msg.valid and not self.stale(T.MEAS_POSITION.name) else None
+        est = self.core.step(sample, force_n)
         self.publish(T.ESTIMATE.name, self.odometry(msg, est))
         a = est.axis
         out = MotionEstimate(

@@ -20,6 +20,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, ValveState
 
 from hmr_runtime import topics as T
+from hmr_runtime.link_faults import MAX_AGE_STEPS
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import BOOL, FLOAT, INT, STR, STRS, ParamSpec
 
@@ -62,6 +63,13 @@ PARAMS: ParamSpec = {
 }
 
 
+def input_topics(p: dict[str, Any]) -> list[str]:
+    """The topics the supervisor takes, each watched for its messages' age."""
+    return [T.MEAS_TENSIONS.name, T.ESTIMATOR_STATE.name, T.ACTUATOR_STATES.name] + [
+        T.valve_state(a).name for a in p["actuator_ids"]
+    ]
+
+
 def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
     cyl = bool(p["cylinders"])
     limits, beats = line_tension_limits(
@@ -80,6 +88,8 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         load_cell_timeout_s=p["load_cell_timeout_s"],
         parted_below_n=p["parted_below_n"],
         parted_persist_s=p["dt_s"],  # (two readings in a row)
+        input_topics=input_topics(p),
+        max_input_age_s=MAX_AGE_STEPS * p["dt_s"],  # (as the nodes' own guard)
     )
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
@@ -136,6 +146,8 @@ class SystemSupervisorNode(GraphNode):
         self.subscription(T.ACTUATOR_STATES.name, ActuatorStateArray, self.on_actuators)
         for a in self.ids:
             self.subscription(T.valve_state(a).name, ValveState, self._valve_callback(a))
+        self.inputs = input_topics(self.p)
+        self.lost_topics: set[str] = set()  # (a lost driver's state topic: no longer watched for age)
         self.peers = self.watch_peer_processes()
         self.create_timer(0.2, self._watch_valves, clock=self._wall)
         self.diagnostic_sources.append(lambda: list(status_message(self.watch, self._diag_stamp).status))
@@ -173,6 +185,7 @@ class SystemSupervisorNode(GraphNode):
                 continue
             if self._subs[T.valve_state(a).name].get_publisher_count() == 0 or self.peers.gone(f"valve_{a}"):
                 self.lost.append(a)
+                self.lost_topics.add(T.valve_state(a).name)
                 self.get_logger().warning(f"valve {a}'s driver is gone: judged without it (the plant holds it closed)")
                 if self.lockstep:
                     self._fire(self.join.require([i for i in self.join.inputs if i[6:] not in self.lost]))
@@ -192,6 +205,7 @@ class SystemSupervisorNode(GraphNode):
                 v["actuators"] if self.p["cylinders"] else None,
                 residuals or None,
                 self.lost,
+                {t: self.input_age_s(t) for t in self.inputs if t not in self.lost_topics},
             )
             if now != was:
                 # (a degraded run is reported on the status topic and in the summary: the log says it at

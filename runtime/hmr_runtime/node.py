@@ -33,7 +33,7 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
-from . import auth, memory, node_faults
+from . import auth, link_faults, memory, node_faults
 from .join import StampJoin
 from .lifecycle import FINALIZED, STATE_LABELS, Lifecycle
 from .lifecycle import TRANSITIONS as LIFECYCLE_TRANSITIONS
@@ -271,6 +271,7 @@ DIAGNOSTICS_PARAM = "diagnostics_period_s"
 # qos.best_effort_topics), so a hardware driver's best-effort writer matches them too
 BEST_EFFORT_PARAM = "best_effort_topics"
 NODE_FAULTS_PARAM = "node_faults_json"  # every node's: its injected process faults (hmr_runtime.node_faults)
+LINK_FAULTS_PARAM = "link_faults_json"  # every node's: the injected faults of topics it takes (hmr_runtime.link_faults)
 DEADLINE_PARAM = "diagnostics_deadline_s"
 
 # The start gate's table: topic -> matched peers to wait for (every node has at least one endpoint).
@@ -318,6 +319,15 @@ class GraphNode(Node):
         self._node_faults = node_faults.parse(str(self.get_parameter(NODE_FAULTS_PARAM).value))
         if self._node_faults and self._bus is not None:
             raise ValueError(f"{self.get_name()}: node faults (crash, hang) need a process of its own (the DDS graph)")
+        # injected faults of the topics it takes (hmr_runtime.link_faults: delay, loss, blackout): one
+        # Link per faulted topic, made as the node subscribes; an input older than the max age is stale
+        self.declare_parameter(LINK_FAULTS_PARAM, "")
+        max_age_s, self._link_seed, self._link_faults = link_faults.parse(
+            str(self.get_parameter(LINK_FAULTS_PARAM).value)
+        )
+        self._link_max_age_ns = int(round(max_age_s * 1e9))
+        self.links: dict[str, link_faults.Link] = {}
+        self._stale: set[str] = set()
         self.declare_parameter(BEST_EFFORT_PARAM, "")
         self.best_effort = {t for t in str(self.get_parameter(BEST_EFFORT_PARAM).value).split(",") if t}
         self.declare_parameter(DIAGNOSTICS_PARAM, 0.0)
@@ -441,6 +451,9 @@ class GraphNode(Node):
         if topic in self.best_effort and qos is DATA_QOS:
             qos = BEST_EFFORT_QOS
         checked = self._key is not None and auth.authenticated(type_name(msg_type))
+        faults = [f for f in self._link_faults if f.topic == topic]
+        if faults:
+            callback = self._linked(topic, faults, callback)
         timing = self.timing
         if timing is not None:
             callback = self._noting(callback, start=not checked)
@@ -485,6 +498,44 @@ class GraphNode(Node):
                 timing.callback_t0 = None
 
         return noted
+
+    def _linked(
+        self, topic: str, faults: list[link_faults.LinkFault], callback: Callable[[Any], None]
+    ) -> Callable[[Any], None]:
+        """The callback behind the topic's injected link faults: it gets what the link delivers,
+        stamped now, and the node notes the age of what it got (stale past the max age)."""
+
+        def restamp(msg: Any, ns: int) -> Any:
+            msg.header.stamp = to_stamp(ns)
+            return msg
+
+        link = self.links[topic] = link_faults.Link(faults, self._link_seed, restamp)
+
+        def linked(msg: Any) -> None:
+            t_ns = stamp_ns(msg.header.stamp)
+            out = link.take(t_ns, msg)
+            if link.age_ns > self._link_max_age_ns and topic not in self._stale:
+                self._stale.add(topic)
+                self.get_logger().warning(
+                    f"input {topic} stale at {t_ns / 1e9:.3f} s: its message {link.age_ns / 1e9:.3f} s old, above "
+                    f"{self._link_max_age_ns / 1e9:.3f} s (an injected {faults[0].kind}): safe output while stale"
+                )
+            elif link.age_ns <= self._link_max_age_ns and topic in self._stale:
+                self._stale.discard(topic)
+                self.get_logger().info(f"input {topic} fresh again at {t_ns / 1e9:.3f} s")
+            callback(out)
+
+        return linked
+
+    def input_age_s(self, topic: str) -> float:
+        """How old the message last taken on topic was when taken (sim time; 0 but under an
+        injected link fault: in lockstep a message is taken at the step it is stamped)."""
+        link = self.links.get(topic)
+        return 0.0 if link is None else link.age_ns / 1e9
+
+    def stale(self, topic: str) -> bool:
+        """Is the last message taken on topic older than the max age (an injected link fault)?"""
+        return topic in self._stale
 
     def _node_fault_due(self, msg: Any) -> None:
         """Before an output stamped at or after an injected node fault's start (so every output of the
@@ -569,8 +620,9 @@ class GraphNode(Node):
     # --- lifecycle (a managed node: hmr_runtime.lifecycle) ------------------------------------
     @property
     def active(self) -> bool:
-        """May this node act on what it is given? (An unmanaged node always may.)"""
-        return self.lifecycle is None or self.lifecycle.active
+        """May this node act on what it is given? Not while it is not active (a managed node), nor
+        while an input of it is stale (hmr_runtime.link_faults): it gives its safe output then."""
+        return (self.lifecycle is None or self.lifecycle.active) and not self._stale
 
     def on_lifecycle(self, label: str, goal: int) -> str | None:
         """Hook: this node's part of a transition (label) to state goal; None, or why it refuses."""
@@ -699,6 +751,8 @@ class GraphNode(Node):
             stats["incomplete_steps"] = sum(j.dropped for j in self._joins)
         if self.timing is not None:  # (real time: its processing time and output period)
             stats["timing"] = self.timing.stats()
+        if self.links:  # (injected link faults: what each faulted input lost and got late)
+            stats["links"] = {t: {"lost": k.lost, "delayed": k.delayed} for t, k in self.links.items()}
         (d / f"{self.get_name()}.json").write_text(json.dumps({**stats, **self.extra_stats()}, indent=1))
 
     def extra_stats(self) -> dict[str, Any]:

@@ -34,3 +34,27 @@ def test_a_hung_allocator_is_named_with_its_topic_and_step_and_the_bag_is_comple
     assert not o.complete and o.stopped_at_s == 0.0, o  # (it takes nothing from the step of t_s on)
     assert "node allocator stopped answering" in o.stopped and "step 300 (t = 15.000 s)" in o.stopped, o
     assert o.recording_dropped == {}, o  # (the recording check: nothing published is missing)
+
+
+def test_a_lossy_topic_through_the_graph_is_the_in_process_run_bit_for_bit():
+    """A link fault (hmr_runtime.link_faults) is applied by each subscriber, from seeded draws: the
+    catalogue's lossy valve-state topic through the DDS graph gives the in-process run's valve
+    states and supervisor statuses exactly - its fail-safe included (the step its first message
+    older than two control periods is judged)."""
+    from hmr import inprocess
+    from hmr_runtime import topics as T
+
+    sc = scenario.load(CATALOGUE / "message_loss.yaml", ["duration_s=18"])
+    graph, stopped, dropped = faultcat._through_graph(sc)
+    assert stopped == "" and dropped == {}, (stopped, dropped)
+    here = inprocess.run_graph(sc)
+
+    def content(m):  # (the graph's hmr_msgs are signed, the in-process run's not: all but the signature)
+        if hasattr(m, "auth"):
+            m.auth = type(m.auth)()
+        return str(m)
+
+    for topic in (T.SUPERVISOR_STATUS.name, T.valve_state("front_1").name, T.SETPOINTS.name):
+        assert [content(m) for m in graph[topic]] == [content(m) for m in here[topic]], topic
+    assert any(m.status[0].message.startswith("fail_safe: input /valves/front_1/state age") for m in graph[
+        T.SUPERVISOR_STATUS.name])  # fmt: skip

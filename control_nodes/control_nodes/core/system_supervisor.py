@@ -209,6 +209,8 @@ def line_tension_limits(
     load_cell_timeout_s: float = 0.5,
     parted_below_n: float = 0.0,
     parted_persist_s: float = 0.0,
+    input_topics: Sequence[str] = (),
+    max_input_age_s: float = 0.0,
 ) -> tuple[list[Limit], list[Heartbeat]]:
     """The line tension system's monitors over its readings (LineTensionWatch makes them):
 
@@ -232,7 +234,10 @@ def line_tension_limits(
     - with parted_below_n > 0: tension:<id> below it for parted_persist_s (two readings: one low
       reading is noise) fails safe - the actuator's lines parted (the
       idealised actuators, whose tension never leaves its setpoints' range, from the minimum up; a
-      cylinder's line goes slack in service, and telling that from a parted one is not built)."""
+      cylinder's line goes slack in service, and telling that from a parted one is not built);
+    - with max_input_age_s > 0: age:<topic> [s] for each of input_topics, how old the message last
+      taken on it was (0 in lockstep, but under an injected link fault: hmr_runtime.link_faults),
+      fails safe past max_input_age_s (a message delayed, lost or blacked out for longer)."""
     if (
         swl_per_line_n <= 0
         or lines_per_actuator < 1
@@ -243,6 +248,8 @@ def line_tension_limits(
             "line_tension_limits: the SWL and lines per actuator must be > 0, line_fault_factor >= 1, stroke, relief "
             "and supply minimum >= 0"
         )
+    if max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
+        raise ValueError("line_tension_limits: max_input_age_s must be > 0 to watch input_topics")
     if valve_residual <= 0 or valve_residual_s < 0 or refusals_in_a_row < 3:
         raise ValueError("line_tension_limits: valve_residual > 0, valve_residual_s >= 0, refusals_in_a_row >= 3")
     swl = swl_per_line_n * lines_per_actuator
@@ -273,6 +280,8 @@ def line_tension_limits(
         beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", load_cell_timeout_s))
         # (its driver lost: the plant holds that valve closed, the loop runs on with the others - degraded)
         limits.append(Limit(f"valve {a} driver lost", f"lost:{a}", warn=0.5))
+    for topic in input_topics:
+        limits.append(Limit(f"input {topic} age", f"age:{topic}", fault=max_input_age_s, unit=" s"))
     return limits, beats
 
 
@@ -316,11 +325,13 @@ class LineTensionWatch:
         actuators: Mapping[str, tuple[float, float, float]] | None,
         residuals: Mapping[str, float] | None,
         lost: Sequence[str] = (),
+        ages_s: Mapping[str, float] | None = None,
     ) -> str:
         """tensions_n: actuator -> its load cell; estimate: (position, sample used, sample
         refused); actuators: id -> (chamber pressure, retraction, supply pressure) - None for the
         ideal stand-in; residuals: valve -> its latest residual (None: none yet); lost: the valves
-        whose driver is gone. Returns the state."""
+        whose driver is gone; ages_s: topic -> the age of the message last taken on it. Returns the
+        state."""
         r: dict[str, float] = {f"tension:{a}": float(t) for a, t in tensions_n.items()}
         if estimate is not None:
             pos, used, refused = estimate
@@ -340,4 +351,6 @@ class LineTensionWatch:
                 r[f"valve:{a}"] = float(e)
         for a in self.valves:
             r[f"lost:{a}"] = 1.0 if a in lost else 0.0
+        for topic, age in (ages_s or {}).items():
+            r[f"age:{topic}"] = float(age)
         return self.supervisor.update(t_s, r)

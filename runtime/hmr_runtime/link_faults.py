@@ -1,0 +1,169 @@
+"""Injected faults of a topic's messages (issue 11 item 5): what the scenario's `faults:` list does
+to the messages of the topic it names, between its start and its end, as every subscriber of the
+topic receives them (the network between the nodes, or a HIL rig's fieldbus).
+
+| kind | what each subscriber then receives, at each message of the topic |
+|---|---|
+| message_delay | the message published delay_s earlier (the newest at or before now - delay_s) |
+| message_loss | with the probability, nothing new: it keeps the last message it received |
+| topic_blackout | nothing new, at every message: it keeps the last message it received |
+
+Emulated at each subscriber (hmr_runtime.node.GraphNode, parameter link_faults_json), as a
+receiver that samples its inputs at each step sees its link: at every step it has a message -
+the one the link delivered last - whose age (now minus the stamp it was published with) the node
+knows. So a lockstep run does not stall on a lost message and repeats exactly: a message's loss
+is drawn from (seed, the fault's index, the message's stamp), the same for every subscriber. The
+message handed on is a copy stamped now (the step it is used in: a node's stamp joins fire on
+it); its age is kept beside it (Link.age_ns), and a node whose input is older than max_age_s
+treats the input as stale (the managed nodes: their safe output; the supervisor: a fault).
+
+A fault's window is [start, end) in integer nanoseconds of sim time, end none: to the end of the
+run; several on one topic: the first (in list order) whose window holds the message decides. The
+first message of a topic is always delivered (there is nothing older to keep). Pure."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+# kind -> its parameters (each a number; hmr.schema gives the bounds); every kind names its `topic`
+LINK_KINDS: dict[str, tuple[str, ...]] = {
+    "message_delay": ("delay_s",),
+    "message_loss": ("probability",),
+    "topic_blackout": (),
+}
+MAX_DELAY_S = 10.0
+# An input older than this many exchange steps (control periods) is stale: the nodes' guard and the
+# supervisor's age limits (the issue's detection bound: two control periods)
+MAX_AGE_STEPS = 2
+
+
+@dataclass(frozen=True)
+class LinkFault:
+    kind: str
+    topic: str
+    index: int  # its place in the scenario's list (its loss draws' stream)
+    start_ns: int
+    end_ns: int | None
+    delay_ns: int = 0
+    probability: float = 0.0
+
+    def holds(self, t_ns: int) -> bool:
+        return self.start_ns <= t_ns and (self.end_ns is None or t_ns < self.end_ns)
+
+
+def _number(f: dict[str, Any], key: str, where: str) -> float:
+    x = f.get(key)
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        raise ValueError(f"{where}: needs {key}, a finite number")
+    return float(x)
+
+
+def parse(text: str) -> tuple[float, int, list[LinkFault]]:
+    """The link_faults_json parameter -> (max_age_s, seed, faults), every field checked (a
+    parameter file is input): {"max_age_s": s, "seed": n, "faults": [{kind, topic, index,
+    start_s, end_s, params}]}; empty: (0, 0, [])."""
+    if not text:
+        return 0.0, 0, []
+    try:
+        raw: Any = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"link_faults_json: not JSON ({e})") from None
+    if not isinstance(raw, dict) or not isinstance(raw.get("faults"), list):
+        raise ValueError("link_faults_json: expected {max_age_s, seed, faults: [...]}")
+    max_age = _number(raw, "max_age_s", "link_faults_json")
+    if max_age <= 0:
+        raise ValueError("link_faults_json: max_age_s must be > 0")
+    seed = raw.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError("link_faults_json: seed must be an integer >= 0")
+    out = []
+    for i, f in enumerate(raw["faults"]):
+        kind = f.get("kind") if isinstance(f, dict) else None
+        if kind not in LINK_KINDS:
+            raise ValueError(f"link_faults_json.faults[{i}]: kind must be one of {', '.join(LINK_KINDS)}")
+        where = f"link_faults_json.faults[{i}] ({kind})"
+        topic, index = f.get("topic"), f.get("index")
+        if not isinstance(topic, str) or not topic.startswith("/"):
+            raise ValueError(f"{where}: needs topic, an absolute topic name")
+        if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+            raise ValueError(f"{where}: needs index, an integer >= 0")
+        start = _number(f, "start_s", where)
+        end = None if f.get("end_s") is None else _number(f, "end_s", where)
+        if start < 0 or (end is not None and end <= start):
+            raise ValueError(f"{where}: needs 0 <= start_s < end_s")
+        params = f.get("params") or {}
+        if not isinstance(params, dict) or set(params) != set(LINK_KINDS[kind]):
+            raise ValueError(f"{where}: params must be exactly {list(LINK_KINDS[kind])}")
+        delay = probability = 0.0
+        if kind == "message_delay":
+            delay = _number(params, "delay_s", where)
+            if not 0 < delay <= MAX_DELAY_S:
+                raise ValueError(f"{where}: delay_s must be in (0, {MAX_DELAY_S:g}]")
+        if kind == "message_loss":
+            probability = _number(params, "probability", where)
+            if not 0 <= probability <= 1:
+                raise ValueError(f"{where}: probability must be in 0 .. 1")
+        out.append(
+            LinkFault(
+                kind,
+                topic,
+                index,
+                int(round(start * 1e9)),
+                None if end is None else int(round(end * 1e9)),
+                int(round(delay * 1e9)),
+                probability,
+            )
+        )
+    return max_age, seed, out
+
+
+def lost(seed: int, index: int, stamp_ns: int, probability: float) -> bool:
+    """Is the message stamped stamp_ns lost by the fault `index` of probability p? (A uniform draw
+    from a hash of (seed, index, stamp): the same at every subscriber, in every run.)"""
+    if probability >= 1.0:
+        return True
+    h = hashlib.blake2b(f"{seed}/{index}/{stamp_ns}".encode(), digest_size=8).digest()
+    return int.from_bytes(h, "little") / 2.0**64 < probability
+
+
+class Link:
+    """One topic's faults at one subscriber: `take(stamp_ns, msg)` -> the message to hand on (msg
+    itself outside every fault; else a copy, stamped stamp_ns, of the one the link delivers) and
+    sets `age_ns`, now minus the stamp of the message handed on. `restamp(msg, ns)` stamps a copy."""
+
+    def __init__(self, faults: list[LinkFault], seed: int, restamp: Any) -> None:
+        if not faults or len({f.topic for f in faults}) != 1:
+            raise ValueError("Link: needs the faults of one topic")
+        self.faults = faults
+        self.seed = seed
+        self.restamp = restamp
+        self.delay_ns = max(f.delay_ns for f in faults)
+        self._past: deque[tuple[int, Any]] = deque()  # (stamp, message): the last delay_ns of them
+        self._last: tuple[int, Any] | None = None  # the last delivered (its own stamp, the message)
+        self.age_ns = 0
+        self.lost = 0  # messages lost (kept the last instead)
+        self.delayed = 0  # messages handed on late
+
+    def take(self, stamp_ns: int, msg: Any) -> Any:
+        if self.delay_ns:
+            self._past.append((stamp_ns, msg))
+            while len(self._past) > 1 and self._past[1][0] <= stamp_ns - self.delay_ns:
+                self._past.popleft()
+        f = next((f for f in self.faults if f.holds(stamp_ns)), None)
+        out: tuple[int, Any] = (stamp_ns, msg)
+        if f is not None and self._last is not None:
+            if f.kind == "message_delay":
+                out = self._past[0]  # (the newest at or before now - delay; the oldest kept, early on)
+                self.delayed += out[0] < stamp_ns
+            elif lost(self.seed, f.index, stamp_ns, 1.0 if f.kind == "topic_blackout" else f.probability):
+                out = self._last
+                self.lost += 1
+        self._last = out
+        self.age_ns = stamp_ns - out[0]
+        return msg if out[0] == stamp_ns else self.restamp(copy.deepcopy(out[1]), stamp_ns)

@@ -1,0 +1,169 @@
+"""Injected faults of a topic's messages (issue 11 item 5; hmr_runtime.link_faults): message delay,
+message loss and topic blackout, emulated at each subscriber. The pure link (what it hands on,
+the age it gives, the draws), the parameter and scenario checks at the edge, and, in process, the
+guard of a node that is not the supervisor: a valve whose commands are blacked out drives itself
+closed while they are stale and follows them again once they are fresh."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import REPO
+from std_msgs.msg import Header
+
+from hmr import inprocess, scenario
+from hmr.scenario import ScenarioError
+from hmr_runtime import link_faults
+from hmr_runtime import topics as T
+from hmr_runtime.link_faults import MAX_AGE_STEPS, Link, LinkFault
+from hmr_runtime.node import stamp_ns, to_stamp
+
+DT = 50_000_000  # 20 Hz
+BASE = REPO / "ros_ws" / "scenarios" / "faults" / "topic_blackout.yaml"
+
+
+def msg(ns: int) -> Header:
+    return Header(stamp=to_stamp(ns), frame_id=str(ns))  # (frame_id: which message it is)
+
+
+def restamp(m: Header, ns: int) -> Header:
+    m.stamp = to_stamp(ns)
+    return m
+
+
+def fault(kind: str, start: int, end: int | None, **kw) -> LinkFault:
+    return LinkFault(kind, "/t", 0, start * DT, None if end is None else end * DT, **kw)
+
+
+def feed(link: Link, steps: range) -> list[tuple[int, str, int]]:
+    """(step, which message it handed on, its age in steps) for each step's message."""
+    out = []
+    for k in steps:
+        m = msg(k * DT)
+        got = link.take(k * DT, m)
+        assert stamp_ns(got.stamp) == k * DT  # (always stamped now: the node's joins fire on it)
+        assert (got is m) == (link.age_ns == 0)  # (a copy only when it is not this message)
+        assert stamp_ns(m.stamp) == k * DT  # (the message given is never changed)
+        out.append((k, got.frame_id, link.age_ns // DT))
+    return out
+
+
+def test_a_delayed_topic_hands_on_the_message_of_delay_earlier_with_its_age_then_catches_up():
+    link = Link([fault("message_delay", 10, 15, delay_ns=3 * DT)], 1, restamp)
+    got = feed(link, range(20))
+    assert [a for _, _, a in got] == [0] * 10 + [3] * 5 + [0] * 5
+    assert all(int(w) == (k - 3) * DT for k, w, a in got if a)
+    assert link.delayed == 5 and link.lost == 0
+
+
+def test_a_blacked_out_topic_holds_its_last_message_and_ages_step_by_step():
+    link = Link([fault("topic_blackout", 10, 14)], 1, restamp)
+    got = feed(link, range(16))
+    assert [a for _, _, a in got] == [0] * 10 + [1, 2, 3, 4] + [0, 0]
+    assert {w for k, w, _ in got if 10 <= k < 14} == {str(9 * DT)}
+    assert link.lost == 4
+
+
+def test_a_lossy_topic_loses_what_the_seeded_draws_say_the_same_at_every_subscriber():
+    f = fault("message_loss", 0, None, probability=0.4)
+    a, b = Link([f], 7, restamp), Link([f], 7, restamp)
+    ga, gb = feed(a, range(400)), feed(b, range(400))
+    assert ga == gb
+    drawn = [link_faults.lost(7, 0, k * DT, 0.4) for k in range(1, 400)]  # (the first is always delivered)
+    assert [age > 0 for _, _, age in ga[1:]] == drawn
+    assert 0.3 < sum(drawn) / len(drawn) < 0.5  # (a draw of 399: p = 0.4 within 5 sigma)
+    other = Link([f], 8, restamp)  # another seed: another pattern
+    assert feed(other, range(400)) != ga
+
+
+def test_the_first_message_is_delivered_and_a_probability_of_0_loses_nothing():
+    link = Link([fault("topic_blackout", 0, None)], 1, restamp)
+    assert feed(link, range(3)) == [(0, "0", 0), (1, "0", 1), (2, "0", 2)]
+    assert feed(Link([fault("message_loss", 0, None, probability=0.0)], 1, restamp), range(50))[-1][2] == 0
+
+
+@pytest.mark.parametrize(
+    "text, why",
+    [
+        ("[]", "expected {max_age_s"),
+        ('{"max_age_s": 0, "seed": 1, "faults": []}', "max_age_s must be > 0"),
+        ('{"max_age_s": 0.1, "seed": -1, "faults": []}', "seed"),
+        ('{"max_age_s": 0.1, "seed": 1, "faults": [{"kind": "lag"}]}', "kind must be one of"),
+        (
+            '{"max_age_s": 0.1, "seed": 1, "faults": [{"kind": "message_loss", "topic": "/t", "index": 0, '
+            '"start_s": 1, "params": {"probability": 2}}]}',
+            "probability must be in 0 .. 1",
+        ),
+        (
+            '{"max_age_s": 0.1, "seed": 1, "faults": [{"kind": "message_delay", "topic": "t", "index": 0, '
+            '"start_s": 1, "params": {"delay_s": 1}}]}',
+            "absolute topic",
+        ),
+    ],
+)
+def test_a_bad_link_faults_parameter_is_refused_naming_the_field(text, why):
+    with pytest.raises(ValueError, match="link_faults_json") as e:
+        link_faults.parse(text)
+    assert why in str(e.value)
+
+
+@pytest.mark.parametrize(
+    "fault, why",
+    [
+        ("{kind: topic_blackout, t_s: 15, topic: /sim/relative_motion}", "no node of this run's graph takes it"),
+        ("{kind: topic_blackout, t_s: 15, topic: /nowhere}", "not a topic of the graph"),
+        ("{kind: topic_blackout, t_s: 15, topic: /clock}", "latched or control topic"),
+        ("{kind: message_delay, t_s: 1, topic: /estimator/state, delay_s: 2}", "at most t_s"),
+        ("{kind: message_loss, t_s: 15, topic: /estimator/state}", "missing ['probability']"),
+        ("{kind: topic_blackout, t_s: 15, topic: /estimator/state, target: front_1}", "unknown keys ['target']"),
+    ],
+)
+def test_a_bad_link_fault_in_a_scenario_is_refused_naming_it(fault, why):
+    with pytest.raises(ScenarioError) as e:
+        scenario.load(BASE, [f"faults=[{fault}]"])
+    assert why in str(e.value)
+
+
+def test_a_valve_whose_commands_are_blacked_out_closes_while_they_are_stale_and_follows_them_after():
+    """In process (the graph's nodes on the in-memory bus): valve front_1's commands blacked out for
+    1 s from 15 s. From the first step its command is older than two control periods it acts on 0
+    (closed: it holds its cylinder) and reports that, every step of the blackout; before, and once
+    the commands come again, it reports exactly what its controller commanded. The others are
+    untouched, and the supervisor - which does not take the valves' commands - stays normal."""
+    topic = T.valve_command("front_1").name
+    sc = scenario.load(BASE, [f"faults=[{{kind: topic_blackout, t_s: 15, duration_s: 1, topic: {topic}}}]"])
+    sent = inprocess.run_graph(sc)
+    sent_cmd = {stamp_ns(m.header.stamp): m.command for m in sent[topic]}
+    acted = {stamp_ns(m.header.stamp): m.command for m in sent[T.valve_state("front_1").name]}
+    dt = round(sc.dt_s * 1e9)
+    t0, t1 = 15 * 10**9, 16 * 10**9
+    stale_from = t0 + MAX_AGE_STEPS * dt  # (held since t0 - dt: older than the max age from here)
+    assert set(acted) == set(sent_cmd) and len(acted) >= sc.n_steps
+    for ns, c in sorted(acted.items()):
+        if stale_from <= ns < t1:
+            assert c == 0.0, ns
+        elif ns < t0 or ns >= t1:
+            assert c == sent_cmd[ns], ns
+    assert any(sent_cmd[ns] != 0.0 for ns in acted if stale_from <= ns < t1)  # (it did refuse something)
+    for m in sent[T.SUPERVISOR_STATUS.name]:
+        assert not m.status[0].message.startswith("fail_safe"), m.status[0].message
+    other = {stamp_ns(m.header.stamp): m.command for m in sent[T.valve_state("front_2").name]}
+    assert other == {stamp_ns(m.header.stamp): m.command for m in sent[T.valve_command("front_2").name]}
+
+
+def test_the_link_faults_reach_every_node_that_takes_the_topic_and_no_other():
+    sc = scenario.load(BASE)
+    from hmr import graph
+
+    specs = graph.node_specs(sc)
+    given = {s.name: json.loads(s.params["link_faults_json"]) for s in specs if "link_faults_json" in s.params}
+    takes = {s.name for s in specs if T.ESTIMATOR_STATE in s.subscribes}
+    takes.add(specs[0].name)  # (the plant: the estimator's answer, for its barrier)
+    assert set(given) == takes and takes >= {"allocator", "supervisor"} and "recorder" not in given
+    for g in given.values():
+        assert g["max_age_s"] == pytest.approx(MAX_AGE_STEPS * sc.dt_s) and g["seed"] == sc["seed"]
+        assert g["faults"] == [
+            {"kind": "topic_blackout", "topic": T.ESTIMATOR_STATE.name, "index": 0, "start_s": 15, "end_s": 17,
+             "params": {}}
+        ]  # fmt: skip
