@@ -426,7 +426,11 @@ def supervision(bag_dir: str | Path, dt_s: float, n_steps: int) -> dict[str, Any
             if state == "degraded":
                 warned |= {part.split(" warning")[0] for part in st.message.split(": ", 1)[1].split("; ")}
             elif state == "fail_safe" and fail_safe is None:
-                fail_safe = {"t_s": stamp_ns(msg.header.stamp) / 1e9, "reason": st.message.split(": ", 1)[1]}
+                fail_safe = {
+                    "t_s": stamp_ns(msg.header.stamp) / 1e9,
+                    "reason": st.message.split(": ", 1)[1],
+                    "action": {kv.key: kv.value for kv in st.values}.get("action", ""),
+                }
     if not sum(steps.values()):
         return None
     dt_ns = round(dt_s * 1e9)
@@ -447,14 +451,12 @@ def supervision_text(sv: dict[str, Any]) -> str:
     if sv["warned"]:
         text += f" ({', '.join(sv['warned'])})"
     fs = sv["fail_safe"]
+    lost_action = sv.get("lost_action", "valves closed and holding, allocator at the pretension")
     if sv.get("lost_at_s") is not None and fs is None:
-        return text + f"; LOST at {sv['lost_at_s']:.2f} s - valves closed and holding, allocator at the pretension"
+        return text + f"; LOST at {sv['lost_at_s']:.2f} s - {lost_action}"
     if fs is None:
         return text + "; no fail-safe"
-    return (
-        text + f"; FAIL-SAFE at {fs['t_s']:.2f} s: {fs['reason']} - valves closed and holding, allocator at the "
-        "pretension"
-    )
+    return text + f"; FAIL-SAFE at {fs['t_s']:.2f} s: {fs['reason']} - {fs.get('action') or lost_action}"
 
 
 def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, Any]:
@@ -584,10 +586,11 @@ def format_summary(s: dict[str, Any]) -> str:
             "  within 0.15 m     " + (f"from t = {wl:.0f} s on" if wl is not None else "never (to the end of the run)")
         )
         sf = c.get("supervisor_fault")
-        rows.append(
-            "  supervisor        "
-            + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault")
-        )
+        if s.get("supervisor") is None:  # (a bag of an older clamp supervisor: no state machine)
+            rows.append(
+                "  supervisor        "
+                + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault")
+            )
     if s.get("supervisor") is not None:
         rows.append("supervisor          " + supervision_text(s["supervisor"]))
     if s.get("max_line_tension_kn") is not None:

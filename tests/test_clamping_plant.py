@@ -70,16 +70,40 @@ def test_clamp_valve_schedule_and_fail_safe():
 
 def test_supervisor_faults_on_implausible_damper_state_or_injected_fault_and_latches():
     ok = [("pos", 6.4e5, 6.4e5, 0.1, 2e6), ("neg", 6.4e5, 6.4e5, 0.1, 2e6)]
-    s = ClampSupervisor()
+    s = ClampSupervisor(relief_pa=300e5)
     assert not any(s.check(t, ok) for t in np.arange(0.0, 1000.0, 10.0))  # no fault of its own
+    assert s.state == "normal"
     s = ClampSupervisor()
     assert s.check(5.0, [ok[0], ("neg", float("nan"), 6.4e5, 0.1, 2e6)])
-    assert "side neg" in s.reason and "not finite" in s.reason and s.fault_time_s == 5.0
+    assert "damper neg state not finite" in s.reason and s.fault_time_s == 5.0 and s.state == "fail_safe"
     assert s.check(6.0, ok)  # latched
     s = ClampSupervisor()
-    assert s.check(1.0, [("pos", -1.0, 6.4e5, 0.1, 2e6)]) and "negative absolute pressure" in s.reason
+    assert s.check(1.0, [("pos", -1.0, 6.4e5, 0.1, 2e6)]) and "damper pos negative absolute pressure" in s.reason
     s = ClampSupervisor(fault_at_s=300.0)
     assert not s.check(299.95, ok) and s.check(300.0, ok) and "injected" in s.reason
+
+
+def test_clamp_supervisor_degrades_at_the_relief_setting_and_recovers_and_fails_safe_on_a_stale_input():
+    """The supervisors' state machine on the clamping system (issue 11 item 4): P1 - P2 past the
+    relief setting warns (degraded: the relief valve opens, a designed protection), back to normal
+    once clear for recover_s; the damper states older than their max age fail safe (latched)."""
+    ok = [("pos", 6.4e5, 6.4e5, 0.1, 2e6), ("neg", 6.4e5, 6.4e5, 0.1, 2e6)]
+    high = [("pos", 307e5, 6.4e5, 0.1, 2e6), ok[1]]  # (P1 - P2 = 300.6 bar)
+    s = ClampSupervisor(relief_pa=300e5, recover_s=2.0, input_topics=("/d",), max_input_age_s=0.1)
+    assert not s.check(0.0, ok, {"/d": 0.0}) and s.state == "normal"
+    assert (
+        not s.check(1.0, high, {"/d": 0.0})
+        and s.state == "degraded"
+        and "damper pos at its relief (P1 - P2)" in s.reason
+    )
+    assert not s.check(2.0, ok, {"/d": 0.0}) and s.state == "degraded"  # (clear since 2.0 s)
+    assert not s.check(3.9, ok, {"/d": 0.0}) and s.state == "degraded"
+    assert not s.check(4.0, ok, {"/d": 0.0}) and s.state == "normal"
+    assert not s.check(5.0, ok, {"/d": 0.1}) and s.state == "normal"  # (at the max age: not past it)
+    assert s.check(5.05, ok, {"/d": 0.15}) and "input /d age fault: 0.15 s above 0.1 s" in s.reason
+    assert s.check(6.0, ok, {"/d": 0.0}) and s.state == "fail_safe"  # latched
+    with pytest.raises(ValueError, match="max_input_age_s"):
+        ClampSupervisor(input_topics=("/d",))
 
 
 def test_supervisor_fault_closes_every_clamp_valve_in_process():

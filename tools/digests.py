@@ -11,6 +11,7 @@
     python tools/digests.py --check-shipped  # every shipped scenario (shortened) through the DDS graph against
                                              # its stored bag digest (~6 min on 2 cores; not in make test)
     python tools/digests.py --update-shipped # the same runs, rewrite those digests (say so in the commit)
+    python tools/digests.py --update-shipped --only 'clamping_*.yaml'   # (or --check-shipped) some of them
 
 Exact equality, on purpose: the cores are deterministic, and "no figure changes" means bits."""
 
@@ -144,40 +145,51 @@ def main() -> int:
         action="store_true",
         help="run every shipped scenario (shortened) through the graph, compare with its stored bag digest",
     )
+    ap.add_argument(
+        "--only",
+        metavar="GLOB",
+        default="*.yaml",
+        help="with --check-shipped / --update-shipped: only the shipped scenarios matching GLOB (the others kept)",
+    )
     a = ap.parse_args()
     stored = json.loads(DIGESTS.read_text()) if DIGESTS.exists() else {}
+    chosen = sorted(SCENARIOS.glob(a.only))
+    if not chosen:
+        print(f"--only {a.only!r}: no shipped scenario matches", file=sys.stderr)
+        return 2
     if a.check_shipped:
         import tempfile
 
         want = stored["bags_shipped"]["digests"]
         bad = []
         with tempfile.TemporaryDirectory() as d:
-            for p in sorted(SCENARIOS.glob("*.yaml")):
+            for p in chosen:
                 run_scenario(p.name, short_overrides(p), Path(d) / p.stem)
                 got = bag_digest(Path(d) / p.stem)
                 ok = got == want.get(p.name)
                 print(f"{p.name}: {len(got)} topics, {'identical' if ok else 'DIFFERENT'}", flush=True)
                 if not ok:
                     bad.append(p.name)
-        print(f"{len(want)} stored, {len(bad)} differing: {', '.join(bad) or 'none'}")
+        print(f"{len(chosen)} of {len(want)} stored checked, {len(bad)} differing: {', '.join(bad) or 'none'}")
         return 1 if bad or len(want) != len(list(SCENARIOS.glob("*.yaml"))) else 0
     if a.update_shipped:
         import subprocess
         import tempfile
 
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=REPO)
-        shipped = {}
+        shipped = dict(stored.get("bags_shipped", {}).get("digests", {})) if a.only != "*.yaml" else {}
         with tempfile.TemporaryDirectory() as d:
-            for p in sorted(SCENARIOS.glob("*.yaml")):
+            for p in chosen:
                 print(f"running {p.name} through the graph ...", flush=True)
                 run_scenario(p.name, short_overrides(p), Path(d) / p.stem)
                 shipped[p.name] = bag_digest(Path(d) / p.stem)
         stored["bags_shipped"] = {
-            "recorded_at": f"{rev.stdout.strip() or '?'} (+ working tree), through the DDS graph with short_overrides",
+            "recorded_at": f"{rev.stdout.strip() or '?'} (+ working tree), through the DDS graph with short_overrides"
+            + ("" if a.only == "*.yaml" else f" ({a.only} only; the others as they were)"),
             "digests": shipped,
         }
         DIGESTS.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
-        print(f"written {DIGESTS.relative_to(REPO)}: {len(shipped)} shipped bags")
+        print(f"written {DIGESTS.relative_to(REPO)}: {len(chosen)} of {len(shipped)} shipped bags rewritten")
         return 0
     if a.update_bags:
         import tempfile

@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, ValveState
 
 from hmr_runtime import topics as T
@@ -25,20 +25,17 @@ from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import BOOL, FLOAT, INT, STR, STRS, ParamSpec
 
 from .core.system_supervisor import (
-    DEGRADED,
     FAIL_SAFE,
-    FAIL_SAFE_ACTIONS,
-    NORMAL,
     LineTensionWatch,
     SystemSupervisor,
     ValveModel,
     line_tension_limits,
 )
 from .core.valve import ValveDriver
+from .status import supervisor_status
 
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "line_tension_supervisor"
-LEVEL = {NORMAL: DiagnosticStatus.OK, DEGRADED: DiagnosticStatus.WARN, FAIL_SAFE: DiagnosticStatus.ERROR}
 PARAMS: ParamSpec = {
     "dt_s": FLOAT,
     "mode": STR,
@@ -104,23 +101,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
 
 
 def status_message(watch: LineTensionWatch, stamp: Any) -> DiagnosticArray:
-    sup = watch.supervisor
-    out = DiagnosticArray()
-    out.header.stamp = stamp
-    st = DiagnosticStatus(
-        name=STATUS_NAME,
-        hardware_id="line_tension",
-        level=LEVEL[sup.state],
-        message=sup.state if sup.state == NORMAL else f"{sup.state}: {sup.reason}",
-    )
-    st.values = [KeyValue(key="state", value=sup.state)]
-    if sup.state == FAIL_SAFE:
-        st.values += [
-            KeyValue(key="fault_time_s", value=f"{sup.fail_safe_time_s:.6f}"),
-            KeyValue(key="action", value=FAIL_SAFE_ACTIONS["line_tension"]),
-        ]
-    out.status = [st]
-    return out
+    return supervisor_status(watch.supervisor, STATUS_NAME, "line_tension", stamp)
 
 
 class SystemSupervisorNode(GraphNode):

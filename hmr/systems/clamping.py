@@ -73,7 +73,12 @@ class Clamping(System):
             NodeSpec(
                 "supervisor",
                 "control_nodes.supervisor_node",
-                {"fault_at_s": v["supervisor.fault_at_s"]},
+                {
+                    "dt_s": sc.dt_s,
+                    "fault_at_s": v["supervisor.fault_at_s"],
+                    "relief_pa": v["clamping.relief_bar"] * 1e5,
+                    "recover_s": v["supervisor.recover_s"],
+                },
                 [SUPERVISOR_STATUS],
                 [DAMPER_STATES],
                 answer=SUPERVISOR_STATUS,
@@ -103,7 +108,7 @@ class Clamping(System):
     def summarize(self, bag_dir: Path, sc: Scenario, out: dict[str, Any], t: Any, x: Any) -> None:
         from sim_nodes.models.plant import steady_amplitude_m
 
-        from ..summary import series, supervisor_fault, within_limit_from_s
+        from ..summary import series, supervision, supervisor_fault, within_limit_from_s
 
         settle = sc["summary.settle_after_s"]
         dm = series(
@@ -132,6 +137,11 @@ class Clamping(System):
             "within_limit_from_s": within_limit_from_s(t, x),
         }
         c["supervisor_fault"] = supervisor_fault(bag_dir)
+        # (its state machine's steps, what warned, its fail-safe: the summary's supervisor row)
+        sv = supervision(bag_dir, sc.dt_s, sc.n_steps)
+        if sv is not None:
+            sv["lost_action"] = "every clamp control valve closed (the devices lock)"
+        out["supervisor"] = sv
         if sc["excitation.type"] == "regular":
             ref = steady_amplitude_m(
                 sc["excitation.amplitude_kn"] * 1e3,

@@ -117,7 +117,11 @@ SCHEMA: dict[str, Entry] = {
         0.5,
         "line tension supervisor: no load cell reading for this long fails safe",
     ),
-    "supervisor.recover_s": (non_negative(), 2.0, "line tension supervisor: degraded -> normal once clear this long"),
+    "supervisor.recover_s": (
+        non_negative(),
+        2.0,
+        "the supervisor (line tension, clamping): degraded -> normal once every warning is clear this long",
+    ),
     "supervisor.parted_fraction": (
         number(0.0, 1.0),
         0.25,

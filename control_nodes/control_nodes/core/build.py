@@ -191,8 +191,17 @@ def clamp_valve_from_params(p: Mapping[str, Any]) -> ClampValveController:
     return ClampValveController(float(p["open_diameter_m"]), float(p["close_start_s"]), float(p["close_end_s"]))
 
 
-SUPERVISOR_PARAMS: dict[str, Any] = {"fault_at_s": float}
+SUPERVISOR_PARAMS: dict[str, Any] = {"fault_at_s": float, "relief_pa": float, "recover_s": float}
 
 
-def supervisor_from_params(p: Mapping[str, Any]) -> ClampSupervisor:
-    return ClampSupervisor(fault_at_s=float(p["fault_at_s"]))
+def supervisor_from_params(
+    p: Mapping[str, Any], input_topics: tuple[str, ...] = (), max_input_age_s: float = 0.0
+) -> ClampSupervisor:
+    """The clamp supervisor of the node's parameters; the node adds the topics it watches for age."""
+    return ClampSupervisor(
+        fault_at_s=float(p["fault_at_s"]),
+        relief_pa=float(p["relief_pa"]),
+        recover_s=float(p["recover_s"]),
+        input_topics=input_topics,
+        max_input_age_s=max_input_age_s,
+    )

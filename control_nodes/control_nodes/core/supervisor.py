@@ -1,41 +1,115 @@
-"""Clamp supervisor: decides when the clamping system must go to its fail-safe (valves closed).
+"""Clamp supervisor (issue 11 item 4, the clamping system's): the supervisors' state machine
+(core/system_supervisor.py: NORMAL -> DEGRADED -> NORMAL, -> FAIL_SAFE latched) over the damper
+states, deciding when the clamping system must go to its fail-safe: every clamp control valve
+closed (the devices lock). The thesis's requirement (3.1, 2.6) is that a control failure leaves the
+clamp stiff, never loose.
 
-The thesis's requirement (3.1, 2.6) is that a control failure leaves the clamp stiff, never loose.
-The supervisor raises a latched fault on
-- an implausible damper state (a pressure, force or piston value that is not finite, or a negative
-  absolute pressure): the data the clamp control relies on can no longer be trusted;
-- an injected fault at a given sim time (`supervisor.fault_at_s`), the operator's stop or a failed
-  controller rehearsed in a HIL-style run.
-Every clamp valve node trips (closes, and stays closed) on the first faulted status it sees."""
+Its monitors, per side of the cargo (the damper states of that side's devices):
+- damper state: a pressure, force or piston value that is not finite fails safe (the data the
+  clamp control relies on can no longer be trusted);
+- damper pressure: a negative absolute pressure (min of P1, P2) fails safe;
+- the relief valve (1 -> 2): P1 - P2 past its setting warns (degraded: the relief valve opens, a
+  designed protection, reported);
+and over the run:
+- an injected fault at a given sim time (`supervisor.fault_at_s`: the operator's stop, or a failed
+  controller rehearsed in a HIL-style run) fails safe;
+- with max_input_age_s > 0: the age of the damper states it takes (an injected link fault,
+  hmr_runtime.link_faults) past it fails safe.
+Every clamp valve node trips (closes, and stays closed) on the first fail-safe status it sees.
+Not watched: the relative motion (the clamping graph has no position sensor) and the pistons'
+distance to their end stops."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+from .system_supervisor import FAIL_SAFE, Limit, SystemSupervisor
+
+CLAMP_SIDES = ("pos", "neg")
+
+
+def clamping_limits(
+    sides: Sequence[str],
+    *,
+    relief_pa: float = 0.0,
+    fault_at_s: float = -1.0,
+    input_topics: Sequence[str] = (),
+    max_input_age_s: float = 0.0,
+) -> list[Limit]:
+    """The clamping system's monitors (the module's list); relief_pa 0: not watched."""
+    if relief_pa < 0 or max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
+        raise ValueError("clamping_limits: relief_pa >= 0, and max_input_age_s > 0 to watch input_topics")
+    limits: list[Limit] = []
+    for s in sides:
+        limits += [
+            Limit(f"damper {s} state not finite", f"nonfinite:{s}", fault=0.5),
+            Limit(f"damper {s} negative absolute pressure", f"pmin:{s}", fault=0.0, below=True, unit=" Pa"),
+        ]
+        if relief_pa > 0:
+            limits.append(Limit(f"damper {s} at its relief (P1 - P2)", f"dp:{s}", warn=relief_pa, unit=" Pa"))
+    if fault_at_s >= 0:
+        limits.append(Limit(f"injected fault (supervisor.fault_at_s = {fault_at_s:g} s)", "injected", fault=0.5))
+    for topic in input_topics:
+        limits.append(Limit(f"input {topic} age", f"age:{topic}", fault=max_input_age_s, unit=" s"))
+    return limits
 
 
 @dataclass
 class ClampSupervisor:
     fault_at_s: float = -1.0  # injected fault time; negative: none
-    fault: bool = False
-    reason: str = ""
-    fault_time_s: float = math.nan
+    relief_pa: float = 0.0  # chamber 1's relief setting (0: not watched)
+    recover_s: float = 2.0
+    sides: tuple[str, ...] = CLAMP_SIDES
+    input_topics: tuple[str, ...] = ()
+    max_input_age_s: float = 0.0
+    supervisor: SystemSupervisor = field(init=False)
 
-    def check(self, t_s: float, damper_values: Iterable[tuple[str, float, float, float, float]]) -> bool:
-        """damper_values: per side (side id, P1 [Pa], P2 [Pa], piston position [m], device force [N]).
-        Returns True once faulted (latched)."""
-        if self.fault:
-            return True
+    def __post_init__(self) -> None:
+        limits = clamping_limits(
+            self.sides,
+            relief_pa=self.relief_pa,
+            fault_at_s=self.fault_at_s,
+            input_topics=self.input_topics,
+            max_input_age_s=self.max_input_age_s,
+        )
+        self.supervisor = SystemSupervisor(limits, recover_s=self.recover_s)
+
+    @property
+    def state(self) -> str:
+        return self.supervisor.state
+
+    @property
+    def fault(self) -> bool:
+        return self.supervisor.state == FAIL_SAFE
+
+    @property
+    def reason(self) -> str:
+        return self.supervisor.reason
+
+    @property
+    def fault_time_s(self) -> float:
+        return self.supervisor.fail_safe_time_s
+
+    def check(
+        self,
+        t_s: float,
+        damper_values: Iterable[tuple[str, float, float, float, float]],
+        ages_s: Mapping[str, float] | None = None,
+    ) -> bool:
+        """damper_values: per side (side id, P1 [Pa], P2 [Pa], piston position [m], device force [N]);
+        ages_s: topic -> the age of the message last taken on it. Returns True once failed safe
+        (latched)."""
+        r: dict[str, float] = {}
         for side, p1, p2, u, f in damper_values:
-            if not all(math.isfinite(v) for v in (p1, p2, u, f)):
-                return self._trip(t_s, f"side {side}: damper state not finite (P1 {p1}, P2 {p2}, u {u}, F {f})")
-            if p1 < 0.0 or p2 < 0.0:
-                return self._trip(t_s, f"side {side}: negative absolute pressure (P1 {p1:.0f} Pa, P2 {p2:.0f} Pa)")
-        if self.fault_at_s >= 0.0 and t_s >= self.fault_at_s:
-            return self._trip(t_s, f"injected fault (supervisor.fault_at_s = {self.fault_at_s:g} s)")
-        return False
-
-    def _trip(self, t_s: float, reason: str) -> bool:
-        self.fault, self.reason, self.fault_time_s = True, reason, t_s
-        return True
+            finite = all(math.isfinite(v) for v in (p1, p2, u, f))
+            r[f"nonfinite:{side}"] = 0.0 if finite else 1.0
+            if finite:
+                r[f"pmin:{side}"] = min(p1, p2)
+                r[f"dp:{side}"] = p1 - p2
+        if self.fault_at_s >= 0:
+            r["injected"] = 1.0 if t_s >= self.fault_at_s else 0.0
+        for topic, age in (ages_s or {}).items():
+            r[f"age:{topic}"] = float(age)
+        return self.supervisor.update(t_s, r) == FAIL_SAFE
