@@ -9,7 +9,7 @@ import json
 import math
 from typing import TYPE_CHECKING, Any
 
-from hmr_runtime.link_faults import LINK_KINDS, MAX_AGE_STEPS
+from hmr_runtime.link_faults import LINK_KINDS, max_age_ns
 from hmr_runtime.node_faults import NODE_KINDS
 from hmr_runtime.topics import (
     ACTUATOR_STATES,
@@ -172,6 +172,9 @@ SCHEMA: dict[str, Entry] = {
 }
 
 
+SIMULATOR = ("plant", "sensors")  # the simulator's nodes (a rehearsal replays them from the bag; no link faults)
+
+
 def node_specs(sc: Scenario) -> list[NodeSpec]:
     """Nodes in chain order (the order the plant's barrier names a missing answer in): the plant,
     the sensors, the estimator (every run but tension tracking), then the system's own nodes."""
@@ -292,10 +295,10 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         if mine:
             s.params["node_faults_json"] = json.dumps(mine)
     links = [(i, f) for i, f in enumerate(v["faults"]) if f["kind"] in LINK_KINDS]
-    for s in specs:  # a topic's faults, to every node that takes it (hmr_runtime.link_faults)
+    for s in specs:  # a topic's faults, to every control-stack node that takes it (hmr_runtime.link_faults)
+        if s.name in SIMULATOR:
+            continue
         takes = {t.name for t in s.subscribes}
-        if s is specs[0]:  # (the plant takes every answer, for its barrier: close_barrier)
-            takes |= {o.answer.name for o in specs[1:] if o.answer is not None}
         mine = [
             {
                 "kind": f["kind"],
@@ -310,15 +313,16 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         ]
         if mine:
             s.params["link_faults_json"] = json.dumps(
-                {"max_age_s": MAX_AGE_STEPS * sc.dt_s, "seed": v["seed"], "faults": mine}
+                {"max_age_ns": max_age_ns(sc.dt_s), "seed": v["seed"], "faults": mine}
             )
     return specs
 
 
 def link_topics(specs: list[NodeSpec]) -> set[str]:
-    """The topics a link fault may name: those a node of the graph takes (with a header stamp),
-    the plant's barrier answers included; not the clock, nor the run's own reports."""
-    out = {t.name for s in specs for t in s.subscribes} | {s.answer.name for s in specs[1:] if s.answer}
+    """The topics a link fault may name: those a node of the control stack takes (the links of a
+    rig's network; the simulator's own inputs are its physics, and a fault there would be hidden
+    by the sensors node's fresh stamps); not the clock, nor the run's own reports."""
+    out = {t.name for s in specs if s.name not in SIMULATOR for t in s.subscribes}
     return {t for t in out if t != CLOCK.name and not t.startswith("/hmr/")}
 
 

@@ -35,11 +35,11 @@ from hmr_runtime.node import message_type, stamp_ns
 
 from . import safeyaml
 from .bag_source import NAME as SOURCE
-from .graph import NodeSpec, node_specs
+from .graph import SIMULATOR, NodeSpec, node_specs
 from .recorder.bag import check_readable, read_raw, topic_counts
 from .scenario import Scenario, load
 
-FEEDING = ("plant", "sensors")  # the nodes a rehearsal replays from the bag
+FEEDING = SIMULATOR  # the nodes a rehearsal replays from the bag
 # Parameters of the plant that say how it runs, not what it computes (a rehearsal may change them)
 HOW_IT_RUNS = {"mode", "n_steps", "lockstep_timeout_s", "startup_timeout_s", "step_budget_s"}
 REPORTS = {T.LOCKSTEP_PROGRESS, T.LOCKSTEP_FAULT}  # (the source's own stepper publishes these)

@@ -130,7 +130,7 @@ def table_rows(s: dict[str, Any], ref_settled_max_m: float | None) -> list[tuple
             ("relief valve", "opened" if c["relief_valve_opened"] else "shut"),
             (
                 "supervisor",
-                f"FAULT at {c['supervisor_fault']['t_s']:.2f} s" if c.get("supervisor_fault") else "no fault",
+                f"FAIL-SAFE at {c['supervisor_fault']['t_s']:.2f} s" if c.get("supervisor_fault") else "no fail-safe",
             ),
         ]
     if "controller" in s:

@@ -277,10 +277,18 @@ def _check_consistency(v: dict[str, Any]) -> None:
                 f"faults[{i}] (supply_loss): the ideal supply only, not with a pressure bank (bank.volume_m3 = "
                 f"{v['bank.volume_m3']!r})"
             )
-        if f["kind"] == "message_delay" and not 0 < f["delay_s"] <= f["t_s"]:
+        if f["kind"] == "message_delay":
+            steps = f["delay_s"] * v["exchange_rate_hz"]
+            if not 0 < f["delay_s"] <= f["t_s"] or abs(steps - round(steps)) > 1e-9:
+                raise ScenarioError(
+                    f"faults[{i}].delay_s = {f['delay_s']!r}: must be a whole number of exchange steps (1 / "
+                    f"exchange_rate_hz = {1 / v['exchange_rate_hz']:g} s), > 0 and at most t_s = {f['t_s']!r} (a "
+                    "message from before the run cannot be delivered)"
+                )
+        if f["kind"] in LINK_KINDS and v["mode"] == "realtime":
             raise ScenarioError(
-                f"faults[{i}].delay_s = {f['delay_s']!r}: must be > 0 and at most t_s = {f['t_s']!r} (a message "
-                "from before the run cannot be delivered)"
+                f"faults[{i}] ({f['kind']}): a topic's faults are emulated in lockstep (a receiver sampling each "
+                "step); in --mode realtime the transport's own delays and losses are what /diagnostics measures"
             )
         if f["kind"] in LINK_KINDS:
             continue  # (its topic, one a node of the graph takes: checked in validate, once the graph is known)

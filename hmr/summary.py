@@ -393,19 +393,25 @@ def within_limit_from_s(t: np.ndarray, x: np.ndarray, limit_m: float = LIMIT_M) 
 
 
 def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
-    """The first faulted /supervisor/status of the bag: {t_s, reason}, or None."""
+    """The first faulted /supervisor/status of the bag: {t_s, reason}, or None. (A supervisor with
+    a state machine says "fail_safe: <reason>": the reason is what follows.)"""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
     for m in read_raw(bag_dir, {T.SUPERVISOR_STATUS.name}):
         msg = deserialize_message(m.data, DiagnosticArray)
         bad = [st for st in msg.status if st.level >= DiagnosticStatus.ERROR]
         if bad:
-            return {"t_s": stamp_ns(msg.header.stamp) / 1e9, "reason": "; ".join(st.message for st in bad)}
+            why = [
+                st.message.split(": ", 1)[-1] if any(kv.key == "state" for kv in st.values) else st.message
+                for st in bad
+            ]
+            return {"t_s": stamp_ns(msg.header.stamp) / 1e9, "reason": "; ".join(why)}
     return None
 
 
 def supervision(bag_dir: str | Path, dt_s: float, n_steps: int) -> dict[str, Any] | None:
-    """The line tension supervisor's statuses in the bag (control_nodes.system_supervisor_node):
+    """A supervisor's statuses in the bag (its state machine: the line tension supervisor's, the
+    clamp supervisor's):
     the steps in each state, what warned, its fail-safe {t_s, reason} (None: none), and lost_at_s:
     the step after its last status when its statuses stop before the run's last step (the node
     lost: the valves closed on it); None without a status."""
@@ -426,11 +432,7 @@ def supervision(bag_dir: str | Path, dt_s: float, n_steps: int) -> dict[str, Any
             if state == "degraded":
                 warned |= {part.split(" warning")[0] for part in st.message.split(": ", 1)[1].split("; ")}
             elif state == "fail_safe" and fail_safe is None:
-                fail_safe = {
-                    "t_s": stamp_ns(msg.header.stamp) / 1e9,
-                    "reason": st.message.split(": ", 1)[1],
-                    "action": {kv.key: kv.value for kv in st.values}.get("action", ""),
-                }
+                fail_safe = {"t_s": stamp_ns(msg.header.stamp) / 1e9, "reason": st.message.split(": ", 1)[1]}
     if not sum(steps.values()):
         return None
     dt_ns = round(dt_s * 1e9)
@@ -451,12 +453,13 @@ def supervision_text(sv: dict[str, Any]) -> str:
     if sv["warned"]:
         text += f" ({', '.join(sv['warned'])})"
     fs = sv["fail_safe"]
-    lost_action = sv.get("lost_action", "valves closed and holding, allocator at the pretension")
+    # (what the system then does, in short: a system's summary sets its own - the clamping's)
+    action = sv.get("action", "valves closed and holding, allocator at the pretension")
     if sv.get("lost_at_s") is not None and fs is None:
-        return text + f"; LOST at {sv['lost_at_s']:.2f} s - {lost_action}"
+        return text + f"; LOST at {sv['lost_at_s']:.2f} s - {action}"
     if fs is None:
         return text + "; no fail-safe"
-    return text + f"; FAIL-SAFE at {fs['t_s']:.2f} s: {fs['reason']} - {fs.get('action') or lost_action}"
+    return text + f"; FAIL-SAFE at {fs['t_s']:.2f} s: {fs['reason']} - {action}"
 
 
 def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, Any]:
@@ -589,7 +592,7 @@ def format_summary(s: dict[str, Any]) -> str:
         if s.get("supervisor") is None:  # (a bag of an older clamp supervisor: no state machine)
             rows.append(
                 "  supervisor        "
-                + (f"FAULT at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fault")
+                + (f"FAIL-SAFE at {sf['t_s']:.2f} s: {sf['reason']} - clamp valves closed" if sf else "no fail-safe")
             )
     if s.get("supervisor") is not None:
         rows.append("supervisor          " + supervision_text(s["supervisor"]))

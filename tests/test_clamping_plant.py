@@ -143,3 +143,17 @@ def test_sensitivity_to_the_piston_mass_is_small(mass_kg):
         return p.position_m
 
     assert push(mass_kg) == pytest.approx(push(5000.0), rel=0.02)
+
+
+def test_clamp_supervisor_fails_safe_on_a_side_it_does_not_know_or_a_side_gone_quiet_naming_the_values():
+    ok = [("pos", 6.4e5, 6.4e5, 0.1, 2e6), ("neg", 6.4e5, 6.4e5, 0.1, 2e6)]
+    s = ClampSupervisor()
+    assert s.check(1.0, [*ok, ("left", -5.0, 6.4e5, 0.1, 2e6)])  # (a hardware driver's own ids: not judged blind)
+    assert "damper states of a side it does not know" in s.reason and "'left'" in s.reason
+    s = ClampSupervisor(side_timeout_s=0.5)
+    assert not any(s.check(t, ok) for t in (0.0, 0.05, 0.1))
+    assert not s.check(0.6, ok[:1])  # (neg last seen at 0.1 s: 0.5 s, not past it)
+    assert s.check(0.65, ok[:1]) and "damper neg: no state for 0.55 s" in s.reason
+    s = ClampSupervisor()
+    assert s.check(2.0, [ok[0], ("neg", 6.4e5, float("inf"), 0.1, 2e6)])
+    assert "damper neg state not finite (side neg: P1 640000.0, P2 inf" in s.reason

@@ -15,7 +15,7 @@ from conftest import REPO
 from hmr import faultcat, scenario
 from hmr_runtime import link_faults
 from hmr_runtime import topics as T
-from hmr_runtime.link_faults import MAX_AGE_STEPS
+from hmr_runtime.link_faults import LINK_KINDS, MAX_AGE_STEPS
 
 ALL = sorted((REPO / "ros_ws" / "scenarios" / "faults").glob("*.yaml"))
 # (a node's crash or hang needs its process: through the DDS graph, tests/dds/test_node_faults_graph.py)
@@ -57,7 +57,7 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         "line_break": 2 * dt,  # (parted over the step from t_s: the next two readings are 0 - one is noise)
         "supply_loss": dt,  # (the next actuator states carry the supply pressure)
         # a link fault: the first message older than two control periods (hmr_runtime.link_faults)
-        "message_delay": 0.0,  # (delayed by more than that: the first delayed message)
+        "message_delay": MAX_AGE_STEPS * dt,  # (as it starts nothing new comes: held since the step before)
         "topic_blackout": MAX_AGE_STEPS * dt,  # (held since the step before the start)
         "message_loss": _first_stale_s(sc, dt),
     }
@@ -69,6 +69,8 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + 1e-9, o  # (held its persistence)
     else:
         assert o.fail_safe_s <= bound[kind] + 1e-9, o
+    if kind in LINK_KINDS:  # (and for the reason it is there for: that topic's age)
+        assert f"input {sc['faults'][0]['topic']} age fault" in o.fail_safe_reason, o
     assert o.valves_closed and o.pretension_held, o
 
 

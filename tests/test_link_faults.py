@@ -37,7 +37,8 @@ def fault(kind: str, start: int, end: int | None, **kw) -> LinkFault:
 
 
 def feed(link: Link, steps: range) -> list[tuple[int, str, int]]:
-    """(step, which message it handed on, its age in steps) for each step's message."""
+    """(step, which message it handed on, its age in steps) for each step's message; checks that
+    what it hands on never goes back in time and that `repeated` says when it is the last again."""
     out = []
     for k in steps:
         m = msg(k * DT)
@@ -45,16 +46,30 @@ def feed(link: Link, steps: range) -> list[tuple[int, str, int]]:
         assert stamp_ns(got.stamp) == k * DT  # (always stamped now: the node's joins fire on it)
         assert (got is m) == (link.age_ns == 0)  # (a copy only when it is not this message)
         assert stamp_ns(m.stamp) == k * DT  # (the message given is never changed)
+        if out:
+            assert int(got.frame_id) >= int(out[-1][1])
+            assert link.repeated == (got.frame_id == out[-1][1])
         out.append((k, got.frame_id, link.age_ns // DT))
     return out
 
 
-def test_a_delayed_topic_hands_on_the_message_of_delay_earlier_with_its_age_then_catches_up():
+def test_a_delayed_topic_holds_as_the_delay_starts_then_hands_on_the_message_of_delay_earlier():
+    """A delay of 3 steps from step 10: nothing new comes for 3 steps (the last, 9, held: ages 1, 2,
+    3), then each step the message of 3 steps before; from step 15 the newest again."""
     link = Link([fault("message_delay", 10, 15, delay_ns=3 * DT)], 1, restamp)
     got = feed(link, range(20))
-    assert [a for _, _, a in got] == [0] * 10 + [3] * 5 + [0] * 5
-    assert all(int(w) == (k - 3) * DT for k, w, a in got if a)
+    assert [a for _, _, a in got] == [0] * 10 + [1, 2, 3, 3, 3] + [0] * 5
+    assert [int(w) // DT for _, w, _ in got[10:15]] == [9, 9, 9, 10, 11]
     assert link.delayed == 5 and link.lost == 0
+
+
+def test_two_delays_on_one_topic_each_take_their_own():
+    link = Link(
+        [fault("message_delay", 10, 20, delay_ns=DT), fault("message_delay", 30, 40, delay_ns=4 * DT)], 1, restamp
+    )
+    ages = [a for _, _, a in feed(link, range(45))]
+    assert ages[10:20] == [1] * 10 and ages[20:30] == [0] * 10
+    assert ages[30:40] == [1, 2, 3, 4, 4, 4, 4, 4, 4, 4] and ages[40:] == [0] * 5
 
 
 def test_a_blacked_out_topic_holds_its_last_message_and_ages_step_by_step():
@@ -86,19 +101,32 @@ def test_the_first_message_is_delivered_and_a_probability_of_0_loses_nothing():
 @pytest.mark.parametrize(
     "text, why",
     [
-        ("[]", "expected {max_age_s"),
-        ('{"max_age_s": 0, "seed": 1, "faults": []}', "max_age_s must be > 0"),
-        ('{"max_age_s": 0.1, "seed": -1, "faults": []}', "seed"),
-        ('{"max_age_s": 0.1, "seed": 1, "faults": [{"kind": "lag"}]}', "kind must be one of"),
+        ("[]", "expected exactly {max_age_ns"),
+        ('{"max_age_ns": 0, "seed": 1, "faults": []}', "max_age_ns must be an integer > 0"),
+        ('{"max_age_ns": 1e8, "seed": 1, "faults": []}', "max_age_ns must be an integer > 0"),
+        ('{"max_age_ns": 100, "seed": -1, "faults": []}', "seed"),
+        ('{"max_age_ns": 100, "seed": 1, "faults": [], "extra": 1}', "expected exactly"),
+        ('{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "lag"}]}', "kind must be one of"),
         (
-            '{"max_age_s": 0.1, "seed": 1, "faults": [{"kind": "message_loss", "topic": "/t", "index": 0, '
+            '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "message_loss", "topic": "/t", "index": 0, '
             '"start_s": 1, "params": {"probability": 2}}]}',
             "probability must be in 0 .. 1",
         ),
         (
-            '{"max_age_s": 0.1, "seed": 1, "faults": [{"kind": "message_delay", "topic": "t", "index": 0, '
+            '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "message_delay", "topic": "t", "index": 0, '
             '"start_s": 1, "params": {"delay_s": 1}}]}',
             "absolute topic",
+        ),
+        (
+            '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "topic_blackout", "topic": "/t", "index": 0, '
+            '"start_s": 1, "params": {}, "when": 2}]}',
+            "unknown keys ['when']",
+        ),
+        (
+            '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "topic_blackout", "topic": "/t", "index": 0, '
+            '"start_s": 1, "params": {}}, {"kind": "topic_blackout", "topic": "/t", "index": 0, "start_s": 3, '
+            '"params": {}}]}',
+            "of its own",
         ),
     ],
 )
@@ -112,6 +140,9 @@ def test_a_bad_link_faults_parameter_is_refused_naming_the_field(text, why):
     "fault, why",
     [
         ("{kind: topic_blackout, t_s: 15, topic: /sim/relative_motion}", "no node of this run's graph takes it"),
+        # (the simulator's own inputs are its physics: the sensors node would hide it with fresh stamps)
+        ("{kind: topic_blackout, t_s: 15, topic: /sim/line_states}", "no node of this run's graph takes it"),
+        ("{kind: message_delay, t_s: 15, topic: /estimator/state, delay_s: 0.07}", "a whole number of exchange steps"),
         ("{kind: topic_blackout, t_s: 15, topic: /nowhere}", "not a topic of the graph"),
         ("{kind: topic_blackout, t_s: 15, topic: /clock}", "latched or control topic"),
         ("{kind: message_delay, t_s: 1, topic: /estimator/state, delay_s: 2}", "at most t_s"),
@@ -123,6 +154,11 @@ def test_a_bad_link_fault_in_a_scenario_is_refused_naming_it(fault, why):
     with pytest.raises(ScenarioError) as e:
         scenario.load(BASE, [f"faults=[{fault}]"])
     assert why in str(e.value)
+
+
+def test_a_link_fault_in_real_time_is_refused_saying_why():
+    with pytest.raises(ScenarioError, match="emulated in lockstep"):
+        scenario.load(BASE, ["mode=realtime"])
 
 
 def test_a_valve_whose_commands_are_blacked_out_closes_while_they_are_stale_and_follows_them_after():
@@ -159,11 +195,30 @@ def test_the_link_faults_reach_every_node_that_takes_the_topic_and_no_other():
     specs = graph.node_specs(sc)
     given = {s.name: json.loads(s.params["link_faults_json"]) for s in specs if "link_faults_json" in s.params}
     takes = {s.name for s in specs if T.ESTIMATOR_STATE in s.subscribes}
-    takes.add(specs[0].name)  # (the plant: the estimator's answer, for its barrier)
-    assert set(given) == takes and takes >= {"allocator", "supervisor"} and "recorder" not in given
+    # (not the plant, which takes it for its barrier: the simulator's inputs are its physics)
+    assert set(given) == takes and takes >= {"allocator", "supervisor"} and "plant" not in given
     for g in given.values():
-        assert g["max_age_s"] == pytest.approx(MAX_AGE_STEPS * sc.dt_s) and g["seed"] == sc["seed"]
+        assert g["max_age_ns"] == MAX_AGE_STEPS * round(sc.dt_s * 1e9) and g["seed"] == sc["seed"]
         assert g["faults"] == [
             {"kind": "topic_blackout", "topic": T.ESTIMATOR_STATE.name, "index": 0, "start_s": 15, "end_s": 17,
              "params": {}}
         ]  # fmt: skip
+
+
+def test_a_held_position_sample_is_not_taken_twice_by_the_estimator():
+    """The position sensor samples every other exchange step (10 Hz of 20): blacked out for the one
+    step after a sample, the estimator gets that valid sample again, held (not yet stale) - and
+    must not fuse it a second time. Its every estimate is then the fault-free run's, bit for bit
+    (the step it lost carried no sample anyway)."""
+    topic = T.MEAS_POSITION.name
+    clean = inprocess.run_graph(scenario.load(BASE, ["faults=[]", "duration_s=16"]))
+    sent = inprocess.run_graph(
+        scenario.load(
+            BASE, [f"faults=[{{kind: topic_blackout, t_s: 15.05, duration_s: 0.05, topic: {topic}}}]", "duration_s=16"]
+        )
+    )
+    valid = {stamp_ns(m.header.stamp): m.valid for m in clean[topic]}
+    assert valid[15_000_000_000] and not valid[15_050_000_000]  # (a sample at 15.00 s, none at 15.05 s)
+    est = {stamp_ns(m.header.stamp): m for m in sent[T.ESTIMATOR_STATE.name]}
+    assert not est[15_050_000_000].measurement_used
+    assert [str(m) for m in sent[T.ESTIMATOR_STATE.name]] == [str(m) for m in clean[T.ESTIMATOR_STATE.name]]

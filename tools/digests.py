@@ -153,9 +153,12 @@ def main() -> int:
     )
     a = ap.parse_args()
     stored = json.loads(DIGESTS.read_text()) if DIGESTS.exists() else {}
-    chosen = sorted(SCENARIOS.glob(a.only))
+    chosen = sorted(p for p in SCENARIOS.glob(a.only) if p.is_file() and p.suffix == ".yaml")
     if not chosen:
-        print(f"--only {a.only!r}: no shipped scenario matches", file=sys.stderr)
+        print(f"--only {a.only!r}: no shipped scenario (ros_ws/scenarios/*.yaml) matches", file=sys.stderr)
+        return 2
+    if a.only != "*.yaml" and not (a.check_shipped or a.update_shipped):
+        print("--only goes with --check-shipped or --update-shipped", file=sys.stderr)
         return 2
     if a.check_shipped:
         import tempfile

@@ -63,8 +63,9 @@ class EstimatorNode(GraphNode):
             self.get_logger().warning(f"{self.join.dropped - dropped} step(s) dropped incomplete (an input lost)")
 
     def process(self, msg: PositionMeasurement, force_n: float) -> None:
-        # (a stale sample - an injected link fault holding or delaying it past the max age - is none)
-        sample = (msg.x_m, msg.y_m) if msg.valid and not self.stale(T.MEAS_POSITION.name) else None
+        # (a sample an injected link fault holds - taken already, or older than the max age - is none)
+        p = T.MEAS_POSITION.name
+        sample = (msg.x_m, msg.y_m) if msg.valid and not self.stale(p) and not self.repeated(p) else None
         est = self.core.step(sample, force_n)
         self.publish(T.ESTIMATE.name, self.odometry(msg, est))
         a = est.axis

@@ -12,7 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from hmr_msgs.msg import DamperStateArray
 
 from hmr_runtime import topics as T
-from hmr_runtime.link_faults import MAX_AGE_STEPS
+from hmr_runtime.link_faults import max_age_ns
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import FLOAT, ParamSpec
 
@@ -33,7 +33,7 @@ class SupervisorNode(GraphNode):
     def __init__(self) -> None:
         super().__init__("supervisor", PARAMS, managed=True)  # (armed; it judges, inactive too)
         # (the damper states watched for age, as the nodes' own guard: hmr_runtime.link_faults)
-        self.core = supervisor_from_params(self.p, (T.DAMPER_STATES.name,), MAX_AGE_STEPS * self.p["dt_s"])
+        self.core = supervisor_from_params(self.p, (T.DAMPER_STATES.name,), max_age_ns(self.p["dt_s"]) / 1e9)
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.DAMPER_STATES.name, DamperStateArray, self.on_dampers)
         # real time: its status joins its deadline statistics on /diagnostics (1 Hz, and recorded)

@@ -20,7 +20,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, ValveState
 
 from hmr_runtime import topics as T
-from hmr_runtime.link_faults import MAX_AGE_STEPS
+from hmr_runtime.link_faults import max_age_ns
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import BOOL, FLOAT, INT, STR, STRS, ParamSpec
 
@@ -86,7 +86,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         parted_below_n=p["parted_below_n"],
         parted_persist_s=p["dt_s"],  # (two readings in a row)
         input_topics=input_topics(p),
-        max_input_age_s=MAX_AGE_STEPS * p["dt_s"],  # (as the nodes' own guard)
+        max_input_age_s=max_age_ns(p["dt_s"]) / 1e9,  # (as the nodes' own guard)
     )
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
@@ -100,8 +100,8 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
     )
 
 
-def status_message(watch: LineTensionWatch, stamp: Any) -> DiagnosticArray:
-    return supervisor_status(watch.supervisor, STATUS_NAME, "line_tension", stamp)
+def status_message(watch: LineTensionWatch, stamp: Any, system: str = "line_tension") -> DiagnosticArray:
+    return supervisor_status(watch.supervisor, STATUS_NAME, system, stamp)
 
 
 class SystemSupervisorNode(GraphNode):
@@ -131,7 +131,8 @@ class SystemSupervisorNode(GraphNode):
         self.lost_topics: set[str] = set()  # (a lost driver's state topic: no longer watched for age)
         self.peers = self.watch_peer_processes()
         self.create_timer(0.2, self._watch_valves, clock=self._wall)
-        self.diagnostic_sources.append(lambda: list(status_message(self.watch, self._diag_stamp).status))
+        self.system = "line_tension" if self.p["cylinders"] else "line_tension_ideal"  # (its fail-safe action)
+        self.diagnostic_sources.append(lambda: list(status_message(self.watch, self._diag_stamp, self.system).status))
 
     def on_tensions(self, msg: LineStateArray) -> None:
         got = {line.name: line.tension_n for line in msg.lines if line.name in self.ids}
@@ -196,7 +197,7 @@ class SystemSupervisorNode(GraphNode):
                     self.get_logger().error(text)
                 else:
                     self.get_logger().info(text)
-            self.publish(STATUS_TOPIC, status_message(self.watch, stamp))
+            self.publish(STATUS_TOPIC, status_message(self.watch, stamp, self.system))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -140,7 +140,7 @@ class Clamping(System):
         # (its state machine's steps, what warned, its fail-safe: the summary's supervisor row)
         sv = supervision(bag_dir, sc.dt_s, sc.n_steps)
         if sv is not None:
-            sv["lost_action"] = "every clamp control valve closed (the devices lock)"
+            sv["action"] = "every clamp control valve closed (the devices lock)"
         out["supervisor"] = sv
         if sc["excitation.type"] == "regular":
             ref = steady_amplitude_m(

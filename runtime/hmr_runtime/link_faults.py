@@ -8,18 +8,24 @@ topic receives them (the network between the nodes, or a HIL rig's fieldbus).
 | message_loss | with the probability, nothing new: it keeps the last message it received |
 | topic_blackout | nothing new, at every message: it keeps the last message it received |
 
-Emulated at each subscriber (hmr_runtime.node.GraphNode, parameter link_faults_json), as a
-receiver that samples its inputs at each step sees its link: at every step it has a message -
-the one the link delivered last - whose age (now minus the stamp it was published with) the node
-knows. So a lockstep run does not stall on a lost message and repeats exactly: a message's loss
-is drawn from (seed, the fault's index, the message's stamp), the same for every subscriber. The
-message handed on is a copy stamped now (the step it is used in: a node's stamp joins fire on
-it); its age is kept beside it (Link.age_ns), and a node whose input is older than max_age_s
-treats the input as stale (the managed nodes: their safe output; the supervisor: a fault).
+Emulated at each subscriber of the control stack (hmr_runtime.node.GraphNode, parameter
+link_faults_json; not the simulator's plant and sensors nodes: their inputs are the physics, not
+a link), in lockstep, as a receiver that samples its inputs at each step sees its link: at every
+step it has a message - the one the link delivered last - whose age (now minus the stamp it was
+published with) the node knows, and whether it is one it had already (Link.repeated). So a
+lockstep run does not stall on a lost message and repeats exactly: a message's loss is drawn
+from (seed, the fault's index, the message's stamp), the same for every subscriber. The message
+handed on is a copy stamped now (the step it is used in: a node's stamp joins fire on it); its
+age is kept beside it (Link.age_ns), and a node whose input is older than max_age_ns (two
+exchange steps) treats the input as stale (the managed nodes: their safe output; the supervisor:
+a fault).
 
-A fault's window is [start, end) in integer nanoseconds of sim time, end none: to the end of the
-run; several on one topic: the first (in list order) whose window holds the message decides. The
-first message of a topic is always delivered (there is nothing older to keep). Pure."""
+A delay never goes back in time: as it starts, nothing newer than the last message comes for
+delay_s (the message held, its age growing a step at a time, to delay_s); as it ends, the
+receiver gets the newest again. A fault's window is [start, end) in integer nanoseconds of sim
+time, end none: to the end of the run; several on one topic: the first (in list order) whose
+window holds the message decides. The first message of a topic is always delivered (there is
+nothing older to keep). Pure."""
 
 from __future__ import annotations
 
@@ -43,6 +49,12 @@ MAX_DELAY_S = 10.0
 MAX_AGE_STEPS = 2
 
 
+def max_age_ns(dt_s: float) -> int:
+    """The age past which an input is stale, in integer nanoseconds (ages are whole steps of
+    round(dt_s * 1e9): compared as integers, 2 held steps are never past it at any rate)."""
+    return MAX_AGE_STEPS * int(round(dt_s * 1e9))
+
+
 @dataclass(frozen=True)
 class LinkFault:
     kind: str
@@ -64,40 +76,49 @@ def _number(f: dict[str, Any], key: str, where: str) -> float:
     return float(x)
 
 
-def parse(text: str) -> tuple[float, int, list[LinkFault]]:
-    """The link_faults_json parameter -> (max_age_s, seed, faults), every field checked (a
-    parameter file is input): {"max_age_s": s, "seed": n, "faults": [{kind, topic, index,
+FAULT_KEYS = {"kind", "topic", "index", "start_s", "end_s", "params"}
+
+
+def parse(text: str) -> tuple[int, int, list[LinkFault]]:
+    """The link_faults_json parameter -> (max_age_ns, seed, faults), every field checked (a
+    parameter file is input): {"max_age_ns": n, "seed": n, "faults": [{kind, topic, index,
     start_s, end_s, params}]}; empty: (0, 0, [])."""
     if not text:
-        return 0.0, 0, []
+        return 0, 0, []
     try:
         raw: Any = json.loads(text)
     except json.JSONDecodeError as e:
         raise ValueError(f"link_faults_json: not JSON ({e})") from None
-    if not isinstance(raw, dict) or not isinstance(raw.get("faults"), list):
-        raise ValueError("link_faults_json: expected {max_age_s, seed, faults: [...]}")
-    max_age = _number(raw, "max_age_s", "link_faults_json")
-    if max_age <= 0:
-        raise ValueError("link_faults_json: max_age_s must be > 0")
+    if (
+        not isinstance(raw, dict)
+        or not isinstance(raw.get("faults"), list)
+        or set(raw) != {"max_age_ns", "seed", "faults"}
+    ):
+        raise ValueError("link_faults_json: expected exactly {max_age_ns, seed, faults: [...]}")
+    max_age = raw["max_age_ns"]
+    if isinstance(max_age, bool) or not isinstance(max_age, int) or max_age <= 0:
+        raise ValueError("link_faults_json: max_age_ns must be an integer > 0")
     seed = raw.get("seed")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError("link_faults_json: seed must be an integer >= 0")
-    out = []
+    out: list[LinkFault] = []
     for i, f in enumerate(raw["faults"]):
         kind = f.get("kind") if isinstance(f, dict) else None
         if kind not in LINK_KINDS:
             raise ValueError(f"link_faults_json.faults[{i}]: kind must be one of {', '.join(LINK_KINDS)}")
         where = f"link_faults_json.faults[{i}] ({kind})"
+        if set(f) - FAULT_KEYS:
+            raise ValueError(f"{where}: unknown keys {sorted(set(f) - FAULT_KEYS)}")
         topic, index = f.get("topic"), f.get("index")
         if not isinstance(topic, str) or not topic.startswith("/"):
             raise ValueError(f"{where}: needs topic, an absolute topic name")
-        if isinstance(index, bool) or not isinstance(index, int) or index < 0:
-            raise ValueError(f"{where}: needs index, an integer >= 0")
+        if isinstance(index, bool) or not isinstance(index, int) or index < 0 or index in {g.index for g in out}:
+            raise ValueError(f"{where}: needs index, an integer >= 0 of its own")
         start = _number(f, "start_s", where)
         end = None if f.get("end_s") is None else _number(f, "end_s", where)
         if start < 0 or (end is not None and end <= start):
             raise ValueError(f"{where}: needs 0 <= start_s < end_s")
-        params = f.get("params") or {}
+        params = f.get("params", {})
         if not isinstance(params, dict) or set(params) != set(LINK_KINDS[kind]):
             raise ValueError(f"{where}: params must be exactly {list(LINK_KINDS[kind])}")
         delay = probability = 0.0
@@ -135,7 +156,9 @@ def lost(seed: int, index: int, stamp_ns: int, probability: float) -> bool:
 class Link:
     """One topic's faults at one subscriber: `take(stamp_ns, msg)` -> the message to hand on (msg
     itself outside every fault; else a copy, stamped stamp_ns, of the one the link delivers) and
-    sets `age_ns`, now minus the stamp of the message handed on. `restamp(msg, ns)` stamps a copy."""
+    sets `age_ns` (now minus the stamp it was published with), `repeated` (it is the message the
+    link delivered last, again) and `kind` (the fault acting, "" none). `restamp(msg, ns)` stamps
+    a copy."""
 
     def __init__(self, faults: list[LinkFault], seed: int, restamp: Any) -> None:
         if not faults or len({f.topic for f in faults}) != 1:
@@ -147,23 +170,31 @@ class Link:
         self._past: deque[tuple[int, Any]] = deque()  # (stamp, message): the last delay_ns of them
         self._last: tuple[int, Any] | None = None  # the last delivered (its own stamp, the message)
         self.age_ns = 0
+        self.repeated = False
+        self.kind = ""
         self.lost = 0  # messages lost (kept the last instead)
-        self.delayed = 0  # messages handed on late
+        self.delayed = 0  # messages handed on late (or the last again, as a delay starts)
 
     def take(self, stamp_ns: int, msg: Any) -> Any:
-        if self.delay_ns:
+        if self.delay_ns:  # (kept for the longest delay on the topic)
             self._past.append((stamp_ns, msg))
             while len(self._past) > 1 and self._past[1][0] <= stamp_ns - self.delay_ns:
                 self._past.popleft()
         f = next((f for f in self.faults if f.holds(stamp_ns)), None)
+        self.kind = "" if f is None else f.kind
         out: tuple[int, Any] = (stamp_ns, msg)
-        if f is not None and self._last is not None:
+        last = self._last
+        if f is not None and last is not None:
             if f.kind == "message_delay":
-                out = self._past[0]  # (the newest at or before now - delay; the oldest kept, early on)
-                self.delayed += out[0] < stamp_ns
+                cut = stamp_ns - f.delay_ns  # (this fault's delay: the newest published at or before it)
+                due = next((m for m in reversed(self._past) if m[0] <= cut), None)
+                # never back in time: as the delay starts, nothing newer than the last has come yet
+                out = due if due is not None and due[0] > last[0] else last
+                self.delayed += 1
             elif lost(self.seed, f.index, stamp_ns, 1.0 if f.kind == "topic_blackout" else f.probability):
-                out = self._last
+                out = last
                 self.lost += 1
+        self.repeated = last is not None and out[0] == last[0]
         self._last = out
         self.age_ns = stamp_ns - out[0]
         return msg if out[0] == stamp_ns else self.restamp(copy.deepcopy(out[1]), stamp_ns)

@@ -35,7 +35,7 @@ from rclpy.subscription import Subscription
 
 from . import auth, link_faults, memory, node_faults
 from .join import StampJoin
-from .lifecycle import FINALIZED, STATE_LABELS, Lifecycle
+from .lifecycle import ACTIVE, FINALIZED, STATE_LABELS, Lifecycle
 from .lifecycle import TRANSITIONS as LIFECYCLE_TRANSITIONS
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .timing import NodeTiming
@@ -322,12 +322,12 @@ class GraphNode(Node):
         # injected faults of the topics it takes (hmr_runtime.link_faults: delay, loss, blackout): one
         # Link per faulted topic, made as the node subscribes; an input older than the max age is stale
         self.declare_parameter(LINK_FAULTS_PARAM, "")
-        max_age_s, self._link_seed, self._link_faults = link_faults.parse(
+        self._link_max_age_ns, self._link_seed, self._link_faults = link_faults.parse(
             str(self.get_parameter(LINK_FAULTS_PARAM).value)
         )
-        self._link_max_age_ns = int(round(max_age_s * 1e9))
         self.links: dict[str, link_faults.Link] = {}
         self._stale: set[str] = set()
+        self._stale_episodes: dict[str, int] = {}  # topic -> times it went stale
         self.declare_parameter(BEST_EFFORT_PARAM, "")
         self.best_effort = {t for t in str(self.get_parameter(BEST_EFFORT_PARAM).value).split(",") if t}
         self.declare_parameter(DIAGNOSTICS_PARAM, 0.0)
@@ -516,13 +516,18 @@ class GraphNode(Node):
             out = link.take(t_ns, msg)
             if link.age_ns > self._link_max_age_ns and topic not in self._stale:
                 self._stale.add(topic)
-                self.get_logger().warning(
-                    f"input {topic} stale at {t_ns / 1e9:.3f} s: its message {link.age_ns / 1e9:.3f} s old, above "
-                    f"{self._link_max_age_ns / 1e9:.3f} s (an injected {faults[0].kind}): safe output while stale"
-                )
+                n = self._stale_episodes[topic] = self._stale_episodes.get(topic, 0) + 1
+                if n == 1:  # (the first time: a lossy link flips often; every time is in the stats)
+                    self.get_logger().warning(
+                        f"input {topic} stale at {t_ns / 1e9:.3f} s: its message {link.age_ns / 1e9:.3f} s old, "
+                        f"above {self._link_max_age_ns / 1e9:.3f} s (an injected {link.kind}): safe output while stale"
+                    )
             elif link.age_ns <= self._link_max_age_ns and topic in self._stale:
                 self._stale.discard(topic)
-                self.get_logger().info(f"input {topic} fresh again at {t_ns / 1e9:.3f} s")
+                if self._stale_episodes[topic] == 1:
+                    self.get_logger().info(f"input {topic} fresh again at {t_ns / 1e9:.3f} s")
+                if not self._stale and self.lifecycle is not None and self.lifecycle.active:
+                    self.on_lifecycle("activate", ACTIVE)  # (bumpless, as on activation: a fresh controller)
             callback(out)
 
         return linked
@@ -536,6 +541,11 @@ class GraphNode(Node):
     def stale(self, topic: str) -> bool:
         """Is the last message taken on topic older than the max age (an injected link fault)?"""
         return topic in self._stale
+
+    def repeated(self, topic: str) -> bool:
+        """Is the last message taken on topic one it had taken already (held by a link fault)?"""
+        link = self.links.get(topic)
+        return link is not None and link.repeated
 
     def _node_fault_due(self, msg: Any) -> None:
         """Before an output stamped at or after an injected node fault's start (so every output of the
@@ -752,7 +762,10 @@ class GraphNode(Node):
         if self.timing is not None:  # (real time: its processing time and output period)
             stats["timing"] = self.timing.stats()
         if self.links:  # (injected link faults: what each faulted input lost and got late)
-            stats["links"] = {t: {"lost": k.lost, "delayed": k.delayed} for t, k in self.links.items()}
+            stats["links"] = {
+                t: {"lost": k.lost, "delayed": k.delayed, "stale_episodes": self._stale_episodes.get(t, 0)}
+                for t, k in self.links.items()
+            }
         (d / f"{self.get_name()}.json").write_text(json.dumps({**stats, **self.extra_stats()}, indent=1))
 
     def extra_stats(self) -> dict[str, Any]:

@@ -322,6 +322,9 @@ def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the
         s["clamping"]["supervisor_fault"]["t_s"] == 25.0 and "injected" in s["clamping"]["supervisor_fault"]["reason"]
     )
     assert s["settled_max_abs_m"] < 0.15
+    # the clamp supervisor's state machine (issue 11 item 4): normal to the fault, then fail-safe (latched)
+    sv = s["supervisor"]
+    assert sv["fail_safe"]["t_s"] == 25.0 and sv["steps"]["fail_safe"] == round((60 - 25) * 20) + 1, sv
     sc = scenario.load(bag / "scenario.yaml")
     ref = inprocess.run(sc)
     y = summary.series(bag, T.RELATIVE_MOTION.name, {"y": lambda m: m.pose.pose.position.y})["y"]
@@ -347,7 +350,7 @@ def test_clamping_scenario_end_to_end_over_dds_and_a_supervisor_fault_closes_the
     for name in ("envelope", "damper_characteristic", "damper_force", "pressures", "summary"):
         png = bag / "report" / f"report_{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
-    assert "FAULT at 25.00 s" in rc.stdout and f"{s['clamping']['peak_device_force_kn']:.0f} kN" in rc.stdout
+    assert "FAIL-SAFE at 25.00 s" in rc.stdout and f"{s['clamping']['peak_device_force_kn']:.0f} kN" in rc.stdout
 
 
 def stepped_past(bag: Path, step: int) -> bool:

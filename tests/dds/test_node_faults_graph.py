@@ -36,15 +36,16 @@ def test_a_hung_allocator_is_named_with_its_topic_and_step_and_the_bag_is_comple
     assert o.recording_dropped == {}, o  # (the recording check: nothing published is missing)
 
 
-def test_a_lossy_topic_through_the_graph_is_the_in_process_run_bit_for_bit():
-    """A link fault (hmr_runtime.link_faults) is applied by each subscriber, from seeded draws: the
-    catalogue's lossy valve-state topic through the DDS graph gives the in-process run's valve
-    states and supervisor statuses exactly - its fail-safe included (the step its first message
-    older than two control periods is judged)."""
+@pytest.mark.parametrize("kind", ["message_loss", "message_delay", "topic_blackout"])
+def test_a_topic_fault_through_the_graph_is_the_in_process_run_bit_for_bit(kind):
+    """A link fault (hmr_runtime.link_faults) is applied by each subscriber, from seeded draws: each
+    catalogue topic fault through the DDS graph (shortened to 17 s) gives the in-process run's
+    valve states, setpoints and supervisor statuses exactly - its fail-safe included (the step its
+    first message older than two control periods is judged) - and the recording is complete."""
     from hmr import inprocess
     from hmr_runtime import topics as T
 
-    sc = scenario.load(CATALOGUE / "message_loss.yaml", ["duration_s=18"])
+    sc = scenario.load(CATALOGUE / f"{kind}.yaml", ["duration_s=17"])
     graph, stopped, dropped = faultcat._through_graph(sc)
     assert stopped == "" and dropped == {}, (stopped, dropped)
     here = inprocess.run_graph(sc)
@@ -56,5 +57,6 @@ def test_a_lossy_topic_through_the_graph_is_the_in_process_run_bit_for_bit():
 
     for topic in (T.SUPERVISOR_STATUS.name, T.valve_state("front_1").name, T.SETPOINTS.name):
         assert [content(m) for m in graph[topic]] == [content(m) for m in here[topic]], topic
-    assert any(m.status[0].message.startswith("fail_safe: input /valves/front_1/state age") for m in graph[
+    topic = sc["faults"][0]["topic"]
+    assert any(m.status[0].message.startswith(f"fail_safe: input {topic} age") for m in graph[
         T.SUPERVISOR_STATUS.name])  # fmt: skip

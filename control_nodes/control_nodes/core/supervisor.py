@@ -6,7 +6,8 @@ clamp stiff, never loose.
 
 Its monitors, per side of the cargo (the damper states of that side's devices):
 - damper state: a pressure, force or piston value that is not finite fails safe (the data the
-  clamp control relies on can no longer be trusted);
+  clamp control relies on can no longer be trusted), and so does a side whose states stop coming
+  for side_timeout_s (a heartbeat) or a state of a side it does not know;
 - damper pressure: a negative absolute pressure (min of P1, P2) fails safe;
 - the relief valve (1 -> 2): P1 - P2 past its setting warns (degraded: the relief valve opens, a
   designed protection, reported);
@@ -25,7 +26,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from .system_supervisor import FAIL_SAFE, Limit, SystemSupervisor
+from .system_supervisor import FAIL_SAFE, Heartbeat, Limit, SystemSupervisor
 
 CLAMP_SIDES = ("pos", "neg")
 
@@ -41,16 +42,23 @@ def clamping_limits(
     """The clamping system's monitors (the module's list); relief_pa 0: not watched."""
     if relief_pa < 0 or max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
         raise ValueError("clamping_limits: relief_pa >= 0, and max_input_age_s > 0 to watch input_topics")
-    limits: list[Limit] = []
+    limits: list[Limit] = [Limit("unknown side", "unknown", fault=0.5, say="damper states of a side it does not know")]
     for s in sides:
         limits += [
-            Limit(f"damper {s} state not finite", f"nonfinite:{s}", fault=0.5),
+            Limit(f"damper {s} state", f"nonfinite:{s}", fault=0.5, say=f"damper {s} state not finite"),
             Limit(f"damper {s} negative absolute pressure", f"pmin:{s}", fault=0.0, below=True, unit=" Pa"),
         ]
         if relief_pa > 0:
             limits.append(Limit(f"damper {s} at its relief (P1 - P2)", f"dp:{s}", warn=relief_pa, unit=" Pa"))
     if fault_at_s >= 0:
-        limits.append(Limit(f"injected fault (supervisor.fault_at_s = {fault_at_s:g} s)", "injected", fault=0.5))
+        limits.append(
+            Limit(
+                "injected fault",
+                "injected",
+                fault=0.5,
+                say=f"injected fault (supervisor.fault_at_s = {fault_at_s:g} s)",
+            )
+        )
     for topic in input_topics:
         limits.append(Limit(f"input {topic} age", f"age:{topic}", fault=max_input_age_s, unit=" s"))
     return limits
@@ -64,6 +72,7 @@ class ClampSupervisor:
     sides: tuple[str, ...] = CLAMP_SIDES
     input_topics: tuple[str, ...] = ()
     max_input_age_s: float = 0.0
+    side_timeout_s: float = 0.5  # a side's damper states not updated this long (sim time): a fault
     supervisor: SystemSupervisor = field(init=False)
 
     def __post_init__(self) -> None:
@@ -74,7 +83,8 @@ class ClampSupervisor:
             input_topics=self.input_topics,
             max_input_age_s=self.max_input_age_s,
         )
-        self.supervisor = SystemSupervisor(limits, recover_s=self.recover_s)
+        beats = [Heartbeat(f"damper {s}", f"nonfinite:{s}", self.side_timeout_s, what="state") for s in self.sides]
+        self.supervisor = SystemSupervisor(limits, beats, recover_s=self.recover_s)
 
     @property
     def state(self) -> str:
@@ -101,15 +111,26 @@ class ClampSupervisor:
         """damper_values: per side (side id, P1 [Pa], P2 [Pa], piston position [m], device force [N]);
         ages_s: topic -> the age of the message last taken on it. Returns True once failed safe
         (latched)."""
-        r: dict[str, float] = {}
+        r: dict[str, float] = {"unknown": 0.0}
+        bad: list[str] = []
         for side, p1, p2, u, f in damper_values:
+            if side not in self.sides:
+                r["unknown"] = 1.0
+                bad.append(f"side {side!r}, not one of {', '.join(self.sides)}")
+                continue
             finite = all(math.isfinite(v) for v in (p1, p2, u, f))
             r[f"nonfinite:{side}"] = 0.0 if finite else 1.0
             if finite:
                 r[f"pmin:{side}"] = min(p1, p2)
                 r[f"dp:{side}"] = p1 - p2
+            else:
+                bad.append(f"side {side}: P1 {p1}, P2 {p2}, u {u}, F {f}")
         if self.fault_at_s >= 0:
             r["injected"] = 1.0 if t_s >= self.fault_at_s else 0.0
         for topic, age in (ages_s or {}).items():
             r[f"age:{topic}"] = float(age)
-        return self.supervisor.update(t_s, r) == FAIL_SAFE
+        was = self.supervisor.state
+        now = self.supervisor.update(t_s, r)
+        if now == FAIL_SAFE and was != FAIL_SAFE and bad:  # (the values that made it, in its reason)
+            self.supervisor.reason += f" ({'; '.join(bad)})"
+        return now == FAIL_SAFE

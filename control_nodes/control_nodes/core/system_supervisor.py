@@ -15,9 +15,9 @@ over what the control side can read, and the state machine they drive.
 - The **fail-safe action** is each system's own (FAIL_SAFE_ACTIONS): the nodes that act on it are
   the valves and the allocator; this core only decides and says why.
 
-The line tension systems run it (LineTensionWatch, in control_nodes.system_supervisor_node); the
-clamping system keeps its own supervisor (core/supervisor.py). Its tests:
-tests/test_system_supervisor.py."""
+The line tension systems run it (LineTensionWatch, in control_nodes.system_supervisor_node), the
+clamping system too (core/supervisor.py, over the damper states). Its tests:
+tests/test_system_supervisor.py, tests/test_clamping_plant.py."""
 
 from __future__ import annotations
 
@@ -56,6 +56,7 @@ class Limit:
     warn_persist_s: float = 0.0
     fault_persist_s: float = 0.0
     unit: str = ""
+    say: str = ""  # a yes/no monitor's own words, in place of "<name> fault: <value> above <level>"
 
     def __post_init__(self) -> None:
         if self.warn is None and self.fault is None:
@@ -85,6 +86,7 @@ class Heartbeat:
     name: str
     key: str
     timeout_s: float
+    what: str = ""  # what is missing, in the alarm's words (default: the key)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.timeout_s) and self.timeout_s > 0.0):
@@ -167,6 +169,9 @@ class SystemSupervisor:
                         # (a fault level not yet held for its persistence warns, against that level)
                         bound = lim.fault if level == 2 or lim.warn is None else lim.warn
                         rel = "below" if lim.below else "above"
+                        if lim.say:
+                            out.append(Alarm(lim.name, level, since, v, lim.say))
+                            continue
                         out.append(
                             Alarm(
                                 lim.name,
@@ -184,7 +189,9 @@ class SystemSupervisor:
         for hb in self.heartbeats:
             last = self._seen.get(hb.key, self._started_s if self._started_s is not None else t_s)
             if t_s - last > hb.timeout_s:
-                out.append(Alarm(hb.name, 2, last, t_s - last, f"{hb.name}: no {hb.key} for {t_s - last:.3g} s"))
+                out.append(
+                    Alarm(hb.name, 2, last, t_s - last, f"{hb.name}: no {hb.what or hb.key} for {t_s - last:.3g} s")
+                )
         return out
 
     def _go(self, t_s: float, to: str, why: str) -> None:
