@@ -9,7 +9,7 @@ import json
 import math
 from typing import TYPE_CHECKING, Any
 
-from hmr_runtime.link_faults import LINK_KINDS, max_age_ns
+from hmr_runtime.link_faults import LINK_KINDS, max_age_ns, on_grid
 from hmr_runtime.node_faults import NODE_KINDS
 from hmr_runtime.topics import (
     ACTUATOR_STATES,
@@ -299,14 +299,17 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         if s.name in SIMULATOR:
             continue
         takes = {t.name for t in s.subscribes}
-        mine = [
+        dt_ns, rate = int(round(sc.dt_s * 1e9)), v["exchange_rate_hz"]
+        mine = [  # (in integer nanoseconds on the steps' grid: hmr_runtime.link_faults.on_grid)
             {
                 "kind": f["kind"],
                 "topic": f["topic"],
                 "index": i,
-                "start_s": f["t_s"],
-                "end_s": f["t_s"] + f["duration_s"] if "duration_s" in f else None,
-                "params": {k: f[k] for k in LINK_KINDS[f["kind"]]},
+                "start_ns": on_grid(f["t_s"], dt_ns, rate),
+                "end_ns": on_grid(f["t_s"] + f["duration_s"], dt_ns, rate) if "duration_s" in f else None,
+                "params": {"delay_ns": round(f["delay_s"] * rate) * dt_ns}
+                if f["kind"] == "message_delay"
+                else {k: f[k] for k in LINK_KINDS[f["kind"]]},
             }
             for i, f in links
             if f["topic"] in takes

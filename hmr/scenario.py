@@ -279,11 +279,15 @@ def _check_consistency(v: dict[str, Any]) -> None:
             )
         if f["kind"] == "message_delay":
             steps = f["delay_s"] * v["exchange_rate_hz"]
-            if not 0 < f["delay_s"] <= f["t_s"] or abs(steps - round(steps)) > 1e-9:
+            if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
                 raise ScenarioError(
-                    f"faults[{i}].delay_s = {f['delay_s']!r}: must be a whole number of exchange steps (1 / "
-                    f"exchange_rate_hz = {1 / v['exchange_rate_hz']:g} s), > 0 and at most t_s = {f['t_s']!r} (a "
-                    "message from before the run cannot be delivered)"
+                    f"faults[{i}].delay_s = {f['delay_s']!r}: must be a whole number (>= 1) of exchange steps "
+                    f"(1 / exchange_rate_hz = {1 / v['exchange_rate_hz']:g} s)"
+                )
+            if f["delay_s"] > f["t_s"]:
+                raise ScenarioError(
+                    f"faults[{i}].delay_s = {f['delay_s']!r}: at most t_s = {f['t_s']!r} (a message from before the "
+                    "run cannot be delivered)"
                 )
         if f["kind"] in LINK_KINDS and v["mode"] == "realtime":
             raise ScenarioError(

@@ -157,3 +157,25 @@ def test_clamp_supervisor_fails_safe_on_a_side_it_does_not_know_or_a_side_gone_q
     s = ClampSupervisor()
     assert s.check(2.0, [ok[0], ("neg", 6.4e5, float("inf"), 0.1, 2e6)])
     assert "damper neg state not finite (side neg: P1 640000.0, P2 inf" in s.reason
+
+
+def test_clamp_supervisor_judges_the_worst_of_several_states_of_one_side():
+    """A hardware driver may publish one state per device under its side's id: one bad device is
+    enough (the last state of a side must not hide an earlier one)."""
+    ok = [("pos", 6.4e5, 6.4e5, 0.1, 2e6), ("neg", 6.4e5, 6.4e5, 0.1, 2e6)]
+    assert ClampSupervisor().check(0.0, [("pos", float("nan"), 6.4e5, 0.1, 2e6), *ok])
+    assert ClampSupervisor().check(0.0, [("neg", -1.0, 6.4e5, 0.1, 2e6), *ok])
+    s = ClampSupervisor(relief_pa=300e5)
+    assert not s.check(0.0, [("pos", 310e5, 6.4e5, 0.1, 2e6), *ok]) and s.state == "degraded"
+
+
+def test_each_supervisor_status_names_its_own_system_s_fail_safe_action():
+    from control_nodes.core.system_supervisor import FAIL_SAFE_ACTIONS, Limit, SystemSupervisor
+    from control_nodes.status import supervisor_status
+
+    sup = SystemSupervisor([Limit("x", "x", fault=1.0)])
+    sup.update(1.0, {"x": 2.0})
+    for system in ("line_tension", "line_tension_ideal", "clamping"):
+        (st,) = supervisor_status(sup, "s", system, None).status
+        values = {kv.key: kv.value for kv in st.values}
+        assert st.level == st.ERROR and values["state"] == "fail_safe" and values["action"] == FAIL_SAFE_ACTIONS[system]

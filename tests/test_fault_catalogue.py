@@ -29,9 +29,10 @@ def _first_stale_s(sc, dt: float) -> float | None:
     (f,) = sc["faults"]
     if f["kind"] != "message_loss":
         return None
-    run = 0
+    run, dt_ns = 0, round(dt * 1e9)
+    start_ns = link_faults.on_grid(f["t_s"], dt_ns, sc["exchange_rate_hz"])  # (the stamps the draws are of)
     for k in range(round(f["duration_s"] / dt)):
-        run = run + 1 if link_faults.lost(sc["seed"], 0, round((f["t_s"] + k * dt) * 1e9), f["probability"]) else 0
+        run = run + 1 if link_faults.lost(sc["seed"], 0, start_ns + k * dt_ns, f["probability"]) else 0
         if run > MAX_AGE_STEPS:
             valve_state = f["topic"] in {T.valve_state(a).name for a in sc.actuator_ids}
             return k * dt + (dt if valve_state else 0.0)
@@ -69,7 +70,8 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + 1e-9, o  # (held its persistence)
     else:
         assert o.fail_safe_s <= bound[kind] + 1e-9, o
-    if kind in LINK_KINDS:  # (and for the reason it is there for: that topic's age)
+    if kind in LINK_KINDS:  # (exactly that step - not earlier either - and for that topic's age)
+        assert o.fail_safe_s == pytest.approx(bound[kind], abs=1e-9), o
         assert f"input {sc['faults'][0]['topic']} age fault" in o.fail_safe_reason, o
     assert o.valves_closed and o.pretension_held, o
 

@@ -109,22 +109,22 @@ def test_the_first_message_is_delivered_and_a_probability_of_0_loses_nothing():
         ('{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "lag"}]}', "kind must be one of"),
         (
             '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "message_loss", "topic": "/t", "index": 0, '
-            '"start_s": 1, "params": {"probability": 2}}]}',
+            '"start_ns": 1, "params": {"probability": 2}}]}',
             "probability must be in 0 .. 1",
         ),
         (
             '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "message_delay", "topic": "t", "index": 0, '
-            '"start_s": 1, "params": {"delay_s": 1}}]}',
+            '"start_ns": 1, "params": {"delay_ns": 1}}]}',
             "absolute topic",
         ),
         (
             '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "topic_blackout", "topic": "/t", "index": 0, '
-            '"start_s": 1, "params": {}, "when": 2}]}',
+            '"start_ns": 1, "params": {}, "when": 2}]}',
             "unknown keys ['when']",
         ),
         (
             '{"max_age_ns": 100, "seed": 1, "faults": [{"kind": "topic_blackout", "topic": "/t", "index": 0, '
-            '"start_s": 1, "params": {}}, {"kind": "topic_blackout", "topic": "/t", "index": 0, "start_s": 3, '
+            '"start_ns": 1, "params": {}}, {"kind": "topic_blackout", "topic": "/t", "index": 0, "start_ns": 3, '
             '"params": {}}]}',
             "of its own",
         ),
@@ -142,7 +142,10 @@ def test_a_bad_link_faults_parameter_is_refused_naming_the_field(text, why):
         ("{kind: topic_blackout, t_s: 15, topic: /sim/relative_motion}", "no node of this run's graph takes it"),
         # (the simulator's own inputs are its physics: the sensors node would hide it with fresh stamps)
         ("{kind: topic_blackout, t_s: 15, topic: /sim/line_states}", "no node of this run's graph takes it"),
-        ("{kind: message_delay, t_s: 15, topic: /estimator/state, delay_s: 0.07}", "a whole number of exchange steps"),
+        (
+            "{kind: message_delay, t_s: 15, topic: /estimator/state, delay_s: 0.07}",
+            "a whole number (>= 1) of exchange steps",
+        ),
         ("{kind: topic_blackout, t_s: 15, topic: /nowhere}", "not a topic of the graph"),
         ("{kind: topic_blackout, t_s: 15, topic: /clock}", "latched or control topic"),
         ("{kind: message_delay, t_s: 1, topic: /estimator/state, delay_s: 2}", "at most t_s"),
@@ -200,9 +203,40 @@ def test_the_link_faults_reach_every_node_that_takes_the_topic_and_no_other():
     for g in given.values():
         assert g["max_age_ns"] == MAX_AGE_STEPS * round(sc.dt_s * 1e9) and g["seed"] == sc["seed"]
         assert g["faults"] == [
-            {"kind": "topic_blackout", "topic": T.ESTIMATOR_STATE.name, "index": 0, "start_s": 15, "end_s": 17,
-             "params": {}}
+            {"kind": "topic_blackout", "topic": T.ESTIMATOR_STATE.name, "index": 0, "start_ns": 15 * 10**9,
+             "end_ns": 17 * 10**9, "params": {}}
         ]  # fmt: skip
+
+
+@pytest.mark.parametrize("rate", [15, 20, 30, 60, 120])
+def test_a_delay_and_the_max_age_are_whole_steps_at_any_rate(rate):
+    """At rates whose period is not a whole number of nanoseconds (15, 30, 60, 120 Hz) the stamps
+    are k x round(dt): a delay of n steps is n steps (not n + 1), two held steps are not stale, a
+    window starts at its step."""
+    from hmr import graph
+
+    n = 3
+    sc = scenario.load(
+        BASE,
+        [
+            f"exchange_rate_hz={rate}",
+            "sensors.position_rate_hz=5",
+            f"faults=[{{kind: message_delay, t_s: 15, duration_s: 1, topic: {T.ESTIMATOR_STATE.name}, "
+            f"delay_s: {n / rate!r}}}]",
+        ],
+    )
+    dt_ns = round(1e9 / rate)
+    spec = next(s for s in graph.node_specs(sc) if s.name == "allocator")
+    max_age, seed, faults = link_faults.parse(spec.params["link_faults_json"])
+    assert max_age == 2 * dt_ns and faults[0].start_ns == 15 * rate * dt_ns and faults[0].delay_ns == n * dt_ns
+    link = Link(faults, seed, restamp)
+    k0 = 15 * rate
+    ages = []
+    for k in range(k0 - 2, k0 + 6):
+        link.take(k * dt_ns, msg(k * dt_ns))
+        ages.append(link.age_ns // dt_ns)
+    assert ages == [0, 0, 1, 2, 3, 3, 3, 3]
+    assert 2 * dt_ns <= max_age < 3 * dt_ns  # (two held steps: not past it; three: past it)
 
 
 def test_a_held_position_sample_is_not_taken_twice_by_the_estimator():
@@ -222,3 +256,54 @@ def test_a_held_position_sample_is_not_taken_twice_by_the_estimator():
     est = {stamp_ns(m.header.stamp): m for m in sent[T.ESTIMATOR_STATE.name]}
     assert not est[15_050_000_000].measurement_used
     assert [str(m) for m in sent[T.ESTIMATOR_STATE.name]] == [str(m) for m in clean[T.ESTIMATOR_STATE.name]]
+
+
+def test_a_node_whose_input_comes_fresh_again_restarts_from_a_fresh_controller():
+    """The allocator (its PID integrates) with its estimates blacked out for steps 3 .. 5: stale
+    from step 5 (older than two steps) it holds the pretension; fresh again at step 6 it starts
+    from a fresh controller, as on activation - its setpoints from step 6 on are those of an
+    allocator that never ran before step 6, not those of one that kept its integral from steps
+    0 .. 4. (Without the restart they differ: the position error it integrated is 0.1 m.)"""
+    from fakeio import fake_ros
+
+    from hmr import launcher
+    from hmr_runtime.memory import node_class
+    from hmr_runtime.node import peer_params
+
+    sc = scenario.load(REPO / "ros_ws" / "scenarios" / "line_tension_ideal_surge.yaml")
+    specs, _ = launcher.graph_with_recorder(sc, __import__("pathlib").Path("bag"))
+    spec = next(s for s in specs if s.name == "allocator")
+    faults = json.dumps(
+        {
+            "max_age_ns": MAX_AGE_STEPS * DT,
+            "seed": 1,
+            "faults": [
+                {"kind": "topic_blackout", "topic": T.ESTIMATOR_STATE.name, "index": 0, "start_ns": 3 * DT,
+                 "end_ns": 6 * DT, "params": {}}
+            ],
+        }
+    )  # fmt: skip
+
+    def estimate(k):
+        from hmr_msgs.msg import MotionEstimate
+
+        m = MotionEstimate(position_m=0.1, velocity_m_s=0.0)
+        m.header.stamp = to_stamp(k * DT)
+        return m
+
+    def setpoints(links, first):
+        with fake_ros() as io:
+            params = {**spec.params, "supervised": False, "dt_s": DT / 1e9, **peer_params({T.CLOCK.name: 0})}
+            if links:
+                params["link_faults_json"] = faults
+            node = io.make(node_class(spec.module), params, name="allocator", arm=True)
+            for k in range(first, 9):
+                io.deliver(T.ESTIMATOR_STATE.name, estimate(k))
+            assert node.active
+            return {stamp_ns(m.header.stamp) // DT: list(m.tension_n) for m in io.sent[T.SETPOINTS.name]}
+
+    faulted, fresh, kept = setpoints(True, 0), setpoints(False, 6), setpoints(False, 0)
+    pretension = faulted[5]
+    assert faulted[3] != pretension and all(t == pretension[0] for t in pretension)  # (held at step 5 only)
+    assert [faulted[k] for k in (6, 7, 8)] == [fresh[k] for k in (6, 7, 8)]
+    assert [kept[k] for k in (6, 7, 8)] != [fresh[k] for k in (6, 7, 8)]  # (the restart is what makes them equal)

@@ -45,8 +45,9 @@ class AllocatorNode(GraphNode):
             self.on_publisher_lost(STATUS_TOPIC, SUPERVISOR, self._supervisor_gone)
 
     def on_lifecycle(self, label: str, goal: int) -> str | None:
-        if label == "activate":  # bumpless: a fresh controller (no integral, no rate memory from before)
+        if label == "activate":  # a fresh controller (no integral, no rate memory, not saturated from before)
             self.pid, self.allocator = allocator_from_params(self.p)
+            self.saturated = False
         return None
 
     def on_estimate(self, msg: MotionEstimate) -> None:

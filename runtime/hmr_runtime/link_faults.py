@@ -76,13 +76,24 @@ def _number(f: dict[str, Any], key: str, where: str) -> float:
     return float(x)
 
 
-FAULT_KEYS = {"kind", "topic", "index", "start_s", "end_s", "params"}
+FAULT_KEYS = {"kind", "topic", "index", "start_ns", "end_ns", "params"}
+
+
+def _ns(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool) and x >= 0
+
+
+def on_grid(t_s: float, dt_ns: int, rate_hz: float) -> int:
+    """The stamp of the first exchange step at or after t_s (stamps are k x dt_ns: a time given in
+    seconds, rounded to nanoseconds, can fall a hair past its step at a rate like 30 Hz)."""
+    return math.ceil(t_s * rate_hz - 1e-9) * dt_ns
 
 
 def parse(text: str) -> tuple[int, int, list[LinkFault]]:
     """The link_faults_json parameter -> (max_age_ns, seed, faults), every field checked (a
     parameter file is input): {"max_age_ns": n, "seed": n, "faults": [{kind, topic, index,
-    start_s, end_s, params}]}; empty: (0, 0, [])."""
+    start_ns, end_ns (null: to the end), params: {delay_ns | probability}}]}, the times on the
+    exchange steps' grid (hmr.graph puts them there); empty: (0, 0, [])."""
     if not text:
         return 0, 0, []
     try:
@@ -114,33 +125,23 @@ def parse(text: str) -> tuple[int, int, list[LinkFault]]:
             raise ValueError(f"{where}: needs topic, an absolute topic name")
         if isinstance(index, bool) or not isinstance(index, int) or index < 0 or index in {g.index for g in out}:
             raise ValueError(f"{where}: needs index, an integer >= 0 of its own")
-        start = _number(f, "start_s", where)
-        end = None if f.get("end_s") is None else _number(f, "end_s", where)
-        if start < 0 or (end is not None and end <= start):
-            raise ValueError(f"{where}: needs 0 <= start_s < end_s")
+        start, end = f.get("start_ns"), f.get("end_ns")
+        if not _ns(start) or (end is not None and (not _ns(end) or end <= start)):
+            raise ValueError(f"{where}: needs integers 0 <= start_ns < end_ns (end_ns null: to the end)")
         params = f.get("params", {})
-        if not isinstance(params, dict) or set(params) != set(LINK_KINDS[kind]):
-            raise ValueError(f"{where}: params must be exactly {list(LINK_KINDS[kind])}")
-        delay = probability = 0.0
+        want = ["delay_ns" if n == "delay_s" else n for n in LINK_KINDS[kind]]
+        if not isinstance(params, dict) or set(params) != set(want):
+            raise ValueError(f"{where}: params must be exactly {want}")
+        delay, probability = 0, 0.0
         if kind == "message_delay":
-            delay = _number(params, "delay_s", where)
-            if not 0 < delay <= MAX_DELAY_S:
-                raise ValueError(f"{where}: delay_s must be in (0, {MAX_DELAY_S:g}]")
+            delay = params["delay_ns"]
+            if not _ns(delay) or not 0 < delay <= MAX_DELAY_S * 1e9:
+                raise ValueError(f"{where}: delay_ns must be an integer in (0, {MAX_DELAY_S:g} s]")
         if kind == "message_loss":
             probability = _number(params, "probability", where)
             if not 0 <= probability <= 1:
                 raise ValueError(f"{where}: probability must be in 0 .. 1")
-        out.append(
-            LinkFault(
-                kind,
-                topic,
-                index,
-                int(round(start * 1e9)),
-                None if end is None else int(round(end * 1e9)),
-                int(round(delay * 1e9)),
-                probability,
-            )
-        )
+        out.append(LinkFault(kind, topic, index, start, end, delay, probability))
     return max_age, seed, out
 
 

@@ -520,14 +520,14 @@ class GraphNode(Node):
                 if n == 1:  # (the first time: a lossy link flips often; every time is in the stats)
                     self.get_logger().warning(
                         f"input {topic} stale at {t_ns / 1e9:.3f} s: its message {link.age_ns / 1e9:.3f} s old, "
-                        f"above {self._link_max_age_ns / 1e9:.3f} s (an injected {link.kind}): safe output while stale"
+                        f"above {self._link_max_age_ns / 1e9:.3f} s (an injected {link.kind}): taken as stale"
                     )
             elif link.age_ns <= self._link_max_age_ns and topic in self._stale:
                 self._stale.discard(topic)
                 if self._stale_episodes[topic] == 1:
                     self.get_logger().info(f"input {topic} fresh again at {t_ns / 1e9:.3f} s")
                 if not self._stale and self.lifecycle is not None and self.lifecycle.active:
-                    self.on_lifecycle("activate", ACTIVE)  # (bumpless, as on activation: a fresh controller)
+                    self.on_lifecycle("activate", ACTIVE)  # (a restart, as on activation: a fresh controller)
             callback(out)
 
         return linked

@@ -113,16 +113,16 @@ class ClampSupervisor:
         (latched)."""
         r: dict[str, float] = {"unknown": 0.0}
         bad: list[str] = []
-        for side, p1, p2, u, f in damper_values:
+        for side, p1, p2, u, f in damper_values:  # (several states of one side - a driver's per device: the worst)
             if side not in self.sides:
                 r["unknown"] = 1.0
                 bad.append(f"side {side!r}, not one of {', '.join(self.sides)}")
                 continue
             finite = all(math.isfinite(v) for v in (p1, p2, u, f))
-            r[f"nonfinite:{side}"] = 0.0 if finite else 1.0
+            r[f"nonfinite:{side}"] = max(r.get(f"nonfinite:{side}", 0.0), 0.0 if finite else 1.0)
             if finite:
-                r[f"pmin:{side}"] = min(p1, p2)
-                r[f"dp:{side}"] = p1 - p2
+                r[f"pmin:{side}"] = min(r.get(f"pmin:{side}", math.inf), p1, p2)
+                r[f"dp:{side}"] = max(r.get(f"dp:{side}", -math.inf), p1 - p2)
             else:
                 bad.append(f"side {side}: P1 {p1}, P2 {p2}, u {u}, F {f}")
         if self.fault_at_s >= 0:
