@@ -176,6 +176,6 @@ def test_each_supervisor_status_names_its_own_system_s_fail_safe_action():
     sup = SystemSupervisor([Limit("x", "x", fault=1.0)])
     sup.update(1.0, {"x": 2.0})
     for system in ("line_tension", "line_tension_ideal", "clamping"):
-        (st,) = supervisor_status(sup, "s", system, None).status
+        (st,) = supervisor_status(sup, "s", "hw", system, None).status
         values = {kv.key: kv.value for kv in st.values}
         assert st.level == st.ERROR and values["state"] == "fail_safe" and values["action"] == FAIL_SAFE_ACTIONS[system]

@@ -14,13 +14,14 @@ from .core.system_supervisor import DEGRADED, FAIL_SAFE, FAIL_SAFE_ACTIONS, NORM
 LEVEL = {NORMAL: DiagnosticStatus.OK, DEGRADED: DiagnosticStatus.WARN, FAIL_SAFE: DiagnosticStatus.ERROR}
 
 
-def supervisor_status(sup: SystemSupervisor, name: str, system: str, stamp: Any) -> DiagnosticArray:
-    """The status of supervisor `name` of `system` (a key of FAIL_SAFE_ACTIONS), stamped stamp."""
+def supervisor_status(sup: SystemSupervisor, name: str, hardware_id: str, system: str, stamp: Any) -> DiagnosticArray:
+    """The status of supervisor `name` (its hardware_id: the system, "line_tension" for both line
+    tension systems) of `system` (a key of FAIL_SAFE_ACTIONS: its action), stamped stamp."""
     out = DiagnosticArray()
     out.header.stamp = stamp
     st = DiagnosticStatus(
         name=name,
-        hardware_id=system,
+        hardware_id=hardware_id,
         level=LEVEL[sup.state],
         message=sup.state if sup.state == NORMAL else f"{sup.state}: {sup.reason}",
     )

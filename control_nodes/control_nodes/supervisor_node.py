@@ -26,7 +26,7 @@ STATUS_NAME = "clamp_supervisor"
 
 
 def status_message(sup: ClampSupervisor, stamp) -> DiagnosticArray:
-    return supervisor_status(sup.supervisor, STATUS_NAME, "clamping", stamp)
+    return supervisor_status(sup.supervisor, STATUS_NAME, "clamping", "clamping", stamp)
 
 
 class SupervisorNode(GraphNode):

@@ -101,7 +101,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
 
 
 def status_message(watch: LineTensionWatch, stamp: Any, system: str = "line_tension") -> DiagnosticArray:
-    return supervisor_status(watch.supervisor, STATUS_NAME, system, stamp)
+    return supervisor_status(watch.supervisor, STATUS_NAME, "line_tension", system, stamp)
 
 
 class SystemSupervisorNode(GraphNode):
