@@ -14,7 +14,7 @@ demo: setup
 
 # make test: everything but the studies (pytest marker slow: full-length thesis runs); make test-all: all
 test: setup
-	@$(PY) -m pytest -q -p no:cacheprovider -m "not slow" tests
+	@$(PY) -m pytest -q -p no:cacheprovider --durations=15 -m "not slow" tests
 
 test-all: setup
 	@$(PY) -m pytest -q -p no:cacheprovider tests

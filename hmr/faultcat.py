@@ -102,18 +102,29 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
         if fail_ns is None and st.message.startswith("fail_safe"):
             fail_ns, why = ns, "; ".join(_parts(st.message))
     # The valves close the step after a fail-safe status; a supervisor that died says nothing, and
-    # then what is measured is the valves' own trip: their first fail-safe state (no status after it)
+    # then what is measured is the valves' and the allocator's own reaction, each on its own watch of
+    # the lost supervisor (one may see it a step before another): the fail-safe is reached at the
+    # first step from which every valve reports its fail-safe and the setpoints are the pretension
     closes_ns = None if fail_ns is None else fail_ns + round(sc.dt_s * 1e9)
+    pre = [sc["allocator.min_tension_kn"] * 1e3] * len(sc.actuator_ids)
     if fail_ns is None and fault["kind"] in NODE_KINDS and fault["target"] == SUPERVISOR:
-        tripped = [
-            stamp_ns(m.header.stamp)
-            for a in sc.actuator_ids
-            for m in sent.get(T.valve_state(a).name, [])
-            if m.fail_safe and stamp_ns(m.header.stamp) >= start_ns
-        ]
-        if tripped:
-            fail_ns = closes_ns = min(tripped)
-            why = "the valves trip: their supervisor lost (no status after its last)"
+        firsts: list[int] = []
+        for a in sc.actuator_ids:
+            trips = [stamp_ns(m.header.stamp) for m in sent.get(T.valve_state(a).name, [])
+                     if m.fail_safe and stamp_ns(m.header.stamp) >= start_ns]  # fmt: skip
+            if trips:
+                firsts.append(min(trips))
+        if firsts and len(firsts) == len(sc.actuator_ids):
+            stamps = [stamp_ns(m.header.stamp) for m in sent.get(T.SETPOINTS.name, [])]
+            not_held = [
+                t for t, m in zip(stamps, sent.get(T.SETPOINTS.name, []), strict=True) if list(m.tension_n) != pre
+            ]
+            held_from = max(not_held, default=-1) + round(sc.dt_s * 1e9)  # (the pretension from here to the end)
+            fail_ns = closes_ns = max(firsts + ([held_from] if stamps and held_from <= stamps[-1] else []))
+            sign_ns, sign = min(firsts), "a valve trips: its supervisor lost"
+            why = (
+                "every valve tripped, the allocator at the pretension: their supervisor lost (no status after its last)"
+            )
     closed = held = False
     if fail_ns is not None and closes_ns is not None:
         closed = all(
@@ -122,7 +133,6 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
             for m in sent.get(T.valve_state(a).name, [])
             if stamp_ns(m.header.stamp) >= fail_ns
         )
-        pre = [sc["allocator.min_tension_kn"] * 1e3] * len(sc.actuator_ids)
         held = all(
             list(m.tension_n) == pre for m in sent.get(T.SETPOINTS.name, []) if stamp_ns(m.header.stamp) >= closes_ns
         )

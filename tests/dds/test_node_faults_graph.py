@@ -21,9 +21,13 @@ def test_a_killed_supervisor_is_seen_at_its_missing_step_and_every_valve_closes_
     dt = scenario.load(path).dt_s
     o = faultcat.run_case(path)
     assert o.complete and not o.stopped, o  # (a designed fail-safe: the run goes on without it)
-    # killed before its status of 15 s: the valves, joined with the status of the step before, trip
-    # on the next step - within two control periods (the bound), measured on their states
-    assert o.fail_safe_s is not None and 0.0 < o.fail_safe_s <= 2 * dt + 1e-9, o
+    # killed before its status of 15 s: the valves and the allocator, joined with the status of the
+    # step before, react on the next step - or on this one, if their own watch of the lost process
+    # fires before their input of 15 s comes (a wall-clock race: a local run had a valve trip at
+    # 15.00 s) - within two control periods (the bound): the step from which every valve
+    # reports its fail-safe and the setpoints are the pretension, measured on their own outputs
+    assert o.fail_safe_s is not None and 0.0 <= o.fail_safe_s <= 2 * dt + 1e-9, o
+    assert o.first_sign_s is not None and 0.0 <= o.first_sign_s <= o.fail_safe_s, o
     assert "supervisor lost" in o.fail_safe_reason and o.valves_closed and o.pretension_held, o
     assert o.recording_dropped == {}, o  # (the recording check: nothing published is missing)
 
