@@ -26,7 +26,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from .system_supervisor import FAIL_SAFE, Heartbeat, Limit, SystemSupervisor
+from .system_supervisor import FAIL_SAFE, Heartbeat, Limit, SystemSupervisor, input_age_limits, input_ages
 
 CLAMP_SIDES = ("pos", "neg")
 
@@ -59,9 +59,7 @@ def clamping_limits(
                 say=f"injected fault (supervisor.fault_at_s = {fault_at_s:g} s)",
             )
         )
-    for topic in input_topics:
-        limits.append(Limit(f"input {topic} age", f"age:{topic}", fault=max_input_age_s, unit=" s"))
-    return limits
+    return limits + input_age_limits(input_topics, max_input_age_s)
 
 
 @dataclass
@@ -127,8 +125,7 @@ class ClampSupervisor:
                 bad.append(f"side {side}: P1 {p1}, P2 {p2}, u {u}, F {f}")
         if self.fault_at_s >= 0:
             r["injected"] = 1.0 if t_s >= self.fault_at_s else 0.0
-        for topic, age in (ages_s or {}).items():
-            r[f"age:{topic}"] = float(age)
+        r.update(input_ages(ages_s))
         was = self.supervisor.state
         now = self.supervisor.update(t_s, r)
         if now == FAIL_SAFE and was != FAIL_SAFE and bad:  # (the values that made it, in its reason)

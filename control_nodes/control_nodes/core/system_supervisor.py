@@ -287,9 +287,19 @@ def line_tension_limits(
         beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", load_cell_timeout_s))
         # (its driver lost: the plant holds that valve closed, the loop runs on with the others - degraded)
         limits.append(Limit(f"valve {a} driver lost", f"lost:{a}", warn=0.5))
-    for topic in input_topics:
-        limits.append(Limit(f"input {topic} age", f"age:{topic}", fault=max_input_age_s, unit=" s"))
+    limits += input_age_limits(input_topics, max_input_age_s)
     return limits, beats
+
+
+def input_age_limits(topics: Sequence[str], max_age_s: float) -> list[Limit]:
+    """Every supervisor's watch of its inputs' age (an injected link fault, hmr_runtime.link_faults):
+    the message last taken on a topic older than max_age_s fails safe. Readings: input_ages."""
+    return [Limit(f"input {t} age", f"age:{t}", fault=max_age_s, unit=" s") for t in topics]
+
+
+def input_ages(ages_s: Mapping[str, float] | None) -> dict[str, float]:
+    """The readings of input_age_limits: topic -> the age of the message last taken on it."""
+    return {f"age:{t}": float(a) for t, a in (ages_s or {}).items()}
 
 
 @dataclass
@@ -358,6 +368,5 @@ class LineTensionWatch:
                 r[f"valve:{a}"] = float(e)
         for a in self.valves:
             r[f"lost:{a}"] = 1.0 if a in lost else 0.0
-        for topic, age in (ages_s or {}).items():
-            r[f"age:{topic}"] = float(age)
+        r.update(input_ages(ages_s))
         return self.supervisor.update(t_s, r)
