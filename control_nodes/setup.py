@@ -15,7 +15,7 @@ setup(
     maintainer='hmr developers',
     maintainer_email='hmr@example.invalid',
     description='Control nodes: Kalman estimator, PID tension allocator after Lee, actuator controllers, valves, clamp '
-    'valves, clamp supervisor, tension demand',
+    'valves, clamp, line tension and standard supervisors, tension demand',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -26,6 +26,7 @@ setup(
             'clamp_valve_node = control_nodes.clamp_valve_node:main',
             'supervisor_node = control_nodes.supervisor_node:main',
             'system_supervisor_node = control_nodes.system_supervisor_node:main',
+            'standard_supervisor_node = control_nodes.standard_supervisor_node:main',
             'demand_node = control_nodes.demand_node:main',
         ],
     },

@@ -349,8 +349,8 @@ def close_barrier(specs: list[NodeSpec], extra: tuple[tuple[str, Topic, bool], .
 
 def chain_depth(specs: list[NodeSpec]) -> int:
     """Hops of one lockstep step: the longest chain of answers from the plant's state back to the
-    plant (plant -> sensors -> estimator -> plant: 3; Lee's loop: plant -> sensors -> estimator ->
-    allocator -> actuator -> valve -> plant: 6)."""
+    plant (the standard system: plant -> sensors -> estimator -> supervisor -> plant: 4; Lee's
+    loop: plant -> sensors -> estimator -> allocator -> actuator -> valve -> plant: 6)."""
     plant = specs[0]
     depth = {plant.name: 0}
     for s in specs[1:]:  # chain order: a node's inputs come from nodes before it

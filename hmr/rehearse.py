@@ -107,7 +107,9 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
         raise RehearsalError(f"{recorded}: fewer than two steps recorded; nothing to rehearse")
     stack = [s for s in new_specs if s.name not in FEEDING]
     taken, missing_params, deviations = _recorded_parameters(recorded, stack, {s.name: s for s in old_specs})
-    outputs = [t for s in stack for t in s.publishes if t not in REPORTS]
+    # (not /diagnostics: a real-time one is wall-clock statistics; a supervisor's state there is
+    # its /supervisor/status, compared step by step)
+    outputs = [t for s in stack for t in s.publishes if t not in REPORTS and t != T.DIAGNOSTICS]
     v = new.values
     source = NodeSpec(
         SOURCE,

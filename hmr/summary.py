@@ -410,8 +410,7 @@ def supervisor_fault(bag_dir: str | Path) -> dict[str, Any] | None:
 
 
 def supervision(bag_dir: str | Path, dt_s: float, n_steps: int) -> dict[str, Any] | None:
-    """A supervisor's statuses in the bag (its state machine: the line tension supervisor's, the
-    clamp supervisor's):
+    """A supervisor's statuses in the bag (its state machine: every system's supervisor):
     the steps in each state, what warned, its fail-safe {t_s, reason} (None: none), and lost_at_s:
     the step after its last status when its statuses stop before the run's last step (the node
     lost: the valves closed on it); None without a status."""

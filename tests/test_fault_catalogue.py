@@ -2,7 +2,8 @@
 fault kind) in process: for each kind the supervisor is there for, the detection bound asserted -
 within the persistence of the first sign (the valves), the first step past
 the timeout (a silent sensor), the refused samples in a row (a position it cannot trust), the step
-the reading comes (a runaway load cell, a parted line, a lost supply), the first message older than
+the reading comes (a runaway load cell, a parted line, a lost supply), the reading that repeats
+frozen_repeats times (a frozen sensor), the first message older than
 two control periods (a topic's messages delayed, lost, blacked out) - and the reaction: every
 valve closed and holding, the allocator at the pretension, the run complete to its end. Every
 catalogue run is complete."""
@@ -61,8 +62,11 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         "message_delay": MAX_AGE_STEPS * dt,  # (as it starts nothing new comes: held since the step before)
         "topic_blackout": MAX_AGE_STEPS * dt,  # (held since the step before the start)
         "message_loss": _first_stale_s(sc, dt),
+        # a frozen sensor: its first reading in the fault repeats the last one; frozen_repeats of them
+        "position_freeze": (sc["supervisor.frozen_repeats"] - 1) * sample,
+        "tension_freeze": (sc["supervisor.frozen_repeats"] - 1) * dt,
     }
-    if kind not in bound:  # (not what the supervisor is for: drift, freeze, ... - docs/faults.md says so)
+    if kind not in bound:  # (what one sensor cannot tell from motion: drift, noise - docs/faults.md says so)
         return
     assert o.fail_safe_s is not None, o
     if kind.startswith("valve_"):
@@ -70,6 +74,9 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + 1e-9, o  # (held its persistence)
     else:
         assert o.fail_safe_s <= bound[kind] + 1e-9, o
+    if kind.endswith("_freeze"):  # (exactly that reading: the one that makes frozen_repeats)
+        assert o.fail_safe_s == pytest.approx(bound[kind], abs=1e-9), o
+        assert " frozen: the same reading " in o.fail_safe_reason, o
     if kind in LINK_KINDS:  # (exactly that step - not earlier either - and for that topic's age)
         assert o.fail_safe_s == pytest.approx(bound[kind], abs=1e-9), o
         assert f"input {sc['faults'][0]['topic']} age fault" in o.fail_safe_reason, o

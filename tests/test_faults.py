@@ -283,6 +283,24 @@ def test_each_load_cell_fault_acts_on_its_target_inside_its_window_only():
     assert not math.isclose(p.y_m - SENSOR.sample(0, 0.0, 0.0).y_m, t / 1e3, rel_tol=1e-2)
 
 
+def test_a_bias_and_a_noise_burst_act_on_the_cell_s_signal_before_the_end_of_its_range():
+    """A slack line's cell signal is its noise, below 0; the reading is clamped at 0. A bias adds
+    to the signal, as on a real cell: it reads the offset and the noise - not the offset exactly,
+    step after step (which the supervisor would take for a frozen cell)."""
+    from sim_nodes.models.faults import TensionFaults
+    from sim_nodes.models.sensors import TensionSensor
+
+    cell = TensionSensor(noise_n=1e3, seed=3)
+    raw = np.array([cell.raw(k, [0.0, 0.0]) for k in range(20)])  # (two slack lines)
+    assert (raw < 0).any() and np.array_equal(np.array([cell.sample(k, [0.0, 0.0]) for k in range(20)]),
+                                              np.maximum(0.0, raw))  # fmt: skip
+    tf = TensionFaults([F("tension_bias", 0.0, None, {"offset_kn": 100.0}, "front_1")], seed=3)
+    got = np.array([tf.apply(k, round(k * 0.1 * S), ["front_1", "aft_1"], raw[k]) for k in range(20)])
+    assert np.array_equal(got[:, 0], np.maximum(0.0, raw[:, 0] + 1e5)) and len(set(got[:, 0])) == 20
+    assert np.array_equal(got[:, 1], np.maximum(0.0, raw[:, 1]))  # (the healthy cell: 0 where its signal is below)
+    assert np.array_equal(TensionFaults([], seed=3).apply(0, 0, ["a"], np.array([-1.0])), [0.0])
+
+
 def test_through_the_graph_a_biased_load_cell_makes_its_force_loop_pull_that_much_less():
     """The actuator's force loop closes on the measured tension: a load cell reading 200 kN high
     makes the real tension settle ~200 kN lower than the fault-free run's, on that actuator."""

@@ -165,3 +165,38 @@ def test_position_samples_refused_five_in_a_row_fail_safe_at_the_fifth():
     assert failed == refused[n - 1] and "estimator refusals fault" in states[failed][1]
     assert first(states, "degraded", "estimator refusals warning") == refused[2]  # (3 in a row warn)
     _reaction(sent, sc, failed)
+
+
+@pytest.mark.parametrize(
+    "fault, name, period",
+    [
+        ("{kind: position_freeze, t_s: 3}", "position sensor frozen", "sample"),
+        ("{kind: tension_freeze, t_s: 3, target: aft_1}", "load cell aft_1 frozen", "step"),
+    ],
+)
+def test_a_frozen_sensor_fails_safe_once_its_reading_repeats_frozen_repeats_times(fault, name, period):
+    """A frozen sensor (its last reading again and again, plausible: no other monitor sees it)
+    gives the same float twice at its first sample in the fault, which a live sensor's noise never
+    does: supervisor.frozen_repeats (2) repeats in a row fail safe, one sensor period later."""
+    sc = scenario.load(SURGE, [*SHORT, f"faults=[{fault}]"])
+    sent = inprocess.run_graph(sc)
+    states = statuses(sent)
+    dt_ns = round(sc.dt_s * 1e9)
+    every = dt_ns * (round(sc["exchange_rate_hz"] / sc["sensors.position_rate_hz"]) if period == "sample" else 1)
+    failed = first(states, "fail_safe")
+    assert failed == round(3e9) + (sc["supervisor.frozen_repeats"] - 1) * every, failed
+    assert (
+        states[failed][1] == f"fail_safe: {name}: the same reading {sc['supervisor.frozen_repeats'] + 1} times in a row"
+    )
+    assert all(s == "normal" for ns, (s, _) in states.items() if ns < 3e9)
+    _reaction(sent, sc, failed)
+
+
+def test_a_noiseless_sensor_is_not_watched_for_freezing():
+    """A noiseless stand-in repeats its reading in service: its frozen monitor is off."""
+    from hmr.systems.line_tension_ideal import frozen_repeats
+
+    sc = scenario.load(SURGE, [*SHORT, "sensors.tension_noise_kn=0"])
+    assert frozen_repeats(sc) == {"position_frozen_repeats": 2, "load_cell_frozen_repeats": 0}
+    sc = scenario.load(SURGE, [*SHORT, "sensors.position_noise_m=0", "supervisor.frozen_repeats=4"])
+    assert frozen_repeats(sc) == {"position_frozen_repeats": 0, "load_cell_frozen_repeats": 4}

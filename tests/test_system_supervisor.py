@@ -150,3 +150,26 @@ def test_the_valve_model_is_the_valve_bit_for_bit_and_a_faulted_valve_leaves_it(
             valve.set_command(c)
             residual.append(abs(valve.advance(DT, state) - model.expected_mean(c, DT, False)))
         assert max(residual[:20]) == 0.0 and max(residual) > 0.05, kind
+
+
+def test_a_load_cell_frozen_fails_safe_and_one_at_the_end_of_its_range_does_not():
+    """The load cell's reading the same float frozen_repeats more times in a row is a frozen cell;
+    a cell at the end of its range (0: a slack line, clamped) repeats in service and is not."""
+    from control_nodes.core.system_supervisor import LineTensionWatch
+
+    def watch():
+        limits, beats = line_tension_limits(
+            ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, load_cell_frozen_repeats=2
+        )
+        return LineTensionWatch(SystemSupervisor(limits, beats), {}, DT)
+
+    est = (0.0, True, False)
+    w = watch()
+    got = [w.step(k * DT, {"front_1": x}, est, None, None) for k, x in enumerate([1e6, 1.1e6, 1.1e6, 1.1e6])]
+    assert got == [NORMAL, NORMAL, NORMAL, FAIL_SAFE]
+    assert w.supervisor.reason == "load cell front_1 frozen: the same reading 3 times in a row"
+    w = watch()
+    for k, x in enumerate([1e6, 0.0, 0.0, 0.0, 0.0, 5e3, 0.0, 0.0, 0.0]):
+        assert w.step(k * DT, {"front_1": x}, est, None, None) == NORMAL, k
+    limits, _ = line_tension_limits(["front_1"], swl_per_line_n=2e6, lines_per_actuator=2)
+    assert not [lim for lim in limits if lim.key.startswith("frozen:")]  # (off by default)

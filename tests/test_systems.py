@@ -139,7 +139,7 @@ def test_every_node_is_started_by_its_package_s_console_script(name, tmp_path):
 
 def test_the_chain_depth_of_a_step_follows_from_the_specs():
     depth = {n: graph.chain_depth(graph.node_specs(scenario.load(SCENARIOS / n))) for n in SHIPPED}
-    assert depth["standard_sway.yaml"] == 3  # plant -> sensors -> estimator -> plant
+    assert depth["standard_sway.yaml"] == 4  # plant -> sensors -> estimator -> supervisor -> plant
     assert depth["line_tension_ideal_surge.yaml"] == 6  # ... -> allocator -> actuator -> valve -> plant
     assert depth["closed_loop_beyond_lee_hydraulic.yaml"] == 6
     assert depth["line_tension_tracking_hydraulic.yaml"] == 4  # plant -> demand -> actuator -> valve -> plant

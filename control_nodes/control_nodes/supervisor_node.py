@@ -1,8 +1,9 @@
 """Clamp supervisor node (issue 11 item 4): the clamping system's supervisor over the damper states
 (core/supervisor.py: its monitors, and the supervisors' state machine NORMAL -> DEGRADED ->
 NORMAL, -> FAIL_SAFE latched), published every step on /supervisor/status (diagnostic_msgs, one
-status: OK / WARN / ERROR; control_nodes.status) and, in real time, on /diagnostics beside every
-node's deadline statistics. The clamp valve nodes close (latched) on its first fail-safe status."""
+status: OK / WARN / ERROR; control_nodes.status) and on /diagnostics (lockstep: on each change of
+state and once a second of sim time; real time: beside every node's deadline statistics). The
+clamp valve nodes close (latched) on its first fail-safe status."""
 
 from __future__ import annotations
 
@@ -38,6 +39,7 @@ class SupervisorNode(GraphNode):
         self.subscription(T.DAMPER_STATES.name, DamperStateArray, self.on_dampers)
         # real time: its status joins its deadline statistics on /diagnostics (1 Hz, and recorded)
         self.diagnostic_sources.append(lambda: list(status_message(self.core, self._diag_stamp).status))
+        self.to_diagnostics = self.sim_diagnostics()  # (lockstep: its status on /diagnostics too)
 
     def on_dampers(self, msg: DamperStateArray) -> None:
         was = self.core.state
@@ -54,7 +56,9 @@ class SupervisorNode(GraphNode):
                 self.get_logger().error(text + "; clamp valves to fail-safe (closed)")
             else:
                 self.get_logger().info(text)
-        self.publish(STATUS_TOPIC, status_message(self.core, msg.header.stamp))
+        status = status_message(self.core, msg.header.stamp)
+        self.publish(STATUS_TOPIC, status)
+        self.to_diagnostics(msg.header.stamp, status.status, now != was)
 
 
 def main(args: list[str] | None = None) -> None:

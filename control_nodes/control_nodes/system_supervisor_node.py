@@ -1,9 +1,11 @@
 """Line tension supervisor node (issue 11 item 4): the system's limits and heartbeats over what the
 control side reads, and its state machine (core/system_supervisor.py: NORMAL -> DEGRADED -> NORMAL,
 -> FAIL_SAFE latched), published every step on /supervisor/status (diagnostic_msgs, one status:
-OK / WARN / ERROR) and, in real time, on /diagnostics beside every node's deadline statistics.
+OK / WARN / ERROR) and on /diagnostics (lockstep: on each change of state and once a second of
+sim time; real time: beside every node's deadline statistics).
 
-Step k is judged once its load cells (/sensors/line_tensions), its estimate (/estimator/state),
+Step k is judged once its load cells (/sensors/line_tensions), its position sample
+(/sensors/relative_position: a frozen sensor repeats it), its estimate (/estimator/state),
 its actuator states and every valve's state of step k-1 are in (a stamp join, so a lockstep run
 repeats exactly; at step 0 no valve has reported yet). The valves and the allocator act on the
 status of step k-1 at step k - one exchange step after the fault is seen: the valves close and
@@ -17,7 +19,7 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, ValveState
+from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, PositionMeasurement, ValveState
 
 from hmr_runtime import topics as T
 from hmr_runtime.link_faults import max_age_ns
@@ -54,6 +56,8 @@ PARAMS: ParamSpec = {
     "position_timeout_s": FLOAT,
     "load_cell_timeout_s": FLOAT,
     "parted_below_n": FLOAT,  # a load cell below it: the lines parted (0: not watched)
+    "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
+    "load_cell_frozen_repeats": INT,  # the same load cell reading ...
     "recover_s": FLOAT,
     "valve_time_constant_s": FLOAT,
     "valve_rate_limit_per_s": FLOAT,
@@ -62,7 +66,7 @@ PARAMS: ParamSpec = {
 
 def input_topics(p: dict[str, Any]) -> list[str]:
     """The topics the supervisor takes, each watched for its messages' age."""
-    return [T.MEAS_TENSIONS.name, T.ESTIMATOR_STATE.name, T.ACTUATOR_STATES.name] + [
+    return [T.MEAS_TENSIONS.name, T.MEAS_POSITION.name, T.ESTIMATOR_STATE.name, T.ACTUATOR_STATES.name] + [
         T.valve_state(a).name for a in p["actuator_ids"]
     ]
 
@@ -87,6 +91,8 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         parted_persist_s=p["dt_s"],  # (two readings in a row)
         input_topics=input_topics(p),
         max_input_age_s=max_age_ns(p["dt_s"]) / 1e9,  # (as the nodes' own guard)
+        position_frozen_repeats=p["position_frozen_repeats"],
+        load_cell_frozen_repeats=p["load_cell_frozen_repeats"],
     )
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
@@ -116,13 +122,14 @@ class SystemSupervisorNode(GraphNode):
         # step is judged on the latest residuals that came - a lost valve state must not stall it.
         self.lockstep = self.p["mode"] != "realtime"
         self.valve_inputs = [f"valve:{a}" for a in self.ids] if self.lockstep else []
-        self.join = self.stamp_join(["tensions", "estimate", "actuators", *self.valve_inputs])
+        self.join = self.stamp_join(["tensions", "position", "estimate", "actuators", *self.valve_inputs])
         for name in self.valve_inputs:  # (step 0: no valve has reported yet)
             self.join.put(name, 0, None)
         self.residuals: dict[str, float] = {}  # real time: each valve's latest
         self.lost: list[str] = []  # valves whose driver is gone (the plant holds them closed)
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.MEAS_TENSIONS.name, LineStateArray, self.on_tensions)
+        self.subscription(T.MEAS_POSITION.name, PositionMeasurement, self.on_position)
         self.subscription(T.ESTIMATOR_STATE.name, MotionEstimate, self.on_estimate)
         self.subscription(T.ACTUATOR_STATES.name, ActuatorStateArray, self.on_actuators)
         for a in self.ids:
@@ -133,10 +140,17 @@ class SystemSupervisorNode(GraphNode):
         self.create_timer(0.2, self._watch_valves, clock=self._wall)
         self.system = "line_tension" if self.p["cylinders"] else "line_tension_ideal"  # (its fail-safe action)
         self.diagnostic_sources.append(lambda: list(status_message(self.watch, self._diag_stamp, self.system).status))
+        self.to_diagnostics = self.sim_diagnostics()  # (lockstep: its status on /diagnostics too)
 
     def on_tensions(self, msg: LineStateArray) -> None:
         got = {line.name: line.tension_n for line in msg.lines if line.name in self.ids}
-        self._fire(self.join.put("tensions", stamp_ns(msg.header.stamp), (msg.header.stamp, got)))
+        new = not self.repeated(T.MEAS_TENSIONS.name)  # (one a link fault held is no new reading)
+        self._fire(self.join.put("tensions", stamp_ns(msg.header.stamp), (msg.header.stamp, got, new)))
+
+    def on_position(self, msg: PositionMeasurement) -> None:
+        # (the sensor's own values: a frozen one repeats them; one a link fault held is no reading)
+        sample = (msg.x_m, msg.y_m) if msg.valid and not self.repeated(T.MEAS_POSITION.name) else None
+        self._fire(self.join.put("position", stamp_ns(msg.header.stamp), sample))
 
     def on_estimate(self, msg: MotionEstimate) -> None:
         est = (msg.position_m, msg.measurement_used, msg.measurement_rejected)
@@ -174,7 +188,7 @@ class SystemSupervisorNode(GraphNode):
 
     def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         for ns, v in steps:
-            stamp, tensions = v["tensions"]
+            stamp, tensions, tensions_new = v["tensions"]
             if self.lockstep:
                 residuals = {a: v[f"valve:{a}"] for a in self.ids if v.get(f"valve:{a}") is not None}
             else:
@@ -188,6 +202,8 @@ class SystemSupervisorNode(GraphNode):
                 residuals or None,
                 self.lost,
                 {t: self.input_age_s(t) for t in self.inputs if t not in self.lost_topics},
+                v["position"],
+                tensions_new,
             )
             if now != was:
                 # (a degraded run is reported on the status topic and in the summary: the log says it at
@@ -197,7 +213,9 @@ class SystemSupervisorNode(GraphNode):
                     self.get_logger().error(text)
                 else:
                     self.get_logger().info(text)
-            self.publish(STATUS_TOPIC, status_message(self.watch, stamp, self.system))
+            status = status_message(self.watch, stamp, self.system)
+            self.publish(STATUS_TOPIC, status)
+            self.to_diagnostics(stamp, status.status, now != was)
 
 
 def main(args: list[str] | None = None) -> None:

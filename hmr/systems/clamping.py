@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hmr_runtime.topics import DAMPER_STATES, PLANT_STATE, SUPERVISOR_STATUS, Topic, clamp_command
+from hmr_runtime.topics import DAMPER_STATES, DIAGNOSTICS, PLANT_STATE, SUPERVISOR_STATUS, Topic, clamp_command
 
 from ..schema import Entry, ScenarioError, integer, non_negative, number, positive
 from .base import NodeSpec, System
@@ -79,7 +79,7 @@ class Clamping(System):
                     "relief_pa": v["clamping.relief_bar"] * 1e5,
                     "recover_s": v["supervisor.recover_s"],
                 },
-                [SUPERVISOR_STATUS],
+                [SUPERVISOR_STATUS, DIAGNOSTICS],
                 [DAMPER_STATES],
                 answer=SUPERVISOR_STATUS,
                 fail_safe_on_loss=True,

@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING, Any
 from control_nodes.core.valve import VALVE_KINDS
 from hmr_runtime.topics import (
     ACTUATOR_STATES,
+    DIAGNOSTICS,
     ESTIMATOR_STATE,
+    MEAS_POSITION,
     MEAS_TENSIONS,
     SETPOINTS,
     SUPERVISOR_STATUS,
@@ -97,7 +99,8 @@ SCHEMA: dict[str, Entry] = {
     "supervisor.motion_limit_m": (
         positive(),
         0.15,
-        "line tension supervisor: |estimated motion| past it degrades (the requirement; never fails safe)",
+        "the supervisor (line tension, standard): |estimated motion| past it degrades (the requirement; never "
+        "fails safe)",
     ),
     "supervisor.valve_residual": (
         number(0.0, 2.0, lo_open=True),
@@ -109,8 +112,8 @@ SCHEMA: dict[str, Entry] = {
     "supervisor.position_timeout_s": (
         positive(),
         None,
-        "line tension supervisor: no position sample (used or refused) for this long fails safe (default: "
-        "0.5 s, at least 5 of the sensor's sample periods)",
+        "the supervisor (line tension, standard): no position sample (used or refused) for this long fails safe "
+        "(default: 0.5 s, at least 5 of the sensor's sample periods)",
     ),
     "supervisor.load_cell_timeout_s": (
         positive(),
@@ -120,13 +123,20 @@ SCHEMA: dict[str, Entry] = {
     "supervisor.recover_s": (
         non_negative(),
         2.0,
-        "the supervisor (line tension, clamping): degraded -> normal once every warning is clear this long",
+        "the supervisor (every system's): degraded -> normal once every warning is clear this long",
     ),
     "supervisor.parted_fraction": (
         number(0.0, 1.0),
         0.25,
         "line tension supervisor (idealised actuators): a load cell below this x allocator.min_tension_kn fails "
         "safe - the actuator's lines parted (0: not watched; the cylinders': not watched, their lines go slack)",
+    ),
+    "supervisor.frozen_repeats": (
+        integer(0, 1000),
+        2,
+        "the supervisor (line tension, standard): the position sensor or a load cell giving exactly its last "
+        "reading this many more times in a row is frozen and fails safe (0: not watched; not where the sensor "
+        "is noiseless, sensors.*_noise = 0: a stand-in repeats; a rig sets it from its sensor's resolution)",
     ),
     "supervisor.relief_bar": (
         positive(),
@@ -144,6 +154,16 @@ SCHEMA: dict[str, Entry] = {
 def direction(actuator_id: str) -> int:
     """+1 for a front actuator (pulls toward +axis), -1 for an aft one."""
     return 1 if actuator_id.startswith("front") else -1
+
+
+def frozen_repeats(sc: Scenario) -> dict[str, int]:
+    """The frozen-sensor monitors' repeats (core/system_supervisor.frozen_limits), each 0 (off) where
+    the sensor is noiseless: a noiseless stand-in repeats its reading in service."""
+    n = sc["supervisor.frozen_repeats"]
+    return {
+        "position_frozen_repeats": n if sc["sensors.position_noise_m"] > 0 else 0,
+        "load_cell_frozen_repeats": n if sc["sensors.tension_noise_kn"] > 0 else 0,
+    }
 
 
 class LineTensionIdeal(System):
@@ -259,12 +279,13 @@ class LineTensionIdeal(System):
                 "position_timeout_s": v["supervisor.position_timeout_s"],
                 "load_cell_timeout_s": v["supervisor.load_cell_timeout_s"],
                 "parted_below_n": self.parted_below_n(sc),
+                **frozen_repeats(sc),
                 "recover_s": v["supervisor.recover_s"],
                 "valve_time_constant_s": v["valves.time_constant_s"],
                 "valve_rate_limit_per_s": v["valves.rate_limit_per_s"],
             },
-            [SUPERVISOR_STATUS],
-            [MEAS_TENSIONS, ESTIMATOR_STATE, ACTUATOR_STATES, *[valve_state(a) for a in act]],
+            [SUPERVISOR_STATUS, DIAGNOSTICS],
+            [MEAS_TENSIONS, MEAS_POSITION, ESTIMATOR_STATE, ACTUATOR_STATES, *[valve_state(a) for a in act]],
             answer=SUPERVISOR_STATUS,
             fail_safe_on_loss=True,  # (lost: the valves close and hold, the allocator holds the pretension)
         )

@@ -432,6 +432,30 @@ class GraphNode(Node):
         if self.timing is not None and topic != DIAGNOSTICS.name:
             self.timing.output(topic, time.monotonic())
 
+    def sim_diagnostics(self) -> Callable[[Any, list[DiagnosticStatus], bool], None]:
+        """A supervisor's statuses on /diagnostics in lockstep too, as a ROS diagnostics user
+        (rqt_robot_monitor, a diagnostic aggregator) reads them: call in __init__; the function it
+        returns publishes (stamp, statuses, changed) on a change of state and at the first status
+        of each second of sim time (so a lockstep run repeats exactly). In real time it does
+        nothing: there the statuses join the node's deadline statistics by its wall-clock timer
+        (diagnostic_sources)."""
+        if self.timing is not None:
+            return lambda stamp, statuses, changed: None
+        if DIAGNOSTICS.name not in self._pubs:
+            self.publisher(DIAGNOSTICS.name, DiagnosticArray)
+        last = [-1]  # the second of sim time of the last one published
+
+        def publish(stamp: Any, statuses: list[DiagnosticStatus], changed: bool) -> None:
+            second = stamp_ns(stamp) // 1_000_000_000
+            if changed or second != last[0]:
+                last[0] = second
+                arr = DiagnosticArray()
+                arr.header.stamp = stamp
+                arr.status = list(statuses)
+                self.publish(DIAGNOSTICS.name, arr)
+
+        return publish
+
     def _publish_diagnostics(self) -> None:
         """Real time: this node's deadline statistics since the last, and its sources' (the stepper's)."""
         if self.timing is None or not self.ready:

@@ -109,7 +109,7 @@ CONTRACT: tuple[Contract, ...] = (
         ACTUATOR_STATES, ("plant",), ("supervisor",), doc="per actuator: tension, pressure, stroke, flow, power, energy"
     ),
     Contract(DAMPER_STATES, ("plant",), ("supervisor",), doc="clamping: per device pressures, stroke, force"),
-    Contract(MEAS_POSITION, ("sensors",), ("estimator",), doc="noisy, decimated position samples"),
+    Contract(MEAS_POSITION, ("sensors",), ("estimator", "supervisor"), doc="noisy, decimated position samples"),
     Contract(MEAS_TENSIONS, ("sensors",), ("estimator", "actuator", "supervisor"), doc="load cells"),
     Contract(ESTIMATE, ("estimator",), (), doc="the Kalman estimate as Odometry"),
     Contract(ESTIMATOR_STATE, ("estimator",), ("allocator", "supervisor"), doc="state, covariance, NIS, wave force"),
@@ -118,7 +118,7 @@ CONTRACT: tuple[Contract, ...] = (
         SUPERVISOR_STATUS,
         ("supervisor",),
         ("clamp_valve", "valve", "allocator"),
-        doc="the system's supervisor: clamping ok / fault; line tension normal / degraded / fail-safe (latched)",
+        doc="the system's supervisor (every system's): normal / degraded / fail-safe (latched), every step",
     ),
     Contract(RECORDER_PROGRESS, ("recorder",), ("plant",), doc="the recorder's barrier answer"),
     Contract(READY, ("*",), ("plant",), latched=True, doc="start gate: a node's endpoints all matched"),
@@ -138,9 +138,10 @@ CONTRACT: tuple[Contract, ...] = (
     ),
     Contract(
         DIAGNOSTICS,
-        ("*",),
+        ("supervisor", "*"),  # (its node spec's: the supervisor; in real time every node's, by the launcher)
         (),
-        doc="real time: each node's deadline statistics, the clock owner's per-node latency (hmr_runtime.timing)",
+        doc="the supervisor's state (lockstep: on a change and once a sim second); real time: each node's "
+        "deadline statistics too, and the clock owner's per-node latency (hmr_runtime.timing)",
     ),
     Contract(
         Topic(VALVE_COMMAND, "hmr_msgs/msg/ValveCommand"), ("actuator",), ("valve",), doc="signed opening command"

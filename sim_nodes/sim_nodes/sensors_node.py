@@ -50,7 +50,7 @@ class SensorsNode(GraphNode):
             k,
             stamp_ns(msg.header.stamp),
             [line.name for line in msg.lines],
-            self.tension.sample(k, [line.tension_n for line in msg.lines]),
+            self.tension.raw(k, [line.tension_n for line in msg.lines]),  # (faulted, then at the range's end)
         )
         out = LineStateArray()
         out.header = msg.header

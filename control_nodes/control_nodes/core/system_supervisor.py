@@ -218,6 +218,8 @@ def line_tension_limits(
     parted_persist_s: float = 0.0,
     input_topics: Sequence[str] = (),
     max_input_age_s: float = 0.0,
+    position_frozen_repeats: int = 0,
+    load_cell_frozen_repeats: int = 0,
 ) -> tuple[list[Limit], list[Heartbeat]]:
     """The line tension system's monitors over its readings (LineTensionWatch makes them):
 
@@ -244,7 +246,9 @@ def line_tension_limits(
       cylinder's line goes slack in service, and telling that from a parted one is not built);
     - with max_input_age_s > 0: age:<topic> [s] for each of input_topics, how old the message last
       taken on it was (0 in lockstep, but under an injected link fault: hmr_runtime.link_faults),
-      fails safe past max_input_age_s (a message delayed, lost or blacked out for longer)."""
+      fails safe past max_input_age_s (a message delayed, lost or blacked out for longer);
+    - with position_frozen_repeats / load_cell_frozen_repeats > 0: the position sensor, each load
+      cell, frozen (frozen_limits: the same reading that many more times in a row)."""
     if (
         swl_per_line_n <= 0
         or lines_per_actuator < 1
@@ -257,18 +261,13 @@ def line_tension_limits(
         )
     if max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
         raise ValueError("line_tension_limits: max_input_age_s must be > 0 to watch input_topics")
-    if valve_residual <= 0 or valve_residual_s < 0 or refusals_in_a_row < 3:
-        raise ValueError("line_tension_limits: valve_residual > 0, valve_residual_s >= 0, refusals_in_a_row >= 3")
+    if valve_residual <= 0 or valve_residual_s < 0:
+        raise ValueError("line_tension_limits: valve_residual > 0, valve_residual_s >= 0")
     swl = swl_per_line_n * lines_per_actuator
-    limits: list[Limit] = [
-        Limit("relative motion", "motion", warn=motion_limit_m, unit=" m"),
-        # (refused samples in a row: 3 warn, `refusals_in_a_row` fault - the gate takes the next as a jump)
-        Limit("estimator refusals", "refusals", warn=2.5, fault=refusals_in_a_row - 0.5),
-    ]
+    limits, beats = motion_limits(motion_limit_m, refusals_in_a_row, position_timeout_s, position_frozen_repeats)
     if supply_min_pa > 0:
         limits.append(Limit("supply pressure", "supply", warn=1.1 * supply_min_pa, fault=supply_min_pa, below=True,
                             unit=" Pa"))  # fmt: skip
-    beats: list[Heartbeat] = [Heartbeat("position sensor", "position", position_timeout_s)]
     for a in actuator_ids:
         limits += [
             Limit(f"tension {a}", f"tension:{a}", warn=swl, fault=line_fault_factor * swl, unit=" N"),
@@ -284,11 +283,97 @@ def line_tension_limits(
         if parted_below_n > 0:
             limits.append(Limit(f"line {a} parted", f"tension:{a}", fault=parted_below_n, below=True,
                                 fault_persist_s=parted_persist_s, unit=" N"))  # fmt: skip
+        limits += frozen_limits([(f"load cell {a}", f"tension:{a}")], load_cell_frozen_repeats)
         beats.append(Heartbeat(f"load cell {a}", f"tension:{a}", load_cell_timeout_s))
         # (its driver lost: the plant holds that valve closed, the loop runs on with the others - degraded)
         limits.append(Limit(f"valve {a} driver lost", f"lost:{a}", warn=0.5))
     limits += input_age_limits(input_topics, max_input_age_s)
     return limits, beats
+
+
+def motion_limits(
+    motion_limit_m: float = 0.15,
+    refusals_in_a_row: int = 5,
+    position_timeout_s: float = 0.5,
+    position_frozen_repeats: int = 0,
+) -> tuple[list[Limit], list[Heartbeat]]:
+    """The monitors of the relative motion and of its measurement, every supervised system's (its
+    readings: estimate_readings, and Repeats for a frozen sensor): motion [m], |the estimated
+    position|, warns past motion_limit_m (the requirement, not a safety limit: it never fails
+    safe); refusals, the estimator's refused position samples in a row: 3 warn, refusals_in_a_row
+    fault (the gate then takes the next as a jump); the heartbeat of the position sensor (a
+    sample, used or refused); with position_frozen_repeats > 0, the position sensor frozen
+    (frozen_limits)."""
+    if not (motion_limit_m > 0 and math.isfinite(motion_limit_m)) or refusals_in_a_row < 3:
+        raise ValueError("motion_limits: motion_limit_m must be a finite number > 0, refusals_in_a_row >= 3")
+    return [
+        Limit("relative motion", "motion", warn=motion_limit_m, unit=" m"),
+        Limit("estimator refusals", "refusals", warn=2.5, fault=refusals_in_a_row - 0.5),
+        *frozen_limits([("position sensor", "position")], position_frozen_repeats),
+    ], [Heartbeat("position sensor", "position", position_timeout_s)]
+
+
+def frozen_limits(sensors: Sequence[tuple[str, str]], repeats: int) -> list[Limit]:
+    """(name, key) of each sensor: its reading the same, exactly, `repeats` more times in a row
+    (its readings: Repeats, key frozen:<key>) fails safe - a frozen sensor (a stuck transmitter, a
+    fieldbus value held), whose readings stay plausible and pass every other monitor. A live
+    sensor's noise never repeats a float exactly - but at the end of its range it does (a load
+    cell's 0 on a slack line: not counted, Repeats.forget); a noiseless stand-in does too, so the
+    system turns this off there (repeats = 0), and a rig whose sensor quantises sets repeats from
+    its resolution (docs/supervisor.md)."""
+    if repeats < 0:
+        raise ValueError("frozen_limits: repeats must be >= 0 (0: not watched)")
+    if not repeats:
+        return []
+    return [
+        Limit(
+            f"{name} frozen",
+            f"frozen:{key}",
+            fault=repeats - 0.5,
+            say=f"{name} frozen: the same reading {repeats + 1} times in a row",
+        )  # fmt: skip
+        for name, key in sensors
+    ]
+
+
+@dataclass
+class Repeats:
+    """The readings of frozen_limits: per sensor, how many times in a row its reading has been the
+    one before, exactly (NaN never equals: a reading that is not a number is the other monitors')."""
+
+    _last: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    _count: dict[str, int] = field(default_factory=dict)
+
+    def see(self, key: str, *values: float) -> dict[str, float]:
+        """Take a reading of sensor `key` (its values): {frozen:<key>: its repeats in a row}."""
+        last = self._last.get(key)
+        # (value by value: a tuple's == takes an object as equal to itself, NaN too)
+        same = last is not None and len(last) == len(values) and all(a == b for a, b in zip(last, values, strict=True))
+        n = self._count.get(key, 0) + 1 if same else 0
+        self._last[key], self._count[key] = tuple(values), n
+        return {f"frozen:{key}": float(n)}
+
+    def forget(self, key: str) -> dict[str, float]:
+        """A reading that is no sign (a load cell at the end of its range, 0, on a slack line: it
+        repeats in service): the count starts again."""
+        self._last.pop(key, None)
+        self._count[key] = 0
+        return {f"frozen:{key}": 0.0}
+
+
+def estimate_readings(estimate: tuple[float, bool, bool] | None, refusals: int) -> tuple[dict[str, float], int]:
+    """The readings of motion_limits from one step's estimate (position, sample used, sample
+    refused; None: no estimate this step), and the refused samples in a row so far -> (readings,
+    the refusals in a row now)."""
+    if estimate is None:
+        return {}, refusals
+    pos, used, refused = estimate
+    r = {"motion": abs(float(pos))}
+    if used or refused:
+        r["position"] = 1.0
+        refusals = refusals + 1 if refused else 0
+    r["refusals"] = float(refusals)
+    return r, refusals
 
 
 def input_age_limits(topics: Sequence[str], max_age_s: float) -> list[Limit]:
@@ -328,6 +413,7 @@ class LineTensionWatch:
     dt_s: float
     stroke_m: float = 0.0
     _refusals: int = 0
+    _repeats: Repeats = field(default_factory=Repeats)
 
     def residual(self, a: str, command: float, opening: float, fail_safe: bool) -> float:
         """One state report of valve a (in the order it sent them): |reported mean opening - the
@@ -343,20 +429,25 @@ class LineTensionWatch:
         residuals: Mapping[str, float] | None,
         lost: Sequence[str] = (),
         ages_s: Mapping[str, float] | None = None,
+        sample: tuple[float, ...] | None = None,
+        tensions_new: bool = True,
     ) -> str:
         """tensions_n: actuator -> its load cell; estimate: (position, sample used, sample
-        refused); actuators: id -> (chamber pressure, retraction, supply pressure) - None for the
+        refused); sample: the step's position sample as the sensor gave it (None: none this step,
+        or one the link held: no reading); tensions_new: false when the load cells' message is
+        one the link held (no reading: not counted as a repeat - its age is the monitor);
+        actuators: id -> (chamber pressure, retraction, supply pressure) - None for the
         ideal stand-in; residuals: valve -> its latest residual (None: none yet); lost: the valves
         whose driver is gone; ages_s: topic -> the age of the message last taken on it. Returns the
         state."""
         r: dict[str, float] = {f"tension:{a}": float(t) for a, t in tensions_n.items()}
-        if estimate is not None:
-            pos, used, refused = estimate
-            r["motion"] = abs(float(pos))
-            if used or refused:
-                r["position"] = 1.0
-                self._refusals = self._refusals + 1 if refused else 0
-            r["refusals"] = float(self._refusals)
+        for a, t in tensions_n.items() if tensions_new else ():  # (at its range's end, 0 - a slack line - a
+            # cell repeats in service)
+            r.update(self._repeats.see(f"tension:{a}", float(t)) if t > 0 else self._repeats.forget(f"tension:{a}"))
+        if sample is not None:
+            r.update(self._repeats.see("position", *sample))
+        motion, self._refusals = estimate_readings(estimate, self._refusals)
+        r.update(motion)
         if actuators:
             for a, (p, stroke, _) in actuators.items():
                 r[f"pressure:{a}"] = float(p)
@@ -370,3 +461,47 @@ class LineTensionWatch:
             r[f"lost:{a}"] = 1.0 if a in lost else 0.0
         r.update(input_ages(ages_s))
         return self.supervisor.update(t_s, r)
+
+
+@dataclass
+class StandardWatch:
+    """The standard system's supervisor (lines and winches: passive, nothing to act on): the
+    relative motion and its measurement (motion_limits) and its input's age, into a
+    SystemSupervisor whose FAIL_SAFE is reported, not acted on (FAIL_SAFE_ACTIONS["standard"])."""
+
+    supervisor: SystemSupervisor
+    _refusals: int = 0
+    _repeats: Repeats = field(default_factory=Repeats)
+
+    def step(
+        self,
+        t_s: float,
+        estimate: tuple[float, bool, bool] | None,
+        ages_s: Mapping[str, float] | None = None,
+        sample: tuple[float, ...] | None = None,
+    ) -> str:
+        """estimate: (position, sample used, sample refused); ages_s: topic -> the age of the
+        message last taken on it; sample: the step's position sample as the sensor gave it (None:
+        none this step, or one the link held: no reading). Returns the state."""
+        r, self._refusals = estimate_readings(estimate, self._refusals)
+        if sample is not None:
+            r.update(self._repeats.see("position", *sample))
+        r.update(input_ages(ages_s))
+        return self.supervisor.update(t_s, r)
+
+
+def standard_limits(
+    *,
+    motion_limit_m: float = 0.15,
+    refusals_in_a_row: int = 5,
+    position_timeout_s: float = 0.5,
+    input_topics: Sequence[str] = (),
+    max_input_age_s: float = 0.0,
+    position_frozen_repeats: int = 0,
+) -> tuple[list[Limit], list[Heartbeat]]:
+    """The standard system's monitors (StandardWatch): motion_limits and input_age_limits. No
+    line's tension: the standard lines have no load cells in this graph (docs/supervisor.md)."""
+    if max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
+        raise ValueError("standard_limits: max_input_age_s must be > 0 to watch input_topics")
+    limits, beats = motion_limits(motion_limit_m, refusals_in_a_row, position_timeout_s, position_frozen_repeats)
+    return limits + input_age_limits(input_topics, max_input_age_s), beats

@@ -18,7 +18,7 @@ changes nothing outside its window.
 | position_drift | every sample offset by rate x (t - start) | rate_m_s |
 | position_noise_burst | every sample with more noise | sigma_m |
 | position_outliers | a sample, with the probability, off by +-magnitude | magnitude_m, probability |
-| tension_bias | the target actuator's load cell offset (never below 0) | target, offset_kn |
+| tension_bias | the target actuator's load cell offset, on its signal (the reading never below 0) | target, offset_kn |
 | tension_freeze | its last reading before the fault (or its first, if none), again and again | target |
 | tension_noise_burst | its readings with more noise (never below 0) | target, sigma_kn |
 
@@ -199,8 +199,12 @@ class TensionFaults:
         self._held: dict[int, float] = {}
 
     def apply(self, step: int, t_ns: int, names: list[str], values_n: np.ndarray) -> np.ndarray:
+        """values_n: the transducers' signals (TensionSensor.raw); returns the readings, faulted, at
+        the bottom of the range (0). A bias and a noise burst act on the signal, before that end,
+        as on a real cell: a slack line's biased cell reads the offset and its noise, not the
+        offset exactly, step after step."""
         if not self.faults:
-            return values_n
+            return np.maximum(0.0, values_n)
         out = np.array(values_n, dtype=float)
         index = {n: j for j, n in enumerate(names)}
         for i, f in enumerate(self.faults):
@@ -211,12 +215,13 @@ class TensionFaults:
                 self._held.pop(i, None)
                 continue
             if f.kind == "tension_bias":
-                out[j] = max(0.0, out[j] + f.params["offset_kn"] * 1e3)
+                out[j] = out[j] + f.params["offset_kn"] * 1e3
             elif f.kind == "tension_freeze":  # (the last reading given before it, else its first)
-                out[j] = self._held.setdefault(i, self._last_out.get(f.target, float(out[j])))
+                out[j] = self._held.setdefault(i, self._last_out.get(f.target, max(0.0, float(out[j]))))
             elif f.kind == "tension_noise_burst":
                 rng = np.random.default_rng([self.seed, _TENSION_FAULT_STREAM, i, step])
-                out[j] = max(0.0, out[j] + float(rng.normal(0.0, f.params["sigma_kn"] * 1e3)))
+                out[j] = out[j] + float(rng.normal(0.0, f.params["sigma_kn"] * 1e3))
+        out = np.maximum(0.0, out)
         for n, j in index.items():
             self._last_out[n] = float(out[j])
         return out

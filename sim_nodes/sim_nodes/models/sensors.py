@@ -51,11 +51,16 @@ class TensionSensor:
     seed: int
 
     def sample(self, step: int, tensions_n: np.ndarray | Sequence[float]) -> np.ndarray:
+        """The readings: the transducers' signals (raw) at the bottom of their range, 0."""
+        return np.maximum(0.0, self.raw(step, tensions_n))
+
+    def raw(self, step: int, tensions_n: np.ndarray | Sequence[float]) -> np.ndarray:
+        """The transducers' signals before the range's end (below 0 on a slack line: the noise)."""
         tensions_n = np.asarray(tensions_n, dtype=float)
         if self.noise_n <= 0.0:
             return tensions_n.copy()
         rng = np.random.default_rng([self.seed, _TENSION_STREAM, step])
-        return np.maximum(0.0, tensions_n + rng.normal(0.0, self.noise_n, tensions_n.shape))
+        return tensions_n + rng.normal(0.0, self.noise_n, tensions_n.shape)
 
 
 # The sensors' parameters (the node's ROS parameters; hmr.graph gives them) and their builder, here
