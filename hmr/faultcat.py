@@ -77,7 +77,8 @@ def _through_graph(sc: scenario.Scenario) -> tuple[dict[str, list[Any]], str, di
 
 def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome:
     """One catalogue scenario, in process (a node fault: through the DDS graph). A scenario without
-    exactly one fault, or not a Lee loop (no supervisor), is refused by name."""
+    exactly one fault, or not a Lee loop (the reaction it measures is the valves' and the
+    allocator's), is refused by name."""
     sc = scenario.load(path, list(overrides))
     if len(sc["faults"]) != 1:
         raise ScenarioError(f"{path}: a catalogue scenario holds one fault, it has {len(sc['faults'])}")

@@ -393,6 +393,16 @@ RUN_SHAPING = frozenset(
 )
 
 
+# Node parameters other nodes' parameters are derived from (hmr.graph.node_specs): --param would
+# set one without the others; the scenario key sets them together
+DERIVED_FROM = {
+    "position_noise_m": "sensors.position_noise_m: the estimator's measurement noise, the supervisor's frozen-sensor "
+    "monitor",
+    "tension_noise_n": "sensors.tension_noise_kn: the estimator's force noise, the supervisor's frozen-sensor and "
+    "parted-line monitors",
+}
+
+
 def override_params(specs: list[NodeSpec], items: list[str] | tuple[str, ...]) -> list[str]:
     """`--param NODE.KEY=VALUE` (repeatable): set a node's ROS parameter in its params file, past
     the scenario (a ros2_control user's `-p`). NODE must be a node of the graph, KEY one of its
@@ -413,6 +423,11 @@ def override_params(specs: list[NodeSpec], items: list[str] | tuple[str, ...]) -
                 f"--param {item!r}: node {node} has no parameter {key!r} (it has: {', '.join(sorted(spec.params))})"
             )
         old = spec.params[key]
+        if key in DERIVED_FROM:
+            raise ScenarioError(
+                f"--param {item!r}: other nodes are set from {node}.{key} ({DERIVED_FROM[key]}); set it in the "
+                "scenario (--set), which gives them the same value"
+            )
         if (
             key in RUN_SHAPING
             or isinstance(old, str)

@@ -65,9 +65,17 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         # a frozen sensor: its first reading in the fault repeats the last one; frozen_repeats of them
         "position_freeze": (sc["supervisor.frozen_repeats"] - 1) * sample,
         "tension_freeze": (sc["supervisor.frozen_repeats"] - 1) * dt,
+        # a drift: once it is past the tolerance against the standard lines' position (the sample's
+        # noise, 5 sigma, on top), for three samples in a row
+        "position_drift": (sc["supervisor.position_residual_m"] + 5 * sc["sensors.position_noise_m"])
+        / sc["faults"][0].get("rate_m_s", 1.0)
+        + 3 * sample,
+        # random: seen when the burst's draws give five refusals (two readings clamped at 0) in a row -
+        # within the burst (asserted), not at a step of their own
+        "position_noise_burst": sc["faults"][0].get("duration_s", 0.0),
+        "tension_noise_burst": sc["faults"][0].get("duration_s", 0.0),
     }
-    if kind not in bound:  # (what one sensor cannot tell from motion: drift, noise - docs/faults.md says so)
-        return
+    assert kind in bound, f"{kind}: no detection bound (every catalogue kind has one)"
     assert o.fail_safe_s is not None, o
     if kind.startswith("valve_"):
         assert o.first_sign.startswith("valve front_1 warning"), o

@@ -299,6 +299,15 @@ def test_a_bias_and_a_noise_burst_act_on_the_cell_s_signal_before_the_end_of_its
     assert np.array_equal(got[:, 0], np.maximum(0.0, raw[:, 0] + 1e5)) and len(set(got[:, 0])) == 20
     assert np.array_equal(got[:, 1], np.maximum(0.0, raw[:, 1]))  # (the healthy cell: 0 where its signal is below)
     assert np.array_equal(TensionFaults([], seed=3).apply(0, 0, ["a"], np.array([-1.0])), [0.0])
+    # a noise burst the same: its draw added to the signal, then the end of the range
+    burst = F("tension_noise_burst", 0.0, None, {"sigma_kn": 5.0}, "front_1")
+    got = np.array([TensionFaults([burst], seed=3).apply(k, round(k * 0.1 * S), ["front_1"], raw[k, :1])[0]
+                    for k in range(20)])  # fmt: skip
+    big = 1e9  # (a taut line: the draw itself, no clamp)
+    draw = np.array([TensionFaults([burst], seed=3).apply(k, round(k * 0.1 * S), ["front_1"], np.array([big]))[0]
+                     for k in range(20)]) - big  # fmt: skip
+    assert np.allclose(got, np.maximum(0.0, raw[:, 0] + draw), rtol=0, atol=1e-6)
+    assert 0 < (got > 0).sum() < 20  # (above 0 and clamped in turn)
 
 
 def test_through_the_graph_a_biased_load_cell_makes_its_force_loop_pull_that_much_less():

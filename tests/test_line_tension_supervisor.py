@@ -154,8 +154,10 @@ def test_position_samples_refused_five_in_a_row_fail_safe_at_the_fifth():
     """The estimator's gate refuses an outlier; five in a row (estimator.gate_max_consecutive) is a
     sensor that cannot be trusted, not an outlier: the supervisor fails safe at the fifth."""
     sc = scenario.load(
-        SURGE, [*SHORT, "faults=[{kind: position_outliers, t_s: 3, magnitude_m: 0.5, probability: 1.0}]"]
-    )
+        SURGE,
+        [*SHORT, "faults=[{kind: position_outliers, t_s: 3, magnitude_m: 0.5, probability: 1.0}]",
+         "supervisor.position_residual_m=0"],  # (the refusals alone: the lines' cross-check would see it first)
+    )  # fmt: skip
     sent = inprocess.run_graph(sc)
     refused = [stamp_ns(m.header.stamp) for m in sent[T.ESTIMATOR_STATE.name] if m.measurement_rejected]
     n = sc["estimator.gate_max_consecutive"]
@@ -200,3 +202,22 @@ def test_a_noiseless_sensor_is_not_watched_for_freezing():
     assert frozen_repeats(sc) == {"position_frozen_repeats": 2, "load_cell_frozen_repeats": 0}
     sc = scenario.load(SURGE, [*SHORT, "sensors.position_noise_m=0", "supervisor.frozen_repeats=4"])
     assert frozen_repeats(sc) == {"position_frozen_repeats": 0, "load_cell_frozen_repeats": 4}
+
+
+def test_a_drifting_position_sensor_is_seen_against_the_standard_lines_and_fails_safe():
+    """The estimator takes a slow drift as the cargo's motion (its gate sees nothing); the standard
+    lines' load cells give the position independently, and the sample leaves it: past
+    supervisor.position_residual_m for three samples in a row, the supervisor fails safe."""
+    rate = 0.05
+    sc = scenario.load(SURGE, [*SHORT, f"faults=[{{kind: position_drift, t_s: 3, rate_m_s: {rate}}}]"])
+    sent = inprocess.run_graph(sc)
+    states = statuses(sent)
+    failed = first(states, "fail_safe")
+    assert "position against the lines fault" in states[failed][1]
+    tol, sample = sc["supervisor.position_residual_m"], 1.0 / sc["sensors.position_rate_hz"]
+    noise = 5 * sc["sensors.position_noise_m"]  # (the sample's noise; the lines' cells are ~10x finer)
+    after = failed / 1e9 - 3.0
+    assert (tol - noise) / rate + 2 * sample - 1e-9 <= after <= (tol + noise) / rate + 3 * sample + 1e-9, after
+    assert not any(m.measurement_rejected for m in sent[T.ESTIMATOR_STATE.name])  # (the gate never saw it)
+    assert all(s != "fail_safe" for ns, (s, _) in states.items() if ns < 3e9)
+    _reaction(sent, sc, failed)

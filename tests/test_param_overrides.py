@@ -47,6 +47,9 @@ def test_an_override_reaches_the_node_s_params_file_with_the_parameter_s_type(tm
         ("valve_front_1.valve_id=aft_1", "shapes the run"),
         ("allocator.actuator_directions=[1, 1]", "expected a list of 4"),
         ("allocator.actuator_ids=[a, b, c, d]", "shapes the run"),
+        # (the supervisor's frozen-sensor monitor is on only for a noisy sensor: one value for both)
+        ("sensors.tension_noise_n=0", "other nodes are set from sensors.tension_noise_n"),
+        ("sensors.position_noise_m=0", "other nodes are set from sensors.position_noise_m"),
         ("allocator.kp_n_m", "expected NODE.KEY=VALUE"),
         ("kp_n_m=1", "expected NODE.KEY=VALUE"),
     ],

@@ -158,7 +158,9 @@ def test_a_lost_position_sensor_fails_safe_at_its_timeout_and_changes_nothing_in
     assert timeout_ns < failed - last <= timeout_ns + dt_ns  # the first step past the timeout
     assert all(s == FAIL_SAFE for ns, (s, _) in states.items() if ns >= failed)  # latched to the end
     assert len(states) == sc.n_steps + 1
-    # reported, not acted on: the passive lines carry the cargo as without the fault
+    # reported, not acted on: no node takes its status, and the passive lines carry the cargo as
+    # without the fault
+    assert not [s.name for s in node_specs(sc) if T.SUPERVISOR_STATUS in s.subscribes]
     a, b = inprocess.run(clean), inprocess.run(sc)
     assert np.array_equal(a.x_m, b.x_m) and np.array_equal(a.v_m_s, b.v_m_s)
     action = {kv.key: kv.value for kv in sent[T.SUPERVISOR_STATUS.name][-1].status[0].values}["action"]

@@ -173,3 +173,36 @@ def test_a_load_cell_frozen_fails_safe_and_one_at_the_end_of_its_range_does_not(
         assert w.step(k * DT, {"front_1": x}, est, None, None) == NORMAL, k
     limits, _ = line_tension_limits(["front_1"], swl_per_line_n=2e6, lines_per_actuator=2)
     assert not [lim for lim in limits if lim.key.startswith("frozen:")]  # (off by default)
+
+
+def test_the_standard_lines_give_the_cargo_s_position_while_taut_and_a_sample_off_it_fails_safe():
+    """Analytical redundancy: a pretensioned line's tension is T0 - direction k x, so the two
+    opposing standard line groups' load cells give x = -sum(direction T) / sum(k) - a second,
+    independent measure of the position. A sample off it by more than the tolerance for three
+    samples in a row (the persistence) fails safe; a slack line (a reading of 0) gives none."""
+    from control_nodes.core.system_supervisor import LineTensionWatch, lines_position
+    from sim_nodes.models.lines import standard_lines
+
+    pos, neg = standard_lines(4.0e6, 1.0e6)
+    for x in (-0.3, -0.05, 0.0, 0.12, 0.4):
+        got = lines_position([(ln.direction, ln.tension_n(x), ln.stiffness_n_per_m) for ln in (pos, neg)])
+        assert got == pytest.approx(x, abs=1e-12)
+    x = 0.6  # (past 2 T0 / k: the + group slack)
+    assert lines_position([(ln.direction, ln.tension_n(x), ln.stiffness_n_per_m) for ln in (pos, neg)]) is None
+    assert lines_position([]) is None
+
+    limits, beats = line_tension_limits(
+        ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, position_residual_m=0.05, position_residual_s=0.2
+    )
+    w = LineTensionWatch(SystemSupervisor(limits, beats), {}, DT)
+    est = (0.0, True, False)
+    states = []
+    for k in range(12):  # a sample every 0.1 s, off by 0.06 m from the 3rd on
+        t = 0.1 * k
+        sample = (0.1 + (0.06 if k >= 3 else 0.001 * k), 0.0)
+        states.append(w.step(t, {"front_1": 1e6 + k}, est, None, None, sample=sample, lines_x_m=0.1))
+    assert states[:3] == [NORMAL] * 3 and states[3:5] == [DEGRADED] * 2 and states[5] == FAIL_SAFE
+    assert "position against the lines fault: 0.06 m above 0.05 m" in w.supervisor.reason
+    w = LineTensionWatch(SystemSupervisor(limits, beats), {}, DT)
+    for k in range(12):  # off by as much, but no lines' position (slack): nothing to compare
+        assert w.step(0.1 * k, {"front_1": 1e6 + k}, est, None, None, sample=(0.5 + k * 1e-3, 0.0)) == NORMAL

@@ -1,5 +1,6 @@
 """A supervisor's state as its status (diagnostic_msgs/DiagnosticArray, one status), published on
-/supervisor/status every step and, in real time, on /diagnostics: the level OK / WARN / ERROR for
+/supervisor/status every step and on /diagnostics (GraphNode.sim_diagnostics; in real time with the
+node's deadline statistics): the level OK / WARN / ERROR for
 NORMAL / DEGRADED / FAIL_SAFE, the message the state (and why, past NORMAL), the values `state`
 and, failed safe, `fault_time_s` and the system's `action` (core/system_supervisor.py)."""
 

@@ -32,12 +32,14 @@ from .core.system_supervisor import (
     SystemSupervisor,
     ValveModel,
     line_tension_limits,
+    lines_position,
 )
 from .core.valve import ValveDriver
 from .status import supervisor_status
 
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "line_tension_supervisor"
+AXIS_INDEX = {"surge": 0, "sway": 1}  # (PositionMeasurement: x_m, y_m)
 PARAMS: ParamSpec = {
     "dt_s": FLOAT,
     "mode": STR,
@@ -58,6 +60,9 @@ PARAMS: ParamSpec = {
     "parted_below_n": FLOAT,  # a load cell below it: the lines parted (0: not watched)
     "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
     "load_cell_frozen_repeats": INT,  # the same load cell reading ...
+    "axis": STR,  # the run's axis: the position sample's coordinate the standard lines measure
+    "position_residual_m": FLOAT,  # the position sample off the standard lines' own by more: warns (0: off)
+    "position_residual_s": FLOAT,  # ... and fails safe once that has lasted this long
     "recover_s": FLOAT,
     "valve_time_constant_s": FLOAT,
     "valve_rate_limit_per_s": FLOAT,
@@ -93,6 +98,8 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         max_input_age_s=max_age_ns(p["dt_s"]) / 1e9,  # (as the nodes' own guard)
         position_frozen_repeats=p["position_frozen_repeats"],
         load_cell_frozen_repeats=p["load_cell_frozen_repeats"],
+        position_residual_m=p["position_residual_m"],
+        position_residual_s=p["position_residual_s"],
     )
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
@@ -103,6 +110,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         valves,
         p["dt_s"],
         stroke_m=p["stroke_m"] if cyl else 0.0,
+        axis_index=AXIS_INDEX[p["axis"]],
     )
 
 
@@ -145,7 +153,10 @@ class SystemSupervisorNode(GraphNode):
     def on_tensions(self, msg: LineStateArray) -> None:
         got = {line.name: line.tension_n for line in msg.lines if line.name in self.ids}
         new = not self.repeated(T.MEAS_TENSIONS.name)  # (one a link fault held is no new reading)
-        self._fire(self.join.put("tensions", stamp_ns(msg.header.stamp), (msg.header.stamp, got, new)))
+        # (the standard lines' cells: a second measure of the cargo's position, while they are taut)
+        x = lines_position([(ln.direction, ln.tension_n, ln.stiffness_n_per_m) for ln in msg.lines
+                            if ln.name not in self.ids])  # fmt: skip
+        self._fire(self.join.put("tensions", stamp_ns(msg.header.stamp), (msg.header.stamp, got, new, x)))
 
     def on_position(self, msg: PositionMeasurement) -> None:
         # (the sensor's own values: a frozen one repeats them; one a link fault held is no reading)
@@ -184,11 +195,12 @@ class SystemSupervisorNode(GraphNode):
                 self.lost_topics.add(T.valve_state(a).name)
                 self.get_logger().warning(f"valve {a}'s driver is gone: judged without it (the plant holds it closed)")
                 if self.lockstep:
-                    self._fire(self.join.require([i for i in self.join.inputs if i[6:] not in self.lost]))
+                    self._fire(self.join.require([i for i in self.join.inputs if i not in self.valve_inputs
+                                                  or i.removeprefix("valve:") not in self.lost]))  # fmt: skip
 
     def _fire(self, steps: list[tuple[int, dict[str, Any]]]) -> None:
         for ns, v in steps:
-            stamp, tensions, tensions_new = v["tensions"]
+            stamp, tensions, tensions_new, lines_x = v["tensions"]
             if self.lockstep:
                 residuals = {a: v[f"valve:{a}"] for a in self.ids if v.get(f"valve:{a}") is not None}
             else:
@@ -204,6 +216,7 @@ class SystemSupervisorNode(GraphNode):
                 {t: self.input_age_s(t) for t in self.inputs if t not in self.lost_topics},
                 v["position"],
                 tensions_new,
+                lines_x,
             )
             if now != was:
                 # (a degraded run is reported on the status topic and in the summary: the log says it at

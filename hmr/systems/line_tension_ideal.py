@@ -136,7 +136,15 @@ SCHEMA: dict[str, Entry] = {
         2,
         "the supervisor (line tension, standard): the position sensor or a load cell giving exactly its last "
         "reading this many more times in a row is frozen and fails safe (0: not watched; not where the sensor "
-        "is noiseless, sensors.*_noise = 0: a stand-in repeats; a rig sets it from its sensor's resolution)",
+        "is noiseless, sensors.*_noise = 0: a stand-in repeats; nor for a sensor that quantises coarser than "
+        "its noise: set 0)",
+    ),
+    "supervisor.position_residual_m": (
+        non_negative(),
+        0.05,
+        "line tension supervisor: the position sample off the position the standard lines' load cells give (while "
+        "they are taut) by more than this warns, and fails safe once three samples in a row are (a drifting, biased "
+        "or frozen position sensor; 0: not watched). Must cover the lines' stiffness uncertainty on a rig",
     ),
     "supervisor.relief_bar": (
         positive(),
@@ -280,6 +288,10 @@ class LineTensionIdeal(System):
                 "load_cell_timeout_s": v["supervisor.load_cell_timeout_s"],
                 "parted_below_n": self.parted_below_n(sc),
                 **frozen_repeats(sc),
+                "axis": v["axis"],
+                "position_residual_m": v["supervisor.position_residual_m"],
+                # (three samples in a row: the first past it and two sample periods more)
+                "position_residual_s": 2.0 / v["sensors.position_rate_hz"],
                 "recover_s": v["supervisor.recover_s"],
                 "valve_time_constant_s": v["valves.time_constant_s"],
                 "valve_rate_limit_per_s": v["valves.rate_limit_per_s"],

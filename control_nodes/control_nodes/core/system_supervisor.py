@@ -16,7 +16,8 @@ over what the control side can read, and the state machine they drive.
   the valves and the allocator; this core only decides and says why.
 
 The line tension systems run it (LineTensionWatch, in control_nodes.system_supervisor_node), the
-clamping system too (core/supervisor.py, over the damper states). Its tests:
+clamping system (core/supervisor.py, over the damper states) and the standard system
+(StandardWatch, in control_nodes.standard_supervisor_node: it reports, nothing acts on it). Its tests:
 tests/test_system_supervisor.py, tests/test_clamping_plant.py."""
 
 from __future__ import annotations
@@ -220,6 +221,8 @@ def line_tension_limits(
     max_input_age_s: float = 0.0,
     position_frozen_repeats: int = 0,
     load_cell_frozen_repeats: int = 0,
+    position_residual_m: float = 0.0,
+    position_residual_s: float = 0.0,
 ) -> tuple[list[Limit], list[Heartbeat]]:
     """The line tension system's monitors over its readings (LineTensionWatch makes them):
 
@@ -248,7 +251,13 @@ def line_tension_limits(
       taken on it was (0 in lockstep, but under an injected link fault: hmr_runtime.link_faults),
       fails safe past max_input_age_s (a message delayed, lost or blacked out for longer);
     - with position_frozen_repeats / load_cell_frozen_repeats > 0: the position sensor, each load
-      cell, frozen (frozen_limits: the same reading that many more times in a row)."""
+      cell, frozen (frozen_limits: the same reading that many more times in a row);
+    - with position_residual_m > 0: position_residual [m], |the position sample - the position the
+      standard lines' load cells give| (analytical redundancy: a second, independent measure of
+      the cargo's position while every standard line is taut, lines_position): warns past it,
+      fails safe once that has lasted position_residual_s (a drift, a bias, a freeze of the
+      position sensor - or of the lines' cells - once it is larger than the tolerance, which must
+      take the lines' stiffness's uncertainty: on a rig a few per cent of the motion)."""
     if (
         swl_per_line_n <= 0
         or lines_per_actuator < 1
@@ -261,10 +270,15 @@ def line_tension_limits(
         )
     if max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
         raise ValueError("line_tension_limits: max_input_age_s must be > 0 to watch input_topics")
+    if position_residual_m < 0 or position_residual_s < 0:
+        raise ValueError("line_tension_limits: position_residual_m and position_residual_s must be >= 0")
     if valve_residual <= 0 or valve_residual_s < 0:
         raise ValueError("line_tension_limits: valve_residual > 0, valve_residual_s >= 0")
     swl = swl_per_line_n * lines_per_actuator
     limits, beats = motion_limits(motion_limit_m, refusals_in_a_row, position_timeout_s, position_frozen_repeats)
+    if position_residual_m > 0:
+        limits.append(Limit("position against the lines", "position_residual", warn=position_residual_m,
+                            fault=position_residual_m, fault_persist_s=position_residual_s, unit=" m"))  # fmt: skip
     if supply_min_pa > 0:
         limits.append(Limit("supply pressure", "supply", warn=1.1 * supply_min_pa, fault=supply_min_pa, below=True,
                             unit=" Pa"))  # fmt: skip
@@ -319,8 +333,9 @@ def frozen_limits(sensors: Sequence[tuple[str, str]], repeats: int) -> list[Limi
     fieldbus value held), whose readings stay plausible and pass every other monitor. A live
     sensor's noise never repeats a float exactly - but at the end of its range it does (a load
     cell's 0 on a slack line: not counted, Repeats.forget); a noiseless stand-in does too, so the
-    system turns this off there (repeats = 0), and a rig whose sensor quantises sets repeats from
-    its resolution (docs/supervisor.md)."""
+    system turns this off there (repeats = 0). So must a rig whose sensor quantises coarser than
+    its noise: a quantised reading of a still cargo or a steady line repeats without end, and no
+    count of repeats tells that from a frozen sensor (docs/supervisor.md)."""
     if repeats < 0:
         raise ValueError("frozen_limits: repeats must be >= 0 (0: not watched)")
     if not repeats:
@@ -376,6 +391,18 @@ def estimate_readings(estimate: tuple[float, bool, bool] | None, refusals: int) 
     return r, refusals
 
 
+def lines_position(lines: Sequence[tuple[int, float, float]]) -> float | None:
+    """The cargo's position the standard lines' load cells give, (direction, measured tension,
+    stiffness) of each: a pretensioned line's tension is T0 - direction k x, the two opposing
+    groups' pretensions the same (sim_nodes.models.lines.standard_lines), so x = -sum(direction T)
+    / sum(k) - while every one is taut (a reading of 0 is a slack line, or one near it the noise
+    clamped: None, as without lines)."""
+    if not lines or any(not (t > 0.0) for _, t, _ in lines):
+        return None
+    k = sum(float(k) for _, _, k in lines)
+    return -sum(int(d) * float(t) for d, t, _ in lines) / k if k > 0 else None
+
+
 def input_age_limits(topics: Sequence[str], max_age_s: float) -> list[Limit]:
     """Every supervisor's watch of its inputs' age (an injected link fault, hmr_runtime.link_faults):
     the message last taken on a topic older than max_age_s fails safe. Readings: input_ages."""
@@ -412,6 +439,7 @@ class LineTensionWatch:
     valves: dict[str, ValveModel]
     dt_s: float
     stroke_m: float = 0.0
+    axis_index: int = 0  # the position sample's coordinate along the run's axis (x: surge, y: sway)
     _refusals: int = 0
     _repeats: Repeats = field(default_factory=Repeats)
 
@@ -431,11 +459,13 @@ class LineTensionWatch:
         ages_s: Mapping[str, float] | None = None,
         sample: tuple[float, ...] | None = None,
         tensions_new: bool = True,
+        lines_x_m: float | None = None,
     ) -> str:
         """tensions_n: actuator -> its load cell; estimate: (position, sample used, sample
         refused); sample: the step's position sample as the sensor gave it (None: none this step,
         or one the link held: no reading); tensions_new: false when the load cells' message is
         one the link held (no reading: not counted as a repeat - its age is the monitor);
+        lines_x_m: the position the standard lines' load cells give (lines_position; None: none);
         actuators: id -> (chamber pressure, retraction, supply pressure) - None for the
         ideal stand-in; residuals: valve -> its latest residual (None: none yet); lost: the valves
         whose driver is gone; ages_s: topic -> the age of the message last taken on it. Returns the
@@ -446,6 +476,8 @@ class LineTensionWatch:
             r.update(self._repeats.see(f"tension:{a}", float(t)) if t > 0 else self._repeats.forget(f"tension:{a}"))
         if sample is not None:
             r.update(self._repeats.see("position", *sample))
+            if lines_x_m is not None and tensions_new:
+                r["position_residual"] = abs(float(sample[self.axis_index]) - float(lines_x_m))
         motion, self._refusals = estimate_readings(estimate, self._refusals)
         r.update(motion)
         if actuators:
