@@ -43,6 +43,9 @@ FEEDING = SIMULATOR  # the nodes a rehearsal replays from the bag
 # Parameters of the plant that say how it runs, not what it computes (a rehearsal may change them)
 HOW_IT_RUNS = {"mode", "n_steps", "lockstep_timeout_s", "startup_timeout_s", "step_budget_s"}
 REPORTS = {T.LOCKSTEP_PROGRESS, T.LOCKSTEP_FAULT}  # (the source's own stepper publishes these)
+# The stack's outputs not compared: those, and /diagnostics (in real time wall-clock statistics;
+# a supervisor's state there is its /supervisor/status, compared step by step)
+NOT_COMPARED = {*REPORTS, T.DIAGNOSTICS}
 DIVERGED = 5  # exit code: a lockstep rehearsal's outputs differ from the recorded ones
 
 
@@ -107,9 +110,7 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
         raise RehearsalError(f"{recorded}: fewer than two steps recorded; nothing to rehearse")
     stack = [s for s in new_specs if s.name not in FEEDING]
     taken, missing_params, deviations = _recorded_parameters(recorded, stack, {s.name: s for s in old_specs})
-    # (not /diagnostics: a real-time one is wall-clock statistics; a supervisor's state there is
-    # its /supervisor/status, compared step by step)
-    outputs = [t for s in stack for t in s.publishes if t not in REPORTS and t != T.DIAGNOSTICS]
+    outputs = [t for s in stack for t in s.publishes if t not in NOT_COMPARED]
     v = new.values
     source = NodeSpec(
         SOURCE,

@@ -53,8 +53,9 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         "valve_slow": None,
         "valve_saturated": None,
         "position_dropout": sc["supervisor.position_timeout_s"] + sample + dt,
-        "position_outliers": sc["estimator.gate_max_consecutive"] * sample,
-        "position_bias": sc["estimator.gate_max_consecutive"] * sample,
+        "position_outliers": 2 * sample,  # (on every sample: the catalogue's probability 1)
+        # (a sample 0.5 m off: against the standard lines' position at once, three samples in a row)
+        "position_bias": 2 * sample,
         "tension_bias": 0.0,
         "line_break": 2 * dt,  # (parted over the step from t_s: the next two readings are 0 - one is noise)
         "supply_loss": dt,  # (the next actuator states carry the supply pressure)
@@ -82,6 +83,10 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + 1e-9, o  # (held its persistence)
     else:
         assert o.fail_safe_s <= bound[kind] + 1e-9, o
+    if kind in ("position_bias", "position_outliers", "position_drift"):  # (seen against the standard lines)
+        assert o.fail_safe_reason.startswith("position against the lines fault: 3 samples in a row"), o
+    if kind in ("position_bias", "position_outliers"):
+        assert o.fail_safe_s == pytest.approx(bound[kind], abs=1e-9), o
     if kind.endswith("_freeze"):  # (exactly that reading: the one that makes frozen_repeats)
         assert o.fail_safe_s == pytest.approx(bound[kind], abs=1e-9), o
         assert " frozen: the same reading " in o.fail_safe_reason, o

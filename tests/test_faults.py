@@ -306,6 +306,7 @@ def test_a_bias_and_a_noise_burst_act_on_the_cell_s_signal_before_the_end_of_its
     big = 1e9  # (a taut line: the draw itself, no clamp)
     draw = np.array([TensionFaults([burst], seed=3).apply(k, round(k * 0.1 * S), ["front_1"], np.array([big]))[0]
                      for k in range(20)]) - big  # fmt: skip
+    assert draw.std() > 1e3  # (the burst draws: sigma 5 kN)
     assert np.allclose(got, np.maximum(0.0, raw[:, 0] + draw), rtol=0, atol=1e-6)
     assert 0 < (got > 0).sum() < 20  # (above 0 and clamped in turn)
 

@@ -191,18 +191,37 @@ def test_the_standard_lines_give_the_cargo_s_position_while_taut_and_a_sample_of
     assert lines_position([(ln.direction, ln.tension_n(x), ln.stiffness_n_per_m) for ln in (pos, neg)]) is None
     assert lines_position([]) is None
 
-    limits, beats = line_tension_limits(
-        ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, position_residual_m=0.05, position_residual_s=0.2
-    )
-    w = LineTensionWatch(SystemSupervisor(limits, beats), {}, DT)
+    assert lines_position([(1, 3e3, 2e6), (-1, 2.1e6, 2e6)], taut_above_n=5e3) is None  # (3 kN: the noise, 1 kN)
+
+    def watch(axis_index=0):
+        limits, beats = line_tension_limits(
+            ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, position_residual_m=0.05, position_residual_samples=3
+        )
+        return LineTensionWatch(
+            SystemSupervisor(limits, beats), {}, DT, axis_index=axis_index, position_residual_m=0.05
+        )
+
     est = (0.0, True, False)
-    states = []
-    for k in range(12):  # a sample every 0.1 s, off by 0.06 m from the 3rd on
-        t = 0.1 * k
-        sample = (0.1 + (0.06 if k >= 3 else 0.001 * k), 0.0)
-        states.append(w.step(t, {"front_1": 1e6 + k}, est, None, None, sample=sample, lines_x_m=0.1))
+
+    def run(w, samples, lines_x=0.1, new=True):
+        return [w.step(0.1 * k, {"front_1": 1e6 + k}, est, None, None, sample=smp, tensions_new=new,
+                       lines_x_m=lines_x) for k, smp in enumerate(samples)]  # fmt: skip
+
+    off = [(0.1 + (0.06 if k >= 3 else 0.001 * k), 0.0) for k in range(12)]  # off by 0.06 m from the 4th sample
+    w = watch()
+    states = run(w, off)
     assert states[:3] == [NORMAL] * 3 and states[3:5] == [DEGRADED] * 2 and states[5] == FAIL_SAFE
-    assert "position against the lines fault: 0.06 m above 0.05 m" in w.supervisor.reason
-    w = LineTensionWatch(SystemSupervisor(limits, beats), {}, DT)
-    for k in range(12):  # off by as much, but no lines' position (slack): nothing to compare
-        assert w.step(0.1 * k, {"front_1": 1e6 + k}, est, None, None, sample=(0.5 + k * 1e-3, 0.0)) == NORMAL
+    assert w.supervisor.reason == "position against the lines fault: 3 samples in a row off it by more than 0.05 m"
+    # sway: the sample's y is the axis
+    assert run(watch(1), [(0.9, x) for x, _ in off])[5] == FAIL_SAFE  # (x off by 0.8: not the axis)
+    assert FAIL_SAFE not in run(watch(1), [(0.9 + x, 0.1 + 1e-3 * k) for k, (x, _) in enumerate(off)])
+    # no lines' position (slack), or the load cells' message held by a link fault: nothing to compare
+    assert FAIL_SAFE not in run(watch(), off, lines_x=None) and FAIL_SAFE not in run(watch(), off, new=False)
+    # samples off, then one without the lines' position (slack): the run starts again; steps without a
+    # sample neither count nor end it (were the slack sample not to start it again, the 4th would be
+    # the 3rd in a row)
+    w = watch()
+    bad, ok = (0.2, 0.0), (0.1, 0.0)
+    steps = [(bad, 0.1), (bad, 0.1), (bad, None), (bad, 0.1), (None, 0.1), (None, 0.1), (ok, 0.1), (bad, 0.1)]
+    for k, (smp, lx) in enumerate(steps):
+        assert w.step(0.1 * k, {"front_1": 1e6 + k}, est, None, None, sample=smp, lines_x_m=lx) != FAIL_SAFE, k

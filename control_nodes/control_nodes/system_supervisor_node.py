@@ -62,7 +62,8 @@ PARAMS: ParamSpec = {
     "load_cell_frozen_repeats": INT,  # the same load cell reading ...
     "axis": STR,  # the run's axis: the position sample's coordinate the standard lines measure
     "position_residual_m": FLOAT,  # the position sample off the standard lines' own by more: warns (0: off)
-    "position_residual_s": FLOAT,  # ... and fails safe once that has lasted this long
+    "position_residual_samples": INT,  # ... and fails safe at this many samples in a row off it
+    "lines_taut_above_n": FLOAT,  # a standard line's reading above it: taut (5 sigma of the cells' noise)
     "recover_s": FLOAT,
     "valve_time_constant_s": FLOAT,
     "valve_rate_limit_per_s": FLOAT,
@@ -99,7 +100,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         position_frozen_repeats=p["position_frozen_repeats"],
         load_cell_frozen_repeats=p["load_cell_frozen_repeats"],
         position_residual_m=p["position_residual_m"],
-        position_residual_s=p["position_residual_s"],
+        position_residual_samples=p["position_residual_samples"],
     )
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
@@ -111,6 +112,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         p["dt_s"],
         stroke_m=p["stroke_m"] if cyl else 0.0,
         axis_index=AXIS_INDEX[p["axis"]],
+        position_residual_m=p["position_residual_m"],
     )
 
 
@@ -155,7 +157,7 @@ class SystemSupervisorNode(GraphNode):
         new = not self.repeated(T.MEAS_TENSIONS.name)  # (one a link fault held is no new reading)
         # (the standard lines' cells: a second measure of the cargo's position, while they are taut)
         x = lines_position([(ln.direction, ln.tension_n, ln.stiffness_n_per_m) for ln in msg.lines
-                            if ln.name not in self.ids])  # fmt: skip
+                            if ln.name not in self.ids], self.p["lines_taut_above_n"])  # fmt: skip
         self._fire(self.join.put("tensions", stamp_ns(msg.header.stamp), (msg.header.stamp, got, new, x)))
 
     def on_position(self, msg: PositionMeasurement) -> None:

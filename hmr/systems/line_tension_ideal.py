@@ -143,8 +143,9 @@ SCHEMA: dict[str, Entry] = {
         non_negative(),
         0.05,
         "line tension supervisor: the position sample off the position the standard lines' load cells give (while "
-        "they are taut) by more than this warns, and fails safe once three samples in a row are (a drifting, biased "
-        "or frozen position sensor; 0: not watched). Must cover the lines' stiffness uncertainty on a rig",
+        "they are taut) by more than this warns, and fails safe once three samples in a row are (a drifting or "
+        "biased position sensor, outliers; 0: not watched). Must cover the lines' stiffness uncertainty and "
+        "pretension difference on a rig",
     ),
     "supervisor.relief_bar": (
         positive(),
@@ -290,8 +291,9 @@ class LineTensionIdeal(System):
                 **frozen_repeats(sc),
                 "axis": v["axis"],
                 "position_residual_m": v["supervisor.position_residual_m"],
-                # (three samples in a row: the first past it and two sample periods more)
-                "position_residual_s": 2.0 / v["sensors.position_rate_hz"],
+                "position_residual_samples": 3,
+                # (a slack line's cell reads its noise, clamped at 0: taut only well above it)
+                "lines_taut_above_n": 5.0 * v["sensors.tension_noise_kn"] * 1e3,
                 "recover_s": v["supervisor.recover_s"],
                 "valve_time_constant_s": v["valves.time_constant_s"],
                 "valve_rate_limit_per_s": v["valves.rate_limit_per_s"],

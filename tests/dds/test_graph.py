@@ -574,7 +574,7 @@ def test_graph_bag_is_bit_identical_to_its_recorded_digest_and_to_its_rehearsal(
     assert reh["steps"] == sc.n_steps and reh["recording"]["complete"]
     stack = {s.name for s in graph.node_specs(sc)} - {"plant", "sensors"}
     assert reh["outputs"]["topics"].keys() == {
-        t.name for s in graph.node_specs(sc) if s.name in stack for t in s.publishes if t not in rehearse.REPORTS
+        t.name for s in graph.node_specs(sc) if s.name in stack for t in s.publishes if t not in rehearse.NOT_COMPARED
     }
     for t, c in reh["outputs"]["topics"].items():
         assert c["compared"] == c["recorded"] == c["new"] > 0, t

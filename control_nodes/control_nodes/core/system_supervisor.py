@@ -222,7 +222,7 @@ def line_tension_limits(
     position_frozen_repeats: int = 0,
     load_cell_frozen_repeats: int = 0,
     position_residual_m: float = 0.0,
-    position_residual_s: float = 0.0,
+    position_residual_samples: int = 3,
 ) -> tuple[list[Limit], list[Heartbeat]]:
     """The line tension system's monitors over its readings (LineTensionWatch makes them):
 
@@ -254,10 +254,11 @@ def line_tension_limits(
       cell, frozen (frozen_limits: the same reading that many more times in a row);
     - with position_residual_m > 0: position_residual [m], |the position sample - the position the
       standard lines' load cells give| (analytical redundancy: a second, independent measure of
-      the cargo's position while every standard line is taut, lines_position): warns past it,
-      fails safe once that has lasted position_residual_s (a drift, a bias, a freeze of the
-      position sensor - or of the lines' cells - once it is larger than the tolerance, which must
-      take the lines' stiffness's uncertainty: on a rig a few per cent of the motion)."""
+      the cargo's position while every standard line is taut, lines_position): warns past it;
+      position_residual_run, the samples in a row past it (LineTensionWatch counts them): fails
+      safe at position_residual_samples (a drift, a bias, outliers of the position sensor, once
+      larger than the tolerance - which must take the lines' stiffness's uncertainty and a
+      difference of their pretensions: on a rig a few per cent of the motion)."""
     if (
         swl_per_line_n <= 0
         or lines_per_actuator < 1
@@ -270,15 +271,20 @@ def line_tension_limits(
         )
     if max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
         raise ValueError("line_tension_limits: max_input_age_s must be > 0 to watch input_topics")
-    if position_residual_m < 0 or position_residual_s < 0:
-        raise ValueError("line_tension_limits: position_residual_m and position_residual_s must be >= 0")
+    if position_residual_m < 0 or position_residual_samples < 1:
+        raise ValueError("line_tension_limits: position_residual_m must be >= 0, position_residual_samples >= 1")
     if valve_residual <= 0 or valve_residual_s < 0:
         raise ValueError("line_tension_limits: valve_residual > 0, valve_residual_s >= 0")
     swl = swl_per_line_n * lines_per_actuator
     limits, beats = motion_limits(motion_limit_m, refusals_in_a_row, position_timeout_s, position_frozen_repeats)
     if position_residual_m > 0:
-        limits.append(Limit("position against the lines", "position_residual", warn=position_residual_m,
-                            fault=position_residual_m, fault_persist_s=position_residual_s, unit=" m"))  # fmt: skip
+        n = position_residual_samples
+        limits += [
+            Limit("position against the lines", "position_residual", warn=position_residual_m, unit=" m"),
+            Limit("position against the lines, in a row", "position_residual_run", fault=n - 0.5,
+                  say=f"position against the lines fault: {n} samples in a row off it by more than "
+                      f"{position_residual_m:g} m"),
+        ]  # fmt: skip
     if supply_min_pa > 0:
         limits.append(Limit("supply pressure", "supply", warn=1.1 * supply_min_pa, fault=supply_min_pa, below=True,
                             unit=" Pa"))  # fmt: skip
@@ -391,13 +397,14 @@ def estimate_readings(estimate: tuple[float, bool, bool] | None, refusals: int) 
     return r, refusals
 
 
-def lines_position(lines: Sequence[tuple[int, float, float]]) -> float | None:
+def lines_position(lines: Sequence[tuple[int, float, float]], taut_above_n: float = 0.0) -> float | None:
     """The cargo's position the standard lines' load cells give, (direction, measured tension,
     stiffness) of each: a pretensioned line's tension is T0 - direction k x, the two opposing
     groups' pretensions the same (sim_nodes.models.lines.standard_lines), so x = -sum(direction T)
-    / sum(k) - while every one is taut (a reading of 0 is a slack line, or one near it the noise
-    clamped: None, as without lines)."""
-    if not lines or any(not (t > 0.0) for _, t, _ in lines):
+    / sum(k) - while every one is taut: each reading above taut_above_n (a slack line's cell reads
+    its noise, clamped at 0: above 0 half the time - the caller gives 5 sigma of it; None, as
+    without lines)."""
+    if not lines or any(not (t > taut_above_n) for _, t, _ in lines):
         return None
     k = sum(float(k) for _, _, k in lines)
     return -sum(int(d) * float(t) for d, t, _ in lines) / k if k > 0 else None
@@ -440,7 +447,9 @@ class LineTensionWatch:
     dt_s: float
     stroke_m: float = 0.0
     axis_index: int = 0  # the position sample's coordinate along the run's axis (x: surge, y: sway)
+    position_residual_m: float = 0.0  # the cross-check's tolerance (0: off)
     _refusals: int = 0
+    _residual_run: int = 0
     _repeats: Repeats = field(default_factory=Repeats)
 
     def residual(self, a: str, command: float, opening: float, fail_safe: bool) -> float:
@@ -476,8 +485,16 @@ class LineTensionWatch:
             r.update(self._repeats.see(f"tension:{a}", float(t)) if t > 0 else self._repeats.forget(f"tension:{a}"))
         if sample is not None:
             r.update(self._repeats.see("position", *sample))
-            if lines_x_m is not None and tensions_new:
-                r["position_residual"] = abs(float(sample[self.axis_index]) - float(lines_x_m))
+            if self.position_residual_m > 0:
+                # (a sample without the lines' position - slack, or their cells held - counts as within:
+                # the run of samples off it starts again)
+                e = (
+                    abs(float(sample[self.axis_index]) - float(lines_x_m))
+                    if lines_x_m is not None and tensions_new
+                    else 0.0
+                )
+                self._residual_run = self._residual_run + 1 if e > self.position_residual_m else 0
+                r["position_residual"], r["position_residual_run"] = e, float(self._residual_run)
         motion, self._refusals = estimate_readings(estimate, self._refusals)
         r.update(motion)
         if actuators:
