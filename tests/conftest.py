@@ -120,3 +120,20 @@ def wait_for(predicate, timeout: float, what: str) -> None:
         if time.monotonic() - t0 > timeout:
             raise AssertionError(f"timed out after {timeout} s waiting for {what}")
         time.sleep(0.1)
+
+
+def supervisor_states(sent) -> dict[int, tuple[str, str]]:
+    """stamp (ns) -> (state, message) of each /supervisor/status of a run (inprocess.run_graph)."""
+    from hmr_runtime import topics as T
+    from hmr_runtime.node import stamp_ns
+
+    out = {}
+    for m in sent[T.SUPERVISOR_STATUS.name]:
+        st = m.status[0]
+        out[stamp_ns(m.header.stamp)] = (dict((kv.key, kv.value) for kv in st.values)["state"], st.message)
+    return out
+
+
+def first_state(states: dict[int, tuple[str, str]], state: str, containing: str = "") -> int:
+    """The first stamp (ns) in `state` whose message contains `containing`."""
+    return min(ns for ns, (s, msg) in states.items() if s == state and containing in msg)

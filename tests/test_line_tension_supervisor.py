@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import REPO, SCENARIOS
+from conftest import REPO, SCENARIOS, first_state, supervisor_states
 
 from hmr import inprocess, scenario
 from hmr_runtime import topics as T
@@ -22,17 +22,7 @@ SURGE = SCENARIOS / "line_tension_ideal_surge.yaml"
 SHORT = ["duration_s=8", "summary.settle_after_s=4", "excitation.ramp_s=2"]
 
 
-def statuses(sent) -> dict[int, tuple[str, str]]:
-    """stamp (ns) -> (state, message) of the supervisor's status."""
-    out = {}
-    for m in sent[T.SUPERVISOR_STATUS.name]:
-        st = m.status[0]
-        out[stamp_ns(m.header.stamp)] = (dict((kv.key, kv.value) for kv in st.values)["state"], st.message)
-    return out
-
-
-def first(states: dict[int, tuple[str, str]], state: str, containing: str = "") -> int:
-    return min(ns for ns, (s, msg) in states.items() if s == state and containing in msg)
+statuses, first = supervisor_states, first_state  # (conftest)
 
 
 def lee_loop_scenarios() -> list[str]:

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, first_state, supervisor_states
 
 from control_nodes.core.system_supervisor import (
     DEGRADED,
@@ -32,16 +32,7 @@ SURGE = SCENARIOS / "standard_surge.yaml"
 SHORT = ["duration_s=12", "summary.settle_after_s=6", "excitation.ramp_s=2"]
 
 
-def statuses(sent) -> dict[int, tuple[str, str]]:
-    out = {}
-    for m in sent[T.SUPERVISOR_STATUS.name]:
-        st = m.status[0]
-        out[stamp_ns(m.header.stamp)] = (dict((kv.key, kv.value) for kv in st.values)["state"], st.message)
-    return out
-
-
-def first(states, state: str, containing: str = "") -> int:
-    return min(ns for ns, (s, msg) in states.items() if s == state and containing in msg)
+statuses, first = supervisor_states, first_state  # (conftest)
 
 
 # --- the pure core -----------------------------------------------------------------------

@@ -26,8 +26,8 @@ from hmr_runtime.link_faults import max_age_ns
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import FLOAT, INT, ParamSpec
 
-from .core.system_supervisor import FAIL_SAFE, StandardWatch, SystemSupervisor, standard_limits
-from .status import supervisor_status
+from .core.system_supervisor import StandardWatch, SystemSupervisor, standard_limits
+from .status import publish_state, supervisor_status
 
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "standard_supervisor"
@@ -82,17 +82,10 @@ class StandardSupervisorNode(GraphNode):
         for ns, v in steps:
             stamp, est = v["estimate"]
             was = self.watch.supervisor.state
-            now = self.watch.step(ns / 1e9, est, {t: self.input_age_s(t) for t in INPUTS}, v["position"])
-            if now != was:
-                # (one call site per severity: rclpy refuses another severity at the same site)
-                text = f"{was} -> {now} at t = {ns / 1e9:.3f} s: {self.watch.supervisor.reason}"
-                if now == FAIL_SAFE:
-                    self.get_logger().error(text + " (the standard lines are passive: reported, nothing to act on)")
-                else:
-                    self.get_logger().info(text)
-            status = status_message(self.watch, stamp)
-            self.publish(STATUS_TOPIC, status)
-            self.to_diagnostics(stamp, status.status, now != was)
+            self.watch.step(ns / 1e9, est, {t: self.input_age_s(t) for t in INPUTS}, v["position"])
+            passive = " (the standard lines are passive: reported, nothing to act on)"
+            publish_state(self, self.to_diagnostics, was, self.watch.supervisor, ns / 1e9,
+                          status_message(self.watch, stamp), passive)  # fmt: skip
 
 
 def main(args: list[str] | None = None) -> None:

@@ -6,9 +6,12 @@ and, failed safe, `fault_time_s` and the system's `action` (core/system_supervis
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from hmr_runtime import topics as T
 
 from .core.system_supervisor import DEGRADED, FAIL_SAFE, FAIL_SAFE_ACTIONS, NORMAL, SystemSupervisor
 
@@ -34,3 +37,27 @@ def supervisor_status(sup: SystemSupervisor, name: str, hardware_id: str, system
         ]
     out.status = [st]
     return out
+
+
+def publish_state(
+    node: Any,
+    to_diagnostics: Callable[[Any, list[DiagnosticStatus], bool], None],
+    was: str,
+    sup: SystemSupervisor,
+    t_s: float,
+    status: DiagnosticArray,
+    on_fail_safe: str = "",
+) -> None:
+    """Every supervisor node's end of a judged step: a change of state logged (ERROR on FAIL_SAFE,
+    with on_fail_safe - what follows -, info otherwise: a degraded run is reported on its status and
+    in the summary), the status published on /supervisor/status and given to /diagnostics
+    (node.sim_diagnostics' publisher: in lockstep on a change and once a sim second)."""
+    if sup.state != was:
+        # (one call site per severity: rclpy refuses another severity at the same site)
+        text = f"{was} -> {sup.state} at t = {t_s:.3f} s: {sup.reason}"
+        if sup.state == FAIL_SAFE:
+            node.get_logger().error(text + on_fail_safe)
+        else:
+            node.get_logger().info(text)
+    node.publish(T.SUPERVISOR_STATUS.name, status)
+    to_diagnostics(status.header.stamp, list(status.status), sup.state != was)

@@ -19,7 +19,7 @@ from hmr_runtime.params import FLOAT, ParamSpec
 
 from .core.build import SUPERVISOR_PARAMS, supervisor_from_params
 from .core.supervisor import ClampSupervisor
-from .status import supervisor_status
+from .status import publish_state, supervisor_status
 
 PARAMS: ParamSpec = {**SUPERVISOR_PARAMS, "dt_s": FLOAT}
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
@@ -48,17 +48,9 @@ class SupervisorNode(GraphNode):
             [(d.device_id, d.p1_pa, d.p2_pa, d.piston_position_m, d.device_force_n) for d in msg.dampers],
             {T.DAMPER_STATES.name: self.input_age_s(T.DAMPER_STATES.name)},
         )
-        now = self.core.state
-        if now != was:
-            # (one call site per severity: rclpy refuses another severity at the same site)
-            text = f"{was} -> {now} at t = {stamp_ns(msg.header.stamp) / 1e9:.3f} s: {self.core.reason}"
-            if self.core.fault:
-                self.get_logger().error(text + "; clamp valves to fail-safe (closed)")
-            else:
-                self.get_logger().info(text)
-        status = status_message(self.core, msg.header.stamp)
-        self.publish(STATUS_TOPIC, status)
-        self.to_diagnostics(msg.header.stamp, status.status, now != was)
+        t_s, status = stamp_ns(msg.header.stamp) / 1e9, status_message(self.core, msg.header.stamp)
+        publish_state(self, self.to_diagnostics, was, self.core.supervisor, t_s, status,
+                      "; clamp valves to fail-safe (closed)")  # fmt: skip
 
 
 def main(args: list[str] | None = None) -> None:

@@ -27,7 +27,6 @@ from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import BOOL, FLOAT, INT, STR, STRS, ParamSpec
 
 from .core.system_supervisor import (
-    FAIL_SAFE,
     LineTensionWatch,
     SystemSupervisor,
     ValveModel,
@@ -35,7 +34,7 @@ from .core.system_supervisor import (
     lines_position,
 )
 from .core.valve import ValveDriver
-from .status import supervisor_status
+from .status import publish_state, supervisor_status
 
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "line_tension_supervisor"
@@ -208,7 +207,7 @@ class SystemSupervisorNode(GraphNode):
             else:
                 residuals = dict(self.residuals)
             was = self.watch.supervisor.state
-            now = self.watch.step(
+            self.watch.step(
                 ns / 1e9,
                 tensions,
                 v["estimate"],
@@ -220,17 +219,8 @@ class SystemSupervisorNode(GraphNode):
                 tensions_new,
                 lines_x,
             )
-            if now != was:
-                # (a degraded run is reported on the status topic and in the summary: the log says it at
-                # info. One call site per severity: rclpy refuses another severity at the same site.)
-                text = f"{was} -> {now} at t = {ns / 1e9:.3f} s: {self.watch.supervisor.reason}"
-                if now == FAIL_SAFE:
-                    self.get_logger().error(text)
-                else:
-                    self.get_logger().info(text)
-            status = status_message(self.watch, stamp, self.system)
-            self.publish(STATUS_TOPIC, status)
-            self.to_diagnostics(stamp, status.status, now != was)
+            publish_state(self, self.to_diagnostics, was, self.watch.supervisor, ns / 1e9,
+                          status_message(self.watch, stamp, self.system))  # fmt: skip
 
 
 def main(args: list[str] | None = None) -> None:

@@ -269,8 +269,6 @@ def line_tension_limits(
             "line_tension_limits: the SWL and lines per actuator must be > 0, line_fault_factor >= 1, stroke, relief "
             "and supply minimum >= 0"
         )
-    if max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
-        raise ValueError("line_tension_limits: max_input_age_s must be > 0 to watch input_topics")
     if position_residual_m < 0 or position_residual_samples < 1:
         raise ValueError("line_tension_limits: position_residual_m must be >= 0, position_residual_samples >= 1")
     if valve_residual <= 0 or valve_residual_s < 0:
@@ -413,6 +411,8 @@ def lines_position(lines: Sequence[tuple[int, float, float]], taut_above_n: floa
 def input_age_limits(topics: Sequence[str], max_age_s: float) -> list[Limit]:
     """Every supervisor's watch of its inputs' age (an injected link fault, hmr_runtime.link_faults):
     the message last taken on a topic older than max_age_s fails safe. Readings: input_ages."""
+    if max_age_s < 0 or (topics and max_age_s == 0):
+        raise ValueError("input_age_limits: max_input_age_s must be > 0 to watch input_topics")
     return [Limit(f"input {t} age", f"age:{t}", fault=max_age_s, unit=" s") for t in topics]
 
 
@@ -550,7 +550,5 @@ def standard_limits(
 ) -> tuple[list[Limit], list[Heartbeat]]:
     """The standard system's monitors (StandardWatch): motion_limits and input_age_limits. No
     line's tension: the standard lines have no load cells in this graph (docs/supervisor.md)."""
-    if max_input_age_s < 0 or (input_topics and max_input_age_s == 0):
-        raise ValueError("standard_limits: max_input_age_s must be > 0 to watch input_topics")
     limits, beats = motion_limits(motion_limit_m, refusals_in_a_row, position_timeout_s, position_frozen_repeats)
     return limits + input_age_limits(input_topics, max_input_age_s), beats
