@@ -8,7 +8,8 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from sim_nodes.models.faults import PLANT_TARGETED, SENSOR_KINDS
+from hmr_runtime.link_faults import on_grid
+from sim_nodes.models.faults import PLANT_TARGETED, POSITION_KINDS, SENSOR_KINDS
 
 
 def faults_json(faults: list[dict[str, Any]], kinds: Any = SENSOR_KINDS, target: str | None = None) -> str:
@@ -26,4 +27,19 @@ def faults_json(faults: list[dict[str, Any]], kinds: Any = SENSOR_KINDS, target:
         if "target" in f and (f["kind"] in SENSOR_KINDS or f["kind"] in PLANT_TARGETED):
             g["target"] = f["target"]  # (a load cell's, a line's: the sensors node, the plant apply it there)
         out.append(g)
+    return json.dumps(out)
+
+
+def markers_json(faults: list[dict[str, Any]], dt_ns: int, rate_hz: float) -> str:
+    """Every fault of the scenario's list as the plant's `fault_markers_json` (sim_nodes.models.
+    faults.Marker: the ground truth it publishes on /sim/faults): its index, kind, where it acts,
+    its window on the exchange steps' grid (a fault acts from the first step at or after t_s) and
+    its parameters."""
+    out = []
+    for i, f in enumerate(faults):
+        where = f.get("target") or f.get("topic") or ("position sensor" if f["kind"] in POSITION_KINDS else "supply")
+        params = {k: v for k, v in f.items() if k not in ("kind", "t_s", "duration_s", "target", "topic")}
+        start = on_grid(f["t_s"], dt_ns, rate_hz)
+        end = on_grid(f["t_s"] + f["duration_s"], dt_ns, rate_hz) if "duration_s" in f else None
+        out.append({"index": i, "kind": f["kind"], "where": where, "start_ns": start, "end_ns": end, "params": params})
     return json.dumps(out)

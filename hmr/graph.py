@@ -18,6 +18,7 @@ from hmr_runtime.topics import (
     ESTIMATE,
     ESTIMATOR_STATE,
     EXCITATION,
+    FAULT_MARKERS,
     LINE_STATES,
     LOCKSTEP_FAULT,
     LOCKSTEP_PROGRESS,
@@ -31,7 +32,7 @@ from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_ampli
 from sim_nodes.models.faults import PLANT_KINDS
 
 from . import safeyaml
-from .faults import faults_json
+from .faults import faults_json, markers_json
 from .schema import (
     Entry,
     ScenarioError,
@@ -192,6 +193,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         [CLOCK, RELATIVE_MOTION, PLANT_STATE, EXCITATION, LINE_STATES, LOCKSTEP_PROGRESS, LOCKSTEP_FAULT]
         + ([ACTUATOR_STATES] if act else [])
         + ([DAMPER_STATES] if system.has_damper_states else [])
+        + ([FAULT_MARKERS] if v["faults"] else [])
     )
     plant_params = {
         **common,
@@ -213,6 +215,8 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         "startup_timeout_s": v["lockstep.startup_timeout_s"],
         "step_budget_s": v["lockstep.step_budget_s"],
         "faults_json": faults_json(v["faults"], PLANT_KINDS),
+        # (every fault of the list, whatever node applies it: the ground truth on /sim/faults)
+        "fault_markers_json": markers_json(v["faults"], int(round(sc.dt_s * 1e9)), v["exchange_rate_hz"]),
     }
     if v["excitation.type"] == "jonswap":
         plant_params.update(

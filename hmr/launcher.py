@@ -37,7 +37,7 @@ from hmr_runtime.topics import (
 from . import summary as summary_mod
 from .graph import NodeSpec, close_barrier, expected_peers, node_specs, override_params
 from .monitor import Report, RunMonitor, fault_of
-from .recorder.bag import BagWriter
+from .recorder.bag import BagError, BagWriter
 from .scenario import Scenario
 
 RECORDER_MODULE = "hmr.recorder.node"
@@ -416,7 +416,7 @@ class Launcher:
             if result.exit_code == 0:  # (a run that completed and cannot be summarised did not do its job)
                 result.exit_code, result.reason = 1, "completed"
             result.summary = None
-            result.reason += f" (no summary: {type(e).__name__}: {e})"
+            result.reason += f" (no summary: {e if isinstance(e, BagError) else f'{type(e).__name__}: {e}'})"
         return result
 
     def _judge(self, result: RunResult) -> None:

@@ -41,7 +41,9 @@ from .scenario import Scenario, load
 
 FEEDING = SIMULATOR  # the nodes a rehearsal replays from the bag
 # Parameters of the plant that say how it runs, not what it computes (a rehearsal may change them)
-HOW_IT_RUNS = {"mode", "n_steps", "lockstep_timeout_s", "startup_timeout_s", "step_budget_s"}
+# (and the plant's record of every injected fault, /sim/faults: a rehearsed valve fault changes it,
+# but a rehearsal's plant is the bag - it publishes no record of its own)
+HOW_IT_RUNS = {"mode", "n_steps", "lockstep_timeout_s", "startup_timeout_s", "step_budget_s", "fault_markers_json"}
 REPORTS = {T.LOCKSTEP_PROGRESS, T.LOCKSTEP_FAULT}  # (the source's own stepper publishes these)
 # The stack's outputs not compared: those, and /diagnostics (in real time wall-clock statistics;
 # a supervisor's state there is its /supervisor/status, compared step by step)

@@ -272,11 +272,6 @@ def _check_consistency(v: dict[str, Any]) -> None:
             )
         if f["kind"] == "line_break" and "duration_s" in f:
             raise ScenarioError(f"faults[{i}] (line_break): a parted line stays parted (no duration_s)")
-        if f["kind"] == "supply_loss" and v.get("bank.volume_m3", 0.0) > 0:
-            raise ScenarioError(
-                f"faults[{i}] (supply_loss): the ideal supply only, not with a pressure bank (bank.volume_m3 = "
-                f"{v['bank.volume_m3']!r})"
-            )
         if f["kind"] == "message_delay":
             steps = f["delay_s"] * v["exchange_rate_hz"]
             if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:

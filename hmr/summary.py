@@ -68,6 +68,11 @@ def compute(
     pos = (lambda m: m.pose.pose.position.y) if sway else (lambda m: m.pose.pose.position.x)
     rm = series(bag_dir, T.RELATIVE_MOTION.name, {"x": pos})
     t, x = rm["t_s"], rm["x"]
+    if not len(t):
+        raise BagError(
+            f"{bag_dir}: nothing recorded to summarise - no message on {T.RELATIVE_MOTION.name} (a run stopped "
+            "before its first step)"
+        )
     settle = sc["summary.settle_after_s"]
     w = t >= settle
     out: dict[str, Any] = {

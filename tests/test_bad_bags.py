@@ -111,3 +111,20 @@ def test_a_directory_without_a_recording_is_refused(tmp_path, command):
     r = hmr(command, str(d), *(["--no-reference"] if command == "report" else []))
     assert r.returncode == 2 and "no .mcap file" in r.stderr and "Traceback" not in r.stderr
     assert sorted(p.name for p in d.iterdir()) == ["scenario.yaml"]
+
+
+def test_a_bag_of_a_run_stopped_before_its_first_step_has_nothing_to_summarise_and_says_so(tmp_path):
+    """The launcher summarises whatever a run left: a run stopped at start-up left a bag without a
+    single step - its summary says so (a BagError, which the launcher reports as it is), not
+    numpy's words for an empty array."""
+    from hmr.recorder.bag import BagError
+    from hmr.summary import compute
+    from hmr_runtime import topics as T
+
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    with BagWriter(bag) as w:
+        w.add_topic(T.RELATIVE_MOTION.name, "nav_msgs/msg/Odometry", QOS)
+    sc = scenario.load(SCENARIOS / "standard_sway.yaml")
+    with pytest.raises(BagError, match="nothing recorded to summarise - no message on " + T.RELATIVE_MOTION.name):
+        compute(bag, sc)

@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 from conftest import SCENARIOS
+from diagnostic_msgs.msg import DiagnosticStatus
 
 from hmr import inprocess, scenario
 from hmr.graph import node_specs
@@ -340,7 +341,6 @@ SHORT = ["duration_s=8", "summary.settle_after_s=4", "excitation.ramp_s=2"]
         (SURGE, "{kind: line_break, t_s: 3, target: front_9}", r"target = 'front_9': not an actuator"),
         (SURGE, "{kind: line_break, t_s: 3, duration_s: 1, target: front_1}", r"a parted line stays parted"),
         (SURGE, "{kind: supply_loss, t_s: 3, pressure_bar: 50}", r"\(supply_loss\): modelled on .*line_tension, not"),
-        (HYDRAULIC, "{kind: line_break, t_s: 3, target: front_1}", r"modelled on .*ideal_actuators, not system"),
         (HYDRAULIC, "{kind: supply_loss, t_s: 3, pressure_bar: -1}", r"pressure_bar = -1"),
         (HYDRAULIC, "{kind: supply_loss, t_s: 3}", r"missing \['pressure_bar'\]"),
         (SWAY, "{kind: line_break, t_s: 3, target: front_1}", r"modelled on"),
@@ -349,10 +349,6 @@ SHORT = ["duration_s=8", "summary.settle_after_s=4", "excitation.ramp_s=2"]
 def test_a_plant_fault_the_system_does_not_model_or_that_is_malformed_is_refused_naming_it(path, fault, message):
     with pytest.raises(ScenarioError, match=message):
         scenario.load(path, [*SHORT, f"faults=[{fault}]"])
-    with pytest.raises(ScenarioError, match=r"not with a pressure bank"):
-        scenario.load(
-            HYDRAULIC, [*SHORT, "bank.volume_m3=50", "faults=[{kind: supply_loss, t_s: 3, pressure_bar: 50}]"]
-        )
 
 
 def test_the_plant_checks_its_faults_parameter_again():
@@ -378,11 +374,12 @@ def test_the_plant_checks_its_faults_parameter_again():
     assert [f.supply_pa(t) for t in (0, 10**9, 2 * 10**9 - 1, 2 * 10**9)] == [None, 50e5, 50e5, None]
 
 
-def test_through_the_graph_a_parted_line_carries_nothing_from_its_step_to_the_end_and_the_rest_is_unchanged():
+@pytest.mark.parametrize("path", [SURGE, HYDRAULIC], ids=["idealised", "cylinders"])
+def test_through_the_graph_a_parted_line_carries_nothing_from_its_step_to_the_end_and_the_rest_is_unchanged(path):
     fault = "faults=[{kind: line_break, t_s: 3, target: front_1}]"
-    r0 = inprocess.run(scenario.load(SURGE, SHORT))
-    r1 = inprocess.run(scenario.load(SURGE, [*SHORT, fault]))
-    j = scenario.load(SURGE, SHORT).actuator_ids.index("front_1")
+    r0 = inprocess.run(scenario.load(path, SHORT))
+    r1 = inprocess.run(scenario.load(path, [*SHORT, fault]))
+    j = scenario.load(path, SHORT).actuator_ids.index("front_1")
     before, after = r0.t_s < 3.0, r0.t_s > 3.0
     assert np.array_equal(r1.tensions_n[before], r0.tensions_n[before]) and np.array_equal(
         r1.x_m[before], r0.x_m[before]
@@ -401,6 +398,19 @@ def test_through_the_graph_a_lost_supply_is_what_the_cylinders_report_and_they_t
     for ns, ps in supply.items():
         want = 50e5 if 3 * 10**9 < ns <= 5 * 10**9 else 300e5  # (the state after the step from t_s)
         assert ps == {want}, (ns / 1e9, ps)
+
+
+def test_through_the_graph_a_lost_supply_line_from_a_pressure_bank_is_what_the_cylinders_report():
+    fault = "faults=[{kind: supply_loss, t_s: 3, duration_s: 2, pressure_bar: 50}]"
+    short = ["duration_s=6", "summary.settle_after_s=3", "excitation.ramp_s=2", "bank.volume_m3=20"]
+    sent = inprocess.run_graph(scenario.load(HYDRAULIC, [*short, fault, "supervisor.supply_min_bar=10"]))
+    for m in sent[T.ACTUATOR_STATES.name]:
+        ns, ps = stamp_ns(m.header.stamp), {a.supply_pressure_pa for a in m.actuators}
+        if 3 * 10**9 < ns <= 5 * 10**9:
+            assert ps == {50e5}, (ns / 1e9, ps)
+        else:  # (the bank's own pressure: isolated over the fault, it gave nothing then)
+            (p,) = ps
+            assert 250e5 < p <= 303e5, (ns / 1e9, ps)
 
 
 # --- a node's process: crash, hang (hmr_runtime.node_faults; through the graph: tests/dds/test_node_faults_graph.py)
@@ -445,3 +455,60 @@ def test_a_node_checks_its_node_faults_parameter_again():
     ]:
         with pytest.raises(ValueError, match=why):
             nf.parse(bad)
+
+
+# --- the ground truth in the bag: /sim/faults (the plant; sim_nodes.models.faults.Marker) ----------
+def test_the_plant_marks_every_injected_fault_at_the_first_step_and_at_each_change_whatever_node_applies_it():
+    """A HIL engineer reads a bag against what was injected: the plant publishes every fault of the
+    list (a sensor's, a valve's, the plant's, a topic's) with its window - at the first step and at
+    each step the active set changes, each ERROR exactly while its window holds the step. A run
+    without faults has no such topic."""
+    faults = (
+        "faults=[{kind: position_bias, t_s: 2, duration_s: 1, offset_m: 0.01},"
+        " {kind: valve_slow, t_s: 2.5, duration_s: 2, target: front_1, factor: 2},"
+        " {kind: topic_blackout, t_s: 4, duration_s: 0.5, topic: " + T.ESTIMATOR_STATE.name + "},"
+        " {kind: line_break, t_s: 5, target: aft_1}]"
+    )
+    sc = scenario.load(SURGE, [*SHORT, faults])
+    sent = inprocess.run_graph(sc)
+    marks = {stamp_ns(m.header.stamp): m for m in sent[T.FAULT_MARKERS.name]}
+    windows = [(2.0, 3.0), (2.5, 4.5), (4.0, 4.5), (5.0, None)]
+    edges = sorted({0.0} | {t for w in windows for t in w if t is not None})
+    assert sorted(marks) == [round(t * 1e9) for t in edges]
+    for ns, m in marks.items():
+        t = ns / 1e9
+        assert [s.name for s in m.status] == [
+            "fault 0: position_bias",
+            "fault 1: valve_slow",
+            "fault 2: topic_blackout",
+            "fault 3: line_break",
+        ]
+        assert [s.hardware_id for s in m.status] == ["position sensor", "front_1", T.ESTIMATOR_STATE.name, "aft_1"]
+        for s, (a, b) in zip(m.status, windows, strict=True):
+            on = a <= t and (b is None or t < b)
+            assert (s.level == DiagnosticStatus.ERROR) == on and s.message == (
+                "injected" if on else "not yet" if t < a else "over"
+            ), (t, s)
+            values = {v.key: v.value for v in s.values}
+            assert float(values["start_s"]) == a and values["end_s"] == ("end of run" if b is None else f"{b:.6f}")
+    assert {v.key: v.value for v in marks[0].status[1].values}["factor"] == "2"
+    assert T.FAULT_MARKERS.name not in inprocess.run_graph(scenario.load(SURGE, SHORT))
+
+
+def test_the_plant_checks_its_fault_markers_parameter_again():
+    from sim_nodes.models.faults import markers_from_json
+
+    ok = {"index": 0, "kind": "valve_stuck", "where": "front_1", "start_ns": 10, "end_ns": None, "params": {}}
+    assert markers_from_json(json.dumps([ok]))[0].active(10) and not markers_from_json(json.dumps([ok]))[0].active(9)
+    assert markers_from_json("") == []
+    for bad, why in [
+        ("{", "not JSON"),
+        ("{}", "expected a list"),
+        ([{**ok, "extra": 1}], "expected index, kind, where"),
+        ([{**ok, "start_ns": -1}], "start_ns a whole number"),
+        ([{**ok, "end_ns": 10}], "end_ns null or after it"),
+        ([{**ok, "index": True}], "index a whole number"),
+        ([{**ok, "params": {"factor": "fast"}}], "finite numbers"),
+    ]:
+        with pytest.raises(ValueError, match=why):
+            markers_from_json(bad if isinstance(bad, str) else json.dumps(bad))

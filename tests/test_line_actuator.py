@@ -190,3 +190,45 @@ def test_closed_nitrogen_loop_conserves_gas_and_the_return_tank_fills():
     assert plant.return_pa() > p_ret0 + 0.2e5
     with pytest.raises(ValueError, match="return_volume_m3"):
         SupplyBank("hydraulic", volume_m3=2.0, return_volume_m3=1.0)
+
+
+@pytest.mark.parametrize("medium", ["hydraulic", "pneumatic"])
+def test_a_parted_line_carries_nothing_and_the_freed_rod_runs_to_its_stroke_end_not_past_it(medium):
+    """faults.line_break on the thesis's cylinders: from the step it parts, no tension whatever the
+    valve does; with the supply open the rod, free of its lines, retracts to the end of its stroke
+    (the end stop holds it there: a penetration of the stop's stiffness, not beyond)."""
+    r = rig(medium)
+    while r.tension_n < 1000e3:
+        r.step(0.02, 0.3)
+    r.plant.break_line(0)
+    stroke = r.actuator.p.stroke_m
+    for _ in range(500):  # 10 s with the supply open, as a force loop that lost its line would command
+        r.step(0.02, 1.0)
+        assert r.tension_n == 0.0
+        assert r.y[0] <= stroke + 0.01  # (never far past the end stop)
+    assert r.y[0] > stroke - 0.01  # it got there
+    p_end = r.actuator.pressure_pa(r.y)
+    assert p_end == pytest.approx(300e5, rel=0.02)  # the chamber at the supply: nothing left to pull
+    for _ in range(50):
+        r.step(0.02, -1.0)  # vented: still nothing on the line
+        assert r.tension_n == 0.0
+
+
+@pytest.mark.parametrize("medium", ["hydraulic", "pneumatic"])
+def test_a_lost_supply_line_isolates_the_bank_the_cylinders_see_the_forced_pressure(medium):
+    """faults.supply_loss with a pressure bank: the supply line from the bank lost - the cylinders'
+    valves see pressure_bar, and the bank, drawn from by nothing, keeps its charge; once the line is
+    back the cylinders see the bank again."""
+    bank = SupplyBank(medium, volume_m3=2.0, precharge_pa=150e5, pump_power_w=2e6)
+    r = rig(medium, bank=bank)
+    i = r.plant._bank_index
+    r.plant.supply_override_pa = 50e5
+    stored = r.plant.y[i]
+    assert r.supply_pa() == 50e5
+    for _ in range(100):
+        r.step(0.02, 0.6)  # supply open, as a force loop short of tension commands
+        assert r.plant.y[i] >= stored - 1e-9 * abs(stored)  # nothing drawn from the bank
+        assert r.actuator.pressure_pa(r.y) <= 50e5 * 1.001  # the chamber never above the supply it sees
+    r.plant.supply_override_pa = None
+    assert r.supply_pa() == pytest.approx(bank.pressure_pa(r.plant.y[i]), rel=1e-12)
+    assert r.supply_pa() > 290e5

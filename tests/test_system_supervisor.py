@@ -225,3 +225,50 @@ def test_the_standard_lines_give_the_cargo_s_position_while_taut_and_a_sample_of
     steps = [(bad, 0.1), (bad, 0.1), (bad, None), (bad, 0.1), (None, 0.1), (None, 0.1), (ok, 0.1), (bad, 0.1)]
     for k, (smp, lx) in enumerate(steps):
         assert w.step(0.1 * k, {"front_1": 1e6 + k}, est, None, None, sample=smp, lines_x_m=lx) != FAIL_SAFE, k
+
+
+def test_a_cylinder_s_line_that_reads_nothing_while_its_rod_and_the_cargo_stretch_it_has_parted():
+    """The cylinders' lines go slack in service, so a load cell near 0 alone is not a parted line.
+    Analytical redundancy: the rod's retraction and the cargo's estimated position give the line's
+    stretch (LineGeometry, the plant's own geometry); a cell below parted_below_n for two readings
+    while that stretch is past parted_stretch_m is a line that parted. A slack line (no stretch), a
+    taut one read as taut, and one low reading are not."""
+    from control_nodes.core.system_supervisor import LineGeometry, LineTensionWatch
+
+    g = LineGeometry(initial_stretch_m=0.03, initial_retraction_m=0.5, direction=1)
+    assert g.stretch_m(0.5, 0.0) == pytest.approx(0.03) and g.stretch_m(0.6, 0.1) == pytest.approx(0.03)
+    assert LineGeometry(0.03, 0.5, -1).stretch_m(0.5, 0.1) == pytest.approx(0.13)
+
+    def watch():
+        limits, beats = line_tension_limits(
+            ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, stroke_m=2.0, parted_below_n=25e3,
+            parted_persist_s=DT, parted_stretch_m=0.05,
+        )  # fmt: skip
+        return LineTensionWatch(SystemSupervisor(limits, beats), {}, DT, stroke_m=2.0,
+                                geometry={"front_1": g}, parted_below_n=25e3)  # fmt: skip
+
+    def run(steps):
+        """steps: (load cell [N], retraction [m], estimated position [m]) each step -> states."""
+        w = watch()
+        out = [w.step(DT * k, {"front_1": t}, (x, True, False), {"front_1": (100e5, r, 300e5)}, None)
+               for k, (t, r, x) in enumerate(steps)]  # fmt: skip
+        return out, w.supervisor.reason
+
+    taut = [(500e3, 0.6, -0.05)] * 4  # (stretch 0.18 m, read as taut)
+    parted = [(0.0, 0.6, -0.05)] * 3  # (the same stretch: reads nothing)
+    states, why = run(taut + parted)
+    assert states[:4] == [NORMAL] * 4 and states[4] == DEGRADED and states[5] == FAIL_SAFE, states  # (two readings)
+    assert why.startswith("line front_1 parted (its stretch, unloaded) fault: 0.18 m above 0.05 m"), why
+    # slack in service: the cargo came toward the cylinder past the line's stretch - it reads 0, rightly
+    slack = [(0.0, 0.4, 0.1)] * 20  # (stretch -0.17 m)
+    assert set(run(taut + slack)[0]) == {NORMAL}
+    # within the tolerance: the estimate's error on a line read near 0 (stretch 0.04 m: 0.01 m estimate error)
+    assert set(run(taut + [(10e3, 0.5, -0.01)] * 20)[0]) == {NORMAL}
+    # one low reading (noise) is not parted; nor a reading at the threshold
+    assert FAIL_SAFE not in run(taut + [parted[0]] + taut + [(25e3, 0.6, -0.05)] * 5)[0]
+    # without an estimate this step (none came): no reading of it - nothing judged on it
+    w = watch()
+    assert w.step(0.0, {"front_1": 0.0}, None, {"front_1": (1e5, 0.6, 300e5)}, None) == NORMAL
+    assert w.step(DT, {"front_1": 0.0}, None, {"front_1": (1e5, 0.6, 300e5)}, None) == NORMAL
+    with pytest.raises(ValueError, match="parted_stretch_m needs parted_below_n"):
+        line_tension_limits(["a"], swl_per_line_n=1.0, lines_per_actuator=1, parted_stretch_m=0.05)

@@ -5,8 +5,9 @@ foxglove-sdk's own layout types (foxglove.layouts), so it is always a layout Fox
     python tools/foxglove_layout.py --check   # exit 1 if the shipped file differs from this
 
 Tabs: the relative motion against the +-0.15 m limit; line tensions against their setpoints;
-valve openings against commands; pressures (actuators, supply, dampers); diagnostics (every
-node's deadline statistics on /diagnostics, the clamp supervisor's status). Every message path
+valve openings against commands; pressures (actuators, supply, dampers); diagnostics (the
+supervisor's state and, in real time, every node's deadline statistics on /diagnostics; the
+supervisor's status; the injected faults, ground truth, on /sim/faults). Every message path
 names a topic of hmr_runtime.topics and a field of its message (tests/test_live.py checks)."""
 
 from __future__ import annotations
@@ -170,14 +171,20 @@ def diagnostics_tab() -> fl.TabItem:
             items=[
                 fl.SplitItem(
                     content=fl.DiagnosticsSummaryPanel(
-                        title="Nodes (/diagnostics, --mode realtime)",
+                        title=f"{T.DIAGNOSTICS.name}: the supervisor; in real time every node's deadlines",
                         config=fl.DiagnosticsSummaryConfig(topic_to_render=T.DIAGNOSTICS.name, sort_by_level=True),
                     )
                 ),
                 fl.SplitItem(
                     content=fl.DiagnosticsSummaryPanel(
-                        title="Clamp supervisor",
+                        title="Supervisor (every step)",
                         config=fl.DiagnosticsSummaryConfig(topic_to_render=T.SUPERVISOR_STATUS.name),
+                    )
+                ),
+                fl.SplitItem(
+                    content=fl.DiagnosticsSummaryPanel(
+                        title="Injected faults (ground truth: a run with faults)",
+                        config=fl.DiagnosticsSummaryConfig(topic_to_render=T.FAULT_MARKERS.name, sort_by_level=True),
                     )
                 ),
             ],

@@ -24,9 +24,10 @@ from hmr_msgs.msg import ActuatorStateArray, LineStateArray, MotionEstimate, Pos
 from hmr_runtime import topics as T
 from hmr_runtime.link_faults import max_age_ns
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
-from hmr_runtime.params import BOOL, FLOAT, INT, STR, STRS, ParamSpec
+from hmr_runtime.params import BOOL, FLOAT, FLOATS, INT, INTS, STR, STRS, ParamSpec
 
 from .core.system_supervisor import (
+    LineGeometry,
     LineTensionWatch,
     SystemSupervisor,
     ValveModel,
@@ -56,7 +57,11 @@ PARAMS: ParamSpec = {
     "refusals_in_a_row": INT,
     "position_timeout_s": FLOAT,
     "load_cell_timeout_s": FLOAT,
-    "parted_below_n": FLOAT,  # a load cell below it: the lines parted (0: not watched)
+    "parted_below_n": FLOAT,  # a load cell below it: the lines parted (0: not watched) - the cylinders': ...
+    "parted_stretch_m": FLOAT,  # ... while its rod and the cargo's estimated position stretch it by more (0: off)
+    "line_initial_stretch_m": FLOATS,  # each actuator's lines: the initial tension / their stiffness
+    "initial_retraction_m": FLOAT,  # the cylinders' rod retraction at the start
+    "actuator_directions": INTS,  # +1: it pulls the cargo toward +axis
     "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
     "load_cell_frozen_repeats": INT,  # the same load cell reading ...
     "axis": STR,  # the run's axis: the position sample's coordinate the standard lines measure
@@ -94,6 +99,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         load_cell_timeout_s=p["load_cell_timeout_s"],
         parted_below_n=p["parted_below_n"],
         parted_persist_s=p["dt_s"],  # (two readings in a row)
+        parted_stretch_m=p["parted_stretch_m"] if cyl else 0.0,
         input_topics=input_topics(p),
         max_input_age_s=max_age_ns(p["dt_s"]) / 1e9,  # (as the nodes' own guard)
         position_frozen_repeats=p["position_frozen_repeats"],
@@ -105,6 +111,17 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
         for a in p["actuator_ids"]
     }
+    geometry = {}
+    if cyl and p["parted_stretch_m"] > 0:
+        ids, s0, d = list(p["actuator_ids"]), list(p["line_initial_stretch_m"]), list(p["actuator_directions"])
+        if len(s0) != len(ids) or len(d) != len(ids) or any(x not in (1, -1) for x in d):
+            raise ValueError(
+                f"parameters line_initial_stretch_m ({len(s0)}) and actuator_directions ({len(d)}, each +1 or -1): "
+                f"one per actuator of actuator_ids ({len(ids)})"
+            )
+        geometry = {
+            a: LineGeometry(float(x), p["initial_retraction_m"], int(di)) for a, x, di in zip(ids, s0, d, strict=True)
+        }
     return LineTensionWatch(
         SystemSupervisor(limits, beats, recover_s=p["recover_s"]),
         valves,
@@ -112,6 +129,8 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         stroke_m=p["stroke_m"] if cyl else 0.0,
         axis_index=AXIS_INDEX[p["axis"]],
         position_residual_m=p["position_residual_m"],
+        geometry=geometry,
+        parted_below_n=p["parted_below_n"],
     )
 
 

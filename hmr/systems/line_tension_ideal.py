@@ -128,8 +128,15 @@ SCHEMA: dict[str, Entry] = {
     "supervisor.parted_fraction": (
         number(0.0, 1.0),
         0.25,
-        "line tension supervisor (idealised actuators): a load cell below this x allocator.min_tension_kn fails "
-        "safe - the actuator's lines parted (0: not watched; the cylinders': not watched, their lines go slack)",
+        "line tension supervisor: a load cell below this x allocator.min_tension_kn fails safe - the actuator's "
+        "lines parted (0: not watched); the cylinders', whose lines go slack in service: while its rod and the "
+        "cargo's estimated position stretch the line by more than supervisor.parted_stretch_m",
+    ),
+    "supervisor.parted_stretch_m": (
+        non_negative(),
+        0.05,
+        "line tension supervisor (the cylinders): see supervisor.parted_fraction - the stretch a line that reads "
+        "nothing may have by its rod and the estimated position (covers the estimate's error; 0: not watched)",
     ),
     "supervisor.frozen_repeats": (
         integer(0, 1000),
@@ -288,6 +295,12 @@ class LineTensionIdeal(System):
                 "position_timeout_s": v["supervisor.position_timeout_s"],
                 "load_cell_timeout_s": v["supervisor.load_cell_timeout_s"],
                 "parted_below_n": self.parted_below_n(sc),
+                "parted_stretch_m": v["supervisor.parted_stretch_m"] if self.cylinders else 0.0,
+                "line_initial_stretch_m": [
+                    self.plant_params(sc)["actuator_initial_tension_n"] / self.line_stiffness_n_m(sc, a) for a in act
+                ],  # fmt: skip
+                "initial_retraction_m": ap.initial_retraction_m,
+                "actuator_directions": [direction(a) for a in act],
                 **frozen_repeats(sc),
                 "axis": v["axis"],
                 "position_residual_m": v["supervisor.position_residual_m"],
@@ -305,11 +318,13 @@ class LineTensionIdeal(System):
         )
 
     def parted_below_n(self, sc: Scenario) -> float:
-        """The parted-line monitor's threshold (0: off; the cylinders': off, their lines go slack in
-        service): supervisor.parted_fraction x the minimum tension, and never within 5 sigma of the
-        load cell's noise (a taut line's noisy reading is not a parted one)."""
+        """The parted-line monitor's load-cell threshold (0: off): supervisor.parted_fraction x the
+        minimum tension, and never within 5 sigma of the load cell's noise (a taut line's noisy
+        reading is not a parted one). The cylinders' lines go slack in service: for them a reading
+        below it is parted only while the rod and the cargo's position stretch the line by more
+        than supervisor.parted_stretch_m."""
         v = sc.values
-        if self.plant_type == "line_tension" or v["supervisor.parted_fraction"] <= 0:
+        if v["supervisor.parted_fraction"] <= 0 or (self.cylinders and v["supervisor.parted_stretch_m"] <= 0):
             return 0.0
         return (
             max(v["supervisor.parted_fraction"] * v["allocator.min_tension_kn"], 5.0 * v["sensors.tension_noise_kn"])

@@ -76,6 +76,7 @@ READY = Topic("/hmr/ready", "diagnostic_msgs/msg/DiagnosticStatus")
 LOCKSTEP_PROGRESS = Topic("/hmr/lockstep/progress", "diagnostic_msgs/msg/DiagnosticStatus")
 LOCKSTEP_FAULT = Topic("/hmr/lockstep/fault", "diagnostic_msgs/msg/DiagnosticStatus")
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")  # (the standard topic)
+FAULT_MARKERS = Topic("/sim/faults", "diagnostic_msgs/msg/DiagnosticArray")
 
 VALVE_COMMAND = "/actuators/{id}/valve_command"
 VALVE_STATE = "/valves/{id}/state"
@@ -109,6 +110,13 @@ CONTRACT: tuple[Contract, ...] = (
         ACTUATOR_STATES, ("plant",), ("supervisor",), doc="per actuator: tension, pressure, stroke, flow, power, energy"
     ),
     Contract(DAMPER_STATES, ("plant",), ("supervisor",), doc="clamping: per device pressures, stroke, force"),
+    Contract(
+        FAULT_MARKERS,
+        ("plant",),
+        (),
+        doc="ground truth of the injected faults (a run with faults): each one's status, active or not, at the "
+        "first step and at every step the active set changes",
+    ),
     Contract(MEAS_POSITION, ("sensors",), ("estimator", "supervisor"), doc="noisy, decimated position samples"),
     Contract(MEAS_TENSIONS, ("sensors",), ("estimator", "actuator", "supervisor"), doc="load cells"),
     Contract(ESTIMATE, ("estimator",), (), doc="the Kalman estimate as Odometry"),

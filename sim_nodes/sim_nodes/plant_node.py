@@ -9,6 +9,7 @@ import sys
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from hmr_msgs.msg import (
     ActuatorState,
@@ -31,7 +32,7 @@ from hmr_runtime.params import BOOLS, FLOAT, STR, STRS, ParamSpec, records
 
 from .models.build import plant_from_params, plant_params
 from .models.clamping import SIDES
-from .models.faults import PLANT_KIND_PLANTS, PlantFaults
+from .models.faults import PLANT_KIND_PLANTS, Marker, PlantFaults, markers_from_json
 from .models.interface import ActuatedPlant, ClampedPlant, PhysicalActuators
 
 CLAMP_SIDE_IDS = ("pos", "neg")  # order of ClampingPlant.SIDES (+1, -1)
@@ -54,6 +55,9 @@ PARAMS: ParamSpec = {
     "ready_nodes": STRS,
     # the plant's own injected faults (models.faults.PLANT_KINDS: a line that parts, a supply lost)
     "faults_json": STR,
+    # every injected fault of the run, whatever node applies it: published on /sim/faults as ground
+    # truth (models.faults.Marker; empty: no faults, no topic)
+    "fault_markers_json": STR,
 }
 
 
@@ -63,6 +67,27 @@ BARRIER_PARAMS = ("barrier_nodes", "barrier_topics", "barrier_types", "barrier_f
 def param_spec(p: dict) -> ParamSpec:
     """Every parameter the plant node takes for these values of plant_type and excitation_type."""
     return {**PARAMS, **plant_params(p)}
+
+
+def fault_markers(markers: list[Marker], t_ns: int, stamp: Any) -> DiagnosticArray:
+    """The injected faults at step t_ns as ground truth: one status per fault of the scenario's list,
+    ERROR while it acts (its window holds t_ns), OK before and after; the values its window and
+    its parameters."""
+    out = DiagnosticArray()
+    out.header.stamp = stamp
+    for m in markers:
+        on = m.active(t_ns)
+        end = "end of run" if m.end_ns is None else f"{m.end_ns / 1e9:.6f}"
+        st = DiagnosticStatus(
+            name=f"fault {m.index}: {m.kind}",
+            hardware_id=m.where,
+            level=DiagnosticStatus.ERROR if on else DiagnosticStatus.OK,
+            message="injected" if on else ("not yet" if t_ns < m.start_ns else "over"),
+        )
+        st.values = [KeyValue(key="start_s", value=f"{m.start_ns / 1e9:.6f}"), KeyValue(key="end_s", value=end)]
+        st.values += [KeyValue(key=k, value=f"{v:g}") for k, v in m.params.items()]
+        out.status.append(st)
+    return out
 
 
 class PlantNode(GraphNode):
@@ -78,10 +103,10 @@ class PlantNode(GraphNode):
                     f"faults_json ({f.kind}): modelled on plant_type {', '.join(PLANT_KIND_PLANTS[f.kind])}, "
                     f"not {p['plant_type']!r}"
                 )
-            if f.kind == "supply_loss" and getattr(self.core, "bank", None) is not None:
-                raise ValueError("faults_json (supply_loss): the ideal supply only, not with a pressure bank")
             if f.target and f.target not in p.get("actuator_ids", []):
                 raise ValueError(f"faults_json ({f.kind}): target {f.target!r} is not an actuator of this plant")
+        self.markers = markers_from_json(p["fault_markers_json"])
+        self._marked: tuple[int, ...] | None = None  # the active faults last published (None: none yet)
         self.dt_ns = int(round(p["dt_s"] * 1e9))
         self.last_ns = int(p["n_steps"]) * self.dt_ns  # the last step (real time: no deadline after it)
         self.sway = p["axis"] == "sway"
@@ -93,6 +118,8 @@ class PlantNode(GraphNode):
         self.publisher(T.LINE_STATES.name, LineStateArray)
         if self.actuator_ids:
             self.publisher(T.ACTUATOR_STATES.name, ActuatorStateArray)
+        if self.markers:
+            self.publisher(T.FAULT_MARKERS.name, DiagnosticArray)
         # What this plant offers (models.interface; checked once: the protocols test by attribute)
         core = self.core
         self.actuated: ActuatedPlant | None = core if isinstance(core, ActuatedPlant) else None
@@ -185,6 +212,11 @@ class PlantNode(GraphNode):
         core = self.core
         x, v = core.position_m, core.velocity_m_s
         self.publish(T.CLOCK.name, Clock(clock=stamp))
+        if self.markers:
+            active = tuple(m.index for m in self.markers if m.active(t_ns))
+            if active != self._marked:  # (the first step, and each step the active set changes)
+                self._marked = active
+                self.publish(T.FAULT_MARKERS.name, fault_markers(self.markers, t_ns, stamp))
         odo = Odometry()
         odo.header.stamp = stamp
         odo.header.frame_id = "htv_deck"

@@ -217,6 +217,7 @@ def line_tension_limits(
     load_cell_timeout_s: float = 0.5,
     parted_below_n: float = 0.0,
     parted_persist_s: float = 0.0,
+    parted_stretch_m: float = 0.0,
     input_topics: Sequence[str] = (),
     max_input_age_s: float = 0.0,
     position_frozen_repeats: int = 0,
@@ -243,10 +244,14 @@ def line_tension_limits(
     - with relief_pa > 0: pressure:<id> [Pa], the chamber, warns at 95 % of the relief, faults at it;
     - with supply_min_pa > 0: supply [Pa], the lowest supply pressure, warns below 110 % of the
       minimum, faults below it;
-    - with parted_below_n > 0: tension:<id> below it for parted_persist_s (two readings: one low
-      reading is noise) fails safe - the actuator's lines parted (the
-      idealised actuators, whose tension never leaves its setpoints' range, from the minimum up; a
-      cylinder's line goes slack in service, and telling that from a parted one is not built);
+    - with parted_below_n > 0: the actuator's lines parted, for parted_persist_s (two readings: one
+      low reading is noise) - the idealised actuators, whose tension never leaves its setpoints'
+      range: tension:<id> below it; with parted_stretch_m > 0, the cylinders, whose lines go slack
+      in service: unloaded_stretch:<id> [m], the stretch the rod's retraction and the cargo's
+      estimated position give the line (LineGeometry) while its load cell reads below
+      parted_below_n (0 otherwise), past parted_stretch_m - a line the geometry says is taut, yet
+      carrying nothing (the tolerance covers the estimate's error; a line slack in service has
+      no stretch);
     - with max_input_age_s > 0: age:<topic> [s] for each of input_topics, how old the message last
       taken on it was (0 in lockstep, but under an injected link fault: hmr_runtime.link_faults),
       fails safe past max_input_age_s (a message delayed, lost or blacked out for longer);
@@ -263,11 +268,12 @@ def line_tension_limits(
         swl_per_line_n <= 0
         or lines_per_actuator < 1
         or line_fault_factor < 1
-        or min(stroke_m, relief_pa, supply_min_pa, parted_below_n) < 0
+        or min(stroke_m, relief_pa, supply_min_pa, parted_below_n, parted_stretch_m) < 0
+        or (parted_stretch_m > 0 and parted_below_n <= 0)
     ):
         raise ValueError(
-            "line_tension_limits: the SWL and lines per actuator must be > 0, line_fault_factor >= 1, stroke, relief "
-            "and supply minimum >= 0"
+            "line_tension_limits: the SWL and lines per actuator must be > 0, line_fault_factor >= 1, stroke, relief, "
+            "supply minimum and the parted monitor's levels >= 0 (parted_stretch_m needs parted_below_n > 0)"
         )
     if position_residual_m < 0 or position_residual_samples < 1:
         raise ValueError("line_tension_limits: position_residual_m must be >= 0, position_residual_samples >= 1")
@@ -298,7 +304,10 @@ def line_tension_limits(
                                 below=True, unit=" m"))  # fmt: skip
         if relief_pa > 0:
             limits.append(Limit(f"pressure {a}", f"pressure:{a}", warn=0.95 * relief_pa, fault=relief_pa, unit=" Pa"))
-        if parted_below_n > 0:
+        if parted_stretch_m > 0:
+            limits.append(Limit(f"line {a} parted (its stretch, unloaded)", f"unloaded_stretch:{a}",
+                                fault=parted_stretch_m, fault_persist_s=parted_persist_s, unit=" m"))  # fmt: skip
+        elif parted_below_n > 0:
             limits.append(Limit(f"line {a} parted", f"tension:{a}", fault=parted_below_n, below=True,
                                 fault_persist_s=parted_persist_s, unit=" N"))  # fmt: skip
         limits += frozen_limits([(f"load cell {a}", f"tension:{a}")], load_cell_frozen_repeats)
@@ -437,6 +446,20 @@ class ValveModel:
         return self.driver.advance(dt_s)
 
 
+@dataclass(frozen=True)
+class LineGeometry:
+    """One cylinder's lines as the plant builds them (sim_nodes.models.line_actuator): stretch =
+    initial_stretch_m + (retraction - initial_retraction_m) - direction x (the cargo's position);
+    initial_stretch_m = the initial tension / the lines' stiffness."""
+
+    initial_stretch_m: float
+    initial_retraction_m: float
+    direction: int
+
+    def stretch_m(self, retraction_m: float, x_m: float) -> float:
+        return self.initial_stretch_m + (retraction_m - self.initial_retraction_m) - self.direction * x_m
+
+
 @dataclass
 class LineTensionWatch:
     """The line tension system's supervisor over one step's messages (the node maps them here):
@@ -448,6 +471,10 @@ class LineTensionWatch:
     stroke_m: float = 0.0
     axis_index: int = 0  # the position sample's coordinate along the run's axis (x: surge, y: sway)
     position_residual_m: float = 0.0  # the cross-check's tolerance (0: off)
+    # the cylinders' parted-line monitor (line_tension_limits' parted_stretch_m): each one's lines,
+    # and the load cell's reading below which a line carries nothing (empty: off)
+    geometry: Mapping[str, LineGeometry] = field(default_factory=dict)
+    parted_below_n: float = 0.0
     _refusals: int = 0
     _residual_run: int = 0
     _repeats: Repeats = field(default_factory=Repeats)
@@ -502,6 +529,12 @@ class LineTensionWatch:
                 r[f"pressure:{a}"] = float(p)
                 if self.stroke_m > 0:
                     r[f"stroke_margin:{a}"] = min(float(stroke), self.stroke_m - float(stroke))
+                g = self.geometry.get(a)
+                if g is not None and estimate is not None and a in tensions_n:
+                    unloaded = float(tensions_n[a]) < self.parted_below_n
+                    r[f"unloaded_stretch:{a}"] = (
+                        max(0.0, g.stretch_m(float(stroke), float(estimate[0]))) if unloaded else 0.0
+                    )
             r["supply"] = min(float(v[2]) for v in actuators.values())
         for a, e in (residuals or {}).items():
             if a not in lost:

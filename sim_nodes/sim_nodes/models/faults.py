@@ -26,8 +26,11 @@ And the plant's own (PLANT_KINDS: the plant node applies them, PlantFaults):
 
 | kind | what the plant then does | parameters |
 |---|---|---|
-| line_break | the target's lines part: no tension from the start to the end (idealised actuators) | target |
-| supply_loss | the cylinders' supply pressure at pressure_bar (the ideal supply, not a bank) | pressure_bar |
+| line_break | the target's lines part: no tension from the start to the end (a cylinder's rod freed) | target |
+| supply_loss | the cylinders' supply at pressure_bar (a bank's: its line lost, the bank isolated) | pressure_bar |
+
+Every fault of the list, whatever node applies it, is also the plant's ground truth for the bag
+(Marker, on /sim/faults).
 
 This module is pure (the sensors node applies it; hmr.faults checks a scenario's list)."""
 
@@ -64,7 +67,10 @@ SENSOR_KINDS = {**POSITION_KINDS, **TENSION_KINDS}
 # the plant's own faults, and the plant types that model each (models.build.PLANTS)
 PLANT_KINDS: dict[str, tuple[str, ...]] = {"line_break": (), "supply_loss": ("pressure_bar",)}
 PLANT_TARGETED = frozenset({"line_break"})  # (names the actuator: target)
-PLANT_KIND_PLANTS: dict[str, tuple[str, ...]] = {"line_break": ("ideal_actuators",), "supply_loss": ("line_tension",)}
+PLANT_KIND_PLANTS: dict[str, tuple[str, ...]] = {
+    "line_break": ("ideal_actuators", "line_tension"),
+    "supply_loss": ("line_tension",),
+}
 
 
 @dataclass(frozen=True)
@@ -250,3 +256,52 @@ class PlantFaults:
         """The supply pressure forced at t_ns (the last active supply_loss), or None."""
         active = [f for f in self.faults if f.kind == "supply_loss" and f.active(t_ns)]
         return active[-1].params["pressure_bar"] * 1e5 if active else None
+
+
+@dataclass(frozen=True)
+class Marker:
+    """One fault of the scenario's list, whatever node applies it, as ground truth for the bag
+    (the plant publishes which are active, hmr_runtime.topics.FAULT_MARKERS): its place in the
+    list, kind, where it acts (a load cell's, a valve's, a line's actuator, a node, a topic, the
+    position sensor, the supply) and its window on the exchange steps' grid, [start_ns, end_ns)."""
+
+    index: int
+    kind: str
+    where: str
+    start_ns: int
+    end_ns: int | None  # (None: to the end of the run)
+    params: dict[str, float] = field(default_factory=dict)
+
+    def active(self, t_ns: int) -> bool:
+        return self.start_ns <= t_ns and (self.end_ns is None or t_ns < self.end_ns)
+
+
+def markers_from_json(text: str) -> list[Marker]:
+    """The plant's `fault_markers_json` parameter (hmr.faults.markers_json) -> the markers, every
+    field checked (a parameter file is input from outside): a list of {index, kind, where,
+    start_ns, end_ns (null: to the end), params: {name: number}}."""
+    try:
+        raw = json.loads(text) if text else []
+    except json.JSONDecodeError as e:
+        raise ValueError(f"fault_markers_json: not JSON ({e})") from None
+    if not isinstance(raw, list):
+        raise ValueError("fault_markers_json: expected a list of faults")
+    out = []
+    for i, m in enumerate(raw):
+        if not isinstance(m, dict) or set(m) != {"index", "kind", "where", "start_ns", "end_ns", "params"}:
+            raise ValueError(f"fault_markers_json[{i}]: expected index, kind, where, start_ns, end_ns and params")
+        start, end, params = m["start_ns"], m["end_ns"], m["params"]
+
+        def whole(x: Any) -> bool:
+            return isinstance(x, int) and not isinstance(x, bool) and x >= 0
+
+        if not (whole(m["index"]) and isinstance(m["kind"], str) and m["kind"] and isinstance(m["where"], str)):
+            raise ValueError(f"fault_markers_json[{i}]: index a whole number, kind and where strings")
+        if not whole(start) or not (end is None or (whole(end) and end > start)):
+            raise ValueError(
+                f"fault_markers_json[{i}] ({m['kind']}): start_ns a whole number >= 0, end_ns null or after it"
+            )
+        if not isinstance(params, dict) or not all(isinstance(k, str) and _number(v) for k, v in params.items()):
+            raise ValueError(f"fault_markers_json[{i}] ({m['kind']}): params must map names to finite numbers")
+        out.append(Marker(m["index"], m["kind"], m["where"], start, end, {k: float(v) for k, v in params.items()}))
+    return out

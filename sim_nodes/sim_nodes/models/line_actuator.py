@@ -165,6 +165,7 @@ class LineTensionActuator:
         self.k = line_stiffness_n_m
         self.f_min = min_tension_n
         self.direction = direction
+        self.parted = False  # its lines have parted (faults.line_break): no tension, never taut again
         self.a2 = p.annulus_area_m2
         self.pneumatic = p.medium == "pneumatic"
         self.n_states = 5 if self.pneumatic else 4
@@ -192,6 +193,8 @@ class LineTensionActuator:
 
     # --- state -------------------------------------------------------------------------------
     def stretch_m(self, r: float, x_c: float) -> float:
+        if self.parted:
+            return -math.inf
         return self.f_min / self.k + (r - self.p.initial_retraction_m) - self.direction * x_c
 
     def tension_n(self, r: float, x_c: float) -> float:
@@ -338,7 +341,11 @@ class LineTensionActuator:
                 )
             else:
                 m_out = gas_mass_flow_kg_s(p2, t2, p_ret, area, p.valve_kd, r_gas, p.gamma, p.laminar_dp_pa)
-        tension = self.k * max(0.0, self.f_min / self.k + (r - p.initial_retraction_m) - self.direction * x_c)
+        tension = (
+            0.0
+            if self.parted
+            else self.k * max(0.0, self.f_min / self.k + (r - p.initial_retraction_m) - self.direction * x_c)
+        )
         stop = (
             -p.end_stop_stiffness_n_m * r
             if r < 0.0

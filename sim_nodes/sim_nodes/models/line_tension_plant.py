@@ -34,7 +34,10 @@ class LineTensionPlant(CargoState):
     rtol: float = 1e-6
     t: float = 0.0
     y: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    supply_override_pa: float | None = None  # the supply pressure forced by a fault (faults.supply_loss)
+    # the supply pressure at the cylinders forced by a fault (faults.supply_loss): the ideal supply
+    # at it, or the supply line from the bank lost - the bank isolated, drawn from by nothing
+    supply_override_pa: float | None = None
+    broken: set[int] = field(default_factory=set)  # actuators whose lines have parted (faults.line_break)
 
     def __post_init__(self) -> None:
         if len(self.actuator_ids) != len(self.actuators):
@@ -71,10 +74,11 @@ class LineTensionPlant(CargoState):
 
     # --- physics -----------------------------------------------------------------------------
     def supply_pa(self, y: np.ndarray | list[float] | None = None) -> float:
+        """The supply pressure at the cylinders' valves."""
+        if self.supply_override_pa is not None:
+            return self.supply_override_pa
         y = self.y if y is None else y
         if self.bank is None:
-            if self.supply_override_pa is not None:
-                return self.supply_override_pa
             return self.actuators[0].p.supply_pa if self.actuators else 0.0
         return self.bank.pressure_pa(float(y[self._bank_index]))
 
@@ -111,6 +115,9 @@ class LineTensionPlant(CargoState):
         dy[0] = v
         dy[1] = force / self.body.total_mass_kg if self.cargo_motion is None else 0.0
         if self.bank is not None:
+            if self.supply_override_pa is not None:  # (its supply line lost: the bank isolated)
+                drawn = 0.0
+                ps = self.bank.pressure_pa(yl[self._bank_index])
             rho = self.actuators[0].supply_density(ps)
             stored_return = yl[self._bank_index + 2] if self.bank.closed_return else None
             d_stored, d_return, q_pump = self.bank.derivative(yl[self._bank_index], drawn, rho, stored_return, vented)
@@ -136,6 +143,11 @@ class LineTensionPlant(CargoState):
         if self.cargo_motion is not None:  # exactly on the prescribed motion
             self.y[0] = self.cargo_motion(self.t)
             self.y[1] = self.cargo_velocity(self.t) if self.cargo_velocity is not None else 0.0
+
+    def break_line(self, i: int) -> None:
+        """Actuator i's lines part: no tension from now on, whatever its valve does (its rod free of them)."""
+        self.broken.add(i)
+        self.actuators[i].parted = True
 
     # --- outputs -----------------------------------------------------------------------------
     @property
