@@ -173,6 +173,7 @@ SCHEMA: dict[str, Entry] = {
 }
 
 
+SUPERVISOR_NODE = "supervisor"  # (every system's supervisor's node name)
 SIMULATOR = ("plant", "sensors")  # the simulator's nodes (a rehearsal replays them from the bag; no link faults)
 
 
@@ -298,6 +299,11 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         ]
         if mine:
             s.params["node_faults_json"] = json.dumps(mine)
+    for s in specs:  # the supervisor watches every other node's deadlines (real time: their latency statuses)
+        if s.name == SUPERVISOR_NODE:
+            s.params["deadline_nodes"] = [
+                x.name for x in specs if x.answer is not None and x.name not in ("plant", s.name)
+            ]
     links = [(i, f) for i, f in enumerate(v["faults"]) if f["kind"] in LINK_KINDS]
     for s in specs:  # a topic's faults, to every control-stack node that takes it (hmr_runtime.link_faults)
         if s.name in SIMULATOR:

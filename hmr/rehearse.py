@@ -45,6 +45,9 @@ FEEDING = SIMULATOR  # the nodes a rehearsal replays from the bag
 # but a rehearsal's plant is the bag - it publishes no record of its own)
 HOW_IT_RUNS = {"mode", "n_steps", "lockstep_timeout_s", "startup_timeout_s", "step_budget_s", "fault_markers_json"}
 REPORTS = {T.LOCKSTEP_PROGRESS, T.LOCKSTEP_FAULT}  # (the source's own stepper publishes these)
+# The simulator's outputs the source does not feed: its reports, and the plant's record of the
+# injected faults (/sim/faults: published at a change, not each step; no node of the stack takes it)
+NOT_FED = {*REPORTS, T.FAULT_MARKERS}
 # The stack's outputs not compared: those, and /diagnostics (in real time wall-clock statistics;
 # a supervisor's state there is its /supervisor/status, compared step by step)
 NOT_COMPARED = {*REPORTS, T.DIAGNOSTICS}
@@ -101,7 +104,7 @@ def plan(recorded: str | Path, overrides: list[str] | tuple[str, ...] = (), mode
                 f"the overrides change the {name}'s {', '.join(changed)}: a rehearsal replays the {name} from "
                 f"the bag, so only the control stack's keys can change"
             )
-    fed = [t for s in old_specs if s.name in FEEDING for t in s.publishes if t not in REPORTS]
+    fed = [t for s in old_specs if s.name in FEEDING for t in s.publishes if t not in NOT_FED]
     counts = topic_counts(recorded)
     missing = [t.name for t in fed if not counts.get(t.name)]
     if missing:

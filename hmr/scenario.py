@@ -272,6 +272,12 @@ def _check_consistency(v: dict[str, Any]) -> None:
             )
         if f["kind"] == "line_break" and "duration_s" in f:
             raise ScenarioError(f"faults[{i}] (line_break): a parted line stays parted (no duration_s)")
+        if f["kind"] == "supply_loss" and v.get("bank.return_volume_m3", 0.0) > 0:
+            raise ScenarioError(
+                f"faults[{i}] (supply_loss): not with the closed nitrogen loop (bank.return_volume_m3 = "
+                f"{v['bank.return_volume_m3']!r}): the gas the cylinders draw at pressure_bar while the bank is "
+                "isolated would come from outside the loop, which conserves its gas"
+            )
         if f["kind"] == "message_delay":
             steps = f["delay_s"] * v["exchange_rate_hz"]
             if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:

@@ -90,6 +90,11 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
     if kind.endswith("_freeze"):  # (exactly that reading: the one that makes frozen_repeats)
         assert o.fail_safe_s == pytest.approx(bound[kind], abs=1e-9), o
         assert " frozen: the same reading " in o.fail_safe_reason, o
+    if kind == "line_break":  # (the stand-in's load cell, or the cylinders' cell against their geometry)
+        parted = "parted (its stretch, unloaded) fault" if sc["system"] == "line_tension" else "parted fault"
+        assert o.fail_safe_reason.startswith(f"line {sc['faults'][0]['target']} {parted}"), o
+    if kind == "supply_loss":
+        assert o.fail_safe_reason.startswith("supply pressure fault"), o
     if kind in LINK_KINDS:  # (exactly that step - not earlier either - and for that topic's age)
         assert o.fail_safe_s == pytest.approx(bound[kind], abs=1e-9), o
         assert f"input {sc['faults'][0]['topic']} age fault" in o.fail_safe_reason, o

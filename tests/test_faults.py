@@ -351,6 +351,16 @@ def test_a_plant_fault_the_system_does_not_model_or_that_is_malformed_is_refused
         scenario.load(path, [*SHORT, f"faults=[{fault}]"])
 
 
+def test_a_lost_supply_is_refused_on_the_closed_nitrogen_loop_which_conserves_its_gas():
+    """The bank isolated, the cylinders draw at pressure_bar from outside the loop: in the closed
+    nitrogen loop (its gas conserved, tests/test_line_actuator.py) that gas would come from nowhere."""
+    loop = ["actuators.medium=pneumatic", "bank.volume_m3=20", "bank.return_volume_m3=5"]
+    fault = "faults=[{kind: supply_loss, t_s: 3, pressure_bar: 50}]"
+    with pytest.raises(ScenarioError, match=r"faults\[0\] \(supply_loss\): not with the closed nitrogen loop"):
+        scenario.load(HYDRAULIC, [*SHORT, *loop, fault])
+    scenario.load(HYDRAULIC, [*SHORT, *loop[:2], fault])  # (a bank venting to the atmosphere: taken)
+
+
 def test_the_plant_checks_its_faults_parameter_again():
     from sim_nodes.models.faults import PlantFaults
 
@@ -490,8 +500,8 @@ def test_the_plant_marks_every_injected_fault_at_the_first_step_and_at_each_chan
                 "injected" if on else "not yet" if t < a else "over"
             ), (t, s)
             values = {v.key: v.value for v in s.values}
-            assert float(values["start_s"]) == a and values["end_s"] == ("end of run" if b is None else f"{b:.6f}")
-    assert {v.key: v.value for v in marks[0].status[1].values}["factor"] == "2"
+            assert float(values["start_s"]) == a and values["end_s"] == ("end of run" if b is None else f"{b:.9f}")
+    assert {v.key: v.value for v in marks[0].status[1].values}["factor"] == "2.0"
     assert T.FAULT_MARKERS.name not in inprocess.run_graph(scenario.load(SURGE, SHORT))
 
 
@@ -512,3 +522,25 @@ def test_the_plant_checks_its_fault_markers_parameter_again():
     ]:
         with pytest.raises(ValueError, match=why):
             markers_from_json(bad if isinstance(bad, str) else json.dumps(bad))
+
+
+def test_at_a_rate_whose_step_is_no_whole_number_of_nanoseconds_each_marker_is_where_its_fault_acts():
+    """30 Hz: step 450 is stamped 14.999999985 s. A sensor's fault from t_s = 15 acts from step 451
+    (its window in nanoseconds rounded from the times), a topic's from step 450 (on the steps' grid,
+    hmr_runtime.link_faults.on_grid): the record of each says what its node does."""
+    from hmr.faults import faults_json, markers_json
+    from hmr_runtime.link_faults import on_grid
+    from sim_nodes.models.faults import markers_from_json
+
+    dt_ns, rate = int(round(1e9 / 30)), 30.0
+    faults = [
+        {"kind": "position_bias", "t_s": 15.0, "duration_s": 1.0, "offset_m": 0.1},
+        {"kind": "topic_blackout", "t_s": 15.0, "duration_s": 1.0, "topic": T.ESTIMATOR_STATE.name},
+    ]
+    bias, blackout = markers_from_json(markers_json(faults, dt_ns, rate))
+    sensor = faults_from_json(faults_json(faults))  # (what the sensors node applies)
+    for k in (449, 450, 451, 479, 480, 481):
+        t_ns = k * dt_ns
+        assert bias.active(t_ns) == any(f.active(t_ns) for f in sensor), k
+        assert blackout.active(t_ns) == (on_grid(15.0, dt_ns, rate) <= t_ns < on_grid(16.0, dt_ns, rate)), k
+    assert not bias.active(450 * dt_ns) and bias.active(451 * dt_ns) and blackout.active(450 * dt_ns)

@@ -18,7 +18,7 @@ from hmr.bag_source import BagGap, StepFeed
 from hmr.recorder.bag import BagWriter
 from hmr_runtime import auth
 from hmr_runtime import topics as T
-from hmr_runtime.node import message_type, to_stamp
+from hmr_runtime.node import message_type, to_stamp, type_name
 
 DT_NS = 50_000_000
 SCENARIOS = REPO / "ros_ws" / "scenarios"
@@ -120,7 +120,7 @@ def recorded_bag(tmp_path, name="line_tension_ideal_surge", steps=5, drop=None):
     bag = tmp_path / "rec"
     sc = scenario.load(SCENARIOS / f"{name}.yaml", ["duration_s=10"])
     specs = graph.node_specs(sc)
-    fed = [t for s in specs[:2] for t in s.publishes if t not in rehearse.REPORTS]
+    fed = [t for s in specs[:2] for t in s.publishes if t not in rehearse.NOT_FED]
     topics = {}
     for t in fed:
         msgs = []
@@ -348,3 +348,23 @@ def test_a_recording_made_in_a_namespace_gives_its_parameters_too(tmp_path):
     (bag / "params" / "allocator.yaml").write_text(yaml.safe_dump(two))
     with pytest.raises(rehearse.RehearsalError, match="not the parameters of node allocator"):
         rehearse.plan(bag)
+
+
+def test_a_recording_with_faults_is_rehearsed_without_its_record_of_them(tmp_path):
+    """A bag of a faulted run holds /sim/faults (the plant's record of what was injected, at each
+    change - not one message a step): the source does not feed it, so the rehearsal takes every
+    step of the recording."""
+    from hmr import inprocess
+
+    sc = scenario.load(
+        SCENARIOS / "line_tension_ideal_surge.yaml",
+        ["duration_s=2", "summary.settle_after_s=1", "faults=[{kind: valve_stuck, t_s: 1, target: front_1}]"],
+    )
+    sent = inprocess.run_graph(sc)
+    assert len(sent[T.FAULT_MARKERS.name]) == 2  # (the first step, and the fault's start)
+    recorded = {t: ms for t, ms in sent.items() if not t.startswith("/hmr/")}  # (as the recorder keeps them)
+    bag = write_bag(tmp_path / "rec", {t: (type_name(type(ms[0])), ms) for t, ms in recorded.items()})
+    (bag / "scenario.yaml").write_text(sc.to_yaml())
+    p = rehearse.plan(bag)
+    (source,) = [s for s in p.specs if s.name == "source"]
+    assert T.FAULT_MARKERS.name not in source.params["topics"] and p.n_steps == sc.n_steps

@@ -266,9 +266,97 @@ def test_a_cylinder_s_line_that_reads_nothing_while_its_rod_and_the_cargo_stretc
     assert set(run(taut + [(10e3, 0.5, -0.01)] * 20)[0]) == {NORMAL}
     # one low reading (noise) is not parted; nor a reading at the threshold
     assert FAIL_SAFE not in run(taut + [parted[0]] + taut + [(25e3, 0.6, -0.05)] * 5)[0]
+    # not judged on a load cell the link held, nor while the position is off the standard lines' own
+    # (a sensor's fault would read as a parted line there)
+    w = watch()
+    for k in range(4):
+        assert w.step(DT * k, {"front_1": 0.0}, (-0.05, True, False), {"front_1": (1e5, 0.6, 300e5)}, None,
+                      tensions_new=False) == NORMAL  # fmt: skip
+    limits, beats = line_tension_limits(
+        ["front_1"], swl_per_line_n=2e6, lines_per_actuator=2, stroke_m=2.0, parted_below_n=25e3,
+        parted_persist_s=DT, parted_stretch_m=0.05, position_residual_m=0.05,
+    )  # fmt: skip
+    w = LineTensionWatch(SystemSupervisor(limits, beats), {}, DT, stroke_m=2.0, position_residual_m=0.05,
+                         geometry={"front_1": g}, parted_below_n=25e3)  # fmt: skip
+    for k, smp in enumerate([(0.3, 0.0), None, None]):  # (a sample 0.3 m off the lines' position, then none)
+        st = w.step(DT * k, {"front_1": 0.0}, (-0.05, True, False), {"front_1": (1e5, 0.6, 300e5)}, None,
+                    sample=smp, lines_x_m=0.0)  # fmt: skip
+        assert st == DEGRADED and "parted" not in w.supervisor.reason, (k, w.supervisor.reason)
     # without an estimate this step (none came): no reading of it - nothing judged on it
     w = watch()
     assert w.step(0.0, {"front_1": 0.0}, None, {"front_1": (1e5, 0.6, 300e5)}, None) == NORMAL
     assert w.step(DT, {"front_1": 0.0}, None, {"front_1": (1e5, 0.6, 300e5)}, None) == NORMAL
     with pytest.raises(ValueError, match="parted_stretch_m needs parted_below_n"):
         line_tension_limits(["a"], swl_per_line_n=1.0, lines_per_actuator=1, parted_stretch_m=0.05)
+
+
+def test_every_node_s_deadlines_late_or_lost_degrade_and_a_silent_node_fails_safe():
+    """deadline_limits over the clock owner's per-node latency states (real time, /diagnostics):
+    late answers, steps left unanswered, or a node lost (its own fail-safe applies) degrade and
+    recover once it answers in time again; a node silent for a whole window fails safe, naming it.
+    The node side reads them from /diagnostics (control_nodes.status.node_levels)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from control_nodes.core.system_supervisor import NODE_STATE_LEVEL, deadline_limits
+    from control_nodes.status import node_levels
+    from hmr_runtime.timing import NODE_STATES
+
+    assert set(NODE_STATE_LEVEL) == set(NODE_STATES)  # (every state the clock owner gives has its level)
+
+    def run(states):
+        sup = SystemSupervisor(deadline_limits(["allocator", "valve_a"]), recover_s=1.0)
+        out = []
+        for k, st in enumerate(states):
+            sup.take(k * DT, {"deadline:allocator": NODE_STATE_LEVEL[st]} if st else {})
+            out.append(sup.update(k * DT, {}))
+        return out, sup.reason
+
+    states, _ = run(["ok", None, "late", None, "ok"] + [None] * 30)
+    assert states[:2] == [NORMAL] * 2 and states[2] == DEGRADED and states[-1] == NORMAL  # (recovered)
+    states, why = run(["ok", "lost"] + [None] * 30)
+    assert set(states[1:]) == {DEGRADED} and why.startswith("node allocator: answers late, steps unanswered or")
+    states, why = run(["ok", "late", "silent", "ok"])
+    assert states[2:] == [FAIL_SAFE] * 2 and why.startswith("node allocator silent: no answer to a whole window")
+
+    def status(name, state, level=DiagnosticStatus.ERROR):
+        return DiagnosticStatus(name=name, level=level, values=[KeyValue(key="state", value=state)])
+
+    msg = DiagnosticArray(
+        status=[
+            status("plant: latency of allocator", "silent"),
+            status("plant: latency of valve_a", "ok", DiagnosticStatus.OK),
+            status("plant: latency of recorder", "silent"),  # (not watched)
+            status("plant: latency of estimator", "asleep"),  # (no state it knows: no reading)
+            status("allocator", "silent"),  # (a node's own status, not the clock owner's latency of it)
+        ]
+    )
+    assert node_levels(msg, ["allocator", "valve_a", "estimator"]) == {
+        "deadline:allocator": 2.0,
+        "deadline:valve_a": 0.0,
+    }
+
+
+@pytest.mark.parametrize("axis, medium", [("surge", "hydraulic"), ("sway", "pneumatic")])
+def test_the_supervisor_s_line_geometry_is_the_plant_s_as_the_graph_gives_both(axis, medium):
+    """The cylinders' parted-line monitor is only as good as its geometry: built from the graph's
+    own parameters, the supervisor's stretch of each line is the plant's, for any rod retraction
+    and cargo position (surge and sway, either medium). parted_fraction = 0 turns the monitor off."""
+    from conftest import SCENARIOS
+
+    from control_nodes.system_supervisor_node import watch_from_params
+    from hmr import graph, scenario
+    from sim_nodes.models.build import plant_from_params
+
+    sc = scenario.load(SCENARIOS / "line_tension_surge_hydraulic.yaml", [f"axis={axis}", f"actuators.medium={medium}"])
+    specs = {s.name: s.params for s in graph.node_specs(sc)}
+    watch, plant = watch_from_params(specs["supervisor"]), plant_from_params(specs["plant"])
+    assert set(watch.geometry) == set(sc.actuator_ids)
+    rng = np.random.default_rng(7)
+    for a, act in zip(sc.actuator_ids, plant.actuators, strict=True):
+        for r, x in rng.uniform([0.0, -0.5], [2.0, 0.5], size=(20, 2)):
+            assert watch.geometry[a].stretch_m(r, x) == pytest.approx(act.stretch_m(r, x), abs=1e-12)
+    off = graph.node_specs(
+        scenario.load(SCENARIOS / "line_tension_surge_hydraulic.yaml", ["supervisor.parted_fraction=0"])
+    )
+    w = watch_from_params(next(s.params for s in off if s.name == "supervisor"))
+    assert w.geometry == {} and not [m for m in w.supervisor.limits if "parted" in m.name]

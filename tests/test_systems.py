@@ -144,3 +144,16 @@ def test_the_chain_depth_of_a_step_follows_from_the_specs():
     assert depth["closed_loop_beyond_lee_hydraulic.yaml"] == 6
     assert depth["line_tension_tracking_hydraulic.yaml"] == 4  # plant -> demand -> actuator -> valve -> plant
     assert depth["clamping_base_5.yaml"] == 3  # plant -> supervisor -> clamp valve -> plant
+
+
+@pytest.mark.parametrize(
+    "name", ["standard_sway", "clamping_base_5", "line_tension_ideal_surge", "closed_loop_lee_hydraulic"]
+)
+def test_every_system_s_supervisor_watches_the_deadlines_of_every_other_node_of_the_barrier(name):
+    """Item 4's "deadlines and heartbeats of every node": the supervisor takes the clock owner's
+    latency status of each node that answers a step - every one but the plant (the clock owner)
+    and itself."""
+    specs = graph.node_specs(scenario.load(SCENARIOS / f"{name}.yaml"))
+    (sup,) = [s for s in specs if s.name == graph.SUPERVISOR_NODE]
+    want = [s.name for s in specs if s.answer is not None and s.name not in ("plant", sup.name)]
+    assert sup.params["deadline_nodes"] == want and "sensors" in want and len(want) >= 2

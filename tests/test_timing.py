@@ -63,3 +63,26 @@ def test_the_chain_latency_of_each_node_runs_from_the_state_published_to_its_ans
     assert sts["plant: latency of sensors"].level == DiagnosticStatus.OK
     assert sts["plant: latency of recorder"].level == DiagnosticStatus.ERROR
     assert values(sts["plant: latency of valve_a"])["topic"] == VALVE
+
+
+def test_a_node_that_answers_nothing_is_silent_and_one_that_skips_steps_is_missing_them():
+    """A node's latency status counts its answers against the steps published in the window: a
+    hung node has no latency to show, and must not read "answers within its step"."""
+    c = ChainTiming(0.05, {SENSORS: "sensors", VALVE: "valve_a", RECORDER: "recorder"}, {VALVE})
+    for k in range(20):
+        c.published(k, 10.0 + 0.05 * k)
+        c.answered(SENSORS, k, 10.0 + 0.05 * k + 0.003)
+        if k % 4 != 3:  # (valve_a leaves 5 of 20 unanswered)
+            c.answered(VALVE, k, 10.0 + 0.05 * k + 0.01)
+    sts = {st.name: st for st in c.statuses("plant", lost=set())}
+    rec, valve, sensors = (sts[f"plant: latency of {n}"] for n in ("recorder", "valve_a", "sensors"))
+    assert rec.level == DiagnosticStatus.ERROR and rec.message.startswith("silent: no answer to the last 20 steps")
+    assert valve.level == DiagnosticStatus.WARN and valve.message == "4 of 20 steps unanswered"  # (one in flight)
+    assert values(valve)["unanswered"] == "4" and values(valve)["steps"] == "20"
+    assert sensors.level == DiagnosticStatus.OK and values(sensors)["unanswered"] == "0"
+    assert [values(s)["state"] for s in (rec, valve, sensors)] == ["silent", "late", "ok"]
+    # the next window: one step, answered by none yet - in flight, not silent
+    c.published(20, 11.0)
+    assert {st.level for st in c.statuses("plant", lost=set())} == {DiagnosticStatus.OK}
+    # a window without a step (the run has not started): nothing is missing
+    assert {st.level for st in c.statuses("plant", lost=set())} == {DiagnosticStatus.OK}

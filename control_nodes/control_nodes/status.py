@@ -6,14 +6,59 @@ and, failed safe, `fault_time_s` and the system's `action` (core/system_supervis
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from hmr_runtime import topics as T
 
-from .core.system_supervisor import DEGRADED, FAIL_SAFE, FAIL_SAFE_ACTIONS, NORMAL, SystemSupervisor
+from .core.system_supervisor import (
+    DEGRADED,
+    FAIL_SAFE,
+    FAIL_SAFE_ACTIONS,
+    NODE_STATE_LEVEL,
+    NORMAL,
+    SystemSupervisor,
+)
+
+LATENCY_OF = ": latency of "  # (the clock owner's per-node statuses: "<owner>: latency of <node>", hmr_runtime.timing)
+
+
+def node_levels(msg: DiagnosticArray, nodes: Iterable[str]) -> dict[str, float]:
+    """The readings of deadline_limits in one /diagnostics message: each watched node's state in
+    the clock owner's latency status (its value "state", hmr_runtime.timing.NODE_STATES). A status
+    of another node, or without a state this names, is no reading (a message from outside is not
+    trusted to say more than it does)."""
+    want, out = set(nodes), {}
+    for st in msg.status:
+        owner, sep, node = st.name.partition(LATENCY_OF)
+        if not sep or not owner or node not in want:
+            continue
+        state = next((kv.value for kv in st.values if kv.key == "state"), None)
+        if state in NODE_STATE_LEVEL:
+            out[f"deadline:{node}"] = NODE_STATE_LEVEL[state]
+    return out
+
+
+class NodeDeadlines:
+    """A supervisor node's watch of the graph's nodes' deadlines (core deadline_limits): in real
+    time it takes /diagnostics, and each judged step takes the readings that came since the last
+    (node_levels). In lockstep nothing: no such status comes (a silent node stops the run there)."""
+
+    def __init__(self, node: Any, nodes: Iterable[str]) -> None:
+        self.nodes = [n for n in nodes if n]
+        self._new: dict[str, float] = {}
+        if node.timing is not None and self.nodes:  # (real time)
+            node.subscription(T.DIAGNOSTICS.name, DiagnosticArray, self.on_diagnostics)
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        self._new.update(node_levels(msg, self.nodes))
+
+    def readings(self) -> dict[str, float]:
+        out, self._new = self._new, {}
+        return out
+
 
 LEVEL = {NORMAL: DiagnosticStatus.OK, DEGRADED: DiagnosticStatus.WARN, FAIL_SAFE: DiagnosticStatus.ERROR}
 

@@ -15,6 +15,7 @@ and stroke sensors (the simulator's values; a rig publishes its own)."""
 
 from __future__ import annotations
 
+import math
 import sys
 from typing import Any
 
@@ -31,11 +32,12 @@ from .core.system_supervisor import (
     LineTensionWatch,
     SystemSupervisor,
     ValveModel,
+    deadline_limits,
     line_tension_limits,
     lines_position,
 )
 from .core.valve import ValveDriver
-from .status import publish_state, supervisor_status
+from .status import NodeDeadlines, publish_state, supervisor_status
 
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "line_tension_supervisor"
@@ -62,6 +64,7 @@ PARAMS: ParamSpec = {
     "line_initial_stretch_m": FLOATS,  # each actuator's lines: the initial tension / their stiffness
     "initial_retraction_m": FLOAT,  # the cylinders' rod retraction at the start
     "actuator_directions": INTS,  # +1: it pulls the cargo toward +axis
+    "deadline_nodes": STRS,  # the graph's nodes whose deadlines it watches (real time: their latency statuses)
     "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
     "load_cell_frozen_repeats": INT,  # the same load cell reading ...
     "axis": STR,  # the run's axis: the position sample's coordinate the standard lines measure
@@ -107,6 +110,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         position_residual_m=p["position_residual_m"],
         position_residual_samples=p["position_residual_samples"],
     )
+    limits += deadline_limits(p["deadline_nodes"])
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
         for a in p["actuator_ids"]
@@ -118,6 +122,12 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
             raise ValueError(
                 f"parameters line_initial_stretch_m ({len(s0)}) and actuator_directions ({len(d)}, each +1 or -1): "
                 f"one per actuator of actuator_ids ({len(ids)})"
+            )
+        r0 = p["initial_retraction_m"]
+        if not all(math.isfinite(x) and x >= 0 for x in [*s0, r0, p["parted_stretch_m"]]):
+            raise ValueError(
+                f"parameters line_initial_stretch_m {s0}, initial_retraction_m {r0!r} and parted_stretch_m "
+                f"{p['parted_stretch_m']!r}: finite numbers >= 0"
             )
         geometry = {
             a: LineGeometry(float(x), p["initial_retraction_m"], int(di)) for a, x, di in zip(ids, s0, d, strict=True)
@@ -163,6 +173,7 @@ class SystemSupervisorNode(GraphNode):
         for a in self.ids:
             self.subscription(T.valve_state(a).name, ValveState, self._valve_callback(a))
         self.inputs = input_topics(self.p)
+        self.deadlines = NodeDeadlines(self, self.p["deadline_nodes"])  # (real time: the nodes' latency)
         self.lost_topics: set[str] = set()  # (a lost driver's state topic: no longer watched for age)
         self.peers = self.watch_peer_processes()
         self.create_timer(0.2, self._watch_valves, clock=self._wall)
@@ -226,6 +237,7 @@ class SystemSupervisorNode(GraphNode):
             else:
                 residuals = dict(self.residuals)
             was = self.watch.supervisor.state
+            self.watch.supervisor.take(ns / 1e9, self.deadlines.readings())
             self.watch.step(
                 ns / 1e9,
                 tensions,

@@ -295,7 +295,10 @@ class LineTensionIdeal(System):
                 "position_timeout_s": v["supervisor.position_timeout_s"],
                 "load_cell_timeout_s": v["supervisor.load_cell_timeout_s"],
                 "parted_below_n": self.parted_below_n(sc),
-                "parted_stretch_m": v["supervisor.parted_stretch_m"] if self.cylinders else 0.0,
+                # (the cylinders': their geometry's tolerance, while a load cell's threshold is set)
+                "parted_stretch_m": v["supervisor.parted_stretch_m"]
+                if self.cylinders and self.parted_below_n(sc) > 0
+                else 0.0,
                 "line_initial_stretch_m": [
                     self.plant_params(sc)["actuator_initial_tension_n"] / self.line_stiffness_n_m(sc, a) for a in act
                 ],  # fmt: skip

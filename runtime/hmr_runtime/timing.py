@@ -12,7 +12,10 @@ Two views, each measured on one clock in one process (CLOCK_MONOTONIC):
   interval between successive outputs (period, and its jitter: their standard deviation).
 
 An output or an answer later than one step period is an overrun. Each status on /diagnostics holds
-the window since the last one; the end-of-run stats the whole run: p50 / p99 / max in ms."""
+the window since the last one; the end-of-run stats the whole run: p50 / p99 / max in ms. A node's
+latency status also counts its answers against the steps published in the window: a node that
+answers fewer is missing steps (WARN), one that answers none of two or more is silent - hung, or
+its answers lost on the way - (ERROR, as a node lost: its publisher gone)."""
 
 from __future__ import annotations
 
@@ -23,6 +26,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+# A node's state in the clock owner's latency status (value "state"): the supervisors read it
+NODE_STATES = ("ok", "late", "lost", "silent")
 
 
 def distribution_ms(samples: list[float], deadline_s: float | None = None) -> dict[str, Any]:
@@ -119,9 +124,11 @@ class ChainTiming:
         self.inputs = set(inputs)  # the answer topics that are the owner's inputs (the valves)
         self.published_at: dict[int, float] = {}  # step -> when its state went out
         self.latency: dict[str, Samples] = {t: Samples() for t in nodes}
+        self.window_steps = 0  # steps published since the last statuses
 
     def published(self, k: int, now: float) -> None:
         self.published_at[k] = now
+        self.window_steps += 1
         self.published_at.pop(k - 1000, None)  # (an answer 1000 steps late is lost anyway)
 
     def answered(self, topic: str, k: int, now: float) -> None:
@@ -130,18 +137,30 @@ class ChainTiming:
             self.latency[topic].add(now - t0)
 
     def statuses(self, owner: str, lost: set[str]) -> list[DiagnosticStatus]:
+        """Each node's status over the window since the last call: ERROR lost (its publisher gone)
+        or silent (no answer to any of two or more steps published); WARN answers late, or more
+        than one step unanswered (the step in flight aside); OK otherwise. Values: its topic, its
+        state (NODE_STATES), the latency distribution, the steps published and those it left
+        unanswered in the window."""
         out = []
+        steps, self.window_steps = self.window_steps, 0
         for topic, s in self.latency.items():
             node = self.node_of[topic]
             d = distribution_ms(s.window(), self.dt_s)
-            late = d.get("over_deadline", 0)
+            late, missing = d.get("over_deadline", 0), max(0, steps - d["n"] - 1)
             if node in lost:
-                level, msg = ERROR, "lost: no longer answers (its fail-safe applies)"
-            elif late:
-                level, msg = WARN, f"{late} answers later than a step"
+                state, level, msg = "lost", ERROR, "lost: no longer answers (its fail-safe applies)"
+            elif d["n"] == 0 and steps >= 2:
+                state, level = "silent", ERROR
+                msg = f"silent: no answer to the last {steps} steps (hung, or its answers lost)"
+            elif late or missing:
+                words = [f"{late} answers later than a step"] if late else []
+                words += [f"{missing} of {steps} steps unanswered"] if missing else []
+                state, level, msg = "late", WARN, ", ".join(words)
             else:
-                level, msg = OK, "answers within its step"
-            out.append(status(level, f"{owner}: latency of {node}", msg, {"topic": topic, **_flat("latency", d)}))
+                state, level, msg = "ok", OK, "answers within its step"
+            values = {"topic": topic, "state": state, **_flat("latency", d), "steps": steps, "unanswered": missing}
+            out.append(status(level, f"{owner}: latency of {node}", msg, values))
         return out
 
     def stats(self) -> dict[str, Any]:

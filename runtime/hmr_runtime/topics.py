@@ -147,7 +147,7 @@ CONTRACT: tuple[Contract, ...] = (
     Contract(
         DIAGNOSTICS,
         ("supervisor", "*"),  # (its node spec's: the supervisor; in real time every node's, by the launcher)
-        (),
+        ("supervisor",),  # (real time: the clock owner's per-node latency, its deadline monitor)
         doc="the supervisor's state (lockstep: on a change and once a sim second); real time: each node's "
         "deadline statistics too, and the clock owner's per-node latency (hmr_runtime.timing)",
     ),

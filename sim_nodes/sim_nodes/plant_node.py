@@ -77,15 +77,15 @@ def fault_markers(markers: list[Marker], t_ns: int, stamp: Any) -> DiagnosticArr
     out.header.stamp = stamp
     for m in markers:
         on = m.active(t_ns)
-        end = "end of run" if m.end_ns is None else f"{m.end_ns / 1e9:.6f}"
+        end = "end of run" if m.end_ns is None else f"{m.end_ns / 1e9:.9f}"
         st = DiagnosticStatus(
             name=f"fault {m.index}: {m.kind}",
             hardware_id=m.where,
             level=DiagnosticStatus.ERROR if on else DiagnosticStatus.OK,
             message="injected" if on else ("not yet" if t_ns < m.start_ns else "over"),
         )
-        st.values = [KeyValue(key="start_s", value=f"{m.start_ns / 1e9:.6f}"), KeyValue(key="end_s", value=end)]
-        st.values += [KeyValue(key=k, value=f"{v:g}") for k, v in m.params.items()]
+        st.values = [KeyValue(key="start_s", value=f"{m.start_ns / 1e9:.9f}"), KeyValue(key="end_s", value=end)]
+        st.values += [KeyValue(key=k, value=repr(v)) for k, v in m.params.items()]  # (every digit: ground truth)
         out.status.append(st)
     return out
 
@@ -103,6 +103,9 @@ class PlantNode(GraphNode):
                     f"faults_json ({f.kind}): modelled on plant_type {', '.join(PLANT_KIND_PLANTS[f.kind])}, "
                     f"not {p['plant_type']!r}"
                 )
+            bank = getattr(self.core, "bank", None)
+            if f.kind == "supply_loss" and bank is not None and bank.closed_return:
+                raise ValueError("faults_json (supply_loss): not with the closed nitrogen loop (it conserves its gas)")
             if f.target and f.target not in p.get("actuator_ids", []):
                 raise ValueError(f"faults_json ({f.kind}): target {f.target!r} is not an actuator of this plant")
         self.markers = markers_from_json(p["fault_markers_json"])

@@ -18,6 +18,7 @@ from rclpy.serialization import deserialize_message
 from hmr import scenario
 from hmr.recorder.bag import read_raw
 from hmr_runtime import topics as T
+from hmr_runtime.lockstep import values
 
 pytestmark = pytest.mark.dds
 DEADLINES_MISSED = 4
@@ -58,6 +59,12 @@ def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(run
     assert nodes <= names and {f"plant: latency of {n}" for n in nodes - {"plant"}} <= names
     worst = [st for d in diags for st in d.status if st.name == "plant: latency of allocator"]
     assert any(st.level == DiagnosticStatus.WARN for st in worst)  # the window with the pause
+    # a whole window inside the 2 s pause: the allocator answered none of its steps - silent, and
+    # the supervisor (item 4: every node's deadlines) fails safe on it, naming it
+    assert any(values(st).get("state") == "silent" for st in worst)
+    sup = [deserialize_message(m.data, DiagnosticArray) for m in read_raw(bag, {T.SUPERVISOR_STATUS.name})]
+    failed = [d.status[0].message for d in sup if d.status[0].message.startswith("fail_safe")]
+    assert failed and "node allocator silent: no answer to a whole window" in failed[0], failed[:1]
     assert any(st.level == DiagnosticStatus.OK for st in worst)  # and those without
     # hmr report draws it (report_latency.png, from the bag's /diagnostics): the pause is one window
     # whose valve latency max is over 1.5 s, between windows within a step; the table says it too

@@ -191,7 +191,12 @@ def clamp_valve_from_params(p: Mapping[str, Any]) -> ClampValveController:
     return ClampValveController(float(p["open_diameter_m"]), float(p["close_start_s"]), float(p["close_end_s"]))
 
 
-SUPERVISOR_PARAMS: dict[str, Any] = {"fault_at_s": float, "relief_pa": float, "recover_s": float}
+SUPERVISOR_PARAMS: dict[str, Any] = {
+    "fault_at_s": float,
+    "relief_pa": float,
+    "recover_s": float,
+    "deadline_nodes": list[str],  # the graph's nodes whose deadlines it watches in real time
+}
 
 
 def supervisor_from_params(
@@ -204,4 +209,5 @@ def supervisor_from_params(
         recover_s=float(p["recover_s"]),
         input_topics=input_topics,
         max_input_age_s=max_input_age_s,
+        deadline_nodes=tuple(p.get("deadline_nodes", ())),
     )

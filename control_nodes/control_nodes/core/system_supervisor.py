@@ -125,13 +125,17 @@ class SystemSupervisor:
         if not (math.isfinite(self.recover_s) and self.recover_s >= 0.0):
             raise ValueError("supervisor: recover_s must be a finite number >= 0")
 
-    def update(self, t_s: float, readings: Mapping[str, float]) -> str:
-        """Take this step's readings (those that came: a missing one keeps its age), return the state."""
+    def take(self, t_s: float, readings: Mapping[str, float]) -> None:
+        """Readings to judge with the next update (those that came: a missing one keeps its age)."""
         if self._started_s is None:
             self._started_s = t_s
         for k, v in readings.items():
             self._seen[k] = t_s
             self._values[k] = float(v)
+
+    def update(self, t_s: float, readings: Mapping[str, float]) -> str:
+        """Take this step's readings (those that came: a missing one keeps its age), return the state."""
+        self.take(t_s, readings)
         alarms = self.alarms(t_s)
         if self.state == FAIL_SAFE:
             return self.state
@@ -249,9 +253,10 @@ def line_tension_limits(
       range: tension:<id> below it; with parted_stretch_m > 0, the cylinders, whose lines go slack
       in service: unloaded_stretch:<id> [m], the stretch the rod's retraction and the cargo's
       estimated position give the line (LineGeometry) while its load cell reads below
-      parted_below_n (0 otherwise), past parted_stretch_m - a line the geometry says is taut, yet
-      carrying nothing (the tolerance covers the estimate's error; a line slack in service has
-      no stretch);
+      parted_below_n (0 otherwise, and while the load cells' message is one a link held or the
+      position sample is off the standard lines' position: LineTensionWatch), past
+      parted_stretch_m - a line the geometry says is taut, yet carrying nothing (the tolerance
+      covers the estimate's error; a line slack in service has no stretch);
     - with max_input_age_s > 0: age:<topic> [s] for each of input_topics, how old the message last
       taken on it was (0 in lockstep, but under an injected link fault: hmr_runtime.link_faults),
       fails safe past max_input_age_s (a message delayed, lost or blacked out for longer);
@@ -417,6 +422,30 @@ def lines_position(lines: Sequence[tuple[int, float, float]], taut_above_n: floa
     return -sum(int(d) * float(t) for d, t, _ in lines) / k if k > 0 else None
 
 
+# A node's state as the clock owner's latency status gives it (hmr_runtime.timing.NODE_STATES) ->
+# the reading of deadline_limits
+NODE_STATE_LEVEL = {"ok": 0.0, "late": 1.0, "lost": 1.0, "silent": 2.0}
+
+
+def deadline_limits(nodes: Sequence[str]) -> list[Limit]:
+    """Every supervisor's watch of the graph's nodes' deadlines and heartbeats, as the clock owner
+    measures them in real time (each node's latency status on /diagnostics: hmr_runtime.timing;
+    readings deadline:<node>, NODE_STATE_LEVEL): answers later than a step, steps left unanswered,
+    or the node lost (its publisher gone: its own designed fail-safe applies - a valve held
+    closed) degrade; a node silent - no answer to any step of a whole window, hung or its answers
+    lost on the way - fails safe. In lockstep no such reading comes: there a node that does not
+    answer stops the run, the stepper naming it."""
+    out = []
+    for n in nodes:
+        out += [
+            Limit(f"node {n} deadline", f"deadline:{n}", warn=0.5,
+                  say=f"node {n}: answers late, steps unanswered or the node lost (its latency on /diagnostics)"),
+            Limit(f"node {n} silent", f"deadline:{n}", fault=1.5,
+                  say=f"node {n} silent: no answer to a whole window of steps (hung, or its answers lost)"),
+        ]  # fmt: skip
+    return out
+
+
 def input_age_limits(topics: Sequence[str], max_age_s: float) -> list[Limit]:
     """Every supervisor's watch of its inputs' age (an injected link fault, hmr_runtime.link_faults):
     the message last taken on a topic older than max_age_s fails safe. Readings: input_ages."""
@@ -531,7 +560,10 @@ class LineTensionWatch:
                     r[f"stroke_margin:{a}"] = min(float(stroke), self.stroke_m - float(stroke))
                 g = self.geometry.get(a)
                 if g is not None and estimate is not None and a in tensions_n:
-                    unloaded = float(tensions_n[a]) < self.parted_below_n
+                    # (not judged on a load cell the link held, nor while the position is off the
+                    # standard lines' own: the geometry would take a sensor's fault for a parted line)
+                    doubtful = not tensions_new or self._residual_run > 0
+                    unloaded = float(tensions_n[a]) < self.parted_below_n and not doubtful
                     r[f"unloaded_stretch:{a}"] = (
                         max(0.0, g.stretch_m(float(stroke), float(estimate[0]))) if unloaded else 0.0
                     )
