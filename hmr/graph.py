@@ -301,7 +301,7 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
             s.params["node_faults_json"] = json.dumps(mine)
     for s in specs:  # the supervisor watches every other node's deadlines (real time: their latency statuses)
         if s.name == SUPERVISOR_NODE:
-            s.params["deadline_nodes"] = [
+            s.params["watched_nodes"] = [
                 x.name for x in specs if x.answer is not None and x.name not in ("plant", s.name)
             ]
     links = [(i, f) for i, f in enumerate(v["faults"]) if f["kind"] in LINK_KINDS]

@@ -291,20 +291,20 @@ def test_a_cylinder_s_line_that_reads_nothing_while_its_rod_and_the_cargo_stretc
 
 
 def test_every_node_s_deadlines_late_or_lost_degrade_and_a_silent_node_fails_safe():
-    """deadline_limits over the clock owner's per-node latency states (real time, /diagnostics):
+    """node_limits over the clock owner's per-node latency states (real time, /diagnostics):
     late answers, steps left unanswered, or a node lost (its own fail-safe applies) degrade and
     recover once it answers in time again; a node silent for a whole window fails safe, naming it.
     The node side reads them from /diagnostics (control_nodes.status.node_levels)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-    from control_nodes.core.system_supervisor import NODE_STATE_LEVEL, deadline_limits
+    from control_nodes.core.system_supervisor import NODE_STATE_LEVEL, node_limits
     from control_nodes.status import node_levels
     from hmr_runtime.timing import NODE_STATES
 
     assert set(NODE_STATE_LEVEL) == set(NODE_STATES)  # (every state the clock owner gives has its level)
 
     def run(states):
-        sup = SystemSupervisor(deadline_limits(["allocator", "valve_a"]), recover_s=1.0)
+        sup = SystemSupervisor(node_limits(["allocator", "valve_a"]), recover_s=1.0)
         out = []
         for k, st in enumerate(states):
             sup.take(k * DT, {"deadline:allocator": NODE_STATE_LEVEL[st]} if st else {})
@@ -360,3 +360,35 @@ def test_the_supervisor_s_line_geometry_is_the_plant_s_as_the_graph_gives_both(a
     )
     w = watch_from_params(next(s.params for s in off if s.name == "supervisor"))
     assert w.geometry == {} and not [m for m in w.supervisor.limits if "parted" in m.name]
+
+
+def test_a_node_taken_out_of_active_degrades_while_it_lasts_and_its_arming_does_not():
+    """node_limits' lifecycle watch: a managed node's transitions (its ~/transition_event, in the
+    order it took them - NodeWatch.on_transition): the arming before the start gives no reading
+    (configure leaves it inactive, not yet active); deactivated after it had been active, it
+    degrades, naming it; active again, it recovers."""
+    from types import SimpleNamespace
+
+    from control_nodes.core.system_supervisor import node_limits
+    from control_nodes.status import NodeWatch
+    from hmr_runtime.lifecycle import ACTIVE, INACTIVE, UNCONFIGURED
+
+    watch = NodeWatch.__new__(NodeWatch)  # (its transition logic alone: no node, no subscription)
+    watch.nodes, watch._new, watch._was_active, watch._active = ["valve_a"], {}, set(), ACTIVE
+
+    def event(goal):
+        return SimpleNamespace(goal_state=SimpleNamespace(id=goal))
+
+    sup = SystemSupervisor(node_limits(["valve_a"]), recover_s=0.5)
+    states = []
+    for k, goal in enumerate([INACTIVE, ACTIVE, None, INACTIVE, None, UNCONFIGURED, None, ACTIVE] + [None] * 20):
+        if goal is not None:
+            watch.on_transition("valve_a", event(goal))
+        sup.take(k * DT, watch.readings())
+        states.append(sup.update(k * DT, {}))
+        if k == 0:
+            assert watch.readings() == {}  # (taken once)
+    assert states[:3] == [NORMAL] * 3 and states[3:7] == [DEGRADED] * 4 and states[-1] == NORMAL, states
+    sup = SystemSupervisor(node_limits(["valve_a"]))
+    sup.take(0.0, {"inactive:valve_a": 1.0})
+    assert sup.update(0.0, {}) == DEGRADED and sup.reason.startswith("node valve_a not active (lifecycle)")

@@ -156,4 +156,4 @@ def test_every_system_s_supervisor_watches_the_deadlines_of_every_other_node_of_
     specs = graph.node_specs(scenario.load(SCENARIOS / f"{name}.yaml"))
     (sup,) = [s for s in specs if s.name == graph.SUPERVISOR_NODE]
     want = [s.name for s in specs if s.answer is not None and s.name not in ("plant", sup.name)]
-    assert sup.params["deadline_nodes"] == want and "sensors" in want and len(want) >= 2
+    assert sup.params["watched_nodes"] == want and "sensors" in want and len(want) >= 2

@@ -26,8 +26,8 @@ from hmr_runtime.link_faults import max_age_ns
 from hmr_runtime.node import GraphNode, main_for, stamp_ns
 from hmr_runtime.params import FLOAT, INT, STRS, ParamSpec
 
-from .core.system_supervisor import StandardWatch, SystemSupervisor, deadline_limits, standard_limits
-from .status import NodeDeadlines, publish_state, supervisor_status
+from .core.system_supervisor import StandardWatch, SystemSupervisor, node_limits, standard_limits
+from .status import NodeWatch, publish_state, supervisor_status
 
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "standard_supervisor"
@@ -38,7 +38,7 @@ PARAMS: ParamSpec = {
     "position_timeout_s": FLOAT,
     "recover_s": FLOAT,
     "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
-    "deadline_nodes": STRS,  # the graph's nodes whose deadlines it watches (real time: their latency statuses)
+    "watched_nodes": STRS,  # the graph's nodes whose deadlines it watches (real time: their latency statuses)
 }
 INPUTS = (T.MEAS_POSITION.name, T.ESTIMATOR_STATE.name)
 
@@ -52,7 +52,7 @@ def watch_from_params(p: dict[str, Any]) -> StandardWatch:
         max_input_age_s=max_age_ns(p["dt_s"]) / 1e9,  # (as the nodes' own guard)
         position_frozen_repeats=p["position_frozen_repeats"],
     )
-    limits += deadline_limits(p["deadline_nodes"])
+    limits += node_limits(p["watched_nodes"])
     return StandardWatch(SystemSupervisor(limits, beats, recover_s=p["recover_s"]))
 
 
@@ -68,7 +68,7 @@ class StandardSupervisorNode(GraphNode):
         self.join = self.stamp_join(["position", "estimate"])
         self.subscription(T.MEAS_POSITION.name, PositionMeasurement, self.on_position)
         self.subscription(T.ESTIMATOR_STATE.name, MotionEstimate, self.on_estimate)
-        self.deadlines = NodeDeadlines(self, self.p["deadline_nodes"])  # (real time: the nodes' latency)
+        self.watched = NodeWatch(self, self.p["watched_nodes"])  # (the other nodes: deadlines, lifecycle)
         self.diagnostic_sources.append(lambda: list(status_message(self.watch, self._diag_stamp).status))
         self.to_diagnostics = self.sim_diagnostics()  # (lockstep: its status on /diagnostics too)
 
@@ -85,7 +85,7 @@ class StandardSupervisorNode(GraphNode):
         for ns, v in steps:
             stamp, est = v["estimate"]
             was = self.watch.supervisor.state
-            self.watch.supervisor.take(ns / 1e9, self.deadlines.readings())
+            self.watch.supervisor.take(ns / 1e9, self.watched.readings())
             self.watch.step(ns / 1e9, est, {t: self.input_age_s(t) for t in INPUTS}, v["position"])
             passive = " (the standard lines are passive: reported, nothing to act on)"
             publish_state(self, self.to_diagnostics, was, self.watch.supervisor, ns / 1e9,

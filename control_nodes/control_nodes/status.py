@@ -26,7 +26,7 @@ LATENCY_OF = ": latency of "  # (the clock owner's per-node statuses: "<owner>: 
 
 
 def node_levels(msg: DiagnosticArray, nodes: Iterable[str]) -> dict[str, float]:
-    """The readings of deadline_limits in one /diagnostics message: each watched node's state in
+    """The readings of node_limits in one /diagnostics message: each watched node's state in
     the clock owner's latency status (its value "state", hmr_runtime.timing.NODE_STATES). A status
     of another node, or without a state this names, is no reading (a message from outside is not
     trusted to say more than it does)."""
@@ -41,19 +41,45 @@ def node_levels(msg: DiagnosticArray, nodes: Iterable[str]) -> dict[str, float]:
     return out
 
 
-class NodeDeadlines:
-    """A supervisor node's watch of the graph's nodes' deadlines (core deadline_limits): in real
-    time it takes /diagnostics, and each judged step takes the readings that came since the last
-    (node_levels). In lockstep nothing: no such status comes (a silent node stops the run there)."""
+class NodeWatch:
+    """A supervisor node's watch of the graph's other nodes (core node_limits); each judged step
+    takes the readings that came since the last:
+
+    - in real time their deadlines, from /diagnostics (node_levels; in lockstep no such status
+      comes: a silent node stops the run there);
+    - over DDS their lifecycle state, from each one's ~/transition_event (latched: the arming
+      before the start comes too; a node that is not managed has none). In process the bus arms
+      every node and no event is published: nothing to watch."""
 
     def __init__(self, node: Any, nodes: Iterable[str]) -> None:
         self.nodes = [n for n in nodes if n]
         self._new: dict[str, float] = {}
+        self._was_active: set[str] = set()
         if node.timing is not None and self.nodes:  # (real time)
             node.subscription(T.DIAGNOSTICS.name, DiagnosticArray, self.on_diagnostics)
+        if getattr(node, "_bus", None) is None:  # (DDS)
+            from lifecycle_msgs.msg import TransitionEvent
+
+            from hmr_runtime.lifecycle import ACTIVE
+
+            self._active = ACTIVE
+            for n in self.nodes:
+                node.create_subscription(
+                    TransitionEvent, T.transition_event(n), lambda m, n=n: self.on_transition(n, m), T.LATCHED_QOS
+                )
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         self._new.update(node_levels(msg, self.nodes))
+
+    def on_transition(self, node: str, msg: Any) -> None:
+        """A node's transition, in the order it took them: active again -> 0; out of active, or any
+        transition after it had been active -> 1; the arming before that (configure) -> no reading
+        (the launcher arms every node before the first step; its events come when they come)."""
+        if msg.goal_state.id == self._active:
+            self._was_active.add(node)
+            self._new[f"inactive:{node}"] = 0.0
+        elif node in self._was_active:
+            self._new[f"inactive:{node}"] = 1.0
 
     def readings(self) -> dict[str, float]:
         out, self._new = self._new, {}

@@ -19,7 +19,7 @@ from hmr_runtime.params import FLOAT, ParamSpec
 
 from .core.build import SUPERVISOR_PARAMS, supervisor_from_params
 from .core.supervisor import ClampSupervisor
-from .status import NodeDeadlines, publish_state, supervisor_status
+from .status import NodeWatch, publish_state, supervisor_status
 
 PARAMS: ParamSpec = {**SUPERVISOR_PARAMS, "dt_s": FLOAT}
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
@@ -37,14 +37,14 @@ class SupervisorNode(GraphNode):
         self.core = supervisor_from_params(self.p, (T.DAMPER_STATES.name,), max_age_ns(self.p["dt_s"]) / 1e9)
         self.publisher(STATUS_TOPIC, DiagnosticArray)
         self.subscription(T.DAMPER_STATES.name, DamperStateArray, self.on_dampers)
-        self.deadlines = NodeDeadlines(self, self.p["deadline_nodes"])  # (real time: the nodes' latency)
+        self.watched = NodeWatch(self, self.p["watched_nodes"])  # (the other nodes: deadlines, lifecycle)
         # real time: its status joins its deadline statistics on /diagnostics (1 Hz, and recorded)
         self.diagnostic_sources.append(lambda: list(status_message(self.core, self._diag_stamp).status))
         self.to_diagnostics = self.sim_diagnostics()  # (lockstep: its status on /diagnostics too)
 
     def on_dampers(self, msg: DamperStateArray) -> None:
         was = self.core.state
-        self.core.supervisor.take(stamp_ns(msg.header.stamp) / 1e9, self.deadlines.readings())
+        self.core.supervisor.take(stamp_ns(msg.header.stamp) / 1e9, self.watched.readings())
         self.core.check(
             stamp_ns(msg.header.stamp) / 1e9,
             [(d.device_id, d.p1_pa, d.p2_pa, d.piston_position_m, d.device_force_n) for d in msg.dampers],

@@ -32,12 +32,12 @@ from .core.system_supervisor import (
     LineTensionWatch,
     SystemSupervisor,
     ValveModel,
-    deadline_limits,
     line_tension_limits,
     lines_position,
+    node_limits,
 )
 from .core.valve import ValveDriver
-from .status import NodeDeadlines, publish_state, supervisor_status
+from .status import NodeWatch, publish_state, supervisor_status
 
 STATUS_TOPIC = T.SUPERVISOR_STATUS.name
 STATUS_NAME = "line_tension_supervisor"
@@ -64,7 +64,7 @@ PARAMS: ParamSpec = {
     "line_initial_stretch_m": FLOATS,  # each actuator's lines: the initial tension / their stiffness
     "initial_retraction_m": FLOAT,  # the cylinders' rod retraction at the start
     "actuator_directions": INTS,  # +1: it pulls the cargo toward +axis
-    "deadline_nodes": STRS,  # the graph's nodes whose deadlines it watches (real time: their latency statuses)
+    "watched_nodes": STRS,  # the graph's nodes whose deadlines it watches (real time: their latency statuses)
     "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
     "load_cell_frozen_repeats": INT,  # the same load cell reading ...
     "axis": STR,  # the run's axis: the position sample's coordinate the standard lines measure
@@ -110,7 +110,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         position_residual_m=p["position_residual_m"],
         position_residual_samples=p["position_residual_samples"],
     )
-    limits += deadline_limits(p["deadline_nodes"])
+    limits += node_limits(p["watched_nodes"])
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
         for a in p["actuator_ids"]
@@ -173,7 +173,7 @@ class SystemSupervisorNode(GraphNode):
         for a in self.ids:
             self.subscription(T.valve_state(a).name, ValveState, self._valve_callback(a))
         self.inputs = input_topics(self.p)
-        self.deadlines = NodeDeadlines(self, self.p["deadline_nodes"])  # (real time: the nodes' latency)
+        self.watched = NodeWatch(self, self.p["watched_nodes"])  # (the other nodes: deadlines, lifecycle)
         self.lost_topics: set[str] = set()  # (a lost driver's state topic: no longer watched for age)
         self.peers = self.watch_peer_processes()
         self.create_timer(0.2, self._watch_valves, clock=self._wall)
@@ -237,7 +237,7 @@ class SystemSupervisorNode(GraphNode):
             else:
                 residuals = dict(self.residuals)
             was = self.watch.supervisor.state
-            self.watch.supervisor.take(ns / 1e9, self.deadlines.readings())
+            self.watch.supervisor.take(ns / 1e9, self.watched.readings())
             self.watch.step(
                 ns / 1e9,
                 tensions,

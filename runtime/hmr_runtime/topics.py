@@ -91,6 +91,12 @@ def valve_state(actuator_id: str) -> Topic:
     return Topic(VALVE_STATE.format(id=actuator_id), "hmr_msgs/msg/ValveState")
 
 
+def transition_event(node: str) -> str:
+    """A managed node's ~/transition_event (lifecycle_msgs/TransitionEvent, latched): relative, so it
+    resolves in the graph's namespace as the node's own private name does."""
+    return f"{node}/transition_event"
+
+
 def clamp_command(side_id: str) -> Topic:
     return Topic(CLAMP_COMMAND.format(id=side_id), "hmr_msgs/msg/ClampCommand")
 

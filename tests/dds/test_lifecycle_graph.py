@@ -89,8 +89,11 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
         rclpy.try_shutdown(context=ctx)
     assert p.returncode == 0, err[-3000:]
     events: dict[str, list[str]] = {}
-    states = []
+    states, sup = [], []
     for m in read_raw(bag):
+        if m.topic == T.SUPERVISOR_STATUS.name:
+            st = deserialize_message(m.data, message_type(m.type))
+            sup.append((stamp_ns(st.header.stamp), st.status[0].message))
         if m.topic.endswith("/transition_event"):
             ev = deserialize_message(m.data, message_type(m.type))
             events.setdefault(m.topic.split("/")[1], []).append(ev.transition.label)
@@ -112,3 +115,10 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
     assert len(after) > 20, f"deactivated at {stamp_ns(after[0].header.stamp) / 1e9:.2f} s: too late to judge"
     assert all(abs(b.opening) <= abs(a.opening) + 1e-12 for a, b in zip(after, after[1:], strict=False))
     assert abs(after[-1].opening) < 1e-3 and not any(s.fail_safe for s in after)  # closed, not a latched fault
+    # the supervisor saw it (item 4: every node's lifecycle): degraded, naming the node, from the
+    # deactivation on - not by the arming before the start - and never failed safe for it
+    inactive = "node valve_front_1 not active (lifecycle)"
+    assert not any(inactive in why for ns, why in sup if ns < t_before), "degraded by the arming"
+    seen = [ns for ns, why in sup if inactive in why]
+    assert seen and t_before <= seen[0] <= t_after + 2 * dt_ns and seen[-1] == sup[-1][0], (t_before, seen[:1])
+    assert not any(why.startswith("fail_safe") for _, why in sup)

@@ -195,7 +195,7 @@ SUPERVISOR_PARAMS: dict[str, Any] = {
     "fault_at_s": float,
     "relief_pa": float,
     "recover_s": float,
-    "deadline_nodes": list[str],  # the graph's nodes whose deadlines it watches in real time
+    "watched_nodes": list[str],  # the graph's nodes whose deadlines it watches in real time
 }
 
 
@@ -209,5 +209,5 @@ def supervisor_from_params(
         recover_s=float(p["recover_s"]),
         input_topics=input_topics,
         max_input_age_s=max_input_age_s,
-        deadline_nodes=tuple(p.get("deadline_nodes", ())),
+        watched_nodes=tuple(p.get("watched_nodes", ())),
     )

@@ -423,21 +423,28 @@ def lines_position(lines: Sequence[tuple[int, float, float]], taut_above_n: floa
 
 
 # A node's state as the clock owner's latency status gives it (hmr_runtime.timing.NODE_STATES) ->
-# the reading of deadline_limits
+# the reading of node_limits
 NODE_STATE_LEVEL = {"ok": 0.0, "late": 1.0, "lost": 1.0, "silent": 2.0}
 
 
-def deadline_limits(nodes: Sequence[str]) -> list[Limit]:
-    """Every supervisor's watch of the graph's nodes' deadlines and heartbeats, as the clock owner
-    measures them in real time (each node's latency status on /diagnostics: hmr_runtime.timing;
-    readings deadline:<node>, NODE_STATE_LEVEL): answers later than a step, steps left unanswered,
-    or the node lost (its publisher gone: its own designed fail-safe applies - a valve held
-    closed) degrade; a node silent - no answer to any step of a whole window, hung or its answers
-    lost on the way - fails safe. In lockstep no such reading comes: there a node that does not
-    answer stops the run, the stepper naming it."""
+def node_limits(nodes: Sequence[str]) -> list[Limit]:
+    """Every supervisor's watch of the graph's other nodes:
+
+    - their deadlines and heartbeats, as the clock owner measures them in real time (each node's
+      latency status on /diagnostics: hmr_runtime.timing; readings deadline:<node>,
+      NODE_STATE_LEVEL): answers later than a step, steps left unanswered, or the node lost (its
+      publisher gone: its own designed fail-safe applies - a valve held closed) degrade; a node
+      silent - no answer to any step of a whole window, hung or its answers lost on the way -
+      fails safe. In lockstep no such reading comes: there a node that does not answer stops the
+      run, the stepper naming it;
+    - their lifecycle state (a managed node's ~/transition_event; readings inactive:<node>, 1 when
+      its last transition left it other than active): a node taken out of active by an operator
+      refuses its inputs and holds its safe output (docs/lifecycle.md) - degraded, while it lasts."""
     out = []
     for n in nodes:
         out += [
+            Limit(f"node {n} not active", f"inactive:{n}", warn=0.5,
+                  say=f"node {n} not active (lifecycle): it refuses its inputs and holds its safe output"),
             Limit(f"node {n} deadline", f"deadline:{n}", warn=0.5,
                   say=f"node {n}: answers late, steps unanswered or the node lost (its latency on /diagnostics)"),
             Limit(f"node {n} silent", f"deadline:{n}", fault=1.5,
