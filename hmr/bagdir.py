@@ -24,6 +24,7 @@ RUN_ENTRIES = frozenset(
         "scenario.yaml",
         "metadata.yaml",
         "summary.json",
+        "exit.json",
         "pids.json",
         "params",
         "logs",

@@ -199,6 +199,17 @@ def write_params(
     path.write_text(yaml.safe_dump({key: {"ros__parameters": params}}, sort_keys=False))
 
 
+def exit_words(rc: int | None) -> str:
+    """A process's end as a person reads it: its exit code, or the signal that killed it (a
+    negative returncode: a segfault, an out-of-memory kill leave no traceback in the log)."""
+    if rc is not None and rc < 0:
+        try:
+            return f"killed by {signal.Signals(-rc).name}"
+        except ValueError:
+            return f"killed by signal {-rc}"
+    return f"exit code {rc}"
+
+
 class Launcher:
     def __init__(
         self,
@@ -363,6 +374,8 @@ class Launcher:
         )
         env = ros_environment(self.lease.domain_id, profile=profile)
         env["HMR_RUN_DIR"] = str(self.bag_dir)  # where each node writes its end-of-run counts (stats/)
+        # (a node that dies of a signal - a segfault in a native library - leaves its Python stack in its log)
+        env["PYTHONFAULTHANDLER"] = "1"
         if not self.quiet:
             self.out.write(
                 f"hmr {self.command} {self.sc.name}: {len(specs)} processes on ROS_DOMAIN_ID {self.lease.domain_id} "
@@ -417,6 +430,10 @@ class Launcher:
                 result.exit_code, result.reason = 1, "completed"
             result.summary = None
             result.reason += f" (no summary: {e if isinstance(e, BagError) else f'{type(e).__name__}: {e}'})"
+        # (the run's last word, whether or not it could be summarised: a run stopped at start-up too)
+        (self.bag_dir / "exit.json").write_text(
+            json.dumps({"code": result.exit_code, "reason": result.reason, "fault": result.fault}, indent=1)
+        )
         return result
 
     def _judge(self, result: RunResult) -> None:
@@ -475,7 +492,7 @@ class Launcher:
                     self.lost.add(p.name)
                     if not self.quiet:
                         self.out.write(
-                            f"\n  node {p.name} died (exit code {p.popen.returncode}): a designed fail-safe, the run "
+                            f"\n  node {p.name} died ({exit_words(p.popen.returncode)}): a designed fail-safe, the run "
                             "goes on (the stepper reports what closes)\n"
                         )
                     continue
@@ -483,7 +500,7 @@ class Launcher:
                     1,
                     self.bag_dir,
                     fault={"node": p.name, "exit_code": p.popen.returncode},
-                    reason=f"node {p.name} died (exit code {p.popen.returncode}); last lines of {p.log}:\n{p.tail()}",
+                    reason=f"node {p.name} died ({exit_words(p.popen.returncode)}); last lines of {p.log}:\n{p.tail()}",
                 )
             rc = plant.popen.poll()
             if rc is not None:
@@ -511,6 +528,6 @@ class Launcher:
                     1,
                     self.bag_dir,
                     fault={"node": self.owner, "exit_code": rc},
-                    reason=f"node {self.owner} died (exit code {rc}); last lines of {plant.log}:\n{plant.tail()}",
+                    reason=f"node {self.owner} died ({exit_words(rc)}); last lines of {plant.log}:\n{plant.tail()}",
                 )
             time.sleep(0.05)

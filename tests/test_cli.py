@@ -35,3 +35,12 @@ def test_bad_scenario_file_exits_2(tmp_path):
         HMR + ["run", str(f), "--bag", str(tmp_path / "b")], capture_output=True, text=True, cwd=REPO, timeout=60
     )
     assert r.returncode == 2 and "plant.mass_t = -3" in r.stderr
+
+
+def test_a_node_killed_by_a_signal_is_said_so():
+    """A segfault or an out-of-memory kill leaves no traceback in the node's log: the launcher names
+    the signal (a negative returncode), not 'exit code -11'."""
+    from hmr.launcher import exit_words
+
+    assert exit_words(-11) == "killed by SIGSEGV" and exit_words(-9) == "killed by SIGKILL"
+    assert exit_words(3) == "exit code 3" and exit_words(-200) == "killed by signal 200"

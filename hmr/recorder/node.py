@@ -149,6 +149,11 @@ class RecorderNode(GraphNode):
         for fq, types in self.get_topic_names_and_types():
             topic = T.graph_name(fq, self.get_namespace())  # (with --namespace: this rig's topics only)
             if topic is not None and topic not in self._subs and topic != PROGRESS_TOPIC and types:
+                # (a topic seen from a subscriber's side alone - a supervisor's watch of a node's
+                # ~/transition_event - waits for its publisher: its durability is the publisher's,
+                # and a latched history taken volatile would be lost)
+                if not self.count_publishers(fq):
+                    continue
                 try:
                     self._record(topic, types[0])
                 except ValueError as e:

@@ -72,7 +72,9 @@ def test_a_plant_step_over_its_budget_is_a_named_fault(runs):
         "line_tension_ideal_surge.yaml", "duration_s=10", "summary.settle_after_s=5", "lockstep.step_budget_s=1e-6"
     )
     assert rc == 1, err
-    assert "plant" in err and "lockstep.step_budget_s" in err
+    assert "node plant faulted" in err and "lockstep.step_budget_s" in err, err
+    last = json.loads((bag / "exit.json").read_text())  # (written whether or not the run was summarised)
+    assert last["code"] == 1 and "lockstep.step_budget_s" in last["reason"] and last["fault"]["node"] == "plant"
     fault = json.loads((bag / "summary.json").read_text())["exit"]["fault"]
     assert fault["node"] == "plant" and "budget" in fault["reason"]
     (r,) = reports(bag)
