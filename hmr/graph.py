@@ -299,11 +299,12 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
         ]
         if mine:
             s.params["node_faults_json"] = json.dumps(mine)
-    for s in specs:  # the supervisor watches every other node's deadlines (real time: their latency statuses)
+    for s in specs:  # the supervisor watches every other node (deadlines in real time, lifecycle)
         if s.name == SUPERVISOR_NODE:
-            s.params["watched_nodes"] = [
-                x.name for x in specs if x.answer is not None and x.name not in ("plant", s.name)
-            ]
+            watched = [x for x in specs if x.answer is not None and x.name not in ("plant", s.name)]
+            s.params["watched_nodes"] = [x.name for x in watched]
+            # (an empty list cannot be a typed ROS parameter: "" stands for none)
+            s.params["watched_loss_tolerated"] = [x.name for x in watched if x.fail_safe_on_loss] or [""]
     links = [(i, f) for i, f in enumerate(v["faults"]) if f["kind"] in LINK_KINDS]
     for s in specs:  # a topic's faults, to every control-stack node that takes it (hmr_runtime.link_faults)
         if s.name in SIMULATOR:

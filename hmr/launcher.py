@@ -404,6 +404,9 @@ class Launcher:
                 self.lease.domain_id, profile, namespace=self.namespace, arm=tuple(s.name for s in specs)
             )
             result = self._watch()
+        except BaseException as e:  # (the launcher itself failed: its last word still goes to exit.json)
+            self._write_exit(None, f"the launcher failed: {type(e).__name__}: {e}", None)
+            raise
         finally:
             self.stop_all()
             key.unlink(missing_ok=True)  # every node has read it at start; no one needs it now
@@ -431,10 +434,11 @@ class Launcher:
             result.summary = None
             result.reason += f" (no summary: {e if isinstance(e, BagError) else f'{type(e).__name__}: {e}'})"
         # (the run's last word, whether or not it could be summarised: a run stopped at start-up too)
-        (self.bag_dir / "exit.json").write_text(
-            json.dumps({"code": result.exit_code, "reason": result.reason, "fault": result.fault}, indent=1)
-        )
+        self._write_exit(result.exit_code, result.reason, result.fault)
         return result
+
+    def _write_exit(self, code: int | None, reason: str, fault: dict[str, Any] | None) -> None:
+        (self.bag_dir / "exit.json").write_text(json.dumps({"code": code, "reason": reason, "fault": fault}, indent=1))
 
     def _judge(self, result: RunResult) -> None:
         """A run that completed but did not hold real time, or whose bag misses what was published,

@@ -293,33 +293,41 @@ def test_a_cylinder_s_line_that_reads_nothing_while_its_rod_and_the_cargo_stretc
 def test_every_node_s_deadlines_late_or_lost_degrade_and_a_silent_node_fails_safe():
     """node_limits over the clock owner's per-node latency states (real time, /diagnostics):
     late answers, steps left unanswered, or a node lost (its own fail-safe applies) degrade and
-    recover once it answers in time again; a node silent for a whole window fails safe, naming it.
-    The node side reads them from /diagnostics (control_nodes.status.node_levels)."""
+    recover once it answers in time again; a node silent fails safe, naming it - but one whose
+    loss is a designed fail-safe degrades. The node side reads them from /diagnostics, signed by
+    the clock owner (control_nodes.status.node_levels): a forged or altered status is refused."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
     from control_nodes.core.system_supervisor import NODE_STATE_LEVEL, node_limits
     from control_nodes.status import node_levels
+    from hmr_runtime import auth
+    from hmr_runtime import topics as T
     from hmr_runtime.timing import NODE_STATES
 
     assert set(NODE_STATE_LEVEL) == set(NODE_STATES)  # (every state the clock owner gives has its level)
 
-    def run(states):
-        sup = SystemSupervisor(node_limits(["allocator", "valve_a"]), recover_s=1.0)
+    def run(states, node="allocator", tolerated=()):
+        sup = SystemSupervisor(node_limits(["allocator", "valve_a"], tolerated), recover_s=1.0)
         out = []
         for k, st in enumerate(states):
-            sup.take(k * DT, {"deadline:allocator": NODE_STATE_LEVEL[st]} if st else {})
+            sup.take(k * DT, {f"deadline:{node}": NODE_STATE_LEVEL[st]} if st else {})
             out.append(sup.update(k * DT, {}))
         return out, sup.reason
 
     states, _ = run(["ok", None, "late", None, "ok"] + [None] * 30)
     assert states[:2] == [NORMAL] * 2 and states[2] == DEGRADED and states[-1] == NORMAL  # (recovered)
     states, why = run(["ok", "lost"] + [None] * 30)
-    assert set(states[1:]) == {DEGRADED} and why.startswith("node allocator: answers late, steps unanswered or")
+    assert set(states[1:]) == {DEGRADED} and why.startswith("node allocator: answers late, steps unanswered, lost")
     states, why = run(["ok", "late", "silent", "ok"])
-    assert states[2:] == [FAIL_SAFE] * 2 and why.startswith("node allocator silent: no answer to a whole window")
+    assert states[2:] == [FAIL_SAFE] * 2 and why.startswith("node allocator silent: no answer for half a second")
+    states, why = run(["ok", "silent", "ok"] + [None] * 30, node="valve_a", tolerated=("valve_a",))
+    assert FAIL_SAFE not in states and states[1] == DEGRADED and states[-1] == NORMAL  # (a tolerated loss)
 
-    def status(name, state, level=DiagnosticStatus.ERROR):
-        return DiagnosticStatus(name=name, level=level, values=[KeyValue(key="state", value=state)])
+    key = b"k" * 32
+
+    def status(name, state, level=DiagnosticStatus.ERROR, seq=1, sign_key=key):
+        st = DiagnosticStatus(name=name, level=level, values=[KeyValue(key="state", value=state)])
+        return auth.sign_status(sign_key, T.DIAGNOSTICS.name, st, seq) if sign_key else st
 
     msg = DiagnosticArray(
         status=[
@@ -330,10 +338,21 @@ def test_every_node_s_deadlines_late_or_lost_degrade_and_a_silent_node_fails_saf
             status("allocator", "silent"),  # (a node's own status, not the clock owner's latency of it)
         ]
     )
-    assert node_levels(msg, ["allocator", "valve_a", "estimator"]) == {
-        "deadline:allocator": 2.0,
-        "deadline:valve_a": 0.0,
-    }
+    nodes = ["allocator", "valve_a", "estimator"]
+    assert node_levels(msg, nodes) == ({"deadline:allocator": 2.0, "deadline:valve_a": 0.0}, [])
+    check = auth.StatusVerifier(key, T.DIAGNOSTICS.name).check
+    assert node_levels(msg, nodes, check)[0] == {"deadline:allocator": 2.0, "deadline:valve_a": 0.0}
+    forged = DiagnosticArray(
+        status=[
+            status("plant: latency of allocator", "silent", seq=2, sign_key=b"x" * 32),  # (another key)
+            status("plant: latency of valve_a", "ok", seq=2, sign_key=None),  # (not signed)
+            status("plant: latency of estimator", "ok", seq=1),  # (a replay of an older sequence number)
+        ]
+    )
+    got, refused = node_levels(forged, nodes, check)
+    assert got == {} and len(refused) == 3, (got, refused)
+    assert refused[0].startswith("plant: latency of allocator: authentication failed")
+    assert refused[1] == "plant: latency of valve_a: no authentication" and "a replay" in refused[2]
 
 
 @pytest.mark.parametrize("axis, medium", [("surge", "hydraulic"), ("sway", "pneumatic")])
@@ -373,8 +392,8 @@ def test_a_node_taken_out_of_active_degrades_while_it_lasts_and_its_arming_does_
     from control_nodes.status import NodeWatch
     from hmr_runtime.lifecycle import ACTIVE, INACTIVE, UNCONFIGURED
 
-    watch = NodeWatch.__new__(NodeWatch)  # (its transition logic alone: no node, no subscription)
-    watch.nodes, watch._new, watch._was_active, watch._active = ["valve_a"], {}, set(), ACTIVE
+    # (a node on an in-process bus: no subscription; its transition logic is what is tested here)
+    watch = NodeWatch(SimpleNamespace(over_dds=False, timing=None), ["valve_a"])
 
     def event(goal):
         return SimpleNamespace(goal_state=SimpleNamespace(id=goal))
@@ -391,4 +410,4 @@ def test_a_node_taken_out_of_active_degrades_while_it_lasts_and_its_arming_does_
     assert states[:3] == [NORMAL] * 3 and states[3:7] == [DEGRADED] * 4 and states[-1] == NORMAL, states
     sup = SystemSupervisor(node_limits(["valve_a"]))
     sup.take(0.0, {"inactive:valve_a": 1.0})
-    assert sup.update(0.0, {}) == DEGRADED and sup.reason.startswith("node valve_a not active (lifecycle)")
+    assert sup.update(0.0, {}) == DEGRADED and sup.reason.startswith("node valve_a not active (lifecycle;")

@@ -13,6 +13,7 @@ from hmr import graph, launcher, scenario, systems
 from hmr_runtime.params import ros_type
 
 SHIPPED = sorted(p.name for p in SCENARIOS.glob("*.yaml"))
+ACT = ("front_1", "front_2", "aft_1", "aft_2")
 NAMES = set(systems.REGISTRY)
 
 
@@ -146,14 +147,30 @@ def test_the_chain_depth_of_a_step_follows_from_the_specs():
     assert depth["clamping_base_5.yaml"] == 3  # plant -> supervisor -> clamp valve -> plant
 
 
-@pytest.mark.parametrize(
-    "name", ["standard_sway", "clamping_base_5", "line_tension_ideal_surge", "closed_loop_lee_hydraulic"]
-)
-def test_every_system_s_supervisor_watches_the_deadlines_of_every_other_node_of_the_barrier(name):
+WATCHED = {  # (every node that answers a step, but the plant and the supervisor; those whose loss is designed)
+    "standard_sway": (["sensors", "estimator"], [""]),
+    "clamping_base_5": (
+        ["sensors", "estimator", "clamp_valve_pos", "clamp_valve_neg"],
+        ["clamp_valve_pos", "clamp_valve_neg"],
+    ),
+    "line_tension_ideal_surge": (
+        ["sensors", "estimator", "allocator", *[f"{k}_{a}" for k in ("actuator", "valve") for a in ACT]],
+        [""],
+    ),
+    "closed_loop_lee_hydraulic": (
+        ["sensors", "estimator", "allocator", *[f"{k}_{a}" for k in ("actuator", "valve") for a in ACT]],
+        [f"valve_{a}" for a in ACT],
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(WATCHED))
+def test_every_system_s_supervisor_watches_every_other_node_that_answers_a_step(name):
     """Item 4's "deadlines and heartbeats of every node": the supervisor takes the clock owner's
-    latency status of each node that answers a step - every one but the plant (the clock owner)
-    and itself."""
+    latency status and the lifecycle state of each node that answers a step - every one but the
+    plant (the clock owner) and itself - and knows those whose loss is a designed fail-safe."""
     specs = graph.node_specs(scenario.load(SCENARIOS / f"{name}.yaml"))
     (sup,) = [s for s in specs if s.name == graph.SUPERVISOR_NODE]
-    want = [s.name for s in specs if s.answer is not None and s.name not in ("plant", sup.name)]
-    assert sup.params["watched_nodes"] == want and "sensors" in want and len(want) >= 2
+    nodes, tolerated = WATCHED[name]
+    assert sorted(sup.params["watched_nodes"]) == sorted(nodes)
+    assert sorted(sup.params["watched_loss_tolerated"]) == sorted(tolerated)

@@ -66,23 +66,45 @@ def test_the_chain_latency_of_each_node_runs_from_the_state_published_to_its_ans
 
 
 def test_a_node_that_answers_nothing_is_silent_and_one_that_skips_steps_is_missing_them():
-    """A node's latency status counts its answers against the steps published in the window: a
-    hung node has no latency to show, and must not read "answers within its step"."""
+    """A node's latency status counts its answers against the steps that came due (published a
+    step period before): a hung node has no latency to show, and must not read "answers within
+    its step". Silent is judged on wall time from the step it owes: not a node whose answer to a
+    step just published is in flight, nor one the owner itself kept waiting (a burst of steps after
+    the owner stalled)."""
     c = ChainTiming(0.05, {SENSORS: "sensors", VALVE: "valve_a", RECORDER: "recorder"}, {VALVE})
     for k in range(20):
         c.published(k, 10.0 + 0.05 * k)
         c.answered(SENSORS, k, 10.0 + 0.05 * k + 0.003)
-        if k % 4 != 3:  # (valve_a leaves 5 of 20 unanswered)
+        if k % 4 != 3:  # (valve_a leaves 5 of 20 unanswered: 3, 7, 11, 15, 19)
             c.answered(VALVE, k, 10.0 + 0.05 * k + 0.01)
-    sts = {st.name: st for st in c.statuses("plant", lost=set())}
+    now = 10.0 + 0.05 * 19 + 0.02  # (step 19 published 20 ms ago: not due yet)
+    sts = {st.name: st for st in c.statuses("plant", lost=set(), now=now)}
     rec, valve, sensors = (sts[f"plant: latency of {n}"] for n in ("recorder", "valve_a", "sensors"))
-    assert rec.level == DiagnosticStatus.ERROR and rec.message.startswith("silent: no answer to the last 20 steps")
-    assert valve.level == DiagnosticStatus.WARN and valve.message == "4 of 20 steps unanswered"  # (one in flight)
-    assert values(valve)["unanswered"] == "4" and values(valve)["steps"] == "20"
+    assert rec.level == DiagnosticStatus.ERROR and rec.message.startswith("silent: no answer for 0.97 s")
+    assert valve.level == DiagnosticStatus.WARN and valve.message == "4 of 19 steps unanswered"
+    assert values(valve)["unanswered"] == "4" and values(valve)["steps"] == "19"
     assert sensors.level == DiagnosticStatus.OK and values(sensors)["unanswered"] == "0"
     assert [values(s)["state"] for s in (rec, valve, sensors)] == ["silent", "late", "ok"]
-    # the next window: one step, answered by none yet - in flight, not silent
-    c.published(20, 11.0)
-    assert {st.level for st in c.statuses("plant", lost=set())} == {DiagnosticStatus.OK}
+    # the next status: step 19 came due - valve_a left it unanswered; the others answered it
+    sts = {st.name: st for st in c.statuses("plant", lost=set(), now=now + 0.1)}
+    assert sts["plant: latency of valve_a"].message == "1 of 1 steps unanswered"
+    assert sts["plant: latency of sensors"].level == DiagnosticStatus.OK
+
+    # the first status of a run, 20 ms after its first step (no answer yet): nobody is silent or late
+    c = ChainTiming(0.01, {SENSORS: "sensors", VALVE: "valve_a"}, {VALVE})
+    c.published(0, 5.0)
+    assert {values(st)["state"] for st in c.statuses("plant", lost=set(), now=5.005)} == {"ok"}
+    # the owner stalled 2 s, then published 30 steps in a burst just before a status: they are the
+    # owner's lateness, not the nodes' - none owes an answer that long
+    for k in range(1, 31):
+        c.answered(SENSORS, k - 1, 5.0 + 0.001 * k)
+        c.answered(VALVE, k - 1, 5.0 + 0.001 * k)
+        c.published(k, 7.0 + 0.001 * k)
+    states = {values(st)["state"] for st in c.statuses("plant", lost=set(), now=7.05)}
+    assert "silent" not in states
+    # each node owing step 30 (published at 7.030) for 0.57 s, none since: silent
+    sts = {st.name: st for st in c.statuses("plant", lost=set(), now=7.6)}
+    assert values(sts["plant: latency of valve_a"])["state"] == "silent"
     # a window without a step (the run has not started): nothing is missing
-    assert {st.level for st in c.statuses("plant", lost=set())} == {DiagnosticStatus.OK}
+    c = ChainTiming(0.05, {SENSORS: "sensors"}, set())
+    assert {st.level for st in c.statuses("plant", lost=set(), now=1.0)} == {DiagnosticStatus.OK}

@@ -38,7 +38,8 @@ PARAMS: ParamSpec = {
     "position_timeout_s": FLOAT,
     "recover_s": FLOAT,
     "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
-    "watched_nodes": STRS,  # the graph's nodes whose deadlines it watches (real time: their latency statuses)
+    "watched_nodes": STRS,  # the graph's other nodes it watches (deadlines in real time, lifecycle)
+    "watched_loss_tolerated": STRS,  # ... those whose loss is a designed fail-safe (silent: degraded, not a fault)
 }
 INPUTS = (T.MEAS_POSITION.name, T.ESTIMATOR_STATE.name)
 
@@ -52,7 +53,7 @@ def watch_from_params(p: dict[str, Any]) -> StandardWatch:
         max_input_age_s=max_age_ns(p["dt_s"]) / 1e9,  # (as the nodes' own guard)
         position_frozen_repeats=p["position_frozen_repeats"],
     )
-    limits += node_limits(p["watched_nodes"])
+    limits += node_limits(p["watched_nodes"], p["watched_loss_tolerated"])
     return StandardWatch(SystemSupervisor(limits, beats, recover_s=p["recover_s"]))
 
 

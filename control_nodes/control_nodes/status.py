@@ -25,25 +25,34 @@ from .core.system_supervisor import (
 LATENCY_OF = ": latency of "  # (the clock owner's per-node statuses: "<owner>: latency of <node>", hmr_runtime.timing)
 
 
-def node_levels(msg: DiagnosticArray, nodes: Iterable[str]) -> dict[str, float]:
-    """The readings of node_limits in one /diagnostics message: each watched node's state in
-    the clock owner's latency status (its value "state", hmr_runtime.timing.NODE_STATES). A status
-    of another node, or without a state this names, is no reading (a message from outside is not
-    trusted to say more than it does)."""
-    want, out = set(nodes), {}
+def node_levels(
+    msg: DiagnosticArray, nodes: Iterable[str], check: Callable[[DiagnosticStatus], str | None] | None = None
+) -> tuple[dict[str, float], list[str]]:
+    """The readings of node_limits in one /diagnostics message - each watched node's state in the
+    clock owner's latency status (its value "state", hmr_runtime.timing.NODE_STATES) - and why
+    any such status was refused. With check (the run's StatusVerifier: the owner signs them), a
+    status that fails it is refused, not read: a forged "silent" would trip every supervisor, a
+    forged "ok" hide a hung node. A status of another node, or without a state this names, is no
+    reading."""
+    want, out, refused = set(nodes), {}, []
     for st in msg.status:
         owner, sep, node = st.name.partition(LATENCY_OF)
         if not sep or not owner or node not in want:
             continue
+        why = check(st) if check is not None else None
+        if why is not None:
+            refused.append(f"{st.name}: {why}")
+            continue
         state = next((kv.value for kv in st.values if kv.key == "state"), None)
         if state in NODE_STATE_LEVEL:
             out[f"deadline:{node}"] = NODE_STATE_LEVEL[state]
-    return out
+    return out, refused
 
 
 class NodeWatch:
     """A supervisor node's watch of the graph's other nodes (core node_limits); each judged step
-    takes the readings that came since the last:
+    takes the readings that came since the last - the worst of each, so a good one after a bad one
+    does not hide it:
 
     - in real time their deadlines, from /diagnostics (node_levels; in lockstep no such status
       comes: a silent node stops the run there);
@@ -52,24 +61,39 @@ class NodeWatch:
       every node and no event is published: nothing to watch."""
 
     def __init__(self, node: Any, nodes: Iterable[str]) -> None:
+        from hmr_runtime.lifecycle import ACTIVE
+
+        self.node = node
         self.nodes = [n for n in nodes if n]
         self._new: dict[str, float] = {}
         self._was_active: set[str] = set()
-        if node.timing is not None and self.nodes:  # (real time)
-            node.subscription(T.DIAGNOSTICS.name, DiagnosticArray, self.on_diagnostics)
-        if getattr(node, "_bus", None) is None:  # (DDS)
-            from lifecycle_msgs.msg import TransitionEvent
+        self._active = ACTIVE
+        self._check = None
+        if not getattr(node, "over_dds", False) or not self.nodes:
+            return
+        key = node.run_key
+        if key is not None:
+            from hmr_runtime.auth import StatusVerifier
 
-            from hmr_runtime.lifecycle import ACTIVE
+            self._check = StatusVerifier(key, T.DIAGNOSTICS.name).check
+        if node.timing is not None:  # (real time; not GraphNode.subscription: its stamp is not this node's input)
+            node.create_subscription(DiagnosticArray, T.DIAGNOSTICS.name, self.on_diagnostics, T.DATA_QOS)
+        from lifecycle_msgs.msg import TransitionEvent
 
-            self._active = ACTIVE
-            for n in self.nodes:
-                node.create_subscription(
-                    TransitionEvent, T.transition_event(n), lambda m, n=n: self.on_transition(n, m), T.LATCHED_QOS
-                )
+        for n in self.nodes:
+            node.create_subscription(
+                TransitionEvent, T.transition_event(n), lambda m, n=n: self.on_transition(n, m), T.LATCHED_QOS
+            )
+
+    def _take(self, key: str, value: float) -> None:
+        self._new[key] = max(value, self._new.get(key, value))
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
-        self._new.update(node_levels(msg, self.nodes))
+        got, refused = node_levels(msg, self.nodes, self._check)
+        for k, v in got.items():
+            self._take(k, v)
+        for why in refused:
+            self.node.reject_input(T.DIAGNOSTICS.name, why)
 
     def on_transition(self, node: str, msg: Any) -> None:
         """A node's transition, in the order it took them: active again -> 0; out of active, or any
@@ -77,9 +101,9 @@ class NodeWatch:
         (the launcher arms every node before the first step; its events come when they come)."""
         if msg.goal_state.id == self._active:
             self._was_active.add(node)
-            self._new[f"inactive:{node}"] = 0.0
+            self._new[f"inactive:{node}"] = 0.0  # (active again: the latest, not the worst)
         elif node in self._was_active:
-            self._new[f"inactive:{node}"] = 1.0
+            self._take(f"inactive:{node}", 1.0)
 
     def readings(self) -> dict[str, float]:
         out, self._new = self._new, {}

@@ -64,7 +64,8 @@ PARAMS: ParamSpec = {
     "line_initial_stretch_m": FLOATS,  # each actuator's lines: the initial tension / their stiffness
     "initial_retraction_m": FLOAT,  # the cylinders' rod retraction at the start
     "actuator_directions": INTS,  # +1: it pulls the cargo toward +axis
-    "watched_nodes": STRS,  # the graph's nodes whose deadlines it watches (real time: their latency statuses)
+    "watched_nodes": STRS,  # the graph's other nodes it watches (deadlines in real time, lifecycle)
+    "watched_loss_tolerated": STRS,  # ... those whose loss is a designed fail-safe (silent: degraded, not a fault)
     "position_frozen_repeats": INT,  # the same position sample this many more times in a row: frozen (0: off)
     "load_cell_frozen_repeats": INT,  # the same load cell reading ...
     "axis": STR,  # the run's axis: the position sample's coordinate the standard lines measure
@@ -110,7 +111,7 @@ def watch_from_params(p: dict[str, Any]) -> LineTensionWatch:
         position_residual_m=p["position_residual_m"],
         position_residual_samples=p["position_residual_samples"],
     )
-    limits += node_limits(p["watched_nodes"])
+    limits += node_limits(p["watched_nodes"], p["watched_loss_tolerated"])
     valves = {
         a: ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
         for a in p["actuator_ids"]

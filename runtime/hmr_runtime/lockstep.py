@@ -28,10 +28,10 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
-from . import timing
+from . import auth, timing
 from .node import STOP, GraphNode, make_executor, message_type, stamp_ns
 from .timing import ChainTiming
-from .topics import LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
+from .topics import DIAGNOSTICS, LATCHED_QOS, LOCKSTEP_FAULT, LOCKSTEP_PROGRESS
 
 STOPPED = 130  # exit code: stopped by a signal
 FAULT_ACK_S = 2  # how long a fault report waits for its readers' acknowledgement
@@ -109,6 +109,7 @@ class Lockstep:
         # real-time mode: every barrier node's answer latency (hmr_runtime.timing), on /diagnostics;
         # input_topics: the answers that are the owner's inputs (its valves), set by the owner
         self.chain: ChainTiming | None = None
+        self._diag_seq = 0  # (the sequence number of its signed per-node statuses)
         self.input_topics: set[str] = set()
         # Who has announced itself (/hmr/ready), and the process of each on this host: a fail-safe
         # node whose process has ended is lost at once, not after its DDS lease (which outlasts the
@@ -220,7 +221,12 @@ class Lockstep:
                 "period_ms": round(self.dt_s * 1e3, 3),
             },
         )
-        return [overall, *self.chain.statuses(name, self.lost)]
+        nodes = self.chain.statuses(name, self.lost, time.monotonic())
+        key = self.node.run_key
+        if key is not None:  # (signed: the supervisors act on them - a forged "silent" would trip them)
+            self._diag_seq += 1
+            nodes = [auth.sign_status(key, DIAGNOSTICS.name, st, self._diag_seq) for st in nodes]
+        return [overall, *nodes]
 
     # --- the protocol ----------------------------------------------------------------------
     def wait_ready(self) -> int | None:

@@ -368,6 +368,16 @@ class GraphNode(Node):
             self.declare_parameter(key, ros_type(ptype))
             self.p[key] = self.get_parameter(key).value
 
+    @property
+    def over_dds(self) -> bool:
+        """Is this node on DDS (a process of the graph), not on an in-process run's memory bus?"""
+        return self._bus is None
+
+    @property
+    def run_key(self) -> bytes | None:
+        """The run's secret (hmr_runtime.auth), or None (a run without one)."""
+        return self._key
+
     # --- the rclpy Node calls, in an in-memory bus ------------------------------------------
     def get_name(self) -> str:
         return super().get_name() if self._bus is None else self._bus_name

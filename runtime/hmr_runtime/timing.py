@@ -13,12 +13,14 @@ Two views, each measured on one clock in one process (CLOCK_MONOTONIC):
 
 An output or an answer later than one step period is an overrun. Each status on /diagnostics holds
 the window since the last one; the end-of-run stats the whole run: p50 / p99 / max in ms. A node's
-latency status also counts its answers against the steps published in the window: a node that
-answers fewer is missing steps (WARN), one that answers none of two or more is silent - hung, or
-its answers lost on the way - (ERROR, as a node lost: its publisher gone)."""
+latency status also counts its answers against the steps that came due (published a step period
+before) in the window: a due step unanswered is WARN; a node that has owed an answer for
+SILENT_AFTER_S (at least SILENT_AFTER_STEPS steps) of wall time with none since is silent - hung,
+or its answers lost on the way - (ERROR, as a node lost: its publisher gone)."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +30,8 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 # A node's state in the clock owner's latency status (value "state"): the supervisors read it
 NODE_STATES = ("ok", "late", "lost", "silent")
+SILENT_AFTER_S, SILENT_AFTER_STEPS = 0.5, 10  # silent: owing an answer this long (wall), at least that many steps
+KEEP_STEPS = 1000  # the steps whose publication times the owner keeps
 
 
 def distribution_ms(samples: list[float], deadline_s: float | None = None) -> dict[str, Any]:
@@ -124,42 +128,66 @@ class ChainTiming:
         self.inputs = set(inputs)  # the answer topics that are the owner's inputs (the valves)
         self.published_at: dict[int, float] = {}  # step -> when its state went out
         self.latency: dict[str, Samples] = {t: Samples() for t in nodes}
-        self.window_steps = 0  # steps published since the last statuses
+        self.answers: dict[str, set[int]] = {t: set() for t in nodes}  # the steps each answered (recent)
+        self.last_answer: dict[str, int] = {t: -1 for t in nodes}  # the latest step each answered
+        self.pending: list[int] = []  # steps published, not yet judged by a status (not yet due)
+        # a node that owes the answer to a step published this long ago, with none since, is silent
+        self.silent_after_s = max(SILENT_AFTER_S, SILENT_AFTER_STEPS * dt_s)
 
     def published(self, k: int, now: float) -> None:
         self.published_at[k] = now
-        self.window_steps += 1
-        self.published_at.pop(k - 1000, None)  # (an answer 1000 steps late is lost anyway)
+        self.pending.append(k)
+        old = k - KEEP_STEPS  # (an answer that many steps late is lost anyway)
+        self.published_at.pop(old, None)
+        for a in self.answers.values():
+            a.discard(old)
 
     def answered(self, topic: str, k: int, now: float) -> None:
         t0 = self.published_at.get(k)
         if t0 is not None and topic in self.latency:
             self.latency[topic].add(now - t0)
+            self.answers[topic].add(k)
+            self.last_answer[topic] = max(self.last_answer[topic], k)
 
-    def statuses(self, owner: str, lost: set[str]) -> list[DiagnosticStatus]:
-        """Each node's status over the window since the last call: ERROR lost (its publisher gone)
-        or silent (no answer to any of two or more steps published); WARN answers late, or more
-        than one step unanswered (the step in flight aside); OK otherwise. Values: its topic, its
-        state (NODE_STATES), the latency distribution, the steps published and those it left
-        unanswered in the window."""
+    def owed_since(self, topic: str) -> float | None:
+        """When the step the node owes its next answer to was published (None: it owes none)."""
+        if not self.published_at:
+            return None
+        lo, hi = min(self.published_at), max(self.published_at)
+        k = max(self.last_answer[topic] + 1, lo)
+        return self.published_at[k] if k <= hi else None
+
+    def statuses(self, owner: str, lost: set[str], now: float | None = None) -> list[DiagnosticStatus]:
+        """Each node's status at wall time `now`, over the steps that came due (published at least a
+        step period before) since the last call: ERROR lost (its publisher gone) or silent (it has
+        owed the answer to a step for silent_after_s, and answered nothing since - hung, or its
+        answers lost); WARN answers later than a step, or a due step unanswered; OK otherwise.
+        Judged on wall time from each step's publication, so neither a status just after a step
+        nor one after the owner itself stalled (a burst of steps not yet answered) blames a node.
+        Values: its topic, its state (NODE_STATES), the latency distribution, the steps that came
+        due and those it left unanswered."""
+        now = time.monotonic() if now is None else now
+        due = [k for k in self.pending if self.published_at.get(k, now) <= now - self.dt_s]
+        self.pending = [k for k in self.pending if k not in set(due)]
         out = []
-        steps, self.window_steps = self.window_steps, 0
         for topic, s in self.latency.items():
             node = self.node_of[topic]
             d = distribution_ms(s.window(), self.dt_s)
-            late, missing = d.get("over_deadline", 0), max(0, steps - d["n"] - 1)
+            late = d.get("over_deadline", 0)
+            missing = sum(1 for k in due if k not in self.answers[topic])
+            owed = self.owed_since(topic)
             if node in lost:
                 state, level, msg = "lost", ERROR, "lost: no longer answers (its fail-safe applies)"
-            elif d["n"] == 0 and steps >= 2:
+            elif owed is not None and now - owed >= self.silent_after_s:
                 state, level = "silent", ERROR
-                msg = f"silent: no answer to the last {steps} steps (hung, or its answers lost)"
+                msg = f"silent: no answer for {now - owed:.2f} s while steps were due (hung, or its answers lost)"
             elif late or missing:
                 words = [f"{late} answers later than a step"] if late else []
-                words += [f"{missing} of {steps} steps unanswered"] if missing else []
+                words += [f"{missing} of {len(due)} steps unanswered"] if missing else []
                 state, level, msg = "late", WARN, ", ".join(words)
             else:
                 state, level, msg = "ok", OK, "answers within its step"
-            values = {"topic": topic, "state": state, **_flat("latency", d), "steps": steps, "unanswered": missing}
+            values = {"topic": topic, "state": state, **_flat("latency", d), "steps": len(due), "unanswered": missing}
             out.append(status(level, f"{owner}: latency of {node}", msg, values))
         return out
 

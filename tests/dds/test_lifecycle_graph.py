@@ -33,11 +33,26 @@ MANAGED = [
 ]
 
 
-def call(ex, client, req, timeout_s=20.0):
+def call_once(ex, client, req, timeout_s=10.0):
+    """One request; its answer, or None. (A ROS 2 service can take a request before its reply has
+    matched the client, and Fast DDS then drops the reply: seen in a fresh-clone CI run - the
+    launcher's Armer asks again for the same reason, docs/lifecycle.md.)"""
     fut = client.call_async(req)
     ex.spin_until_future_complete(fut, timeout_sec=timeout_s)
-    assert fut.done(), f"no answer from {client.srv_name} within {timeout_s} s"
-    return fut.result()
+    if fut.done():
+        return fut.result()
+    client.remove_pending_request(fut)
+    return None
+
+
+def call(ex, client, req, timeout_s=5.0, tries=4):
+    """A query (get_state, get_available_transitions: asking again changes nothing), asked again
+    if its answer is lost."""
+    for _ in range(tries):
+        r = call_once(ex, client, req, timeout_s)
+        if r is not None:
+            return r
+    raise AssertionError(f"no answer from {client.srv_name} to {tries} requests of {timeout_s} s each")
 
 
 def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_while_the_run_goes_on(runs, monkeypatch):
@@ -72,7 +87,8 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
         req = ChangeState.Request()
         req.transition.label = "deactivate"
         t_before = sim_ns[0]  # (the probe's clock lags the plant's: the call comes after this step)
-        assert call(ex, change, req).success
+        r = call_once(ex, change, req)  # (not asked again: a transition is not a query)
+        assert r.success if r is not None else call(ex, get, GetState.Request()).current_state.label == "inactive"
         t_end = time.monotonic() + 0.5  # (then the clock past the step the valve was at when it answered)
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
@@ -80,7 +96,8 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
         assert call(ex, get, GetState.Request()).current_state.label == "inactive"
         bad = ChangeState.Request()
         bad.transition.label = "deactivate"  # (not from inactive: refused, and nothing changes)
-        assert not call(ex, change, bad).success
+        r = call_once(ex, change, bad)
+        assert r is None or not r.success  # (its answer lost: the state, asked next, says it stayed)
         assert call(ex, get, GetState.Request()).current_state.label == "inactive"
         out, err = p.communicate(timeout=600)
     finally:
@@ -117,7 +134,7 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
     assert abs(after[-1].opening) < 1e-3 and not any(s.fail_safe for s in after)  # closed, not a latched fault
     # the supervisor saw it (item 4: every node's lifecycle): degraded, naming the node, from the
     # deactivation on - not by the arming before the start - and never failed safe for it
-    inactive = "node valve_front_1 not active (lifecycle)"
+    inactive = "node valve_front_1 not active (lifecycle;"
     assert not any(inactive in why for ns, why in sup if ns < t_before), "degraded by the arming"
     seen = [ns for ns, why in sup if inactive in why]
     assert seen and t_before <= seen[0] <= t_after + 2 * dt_ns and seen[-1] == sup[-1][0], (t_before, seen[:1])

@@ -59,12 +59,17 @@ def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(run
     assert nodes <= names and {f"plant: latency of {n}" for n in nodes - {"plant"}} <= names
     worst = [st for d in diags for st in d.status if st.name == "plant: latency of allocator"]
     assert any(st.level == DiagnosticStatus.WARN for st in worst)  # the window with the pause
-    # a whole window inside the 2 s pause: the allocator answered none of its steps - silent, and
+    # owing its answers for 0.5 s of the 2 s pause: the allocator is silent, and
     # the supervisor (item 4: every node's deadlines) fails safe on it, naming it
     assert any(values(st).get("state") == "silent" for st in worst)
+    # and only what the pause silenced: the nodes upstream of the allocator answered throughout
+    upstream = [
+        st for d in diags for st in d.status if st.name in {f"plant: latency of {n}" for n in ("sensors", "estimator")}
+    ]
+    assert upstream and not [st.message for st in upstream if values(st).get("state") == "silent"]
     sup = [deserialize_message(m.data, DiagnosticArray) for m in read_raw(bag, {T.SUPERVISOR_STATUS.name})]
     failed = [d.status[0].message for d in sup if d.status[0].message.startswith("fail_safe")]
-    assert failed and "node allocator silent: no answer to a whole window" in failed[0], failed[:1]
+    assert failed and "node allocator silent: no answer for half a second" in failed[0], failed[:1]
     assert any(st.level == DiagnosticStatus.OK for st in worst)  # and those without
     # hmr report draws it (report_latency.png, from the bag's /diagnostics): the pause is one window
     # whose valve latency max is over 1.5 s, between windows within a step; the table says it too

@@ -195,7 +195,8 @@ SUPERVISOR_PARAMS: dict[str, Any] = {
     "fault_at_s": float,
     "relief_pa": float,
     "recover_s": float,
-    "watched_nodes": list[str],  # the graph's nodes whose deadlines it watches in real time
+    "watched_nodes": list[str],  # the graph's other nodes it watches (deadlines in real time, lifecycle)
+    "watched_loss_tolerated": list[str],  # ... those whose loss is a designed fail-safe
 }
 
 
@@ -210,4 +211,5 @@ def supervisor_from_params(
         input_topics=input_topics,
         max_input_age_s=max_input_age_s,
         watched_nodes=tuple(p.get("watched_nodes", ())),
+        watched_loss_tolerated=tuple(p.get("watched_loss_tolerated", ())),
     )

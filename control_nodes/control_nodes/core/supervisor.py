@@ -79,7 +79,8 @@ class ClampSupervisor:
     input_topics: tuple[str, ...] = ()
     max_input_age_s: float = 0.0
     side_timeout_s: float = 0.5  # a side's damper states not updated this long (sim time): a fault
-    watched_nodes: tuple[str, ...] = ()  # the graph's nodes whose deadlines it watches (real time)
+    watched_nodes: tuple[str, ...] = ()  # the graph's other nodes it watches (deadlines, lifecycle)
+    watched_loss_tolerated: tuple[str, ...] = ()  # ... those whose loss is a designed fail-safe
     supervisor: SystemSupervisor = field(init=False)
 
     def __post_init__(self) -> None:
@@ -90,7 +91,7 @@ class ClampSupervisor:
             input_topics=self.input_topics,
             max_input_age_s=self.max_input_age_s,
         )
-        limits += node_limits(self.watched_nodes)
+        limits += node_limits(self.watched_nodes, self.watched_loss_tolerated)
         beats = [Heartbeat(f"damper {s}", f"nonfinite:{s}", self.side_timeout_s, what="state") for s in self.sides]
         self.supervisor = SystemSupervisor(limits, beats, recover_s=self.recover_s)
 

@@ -427,29 +427,34 @@ def lines_position(lines: Sequence[tuple[int, float, float]], taut_above_n: floa
 NODE_STATE_LEVEL = {"ok": 0.0, "late": 1.0, "lost": 1.0, "silent": 2.0}
 
 
-def node_limits(nodes: Sequence[str]) -> list[Limit]:
+def node_limits(nodes: Sequence[str], loss_tolerated: Sequence[str] = ()) -> list[Limit]:
     """Every supervisor's watch of the graph's other nodes:
 
     - their deadlines and heartbeats, as the clock owner measures them in real time (each node's
-      latency status on /diagnostics: hmr_runtime.timing; readings deadline:<node>,
+      latency status on /diagnostics, signed: hmr_runtime.timing; readings deadline:<node>,
       NODE_STATE_LEVEL): answers later than a step, steps left unanswered, or the node lost (its
       publisher gone: its own designed fail-safe applies - a valve held closed) degrade; a node
-      silent - no answer to any step of a whole window, hung or its answers lost on the way -
-      fails safe. In lockstep no such reading comes: there a node that does not answer stops the
+      silent - owing an answer for half a second of wall time, hung or its answers lost on the
+      way - fails safe, but one of loss_tolerated (whose loss is a designed fail-safe: a driver the
+      plant then holds closed; silent, on a rig's other host, before DDS reports it lost)
+      degrades. In lockstep no such reading comes: there a node that does not answer stops the
       run, the stepper naming it;
     - their lifecycle state (a managed node's ~/transition_event; readings inactive:<node>, 1 when
-      its last transition left it other than active): a node taken out of active by an operator
-      refuses its inputs and holds its safe output (docs/lifecycle.md) - degraded, while it lasts."""
+      its last transition left it other than active after it had been active): a driver or
+      controller then refuses its inputs and holds its safe output, the estimator computes on
+      (docs/lifecycle.md) - degraded, while it lasts."""
     out = []
     for n in nodes:
         out += [
             Limit(f"node {n} not active", f"inactive:{n}", warn=0.5,
-                  say=f"node {n} not active (lifecycle): it refuses its inputs and holds its safe output"),
+                  say=f"node {n} not active (lifecycle; docs/lifecycle.md: what it then does)"),
             Limit(f"node {n} deadline", f"deadline:{n}", warn=0.5,
-                  say=f"node {n}: answers late, steps unanswered or the node lost (its latency on /diagnostics)"),
-            Limit(f"node {n} silent", f"deadline:{n}", fault=1.5,
-                  say=f"node {n} silent: no answer to a whole window of steps (hung, or its answers lost)"),
+                  say=f"node {n}: answers late, steps unanswered, lost or silent (its latency on /diagnostics)"),
         ]  # fmt: skip
+        if n not in loss_tolerated:
+            out.append(Limit(f"node {n} silent", f"deadline:{n}", fault=1.5,
+                             say=f"node {n} silent: no answer for half a second while steps were due (hung, or "
+                                 "its answers lost)"))  # fmt: skip
     return out
 
 
