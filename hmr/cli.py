@@ -544,7 +544,7 @@ def cmd_faults(args: argparse.Namespace) -> int:
     """The fault catalogue, in process: detection and reaction per fault kind (hmr/faultcat.py)."""
     from .faultcat import main as faults_main
 
-    return faults_main(args.directory, list(args.set or []), args.json)
+    return faults_main(args.directory, list(args.set or []), args.json, args.graph)
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
@@ -740,6 +740,12 @@ def parser() -> argparse.ArgumentParser:
     fc.add_argument("directory", nargs="?", help="a directory of fault scenarios (default: ros_ws/scenarios/faults)")
     fc.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of every scenario")
     fc.add_argument("--json", action="store_true", help="the outcomes as JSON")
+    fc.add_argument(
+        "--graph",
+        action="store_true",
+        help="run each through the DDS graph, recorded to a bag read back, and check the bag is complete "
+        "(~10-40 s a scenario; in process, bit for bit the same run, is the default)",
+    )
     fc.set_defaults(func=cmd_faults)
     ca = sub.add_parser(
         "campaign",

@@ -43,16 +43,19 @@ class Outcome:
     stopped_at_s: float | None = None  # after the start: the plant's last step
     target: str = ""  # a node fault's node
     recording_dropped: dict[str, Any] | None = None  # through the graph: topic -> published, not in the bag
+    recording_complete: bool | None = None  # through the graph: every published message in the bag (None: in process)
 
 
 def _parts(message: str) -> list[str]:
     return message.split(": ", 1)[1].split("; ") if ": " in message else []
 
 
-def _through_graph(sc: scenario.Scenario) -> tuple[dict[str, list[Any]], str, dict[str, Any] | None]:
-    """A node fault's scenario through the DDS graph (a process to kill): every recorded message by
-    topic, in order, why the run stopped ("" when it completed), and the messages the recording
-    check found missing (None: no summary)."""
+def _through_graph(
+    sc: scenario.Scenario,
+) -> tuple[dict[str, list[Any]], str, dict[str, Any] | None, bool | None]:
+    """A scenario through the DDS graph (a node fault's: a process to kill): every recorded message
+    by topic, in order, why the run stopped ("" when it completed), the messages the recording
+    check found missing and whether the recording is complete (None, None: no summary)."""
     import io
     import tempfile
 
@@ -71,14 +74,15 @@ def _through_graph(sc: scenario.Scenario) -> tuple[dict[str, list[Any]], str, di
             if m.topic.startswith("/hmr/") or m.topic.endswith("/transition_event") or m.topic.startswith("/ros"):
                 continue
             sent.setdefault(m.topic, []).append(deserialize_message(m.data, message_type(m.type)))
-    dropped = result.summary["recording"]["dropped"] if result.summary else None
-    return sent, "" if result.exit_code == 0 else result.reason.splitlines()[0], dropped
+    rec = result.summary["recording"] if result.summary else None
+    why = "" if result.exit_code == 0 else result.reason.splitlines()[0]
+    return sent, why, rec["dropped"] if rec else None, bool(rec["complete"]) if rec else None
 
 
-def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome:
-    """One catalogue scenario, in process (a node fault: through the DDS graph). A scenario without
-    exactly one fault, or not a Lee loop (the reaction it measures is the valves' and the
-    allocator's), is refused by name."""
+def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: bool = False) -> Outcome:
+    """One catalogue scenario, in process (a node fault, or graph=True: through the DDS graph,
+    recorded to a bag, which is read back). A scenario without exactly one fault, or not a Lee
+    loop (the reaction it measures is the valves' and the allocator's), is refused by name."""
     sc = scenario.load(path, list(overrides))
     if len(sc["faults"]) != 1:
         raise ScenarioError(f"{path}: a catalogue scenario holds one fault, it has {len(sc['faults'])}")
@@ -86,9 +90,9 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
         raise ScenarioError(f"{path}: the catalogue runs Lee's loop (system line_tension or line_tension_ideal)")
     (fault,) = sc["faults"]
     start_ns = round(fault["t_s"] * 1e9)
-    stopped, dropped = "", None
-    if fault["kind"] in NODE_KINDS:
-        sent, stopped, dropped = _through_graph(sc)
+    stopped, dropped, recorded = "", None, None
+    if graph or fault["kind"] in NODE_KINDS:
+        sent, stopped, dropped, recorded = _through_graph(sc)
     else:
         sent = inprocess.run_graph(sc)
     sign_ns, sign, fail_ns, why = None, "", None, ""
@@ -156,6 +160,7 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Outcome
         None if complete else last_s,
         fault.get("target", "") if fault["kind"] in NODE_KINDS else "",
         dropped,
+        recorded,
     )
 
 
@@ -180,11 +185,13 @@ def table(outcomes: list[Outcome]) -> str:
         name = f"`{o.kind}`" + (f" of {o.target}" if o.target else "")
         name += "" if o.scenario == o.kind else f" ({o.scenario})"
         done = "yes" if o.complete else ("stopped, bag complete to there" if o.stopped else "NO")
+        if o.recording_complete is not None:
+            done += ", bag complete" if o.recording_complete else ", BAG INCOMPLETE"
         rows.append(f"| {name} | {o.start_s:g} s | {sign} | {fs} | {reaction} | {done} |")
     return "\n".join(rows)
 
 
-def main(directory: str | None, overrides: list[str], as_json: bool) -> int:
+def main(directory: str | None, overrides: list[str], as_json: bool, graph: bool = False) -> int:
     d = Path(directory) if directory else CATALOGUE
     files = sorted(d.glob("*.yaml")) if d.is_dir() else []
     if not files:
@@ -195,7 +202,7 @@ def main(directory: str | None, overrides: list[str], as_json: bool) -> int:
         for i, f in enumerate(files):
             if not as_json:
                 print(f"  [{i + 1}/{len(files)}] {f.stem} ...", file=sys.stderr, flush=True)
-            outcomes.append(run_case(f, overrides))
+            outcomes.append(run_case(f, overrides, graph))
     except ScenarioError as e:
         print(f"hmr faults: {e}", file=sys.stderr)
         return 2
@@ -210,5 +217,6 @@ def main(directory: str | None, overrides: list[str], as_json: bool) -> int:
             not o.complete and not (o.target and o.stopped.startswith(f"node {o.target} "))
         )  # (a node fault may stop it, naming it)
         or (o.fail_safe_s is not None and not o.valves_closed)
+        or o.recording_complete is False
     ]
     return 1 if bad else 0

@@ -50,8 +50,8 @@ def test_a_topic_fault_through_the_graph_is_the_in_process_run_bit_for_bit(kind)
     from hmr_runtime import topics as T
 
     sc = scenario.load(CATALOGUE / f"{kind}.yaml", ["duration_s=17"])
-    graph, stopped, dropped = faultcat._through_graph(sc)
-    assert stopped == "" and dropped == {}, (stopped, dropped)
+    graph, stopped, dropped, complete = faultcat._through_graph(sc)
+    assert stopped == "" and dropped == {} and complete, (stopped, dropped, complete)
     here = inprocess.run_graph(sc)
 
     def content(m):  # (the graph's hmr_msgs are signed, the in-process run's not: all but the signature)
@@ -64,3 +64,20 @@ def test_a_topic_fault_through_the_graph_is_the_in_process_run_bit_for_bit(kind)
     topic = sc["faults"][0]["topic"]
     assert any(m.status[0].message.startswith(f"fail_safe: input {topic} age") for m in graph[
         T.SUPERVISOR_STATUS.name])  # fmt: skip
+
+
+IN_PROCESS = sorted(p for p in CATALOGUE.glob("*.yaml") if not p.stem.startswith("node_"))
+
+
+@pytest.mark.slow  # (the whole catalogue through the graph, ~5 min: make test-all, or `hmr faults --graph`)
+@pytest.mark.parametrize("path", IN_PROCESS, ids=[p.stem for p in IN_PROCESS])
+def test_every_catalogue_fault_through_the_graph_is_its_in_process_run_and_its_bag_is_complete_to_the_end(path):
+    """Item 5's "the bag complete to the end", for every kind the in-process catalogue asserts
+    (tests/test_fault_catalogue.py): through the DDS graph, recorded and read back from its bag,
+    the supervisor's first sign and fail-safe (time and reason), the reaction and the run's end are
+    the in-process run's, and every message published is in the bag."""
+    here, there = faultcat.run_case(path), faultcat.run_case(path, graph=True)
+    assert there.recording_complete and there.recording_dropped == {} and not there.stopped, there
+    for f in ("first_sign_s", "first_sign", "fail_safe_s", "fail_safe_reason", "valves_closed", "pretension_held",
+              "complete"):  # fmt: skip
+        assert getattr(there, f) == getattr(here, f), (f, getattr(there, f), getattr(here, f))
