@@ -106,18 +106,24 @@ def _number(x: Any) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def json_list(text: str, param: str) -> list[Any]:
+    """A node's JSON list parameter (empty: none), or ValueError naming it."""
+    try:
+        raw = json.loads(text) if text else []
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{param}: not JSON ({e})") from None
+    if not isinstance(raw, list):
+        raise ValueError(f"{param}: expected a list of faults")
+    return raw
+
+
 def faults_from_json(
     text: str, kinds: dict[str, tuple[str, ...]] = SENSOR_KINDS, targeted: Any = TENSION_KINDS
 ) -> list[Fault]:
     """A node's `faults_json` parameter -> faults of these kinds (the sensors node's by default; the
     plant's: PLANT_KINDS, PLANT_TARGETED), every field checked again with the scenario's bounds (a
     parameter file is input from outside; hmr.faults wrote it, but nothing here trusts that)."""
-    try:
-        raw = json.loads(text) if text else []
-    except json.JSONDecodeError as e:
-        raise ValueError(f"faults_json: not JSON ({e})") from None
-    if not isinstance(raw, list):
-        raise ValueError("faults_json: expected a list of faults")
+    raw = json_list(text, "faults_json")
     out = []
     for i, f in enumerate(raw):
         kind = f.get("kind") if isinstance(f, dict) else None
@@ -280,12 +286,7 @@ def markers_from_json(text: str) -> list[Marker]:
     """The plant's `fault_markers_json` parameter (hmr.faults.markers_json) -> the markers, every
     field checked (a parameter file is input from outside): a list of {index, kind, where,
     start_ns, end_ns (null: to the end), params: {name: number}}."""
-    try:
-        raw = json.loads(text) if text else []
-    except json.JSONDecodeError as e:
-        raise ValueError(f"fault_markers_json: not JSON ({e})") from None
-    if not isinstance(raw, list):
-        raise ValueError("fault_markers_json: expected a list of faults")
+    raw = json_list(text, "fault_markers_json")
     out = []
     for i, m in enumerate(raw):
         if not isinstance(m, dict) or set(m) != {"index", "kind", "where", "start_ns", "end_ns", "params"}:
