@@ -40,6 +40,30 @@ def _first_stale_s(sc, dt: float) -> float | None:
     pytest.fail("the catalogue's message_loss never holds a message past the max age: choose another seed")
 
 
+def _first_outlier_run_s(sc, dt: float) -> float | None:
+    """position_outliers below probability 1: after the start, the sample that makes three
+    outliers in a row (the cross-check's persistence), by the sensors node's own seeded draws
+    (sim_nodes.models.faults.PositionFaults on the sensor's samples)."""
+    (f,) = sc["faults"]
+    if f["kind"] != "position_outliers" or f["probability"] >= 1.0:
+        return None
+    from hmr.faults import faults_json
+    from sim_nodes.models.faults import PositionFaults, faults_from_json
+    from sim_nodes.models.sensors import PositionSample
+
+    faults = PositionFaults(faults_from_json(faults_json(sc["faults"])), sc["seed"])
+    dt_ns, dec = round(dt * 1e9), round(sc["exchange_rate_hz"] / sc["sensors.position_rate_hz"])
+    run, k0 = 0, round(f["t_s"] / dt)
+    for k in range(k0, sc.n_steps + 1):
+        if k % dec:
+            continue
+        out = faults.apply(k, k * dt_ns, PositionSample(True, 0.0, 0.0, sc["sensors.position_noise_m"]))
+        run = run + 1 if abs(out.x_m) > f["magnitude_m"] / 2 else 0
+        if run == 3:
+            return (k - k0) * dt
+    pytest.fail("the catalogue's sparse outliers never give three in a row: choose another seed")
+
+
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_safe(path):
     sc = scenario.load(path)
@@ -53,7 +77,8 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
         "valve_slow": None,
         "valve_saturated": None,
         "position_dropout": sc["supervisor.position_timeout_s"] + sample + dt,
-        "position_outliers": 2 * sample,  # (on every sample: the catalogue's probability 1)
+        # (on every sample at probability 1: the third; sparse: the third in a row, by the draws)
+        "position_outliers": _first_outlier_run_s(sc, dt) or 2 * sample,
         # (a sample 0.5 m off: against the standard lines' position at once, three samples in a row)
         "position_bias": 2 * sample,
         "tension_bias": 0.0,
