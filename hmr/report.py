@@ -242,14 +242,13 @@ def _write(bag: Path, sc: Scenario, out: Path, against: str | Path | None, with_
     return {"figures": written, "rows": rows, "summary": s, "reference_settled_max_m": ref_max}
 
 
-LATENCY_OF = ": latency of "  # (hmr_runtime.timing.ChainTiming's status names: "<owner>: latency of <node>")
-
-
 def latency_windows(bag: Path) -> tuple[dict[str, dict[str, list[float]]], dict[str, Any]]:
     """From the bag's /diagnostics: per node, each window's (sim time, latency p50/p99/max ms), and
     the stepper's missed steps so far at each window."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.serialization import deserialize_message
+
+    from hmr_runtime.timing import LATENCY_OF  # (the clock owner's per-node status names)
 
     from .recorder.bag import read_raw
 

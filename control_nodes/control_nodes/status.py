@@ -10,8 +10,12 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from lifecycle_msgs.msg import TransitionEvent
 
 from hmr_runtime import topics as T
+from hmr_runtime.auth import StatusVerifier
+from hmr_runtime.lifecycle import ACTIVE
+from hmr_runtime.timing import LATENCY_OF
 
 from .core.system_supervisor import (
     DEGRADED,
@@ -21,8 +25,6 @@ from .core.system_supervisor import (
     NORMAL,
     SystemSupervisor,
 )
-
-LATENCY_OF = ": latency of "  # (the clock owner's per-node statuses: "<owner>: latency of <node>", hmr_runtime.timing)
 
 
 def node_levels(
@@ -61,8 +63,6 @@ class NodeWatch:
       every node and no event is published: nothing to watch."""
 
     def __init__(self, node: Any, nodes: Iterable[str]) -> None:
-        from hmr_runtime.lifecycle import ACTIVE
-
         self.node = node
         self.nodes = [n for n in nodes if n]
         self._new: dict[str, float] = {}
@@ -73,13 +73,9 @@ class NodeWatch:
             return
         key = node.run_key
         if key is not None:
-            from hmr_runtime.auth import StatusVerifier
-
             self._check = StatusVerifier(key, T.DIAGNOSTICS.name).check
         if node.timing is not None:  # (real time; not GraphNode.subscription: its stamp is not this node's input)
             node.create_subscription(DiagnosticArray, T.DIAGNOSTICS.name, self.on_diagnostics, T.DATA_QOS)
-        from lifecycle_msgs.msg import TransitionEvent
-
         for n in self.nodes:
             node.create_subscription(
                 TransitionEvent, T.transition_event(n), lambda m, n=n: self.on_transition(n, m), T.LATCHED_QOS

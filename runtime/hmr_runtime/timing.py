@@ -32,6 +32,9 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 NODE_STATES = ("ok", "late", "lost", "silent")
 SILENT_AFTER_S, SILENT_AFTER_STEPS = 0.5, 10  # silent: owing an answer this long (wall), at least that many steps
 KEEP_STEPS = 1000  # the steps whose publication times the owner keeps
+LATENCY_OF = (
+    ": latency of "  # the owner's per-node status names: "<owner>: latency of <node>" (its readers split on it)
+)
 
 
 def distribution_ms(samples: list[float], deadline_s: float | None = None) -> dict[str, Any]:
@@ -188,7 +191,7 @@ class ChainTiming:
             else:
                 state, level, msg = "ok", OK, "answers within its step"
             values = {"topic": topic, "state": state, **_flat("latency", d), "steps": len(due), "unanswered": missing}
-            out.append(status(level, f"{owner}: latency of {node}", msg, values))
+            out.append(status(level, f"{owner}{LATENCY_OF}{node}", msg, values))
         return out
 
     def stats(self) -> dict[str, Any]:
