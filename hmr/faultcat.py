@@ -19,6 +19,7 @@ from hmr_runtime.node_faults import NODE_KINDS
 from hmr_runtime.topics import contract_for
 
 from . import inprocess, scenario
+from .launcher import DEADLINES_MISSED
 from .schema import ScenarioError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -44,18 +45,38 @@ class Outcome:
     target: str = ""  # a node fault's node
     recording_dropped: dict[str, Any] | None = None  # through the graph: topic -> published, not in the bag
     recording_complete: bool | None = None  # through the graph: every published message in the bag (None: in process)
+    setpoints_to_end: bool = True  # the allocator's setpoints came to the last step (not: its node faulted)
+    mode: str = "lockstep"
+    deadlines: str = ""  # real time: the run's deadlines not held (the launcher's reason), "" when held
 
 
 def _parts(message: str) -> list[str]:
     return message.split(": ", 1)[1].split("; ") if ": " in message else []
 
 
+def _grouped(parts: list[str]) -> str:
+    """The supervisor's findings joined, those that differ only in their node's name said once:
+    "node a silent: x; node b silent: x" -> "nodes a, b silent: x" (a hung node's downstream)."""
+    groups: dict[tuple[str, str], list[str]] = {}  # (what follows the name, that text) -> names
+    for p in parts:
+        words = p.split(" ", 2)
+        if len(words) == 3 and words[0] == "node":
+            name, colon = words[1].removesuffix(":"), ":" if words[1].endswith(":") else ""
+            groups.setdefault((colon + " " + words[2], ""), []).append(name)
+        else:
+            groups.setdefault(("", p), [])
+    return "; ".join(
+        text or ("node " if len(names) == 1 else "nodes ") + ", ".join(names) + rest
+        for (rest, text), names in groups.items()
+    )
+
+
 def _through_graph(
     sc: scenario.Scenario,
-) -> tuple[dict[str, list[Any]], str, dict[str, Any] | None, bool | None]:
+) -> tuple[dict[str, list[Any]], int, str, dict[str, Any] | None, bool | None]:
     """A scenario through the DDS graph (a node fault's: a process to kill): every recorded message
-    by topic, in order, why the run stopped ("" when it completed), the messages the recording
-    check found missing and whether the recording is complete (None, None: no summary)."""
+    by topic, in order, the launcher's exit code and its reason's first line ("" on 0), the messages
+    the recording check found missing and whether the recording is complete (None, None: no summary)."""
     import io
     import tempfile
 
@@ -76,7 +97,7 @@ def _through_graph(
             sent.setdefault(m.topic, []).append(deserialize_message(m.data, message_type(m.type)))
     rec = result.summary["recording"] if result.summary else None
     why = "" if result.exit_code == 0 else result.reason.splitlines()[0]
-    return sent, why, rec["dropped"] if rec else None, bool(rec["complete"]) if rec else None
+    return sent, result.exit_code, why, rec["dropped"] if rec else None, bool(rec["complete"]) if rec else None
 
 
 def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: bool = False) -> Outcome:
@@ -90,9 +111,9 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: boo
         raise ScenarioError(f"{path}: the catalogue runs Lee's loop (system line_tension or line_tension_ideal)")
     (fault,) = sc["faults"]
     start_ns = round(fault["t_s"] * 1e9)
-    stopped, dropped, recorded = "", None, None
+    code, why_not, dropped, recorded = 0, "", None, None
     if graph or fault["kind"] in NODE_KINDS:
-        sent, stopped, dropped, recorded = _through_graph(sc)
+        sent, code, why_not, dropped, recorded = _through_graph(sc)
     else:
         sent = inprocess.run_graph(sc)
     sign_ns, sign, fail_ns, why = None, "", None, ""
@@ -103,9 +124,9 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: boo
             continue
         other = [p for p in _parts(st.message) if not p.startswith(MOTION)]
         if sign_ns is None and other:
-            sign_ns, sign = ns, "; ".join(other)
+            sign_ns, sign = ns, _grouped(other)
         if fail_ns is None and st.message.startswith("fail_safe"):
-            fail_ns, why = ns, "; ".join(_parts(st.message))
+            fail_ns, why = ns, _grouped(_parts(st.message))
     # The valves close the step after a fail-safe status; a supervisor that died says nothing, and
     # then what is measured is the valves' and the allocator's own reaction, each on its own watch of
     # the lost supervisor (one may see it a step before another): the fail-safe is reached at the
@@ -144,6 +165,13 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: boo
     dt_ns = round(sc.dt_s * 1e9)
     plant = sent.get(T.PLANT_STATE.name, [])
     complete = len(plant) == sc.n_steps + 1 and stamp_ns(plant[-1].header.stamp) == sc.n_steps * dt_ns
+    # (a hung allocator publishes nothing more: its setpoints are not "at the pretension", they stop)
+    setpoints = sent.get(T.SETPOINTS.name, [])
+    to_end = bool(setpoints and plant) and stamp_ns(setpoints[-1].header.stamp) >= stamp_ns(plant[-1].header.stamp)
+    held = held and to_end
+    # the launcher's non-zero exit: a run stopped before its end, or (real time) its deadlines not held
+    stopped = why_not if why_not and not complete else ""
+    deadlines = why_not if code == DEADLINES_MISSED and complete else ""
     last_s = (stamp_ns(plant[-1].header.stamp) - start_ns) / 1e9 if plant else None
     return Outcome(
         path.stem,
@@ -161,6 +189,9 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: boo
         fault.get("target", "") if fault["kind"] in NODE_KINDS else "",
         dropped,
         recorded,
+        to_end,
+        sc["mode"],
+        deadlines,
     )
 
 
@@ -176,6 +207,8 @@ def table(outcomes: list[Outcome]) -> str:
             reaction = "none (the loop runs on)"
         elif o.valves_closed and o.pretension_held:
             reaction = "every valve closed and holding, the allocator at the pretension"
+        elif o.valves_closed and not o.setpoints_to_end and o.target:
+            reaction = f"every valve closed and holding; no setpoint after its {o.kind} (the {o.target})"
         else:
             reaction = "INCOMPLETE: " + ", ".join(
                 w for w, ok in (("valves", o.valves_closed), ("pretension", o.pretension_held)) if not ok
@@ -184,9 +217,12 @@ def table(outcomes: list[Outcome]) -> str:
             reaction = f"the run stops at {o.stopped_at_s:.2f} s: {o.stopped}"
         name = f"`{o.kind}`" + (f" of {o.target}" if o.target else "")
         name += "" if o.scenario == o.kind else f" ({o.scenario})"
+        name += " in real time" if o.mode == "realtime" else ""
         done = "yes" if o.complete else ("stopped, bag complete to there" if o.stopped else "NO")
         if o.recording_complete is not None:
             done += ", bag complete" if o.recording_complete else ", BAG INCOMPLETE"
+        if o.deadlines:
+            done += f"; {o.deadlines.split(': ', 1)[0]}"
         rows.append(f"| {name} | {o.start_s:g} s | {sign} | {fs} | {reaction} | {done} |")
     return "\n".join(rows)
 

@@ -108,3 +108,37 @@ def test_a_node_that_answers_nothing_is_silent_and_one_that_skips_steps_is_missi
     # a window without a step (the run has not started): nothing is missing
     c = ChainTiming(0.05, {SENSORS: "sensors"}, set())
     assert {st.level for st in c.statuses("plant", lost=set(), now=1.0)} == {DiagnosticStatus.OK}
+
+
+def test_a_node_that_starts_owing_is_said_at_the_step_not_at_the_next_status():
+    """Issue 11 item 5 (node_hang in real time): the owner publishes its statuses once a second;
+    a node that comes to owe a due step (late), then owes it for the silent time (silent), is
+    said at the step it happens (worse() true once for each, each time the status is published),
+    so the supervisors' detection does not wait up to a second on it."""
+    dt = 0.05
+    c = ChainTiming(dt, {SENSORS: "sensors", VALVE: "valve_a"}, {VALVE})
+    said: list[tuple[int, str]] = []
+    for k in range(40):
+        t = 10.0 + dt * k
+        c.published(k, t)
+        c.answered(SENSORS, k, t + 0.003)
+        if k < 10:  # valve_a hangs after answering step 9
+            c.answered(VALVE, k, t + 0.01)
+        now = t + dt + 0.001  # (the owner's check, after the step's deadline)
+        if c.worse(now) or k % 20 == 19:  # (the once-a-second status: every 20 steps)
+            st = {s.name: values(s)["state"] for s in c.statuses("plant", lost=set(), now=now)}
+            said.append((k, st["plant: latency of valve_a"]))
+    # late at the step its first owed answer came due (step 10, due at its deadline), silent when it had
+    # owed it for silent_after_s (0.5 s: 10 steps), and said at those steps; nothing else in between
+    assert said[:2] == [(10, "late"), (19, "silent")], said
+    assert not c.worse(10.0 + dt * 40) and all(s == "silent" for _, s in said[1:])
+    # it answers again; once a status has said so (ok), the next step it owes is said again at once
+    c.published(40, 12.0)
+    c.answered(SENSORS, 40, 12.003)
+    for k in range(41):
+        c.answered(VALVE, k, 12.01)
+    assert values(c.statuses("plant", lost=set(), now=12.02)[1])["state"] == "late"  # (the window's misses)
+    c.published(41, 12.05)
+    c.answered(SENSORS, 41, 12.053)
+    assert {values(s)["state"] for s in c.statuses("plant", lost=set(), now=12.06)} == {"ok"}
+    assert not c.worse(12.06) and c.worse(12.05 + dt + 0.001)

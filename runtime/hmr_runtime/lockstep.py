@@ -377,6 +377,8 @@ class Lockstep:
                     self.echo(f"STOPPED at step {k} (signal)")
                     return STOPPED
                 self.drop_lost(k)  # real time too: a lost valve driver's valve closes
+                if self.chain is not None and self.chain.worse(time.monotonic()):
+                    self.node.publish_diagnostics()  # (a node late or silent: said now, not at the next second)
                 n_late = late(t_ns)
                 self.deadline_misses += n_late
                 self.overruns += overrun

@@ -357,7 +357,7 @@ class GraphNode(Node):
         if diag_period > 0:
             self.timing = NodeTiming(float(self.get_parameter(DEADLINE_PARAM).value))
             self.publisher(DIAGNOSTICS.name, DiagnosticArray)
-            self.create_timer(diag_period, self._publish_diagnostics, clock=self._wall)
+            self.create_timer(diag_period, self.publish_diagnostics, clock=self._wall)
 
     def declare_params(self, params: ParamSpec) -> None:
         """Declare more required parameters (a node whose parameters depend on one of them, e.g. the
@@ -466,7 +466,7 @@ class GraphNode(Node):
 
         return publish
 
-    def _publish_diagnostics(self) -> None:
+    def publish_diagnostics(self) -> None:
         """Real time: this node's deadline statistics since the last, and its sources' (the stepper's)."""
         if self.timing is None or not self.ready:
             return

@@ -16,7 +16,10 @@ the window since the last one; the end-of-run stats the whole run: p50 / p99 / m
 latency status also counts its answers against the steps that came due (published a step period
 before) in the window: a due step unanswered is WARN; a node that has owed an answer for
 SILENT_AFTER_S (at least SILENT_AFTER_STEPS steps) of wall time with none since is silent - hung,
-or its answers lost on the way - (ERROR, as a node lost: its publisher gone)."""
+or its answers lost on the way - (ERROR, as a node lost: its publisher gone). A node whose state
+worsens between two statuses (ok -> late: it owes a step that came due; -> silent) does not wait
+for the next: worse() says so at the step it happens, and the owner publishes at once - a status a
+second apart would otherwise be what the supervisors' detection waits on."""
 
 from __future__ import annotations
 
@@ -134,11 +137,16 @@ class ChainTiming:
         self.answers: dict[str, set[int]] = {t: set() for t in nodes}  # the steps each answered (recent)
         self.last_answer: dict[str, int] = {t: -1 for t in nodes}  # the latest step each answered
         self.pending: list[int] = []  # steps published, not yet judged by a status (not yet due)
+        self.latest = -1  # the latest step published (those kept: latest - KEEP_STEPS + 1 .. latest)
+        self.reported: dict[str, int] = {
+            t: 0 for t in nodes
+        }  # each node's state in the last status (NODE_STATES index)
         # a node that owes the answer to a step published this long ago, with none since, is silent
         self.silent_after_s = max(SILENT_AFTER_S, SILENT_AFTER_STEPS * dt_s)
 
     def published(self, k: int, now: float) -> None:
         self.published_at[k] = now
+        self.latest = max(self.latest, k)
         self.pending.append(k)
         old = k - KEEP_STEPS  # (an answer that many steps late is lost anyway)
         self.published_at.pop(old, None)
@@ -154,11 +162,20 @@ class ChainTiming:
 
     def owed_since(self, topic: str) -> float | None:
         """When the step the node owes its next answer to was published (None: it owes none)."""
-        if not self.published_at:
-            return None
-        lo, hi = min(self.published_at), max(self.published_at)
-        k = max(self.last_answer[topic] + 1, lo)
-        return self.published_at[k] if k <= hi else None
+        k = max(self.last_answer[topic] + 1, self.latest - KEEP_STEPS + 1)
+        return self.published_at.get(k) if k <= self.latest else None
+
+    def _state_now(self, topic: str, now: float) -> int:
+        """The node's state from what it owes alone (NODE_STATES index; "lost" is the owner's word)."""
+        owed = self.owed_since(topic)
+        if owed is None or now - owed < self.dt_s:
+            return 0
+        return 3 if now - owed >= self.silent_after_s else 1
+
+    def worse(self, now: float) -> bool:
+        """Whether a node owes more now than its last status said (ok -> late, or -> silent): a
+        status is due at once. Each step, in the owner, O(nodes)."""
+        return any(self._state_now(t, now) > self.reported[t] for t in self.latency)
 
     def statuses(self, owner: str, lost: set[str], now: float | None = None) -> list[DiagnosticStatus]:
         """Each node's status at wall time `now`, over the steps that came due (published at least a
@@ -190,6 +207,7 @@ class ChainTiming:
                 state, level, msg = "late", WARN, ", ".join(words)
             else:
                 state, level, msg = "ok", OK, "answers within its step"
+            self.reported[topic] = max(NODE_STATES.index(state), self._state_now(topic, now))
             values = {"topic": topic, "state": state, **_flat("latency", d), "steps": len(due), "unanswered": missing}
             out.append(status(level, f"{owner}{LATENCY_OF}{node}", msg, values))
         return out

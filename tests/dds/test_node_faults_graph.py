@@ -3,7 +3,8 @@ a process to kill or hang: the line tension supervisor killed (SIGKILL) at 15 s 
 within two control periods, every valve then closed and holding, the allocator at the pretension,
 the run complete; the allocator hung at 15 s is named by the stepper with its topic and step
 within the lockstep timeout, the run stopped there, and the bag holds everything published up to
-it. (The in-process catalogue: tests/test_fault_catalogue.py.)"""
+it; in real time the same hang is late within three steps and silent within half a second and two
+steps, and every valve closes and holds. (The in-process catalogue: tests/test_fault_catalogue.py.)"""
 
 from __future__ import annotations
 
@@ -40,6 +41,35 @@ def test_a_hung_allocator_is_named_with_its_topic_and_step_and_the_bag_is_comple
     assert o.recording_dropped == {}, o  # (the recording check: nothing published is missing)
 
 
+def test_a_hung_allocator_in_real_time_is_silent_within_half_a_second_and_every_valve_closes_and_holds():
+    """The same hang in real time (the plant steps on the wall clock, as at a rig: nothing waits for
+    the hung node). The clock owner counts every node's answers against the steps that came due
+    (hmr_runtime.timing) and says a node's worsening at the step it happens: the allocator owes
+    step 300 from its publication; it is late when that step is due (a step on, said at the next
+    step's deadline) and silent when owed for silent_after_s; each said on /diagnostics at once and
+    judged by the supervisor at its next step. Its fail-safe: every valve closed and holding to the
+    end (the allocator itself publishes nothing more), the run complete, the bag complete; the
+    deadlines the hang made the run miss are said (exit 4, "real time not held")."""
+    from hmr_runtime.timing import ChainTiming
+
+    path = CATALOGUE / "node_hang.yaml"
+    sc = scenario.load(path, ["mode=realtime", "duration_s=20"])
+    dt, silent_s = sc.dt_s, ChainTiming(sc.dt_s, {}, set()).silent_after_s
+    o = faultcat.run_case(path, ["mode=realtime", "duration_s=20"], graph=True)
+    assert o.complete and not o.stopped and o.recording_complete and o.recording_dropped == {}, o
+    assert o.deadlines.startswith("real time not held"), o
+    # first sign: late - due a step after its publication (the owner's own step time after it),
+    # said at the next step's deadline, judged at the supervisor's next step: at most three steps
+    assert o.first_sign_s is not None and dt <= o.first_sign_s <= 3 * dt + 1e-9, o
+    assert "node allocator" in o.first_sign or "nodes allocator" in o.first_sign, o
+    # fail-safe: silent - said at the first step's deadline after silent_after_s, judged at the
+    # supervisor's next step
+    assert o.fail_safe_s is not None and silent_s <= o.fail_safe_s <= silent_s + 2 * dt + 1e-9, o
+    assert "allocator" in o.fail_safe_reason.split(" silent")[0] and "silent" in o.fail_safe_reason, o
+    assert o.valves_closed and not o.setpoints_to_end and not o.pretension_held, o
+    assert "no setpoint after its node_hang" in faultcat.table([o]), faultcat.table([o])
+
+
 @pytest.mark.parametrize("kind", ["message_loss", "message_delay", "topic_blackout"])
 def test_a_topic_fault_through_the_graph_is_the_in_process_run_bit_for_bit(kind):
     """A link fault (hmr_runtime.link_faults) is applied by each subscriber, from seeded draws: each
@@ -50,8 +80,8 @@ def test_a_topic_fault_through_the_graph_is_the_in_process_run_bit_for_bit(kind)
     from hmr_runtime import topics as T
 
     sc = scenario.load(CATALOGUE / f"{kind}.yaml", ["duration_s=17"])
-    graph, stopped, dropped, complete = faultcat._through_graph(sc)
-    assert stopped == "" and dropped == {} and complete, (stopped, dropped, complete)
+    graph, code, stopped, dropped, complete = faultcat._through_graph(sc)
+    assert code == 0 and stopped == "" and dropped == {} and complete, (stopped, dropped, complete)
     here = inprocess.run_graph(sc)
 
     def content(m):  # (the graph's hmr_msgs are signed, the in-process run's not: all but the signature)
