@@ -16,7 +16,8 @@ import re
 import signal
 import sys
 import threading
-from collections.abc import Iterable
+import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -303,7 +304,6 @@ def play(
 
 
 def _wait_for_subscribers(pubs: dict[str, Any], sel: Selection, wait_for: list[str], timeout_s: float) -> None:
-    import time
 
     by_name = {sel.name(t): p for t, p in pubs.items()}
     for topic in wait_for:
@@ -367,13 +367,22 @@ def _spin(executor: Any, done: threading.Event) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
-def _clock(pub: Any, ctl: PlaybackControl, hz: float, done: threading.Event) -> None:
+def _clock(pub: Any, ctl: PlaybackControl, hz: float, done: Any, now: Callable[[], float] = time.monotonic) -> None:
+    """--clock HZ: /clock from the playback time, tick i at t0 + i / HZ (a fixed schedule: the
+    publishing's own time does not slow the rate; a tick the thread was too late for is skipped,
+    not made up in a burst). done: its wait(timeout) returns True to stop."""
     from rosgraph_msgs.msg import Clock
 
     from hmr_runtime.node import to_stamp
 
-    while not done.wait(1.0 / hz):
+    period = 1.0 / hz
+    due = now() + period
+    while not done.wait(max(0.0, due - now())):
         pub.publish(Clock(clock=to_stamp(ctl.time_ns())))
+        due += period
+        behind = now() - due
+        if behind > 0:
+            due += math.ceil(behind / period) * period
 
 
 def _foreground_terminal() -> bool:

@@ -184,3 +184,41 @@ def test_the_rate_is_bounded():
     ctl, wall = control()
     assert not ctl.set_rate(1e300) and ctl.get_rate() == 1.0
     assert ctl.set_rate(1e6)
+
+
+def test_the_clock_ticks_at_its_rate_on_a_fixed_schedule_and_skips_what_it_was_late_for():
+    """--clock HZ (issue 11 item 7): tick i at t0 + i / HZ on the (fake) wall clock - the time the
+    publishing and the wake-up take does not slow it (waiting 1/HZ after each publication did:
+    2.3 ms a tick here, 115 ms over 50 ticks); after a stall the ticks missed are skipped, not made
+    up in a burst; each tick publishes the playback time."""
+    from hmr.player import _clock
+
+    ctl, wall = control()
+    sent: list[tuple[float, int]] = []
+
+    class Pub:
+        def publish(self, msg):
+            assert msg.clock.sec * S + msg.clock.nanosec == ctl.time_ns()  # (the playback time, now)
+            sent.append((wall.t, ctl.time_ns()))
+            wall.t += 0.002  # (each publication takes 2 ms)
+
+    class Done:
+        def wait(self, timeout):
+            wall.t += timeout + 0.0003  # (each wake-up 0.3 ms late)
+            if len(sent) == 20:
+                wall.t += 0.5  # (a stall of half a second)
+            return len(sent) >= 60
+
+    t0 = wall.t
+    _clock(Pub(), ctl, 50.0, Done(), now=wall)
+    times = [t for t, _ in sent]
+    assert len(sent) == 60
+    for i, t in enumerate(times[:20]):  # (on schedule: the wake-up's lateness only, never accumulated)
+        assert t - (t0 + (i + 1) / 50.0) == pytest.approx(0.0003, abs=1e-9)
+    gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    assert min(gaps) >= 0.02 - 1e-9  # (after the stall: no burst)
+    assert 0.5 <= gaps[19] < 0.5 + 2 * 0.02  # (the stall; the next tick on the schedule again)
+    for t in times[21:]:
+        k = round((t - t0 - 0.0003) * 50.0)
+        assert t - (t0 + k / 50.0) == pytest.approx(0.0003, abs=1e-9)
+    assert all(b > a for (_, a), (_, b) in zip(sent, sent[1:], strict=False))  # (playing: it runs on)

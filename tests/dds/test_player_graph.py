@@ -161,3 +161,60 @@ def test_recorded_qos_duration_and_keys(bag, domain):
     first = min(m.log_time_ns for m in read_raw(bag))
     n = sum(1 for m in read_raw(bag) if m.log_time_ns <= first + 10**9)
     assert f"played {n} messages" in out  # --playback-duration 1: the first second of the bag
+
+
+def test_every_key_in_a_terminal_does_what_its_help_says(bag, domain):
+    """The player's keys (KEYS_HELP), typed into its terminal (a pty as its stdin): s and -> each
+    release one message while paused, up/down the rate x1.1 and back, space resumes, q stops the
+    playback before the bag's end - each seen from outside (a subscriber, the services)."""
+    from nav_msgs.msg import Odometry
+
+    from hmr.player import KEYS_HELP
+
+    domain_id, node, ex = domain
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
+    got = []
+    node.create_subscription(Odometry, T.RELATIVE_MOTION.name, lambda m: got.append(stamp_ns(m.header.stamp)), qos)
+    recorded = [
+        stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp)
+        for m in read_raw(bag, {T.RELATIVE_MOTION.name})
+    ]
+    master, slave = pty.openpty()
+    # (a quarter of real time: the 4 s bag would take 16 s, so q stops it well before its end)
+    p = player(bag, domain_id, "--start-paused", "--rate", "0.25", "--topics", T.RELATIVE_MOTION.name,
+               "--wait-for", T.RELATIVE_MOTION.name, "--delay", "0", stdin=slave)  # fmt: skip
+    os.close(slave)
+
+    def spin_until(cond, what):
+        wait_for(lambda: ex.spin_once(timeout_sec=0.05) or cond(), 30, what)
+
+    try:
+        import termios
+
+        wait_for(lambda: not termios.tcgetattr(master)[3] & termios.ICANON, 30, "the player's keys")
+        wait_for(lambda: call(node, ex, "is_paused").paused, 30, "paused")
+        os.write(master, b"s")
+        spin_until(lambda: len(got) == 1, "the message s released")
+        os.write(master, b"\x1b[C")  # (right arrow)
+        spin_until(lambda: len(got) == 2, "the message -> released")
+        assert call(node, ex, "is_paused").paused and got == recorded[:2]
+        os.write(master, b"\x1b[A")  # (up arrow)
+        spin_until(lambda: call(node, ex, "get_rate").rate == pytest.approx(0.275), "the rate up")
+        os.write(master, b"\x1b[B")  # (down arrow)
+        spin_until(lambda: call(node, ex, "get_rate").rate == pytest.approx(0.25), "the rate down")
+        os.write(master, b" ")
+        spin_until(lambda: not call(node, ex, "is_paused").paused, "resumed")
+        spin_until(lambda: len(got) >= 4, "messages played on")  # (10 Hz at a quarter: one every 0.4 s)
+        os.write(master, b"q")
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            stop_group(p)
+        os.close(master)
+    assert p.returncode == 0, err
+    assert KEYS_HELP in out and "rate 0.275" in out and "rate 0.25" in out and "playing" in out
+    t_end = time.monotonic() + 1.0
+    while time.monotonic() < t_end:
+        ex.spin_once(timeout_sec=0.05)
+    assert 4 <= len(got) < len(recorded) and got == recorded[: len(got)]  # stopped before the end, in order
+    assert f"played {len(got)} messages on 1 topics" in out
