@@ -607,14 +607,16 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "play",
         help="publish a bag's topics again (with /clock from the bag, each topic with its recorded QoS); "
-        "pause/resume/step/seek/rate by services (/player/...) and keys",
+        "pause/resume/step/seek/rate by services (/rosbag2_player/..., rosbag2_interfaces) and keys",
     )
     p.add_argument("bag")
     p.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
     p.add_argument("--loop", action="store_true")
     p.add_argument("--start", type=float, default=0.0, help="start offset into the bag [s]")
     p.add_argument("--playback-duration", type=float, metavar="S", help="play only this much bag time [s]")
-    p.add_argument("--start-paused", action="store_true", help="start paused (resume: space, or /player/resume)")
+    p.add_argument(
+        "--start-paused", action="store_true", help="start paused (resume: space, or /rosbag2_player/resume)"
+    )
     p.add_argument("--topics", nargs="*", help="only these topics")
     p.add_argument("--topics-regex", metavar="REGEX", help="only topics matching REGEX (re.search)")
     p.add_argument("--exclude", action="append", metavar="REGEX", help="not topics matching REGEX (repeatable)")

@@ -1,5 +1,5 @@
 """The player's clock and controls (pure, thread-safe; no ROS): when each message of a bag is due,
-and pause / resume / play next / seek / rate, as rosbag2's player has them.
+and pause / resume / play next / burst / seek / rate / stop, as rosbag2's player has them.
 
 Playback time runs at `rate` times the wall clock from an anchor (a bag time and the wall time it
 was set at) and stands still while paused. A message is due when playback time reaches its log
@@ -35,6 +35,7 @@ class PlaybackControl:
         self._anchor_bag = int(start_ns)
         self._anchor_wall = now()
         self._steps = 0  # play-next grants not yet used
+        self._taken = 0  # grants used (messages released while paused)
         self._seek: int | None = None
         self._stopped = False
         self._finished = False  # no message left to play
@@ -83,6 +84,25 @@ class PlaybackControl:
             self._cv.notify_all()
             return True
 
+    def burst(self, n: int, timeout_s: float | None = None) -> int:
+        """While paused: release the next n messages (0: every one left) as fast as the player
+        publishes them, and wait until they are out; how many went out (rosbag2's Burst: 0 if
+        not paused). Ends early on a stop, a seek or the bag's end."""
+        with self._cv:
+            if not self._paused or self._finished or n < 0:
+                return 0
+            taken0 = self._taken
+            self._steps += n if n > 0 else 2**62
+            self._cv.notify_all()
+            self._cv.wait_for(
+                lambda: (
+                    self._steps == 0 or self._stopped or self._finished or self._seek is not None or not self._paused
+                ),
+                timeout_s,
+            )
+            self._steps = 0
+            return self._taken - taken0
+
     def seek(self, t_ns: int) -> bool:
         """Go on from bag time t_ns (False, and nothing changes, outside the bag's bounds)."""
         with self._cv:
@@ -113,6 +133,7 @@ class PlaybackControl:
         """The player has played its last message."""
         with self._cv:
             self._finished = True
+            self._cv.notify_all()
 
     def stop(self) -> None:
         with self._cv:
@@ -142,7 +163,9 @@ class PlaybackControl:
                 if self._paused:
                     if self._steps > 0:
                         self._steps -= 1
+                        self._taken += 1
                         self._anchor_bag = max(self._anchor_bag, log_ns)
+                        self._cv.notify_all()  # (a burst waits for its last grant to be taken)
                         return PLAY
                     self._cv.wait(max_wait_s)
                     continue

@@ -3,10 +3,11 @@ from the bag - so a recorded run can drive the control nodes, a plot tool or a H
 
 As rosbag2's player: each topic is published with the QoS its recorder saw offered (a latched
 topic latched again), topics are chosen by name or regex and left out by regex, remapped, and the
-playback can start paused, be paused, resumed, stepped one message, sought and sped up - from
-services (`/player/pause`, ... with hmr_msgs/srv types shaped as rosbag2_interfaces') and from the
-keys of the terminal it runs in. `--clock HZ` publishes /clock from the playback time instead of
-the bag's own. The timing and controls are hmr.playback (pure, tested in process)."""
+playback can start paused, be paused, resumed, stepped one message, burst, sought, sped up and
+stopped - from services (`/rosbag2_player/pause`, ... with rosbag2_interfaces' types: vendored in
+msgs/rosbag2_interfaces) and from the keys of the terminal it runs in. `--clock HZ` publishes
+/clock from the playback time instead of the bag's own. The timing and controls are
+hmr.playback (pure, tested in process)."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ from hmr_runtime.dds import DomainLease, ros_environment
 from .playback import PLAY, SEEK, STOP, PlaybackControl, check_rate
 from .recorder.bag import check_readable, mcap_path, read_raw
 
-NODE = "player"
+NODE = "rosbag2_player"  # (rosbag2's player's name: its services /rosbag2_player/pause, ...)
 SERVICES = ("pause", "resume", "toggle_paused", "is_paused", "play_next", "seek", "set_rate", "get_rate")
 KEYS_HELP = "keys: space pause/resume, s or -> play next, up/down rate x1.1 / /1.1, q stop"
 MIN_DEPTH = 200  # a recorded KEEP_LAST depth of 1 would drop messages a late reader has not taken yet
@@ -317,8 +318,9 @@ def _wait_for_subscribers(pubs: dict[str, Any], sel: Selection, wait_for: list[s
 
 
 def _services(node: Any, ctl: PlaybackControl) -> None:
-    """~/pause, ~/resume, ... (hmr_msgs/srv: the requests and responses of rosbag2_interfaces')."""
-    from hmr_msgs import srv
+    """~/pause, ~/resume, ... with rosbag2_interfaces' types (msgs/rosbag2_interfaces: vendored,
+    rosbag2's .srv files verbatim), as rosbag2's player offers them."""
+    from rosbag2_interfaces import srv
 
     from hmr_runtime.node import stamp_ns
 
@@ -349,6 +351,10 @@ def _services(node: Any, ctl: PlaybackControl) -> None:
         resp.rate = ctl.get_rate()
         return resp
 
+    def burst(req: Any, resp: Any) -> Any:
+        resp.actually_burst = ctl.burst(int(req.num_messages))  # (waits until they are out, as rosbag2's)
+        return resp
+
     for name, typ, cb in (
         ("pause", srv.Pause, simple(ctl.pause)),
         ("resume", srv.Resume, simple(ctl.resume)),
@@ -358,6 +364,8 @@ def _services(node: Any, ctl: PlaybackControl) -> None:
         ("seek", srv.Seek, seek),
         ("set_rate", srv.SetRate, set_rate),
         ("get_rate", srv.GetRate, get_rate),
+        ("burst", srv.Burst, burst),
+        ("stop", srv.Stop, simple(ctl.stop)),
     ):
         node.create_service(typ, f"~/{name}", cb)
 

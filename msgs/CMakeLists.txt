@@ -21,15 +21,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ClampCommand.msg"
   "msg/MotionEstimate.msg"
   "msg/PlantState.msg"
-  # hmr play's services (the same requests and responses as rosbag2_interfaces')
-  "srv/Pause.srv"
-  "srv/Resume.srv"
-  "srv/TogglePaused.srv"
-  "srv/IsPaused.srv"
-  "srv/PlayNext.srv"
-  "srv/Seek.srv"
-  "srv/SetRate.srv"
-  "srv/GetRate.srv"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -58,8 +58,11 @@ def test_colcon_sees_every_package_of_the_graph_with_its_dependencies():
     r = run(str(BIN / "colcon"), "--log-base", os.devnull, "list", "--base-paths", "ros_ws/src")
     assert r.returncode == 0, r.stderr[-2000:]
     found = {line.split("\t")[0]: line.split("\t")[-1] for line in r.stdout.splitlines() if line.strip()}
+    # (each once: msgs/rosbag2_interfaces, vendored inside msgs/, is found by its own link only)
+    assert sorted(line.split("\t")[0] for line in r.stdout.splitlines() if line.strip()) == sorted(found)
     assert found == {
         "hmr_msgs": "(ros.ament_cmake)",
+        "rosbag2_interfaces": "(ros.ament_cmake)",
         "hmr_runtime": "(ros.ament_python)",
         "sim_nodes": "(ros.ament_python)",
         "control_nodes": "(ros.ament_python)",

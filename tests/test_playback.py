@@ -222,3 +222,28 @@ def test_the_clock_ticks_at_its_rate_on_a_fixed_schedule_and_skips_what_it_was_l
         k = round((t - t0 - 0.0003) * 50.0)
         assert t - (t0 + k / 50.0) == pytest.approx(0.0003, abs=1e-9)
     assert all(b > a for (_, a), (_, b) in zip(sent, sent[1:], strict=False))  # (playing: it runs on)
+
+
+def test_burst_releases_that_many_while_paused_and_says_how_many_went_out():
+    """rosbag2's Burst: paused, the next n grants (0: all that are left) taken as fast as the player
+    asks, burst() answering once they are out with how many; not paused: 0, nothing released; the
+    bag's end (finished) before n: the number that went out."""
+    ctl, wall = control(paused=True)
+    out = []
+
+    def player(n_msgs):
+        for k in range(n_msgs):
+            if ctl.wait_due(k * S // 10) != PLAY:
+                return
+            out.append(k)
+        ctl.finished()
+
+    t = threading.Thread(target=player, args=(8,))
+    t.start()
+    assert ctl.burst(3, timeout_s=10) == 3
+    assert ctl.is_paused() and wall.t == 100.0  # (no wall time needed: they go as fast as they are taken)
+    assert ctl.burst(0, timeout_s=10) == 5  # (all that are left: the bag's end says when)
+    t.join(10)
+    assert out == list(range(8))
+    ctl, _ = control()
+    assert ctl.burst(3, timeout_s=0.1) == 0  # (playing: not a burst)

@@ -2,7 +2,7 @@
 # Installs everything the project needs into .venv/ (idempotent: skips what is already done).
 #   1. a Python 3.11 venv with the pinned packages of requirements.lock (ROS 2 Kilted wheels, numpy, ...)
 #   2. mends the ROS wheels' exported CMake files (they name the wheel builder's Python paths)
-#   3. builds msgs/ (hmr_msgs) with colcon, merged into the venv prefix so no sourcing is needed
+#   3. builds msgs/ (hmr_msgs, and the vendored rosbag2_interfaces: the player's services) with colcon, merged into the venv prefix so no sourcing is needed
 #   4. installs hmr_runtime, sim_nodes, control_nodes and the hmr CLI as editable packages
 #   5. pins OpenBLAS's kernel and numpy's SIMD loops (bit for bit the same on every x86_64 AVX2 host)
 set -euo pipefail
@@ -40,14 +40,18 @@ NPI=$("$VENV/bin/python" -c "import numpy; print(numpy.get_include())")
 # The colcon workspace: every package of the graph (`colcon list --base-paths ros_ws/src` shows them).
 mkdir -p ros_ws/src ros_ws/build
 for p in msgs runtime sim_nodes control_nodes; do ln -sfn "../../$p" "ros_ws/src/$p"; done
+ln -sfn ../../msgs/rosbag2_interfaces ros_ws/src/rosbag2_interfaces  # (vendored: the player's services)
 
-want=$(stamp msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg msgs/srv/*.srv)
+want=$(stamp msgs/package.xml msgs/CMakeLists.txt msgs/msg/*.msg msgs/rosbag2_interfaces/package.xml \
+  msgs/rosbag2_interfaces/CMakeLists.txt msgs/rosbag2_interfaces/srv/*.srv)
 if [ "$(cat "$VENV/.hmr-msgs" 2>/dev/null)" != "$want" ]; then
-  echo "bootstrap: building msgs/ (hmr_msgs) with colcon"
+  echo "bootstrap: building msgs/ (hmr_msgs, rosbag2_interfaces) with colcon"
   (
     cd ros_ws
     export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
-    "$VENV/bin/colcon" --log-base build/log build --base-paths src --packages-select hmr_msgs --build-base build \
+    # (from scratch: a build directory of other interface files keeps generated code of the old ones)
+    rm -rf build/hmr_msgs build/rosbag2_interfaces "$VENV"/lib/python3.11/site-packages/hmr_msgs
+    "$VENV/bin/colcon" --log-base build/log build --base-paths src --packages-select hmr_msgs rosbag2_interfaces --build-base build \
       --install-base "$VENV" --merge-install \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
       > build/colcon.log 2>&1 || { tail -40 build/colcon.log >&2; echo "bootstrap: colcon build failed (ros_ws/build/colcon.log)" >&2; exit 1; }
@@ -73,5 +77,5 @@ fi
 SITE=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
 echo 'import os; _f = set(open("/proc/cpuinfo").read().split()) if os.path.isfile("/proc/cpuinfo") else set(); ("avx2" in _f and "fma" in _f) and os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell"); "avx512f" in _f and os.environ.setdefault("NPY_DISABLE_CPU_FEATURES", "X86_V4 AVX512_ICL AVX512_SPR"); del _f' \
   > "$SITE/hmr_blas_kernel.pth"
-"$VENV/bin/python" -c "import rclpy, hmr_msgs.msg, hmr_runtime, sim_nodes, control_nodes, hmr" \
+"$VENV/bin/python" -c "import rclpy, hmr_msgs.msg, rosbag2_interfaces.srv, hmr_runtime, sim_nodes, control_nodes, hmr" \
   || { echo "bootstrap: import check failed" >&2; exit 1; }

@@ -68,12 +68,13 @@ def player(bag, domain_id, *args, stdin=subprocess.DEVNULL):
 
 
 def call(node, ex, name, req=None, timeout=30):
-    from hmr_msgs import srv
+    from rosbag2_interfaces import srv
 
     typ = {"is_paused": srv.IsPaused, "play_next": srv.PlayNext, "seek": srv.Seek, "set_rate": srv.SetRate,
-           "get_rate": srv.GetRate, "resume": srv.Resume, "pause": srv.Pause}[name]  # fmt: skip
-    cli = node.create_client(typ, f"/player/{name}")
-    assert cli.wait_for_service(timeout_sec=timeout), f"/player/{name} not offered"
+           "get_rate": srv.GetRate, "resume": srv.Resume, "pause": srv.Pause, "burst": srv.Burst,
+           "stop": srv.Stop}[name]  # fmt: skip
+    cli = node.create_client(typ, f"/rosbag2_player/{name}")  # (rosbag2's player's node name and types)
+    assert cli.wait_for_service(timeout_sec=timeout), f"/rosbag2_player/{name} not offered"
     fut = cli.call_async(req or typ.Request())
     ex.spin_until_future_complete(fut, timeout_sec=timeout)
     assert fut.done(), name
@@ -81,8 +82,8 @@ def call(node, ex, name, req=None, timeout=30):
 
 
 def test_paused_playback_is_driven_by_its_services(bag, domain):
-    from hmr_msgs import srv
     from nav_msgs.msg import Odometry
+    from rosbag2_interfaces import srv
     from rosgraph_msgs.msg import Clock
 
     domain_id, node, ex = domain
@@ -139,7 +140,7 @@ def test_recorded_qos_duration_and_keys(bag, domain):
     try:
         # the latched topic is offered latched again, the others as recorded (reliable, volatile)
         def offered(topic):
-            return [i.qos_profile for i in node.get_publishers_info_by_topic(topic) if i.node_name == "player"]
+            return [i.qos_profile for i in node.get_publishers_info_by_topic(topic) if i.node_name == "rosbag2_player"]
 
         wait_for(lambda: offered(T.READY.name) and offered(T.RELATIVE_MOTION.name), 30, "the player's publishers")
         assert offered(T.READY.name)[0].durability == DurabilityPolicy.TRANSIENT_LOCAL
@@ -218,3 +219,32 @@ def test_every_key_in_a_terminal_does_what_its_help_says(bag, domain):
         ex.spin_once(timeout_sec=0.05)
     assert 4 <= len(got) < len(recorded) and got == recorded[: len(got)]  # stopped before the end, in order
     assert f"played {len(got)} messages on 1 topics" in out
+
+
+def test_burst_releases_that_many_and_stop_ends_the_playback(bag, domain):
+    """rosbag2's Burst (paused: the next N messages as fast as they go, answered once out, with how
+    many) and Stop (the playback ends there, the player exits 0)."""
+    from nav_msgs.msg import Odometry
+    from rosbag2_interfaces import srv
+
+    domain_id, node, ex = domain
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
+    got = []
+    node.create_subscription(Odometry, T.RELATIVE_MOTION.name, lambda m: got.append(stamp_ns(m.header.stamp)), qos)
+    recorded = [
+        stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp)
+        for m in read_raw(bag, {T.RELATIVE_MOTION.name})
+    ]
+    p = player(bag, domain_id, "--start-paused", "--topics", T.RELATIVE_MOTION.name,
+               "--wait-for", T.RELATIVE_MOTION.name, "--delay", "0", "--no-keys")  # fmt: skip
+    try:
+        assert call(node, ex, "burst", srv.Burst.Request(num_messages=3)).actually_burst == 3
+        wait_for(lambda: ex.spin_once(timeout_sec=0.05) or len(got) == 3, 30, "the three burst")
+        assert call(node, ex, "is_paused").paused and got == recorded[:3]
+        call(node, ex, "stop")
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            stop_group(p)
+    assert p.returncode == 0, err
+    assert "played 3 messages on 1 topics" in out and len(recorded) > 3
