@@ -2,7 +2,9 @@
 --mode realtime on the wall clock, at each exchange rate, for --duration seconds, through `hmr run`.
 From each run's summary (hmr_runtime.timing, measured by the plant on one clock): the latency from
 the plant publishing a step's state to each valve's state for that step coming back (sensor sample ->
-estimator -> allocator -> actuator controller -> valve), p50 / p99 / max; the answers later than a
+estimator -> allocator -> actuator controller -> valve), p50 / p99 / max; to each valve command
+(the actuator controllers' answers: sensor sample -> valve command, the issue's measure), the worst
+actuator's; the answers later than a
 step; the steps that missed their deadline; and the node with the most processing of its own
 (p99 of its callback's start -> its output).
 
@@ -54,6 +56,11 @@ def run(rate: float, duration: float, out: Path) -> dict:
         "late_inputs": rt["late_inputs"],
         "overruns": rt["overruns"],
         "state_to_valve_ms": rt["input_latency_ms"],
+        # sensor sample -> valve command: each actuator controller's answer (its valve command)
+        "sample_to_command_ms": max(
+            (d for n, d in rt["latency_ms"].items() if n.startswith("actuator_") and d.get("n")),
+            key=lambda d: d["p99"],
+        ),
         "most_processing": {"node": worst[0], **worst[1]},
     }
 
@@ -71,13 +78,15 @@ def main() -> int:
             print(f"running {SCENARIO.name} in real time at {rate:g} Hz for {args.duration:g} s ...", flush=True)
             rows.append(run(rate, args.duration, Path(tmp)))
     head = f"{'rate':>6} {'steps':>7} {'missed':>8} {'state -> valve latency [ms]':>30} {'> 1 step':>9}"
-    print(f"\n{head}  most processing (p99)")
+    print(f"\n{head}  {'sample -> valve command [ms]':>30}  most processing (p99)")
     for r in rows:
         d = r["state_to_valve_ms"]
+        c = r["sample_to_command_ms"]
         s = r["most_processing"]
         print(
             f"{r['rate_hz']:>4g}Hz {r['steps']:>7} {100 * r['missed_fraction']:>7.2f}% "
             f"  p50 {d['p50']:>6.2f}  p99 {d['p99']:>7.2f}  max {d['max']:>7.1f} {d['over_deadline']:>9}  "
+            f"  p50 {c['p50']:>6.2f}  p99 {c['p99']:>7.2f}  max {c['max']:>7.1f}  "
             f"{s['node']} {s['p99']:.2f} ms"
         )
     (out_dir / "realtime_latency.json").write_text(json.dumps(rows, indent=1))

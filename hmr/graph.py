@@ -15,10 +15,12 @@ from hmr_runtime.topics import (
     ACTUATOR_STATES,
     CLOCK,
     DAMPER_STATES,
+    DIAGNOSTICS,
     ESTIMATE,
     ESTIMATOR_STATE,
     EXCITATION,
     FAULT_MARKERS,
+    HIL_DRIVER_KINDS,
     LINE_STATES,
     LOCKSTEP_FAULT,
     LOCKSTEP_PROGRESS,
@@ -27,6 +29,8 @@ from hmr_runtime.topics import (
     PLANT_STATE,
     RELATIVE_MOTION,
     Topic,
+    contract_for,
+    kind_of,
 )
 from sim_nodes.models.excitation import DESIGN_SEA, jonswap_force_per_wave_amplitude
 from sim_nodes.models.faults import PLANT_KINDS
@@ -34,6 +38,7 @@ from sim_nodes.models.faults import PLANT_KINDS
 from . import safeyaml
 from .faults import faults_json, markers_json
 from .schema import (
+    AUTO,
     Entry,
     ScenarioError,
     choice,
@@ -144,10 +149,12 @@ SCHEMA: dict[str, Entry] = {
     ),
     "qos.best_effort_topics": (
         topic_names(),
-        [],
+        AUTO,
         "topics whose subscriptions (and the recorder's) take best effort, so a hardware driver's "
         "best-effort writer (sensor-data QoS) matches them as well as the simulator's reliable one; "
-        "in lockstep a sample lost on one stalls the step until lockstep.timeout_s names it",
+        "auto: in --mode realtime the HIL boundary (what the sensors and valve drivers publish: the "
+        "position, the load cells, each valve's state), in lockstep none (a sample lost on one stalls "
+        "the step until lockstep.timeout_s names it); [] none",
     ),
     "lockstep.timeout_s": (
         number(0.0, 3600.0, lo_open=True),
@@ -330,6 +337,20 @@ def node_specs(sc: Scenario) -> list[NodeSpec]:
                 {"max_age_ns": max_age_ns(sc.dt_s), "seed": v["seed"], "faults": mine}
             )
     return specs
+
+
+def best_effort_topics(sc: Scenario, specs: list[NodeSpec]) -> list[str]:
+    """qos.best_effort_topics as the run takes it: a list as given; auto - in real time the HIL
+    boundary, every topic the graph's hardware-driver stand-ins publish (HIL_DRIVER_KINDS), so a
+    rig's driver publishing them with sensor-data QoS is read as the simulator's is; in lockstep
+    none (a lost sample would stall its step)."""
+    v = sc["qos.best_effort_topics"]
+    if v != AUTO:
+        return list(v)
+    if sc["mode"] != "realtime":
+        return []
+    return sorted({t for s in specs if kind_of(s.name) in HIL_DRIVER_KINDS for t, _ in s.publishes if
+                   t != DIAGNOSTICS.name and not contract_for(t).latched})  # fmt: skip
 
 
 def link_topics(specs: list[NodeSpec]) -> set[str]:

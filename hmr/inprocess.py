@@ -20,7 +20,7 @@ from hmr_runtime.memory import MemoryBus, node_class
 from hmr_runtime.node import peer_params, stamp_ns
 from hmr_runtime.node_faults import NODE_KINDS
 
-from .graph import close_barrier, expected_peers, node_specs
+from .graph import close_barrier, expected_peers, node_specs, override_params
 from .scenario import Scenario
 from .schema import ScenarioError
 
@@ -65,18 +65,20 @@ def run(sc: Scenario) -> InProcessResult:
     return cols.result()
 
 
-def run_graph(sc: Scenario) -> dict[str, list[Any]]:
-    """Run the scenario's graph in this process; every message published, by topic, in order."""
+def run_graph(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> dict[str, list[Any]]:
+    """Run the scenario's graph in this process; every message published, by topic, in order.
+    overrides: NODE.KEY=VALUE, as `hmr run --param` gives them (hmr.graph.override_params)."""
     bus = MemoryBus()
-    _run(sc, bus)
+    _run(sc, bus, overrides)
     return bus.sent
 
 
-def _run(sc: Scenario, bus: MemoryBus) -> None:
+def _run(sc: Scenario, bus: MemoryBus, overrides: list[str] | tuple[str, ...] = ()) -> None:
     crash = [f["kind"] for f in sc["faults"] if f["kind"] in NODE_KINDS]
     if crash:  # (a node that dies or hangs needs a process of its own)
         raise ScenarioError(f"faults: {', '.join(crash)} act on a node's process: through the DDS graph (hmr run)")
     specs = node_specs(sc)
+    override_params(specs, overrides)
     close_barrier(specs)
     peers = expected_peers(specs, recorder=False)
     faults: list[DiagnosticStatus] = []

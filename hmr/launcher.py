@@ -35,7 +35,7 @@ from hmr_runtime.topics import (
 )
 
 from . import summary as summary_mod
-from .graph import NodeSpec, close_barrier, expected_peers, node_specs, override_params
+from .graph import NodeSpec, best_effort_topics, close_barrier, expected_peers, node_specs, override_params
 from .monitor import Report, RunMonitor, fault_of
 from .recorder.bag import BagError, BagWriter
 from .scenario import Scenario
@@ -244,6 +244,7 @@ class Launcher:
             lambda bag, wall: summary_mod.compute(bag, sc, wall_s=wall, stats_dir=bag / "stats")
         )
         self.owner = "plant"  # the clock owner's node name (specs[0])
+        self.best_effort: list[str] = []
         self.bag_dir = bag_dir
         self.quiet = quiet
         self.out = progress_stream
@@ -270,7 +271,7 @@ class Launcher:
             params,
             self.key_file,
             deadline_s=self.sc.dt_s if realtime else 0.0,
-            best_effort=self.sc["qos.best_effort_topics"],
+            best_effort=self.best_effort,
             namespace=self.namespace,
         )
         log = self.bag_dir / "logs" / f"{spec.name}.log"
@@ -367,6 +368,7 @@ class Launcher:
         self.key_file = auth.create_key_file(key)
         specs, peers = graph_with_recorder(self.sc, self.bag_dir, self.specs, self.params, self.foxglove_port)
         self.owner = specs[0].name
+        self.best_effort = best_effort_topics(self.sc, specs)  # (qos.best_effort_topics; auto resolved)
         self.fail_safe_nodes = {s.name for s in specs if s.fail_safe_on_loss}
         # the run's DDS profile: its participants' lease outlasts the lockstep timeout (hmr_runtime.dds)
         profile = profile_with_lease(

@@ -129,7 +129,7 @@ class Armer:
     one. An answer not in within ARM_RETRY_S is asked again, by ~/get_state first: a ROS 2 service
     can take a request before its reply has matched the client (Fast DDS then drops the reply,
     "failed to send response (timeout)"), and the transition may have happened all the same. A
-    refusal counts only once get_state confirms the node stayed where it was."""
+    refusal counts only once get_state confirms the node is not where the transition leads."""
 
     def __init__(self, node: Any, names: tuple[str, ...], namespace: str) -> None:
         from lifecycle_msgs.srv import ChangeState, GetState
@@ -182,8 +182,8 @@ class Armer:
                 return None
             if n in self.refused:
                 what, was = self.refused.pop(n)
-                if now == was:
-                    return f"{n} refused the lifecycle transition {what!r} (its state stayed {now!r})"
+                if now != ARM_GOAL[what]:  # (stayed, or - an error in it - went to unconfigured)
+                    return f"{n} refused the lifecycle transition {what!r} (from {was!r}; its state now {now!r})"
             if now not in ARM_NEXT:
                 return f"{n} cannot be armed from its lifecycle state {now!r}"
             self.state[n] = now

@@ -104,14 +104,19 @@ def components() -> Checker:
 Entry = tuple[Checker, Any, str]
 
 
-def topic_names() -> Checker:
-    """A list of topic names of the graph's contract (hmr_runtime.topics), each named if not."""
+AUTO = "auto"  # (qos.best_effort_topics: the HIL boundary in real time, none in lockstep; hmr.graph)
 
-    def check(key: str, v: Any) -> list[str]:
+
+def topic_names() -> Checker:
+    """AUTO, or a list of topic names of the graph's contract (hmr_runtime.topics), each named if not."""
+
+    def check(key: str, v: Any) -> list[str] | str:
         from hmr_runtime import topics as T
 
+        if v == AUTO:
+            return v
         if not isinstance(v, list) or not all(isinstance(t, str) for t in v):
-            raise ScenarioError(f"{key} = {v!r}: expected a list of topic names")
+            raise ScenarioError(f"{key} = {v!r}: expected {AUTO!r} or a list of topic names")
         control = {T.CLOCK.name, T.RECORDER_PROGRESS.name, T.LOCKSTEP_PROGRESS.name, T.LOCKSTEP_FAULT.name}
         for t in v:
             try:

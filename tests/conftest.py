@@ -104,6 +104,24 @@ def stepping(bag: Path) -> bool:
     return log.is_file() and "PROGRESS" in log.read_text()
 
 
+def wait_stepping(p: subprocess.Popen, bag: Path, timeout: float = 120) -> None:
+    """Wait for the run `p` (recording to `bag`) to step; a run that ends first fails at once with
+    what it said (its exit code, exit.json, the end of its stderr) - not a timeout that hides it -
+    and one that never steps with the end of its plant's log."""
+    t0 = time.monotonic()
+    while not stepping(bag):
+        if p.poll() is not None:
+            out, err = p.communicate()
+            exit_json = bag / "exit.json"
+            said = exit_json.read_text() if exit_json.is_file() else "(no exit.json)"
+            raise AssertionError(f"the run ended before it stepped: exit {p.returncode}\n{said}\n{err[-3000:]}")
+        if time.monotonic() - t0 > timeout:
+            log = bag / "logs" / "plant.log"
+            tail = log.read_text()[-2000:] if log.is_file() else "(no plant log)"
+            raise AssertionError(f"timed out after {timeout} s waiting for the run to step; plant log:\n{tail}")
+        time.sleep(0.1)
+
+
 def pause(bag: Path, node: str, seconds: float) -> None:
     """SIGSTOP node `node` of the run in `bag` for `seconds`, then SIGCONT it (whatever happens)."""
     pid = json.loads((bag / "pids.json").read_text())[node]
@@ -114,9 +132,14 @@ def pause(bag: Path, node: str, seconds: float) -> None:
         os.kill(pid, signal.SIGCONT)
 
 
-def wait_for(predicate, timeout: float, what: str) -> None:
+def wait_for(predicate, timeout: float, what: str, run: subprocess.Popen | None = None) -> None:
+    """Wait for predicate; with run (a process it depends on): fail at once, with its stderr's end,
+    if the run ends first (not a timeout that hides why)."""
     t0 = time.monotonic()
     while not predicate():
+        if run is not None and run.poll() is not None:
+            _, err = run.communicate()
+            raise AssertionError(f"the run ended (exit {run.returncode}) before {what}:\n{err[-3000:]}")
         if time.monotonic() - t0 > timeout:
             raise AssertionError(f"timed out after {timeout} s waiting for {what}")
         time.sleep(0.1)

@@ -1,6 +1,7 @@
 """The fault catalogue (`hmr faults`, hmr/faultcat.py; ros_ws/scenarios/faults/: one scenario per
 fault kind) in process: for each kind the supervisor is there for, the detection bound asserted -
-within the persistence of the first sign (the valves), the first step past
+within the persistence of the first sign, itself at the step the valve first leaves its model (the
+valves), the first step past
 the timeout (a silent sensor), the refused samples in a row (a position it cannot trust), the step
 the reading comes (a runaway load cell, a parted line, a lost supply), the reading that repeats
 frozen_repeats times (a frozen sensor), the first message older than
@@ -64,6 +65,30 @@ def _first_outlier_run_s(sc, dt: float) -> float | None:
     pytest.fail("the catalogue's sparse outliers never give three in a row: choose another seed")
 
 
+def _first_valve_residual_s(sc) -> float | None:
+    """A valve fault: after the start, the first state report of the target valve that its model
+    (the supervisor's: its driver's law fed the commands the valve reports, the supervisor's own
+    parameters) misses by more than valve_residual - the first step the fault shows. Before it
+    a stuck valve is where a healthy one would be (the command has not moved off it): the physics,
+    not the watch, sets when that is."""
+    (f,) = sc["faults"]
+    if not f["kind"].startswith("valve_"):
+        return None
+    from control_nodes.core.system_supervisor import ValveModel
+    from control_nodes.core.valve import ValveDriver
+    from hmr import graph, inprocess
+    from hmr_runtime.node import stamp_ns
+
+    p = next(s for s in graph.node_specs(sc) if s.name == faultcat.SUPERVISOR).params
+    model = ValveModel(ValveDriver(p["valve_time_constant_s"], 1.0, p["valve_rate_limit_per_s"]))
+    start_ns = round(f["t_s"] * 1e9)
+    for m in inprocess.run_graph(sc)[T.valve_state(f["target"]).name]:
+        e = abs(m.opening - model.expected_mean(m.command, sc.dt_s, m.fail_safe))
+        if stamp_ns(m.header.stamp) >= start_ns and e > p["valve_residual"]:
+            return (stamp_ns(m.header.stamp) - start_ns) / 1e9
+    pytest.fail(f"{f['kind']}: the valve never leaves its model: no sign to detect")
+
+
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_safe(path):
     sc = scenario.load(path)
@@ -104,7 +129,11 @@ def test_each_catalogue_fault_is_detected_within_its_bound_and_the_system_goes_s
     assert kind in bound, f"{kind}: no detection bound (every catalogue kind has one)"
     assert o.fail_safe_s is not None, o
     if kind.startswith("valve_"):
+        # seen at the step the valve's report first leaves its model (the supervisor judges a
+        # valve's state with the next step), failed safe once that held valve_residual_s
+        shows = _first_valve_residual_s(sc)
         assert o.first_sign.startswith("valve front_1 warning"), o
+        assert shows <= o.first_sign_s <= shows + dt + 1e-9, (shows, o)
         assert o.fail_safe_s - o.first_sign_s <= sc["supervisor.valve_residual_s"] + 1e-9, o  # (held its persistence)
     else:
         assert o.fail_safe_s <= bound[kind] + 1e-9, o

@@ -32,23 +32,58 @@ def test_the_state_machine_takes_the_ros_transitions_and_refuses_the_rest_naming
     assert lc.trigger(0, "cleanup")[0] and lc.state == L.UNCONFIGURED
     assert lc.trigger(0, "shutdown")[0] and lc.state == L.FINALIZED and lc.available() == []
     assert not lc.trigger(0, "configure")[0]
-    assert [h[1] for h in lc.history] == ["configure", "activate", "deactivate", "cleanup", "shutdown"]
+    requested = [h[1] for h in lc.history if h[0] in L.TRANSITIONS]
+    assert requested == ["configure", "activate", "deactivate", "cleanup", "shutdown"]
+    # each through its transition state, left by transition_success, as rcl_lifecycle's default
+    # state machine (the states each one passes, and the ids lifecycle_msgs/Transition gives them)
+    passed = [L.STATE_LABELS[h[3]] for h in lc.history]
+    assert passed == ["configuring", "inactive", "activating", "active", "deactivating", "inactive",
+                      "cleaningup", "unconfigured", "shuttingdown", "finalized"]  # fmt: skip
+    from lifecycle_msgs.msg import State, Transition
+
+    assert [h[0] for h in lc.history] == [
+        Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ON_CONFIGURE_SUCCESS,
+        Transition.TRANSITION_ACTIVATE, Transition.TRANSITION_ON_ACTIVATE_SUCCESS,
+        Transition.TRANSITION_DEACTIVATE, Transition.TRANSITION_ON_DEACTIVATE_SUCCESS,
+        Transition.TRANSITION_CLEANUP, Transition.TRANSITION_ON_CLEANUP_SUCCESS,
+        Transition.TRANSITION_UNCONFIGURED_SHUTDOWN, Transition.TRANSITION_ON_SHUTDOWN_SUCCESS,
+    ]  # fmt: skip
+    assert {h[1] for h in lc.history if h[0] not in L.TRANSITIONS} == {"transition_success"}
+    assert (
+        L.ACTIVATING == State.TRANSITION_STATE_ACTIVATING
+        and L.ERRORPROCESSING == State.TRANSITION_STATE_ERRORPROCESSING
+    )
+    assert len(L.GRAPH) == 25  # (rcl's: 7 requested, 18 leaving the six transition states)
     assert not L.Lifecycle().trigger(0, "no_such")[0]
     lc = L.Lifecycle()
     assert lc.trigger(L.ACTIVATE, "configure")[0] and lc.state == L.INACTIVE  # (the label wins, as in rclcpp)
 
 
-def test_a_node_s_refusal_or_error_in_a_transition_leaves_the_state_where_it_was():
-    lc = L.Lifecycle(hook=lambda label, a, b: "no calibration" if label == "configure" else None)
-    ok, why = lc.trigger(L.CONFIGURE)
-    assert not ok and "no calibration" in why and lc.state == L.UNCONFIGURED
+def test_a_node_s_refusal_goes_back_and_its_error_through_errorprocessing_to_unconfigured():
+    """As rcl: a node's FAILURE leaves the transition state back to where it came from
+    (transition_failure); an exception (ERROR) to errorprocessing, then unconfigured; a transition
+    not available from the state changes nothing."""
+    lc = L.Lifecycle(hook=lambda label, a, b: "no calibration" if label == "activate" else None)
+    assert lc.trigger(L.CONFIGURE)[0]
+    ok, why = lc.trigger(L.ACTIVATE)
+    assert not ok and "no calibration" in why and lc.state == L.INACTIVE
+    assert lc.history[-2:] == [
+        (L.ACTIVATE, "activate", L.INACTIVE, L.ACTIVATING),
+        (31, "transition_failure", L.ACTIVATING, L.INACTIVE),
+    ]
 
     def boom(label, a, b):
-        raise RuntimeError("driver not found")
+        if label == "activate":
+            raise RuntimeError("driver not found")
 
     lc = L.Lifecycle(hook=boom)
-    ok, why = lc.trigger(L.CONFIGURE)
-    assert not ok and "driver not found" in why and lc.state == L.UNCONFIGURED and lc.history == []
+    assert lc.trigger(L.CONFIGURE)[0]
+    ok, why = lc.trigger(L.ACTIVATE)
+    assert not ok and "driver not found" in why and "errorprocessing -> unconfigured" in why
+    assert [L.STATE_LABELS[h[3]] for h in lc.history[2:]] == ["activating", "errorprocessing", "unconfigured"]
+    assert [h[1] for h in lc.history[2:]] == ["activate", "transition_error", "transition_success"]
+    n = len(lc.history)
+    assert not lc.trigger(L.DEACTIVATE)[0] and len(lc.history) == n and lc.state == L.UNCONFIGURED
 
 
 def spec_of(name, node):
@@ -249,4 +284,15 @@ def test_the_launcher_arms_through_lost_replies_and_names_a_real_refusal(monkeyp
     a, clock = armer_for({"v3": FakeService(bad, refuse={"activate"})}, monkeypatch)
     out = [a.poll() for _ in range(6)]
     why = next(w for w in out if w)
-    assert "v3 refused the lifecycle transition 'activate'" in why and "stayed 'inactive'" in why
+    assert "v3 refused the lifecycle transition 'activate'" in why and "its state now 'inactive'" in why
+    # an error in the node's part (an exception): errorprocessing, then unconfigured - named, not
+    # configured and activated again forever
+
+    def boom(label, a, b):
+        if label == "activate":
+            raise RuntimeError("no valve on the bus")
+
+    a, clock = armer_for({"v4": FakeService(L.Lifecycle(hook=boom))}, monkeypatch)
+    out = [a.poll() for _ in range(8)]
+    why = next(w for w in out if w)
+    assert "v4 refused the lifecycle transition 'activate'" in why and "its state now 'unconfigured'" in why

@@ -112,10 +112,14 @@ def test_every_shipped_scenario_round_trips_through_its_dump():
         assert validate(yaml.safe_load(sc.to_yaml()), default_name=sc.name).values == sc.values, f.name
 
 
-@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.name)
+SHIPPED = sorted([*SCENARIOS.glob("*.yaml"), *(SCENARIOS / "faults").glob("*.yaml")])
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: str(p.relative_to(SCENARIOS)))
 def test_any_shipped_scenario_can_be_shortened_with_duration_s_alone(path):
     """Issue 11 item 9: `--set duration_s=20` on a scenario that pins its settle window is a run, not
-    a refusal - the window starts at the same fraction of the run as the file's."""
+    a refusal - the window starts at the same fraction of the run as the file's (the fault
+    catalogue's too: each fault starts within the 20 s; test_a_shortened_scenario_runs runs them)."""
     full = load(path)
     short = load(path, ["duration_s=20"])
     assert short["duration_s"] == 20.0 and 0.0 <= short["summary.settle_after_s"] < 20.0
@@ -135,12 +139,33 @@ def test_best_effort_topics_are_topics_of_the_graph():
     path = SCENARIOS / "line_tension_ideal_surge.yaml"
     sc = load(path, ["qos.best_effort_topics=[/sensors/relative_position, /valves/front_1/state]"])
     assert sc["qos.best_effort_topics"] == [T.MEAS_POSITION.name, T.valve_state("front_1").name]
-    assert load(path)["qos.best_effort_topics"] == []
+    assert load(path)["qos.best_effort_topics"] == "auto"
     with pytest.raises(ScenarioError, match="'/sensors/typo' is not a topic"):
         load(path, ["qos.best_effort_topics=[/sensors/typo]"])
-    with pytest.raises(ScenarioError, match="expected a list of topic names"):
+    with pytest.raises(ScenarioError, match="expected 'auto' or a list of topic names"):
         load(path, ["qos.best_effort_topics=/sensors/relative_position"])
     with pytest.raises(ScenarioError, match="latched or control topic"):
         load(path, [f"qos.best_effort_topics=[{T.READY.name}]"])
     with pytest.raises(ScenarioError, match="latched or control topic"):
         load(path, [f"qos.best_effort_topics=[{T.CLOCK.name}]"])
+
+
+def test_best_effort_by_default_is_the_hil_boundary_in_real_time_and_nothing_in_lockstep():
+    """qos.best_effort_topics: auto - in real time every topic the hardware-driver stand-ins
+    (HIL_DRIVER_KINDS: sensors, valve drivers, clamp valve drivers) publish, their data topics only;
+    in lockstep none (a lost sample would stall its step); a list as given, [] none."""
+    from hmr import graph
+    from hmr.systems.clamping import CLAMP_SIDES
+
+    def resolved(name, *sets):
+        sc = load(SCENARIOS / name, list(sets))
+        return graph.best_effort_topics(sc, graph.node_specs(sc))
+
+    lee = "line_tension_ideal_surge.yaml"
+    assert resolved(lee) == [] and resolved(lee, "mode=realtime", "qos.best_effort_topics=[]") == []
+    rt = resolved(lee, "mode=realtime")
+    ids = load(SCENARIOS / lee).actuator_ids
+    assert set(rt) == {T.MEAS_POSITION.name, T.MEAS_TENSIONS.name, *(T.valve_state(a).name for a in ids)}
+    clamp = resolved("clamping_base_5.yaml", "mode=realtime")
+    assert set(clamp) == {T.MEAS_POSITION.name, *(T.clamp_command(s).name for s in CLAMP_SIDES)}
+    assert resolved(lee, "mode=realtime", f"qos.best_effort_topics=[{T.ESTIMATE.name}]") == [T.ESTIMATE.name]

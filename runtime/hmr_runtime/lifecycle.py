@@ -1,8 +1,13 @@
 """The managed-node state machine (issue 11 item 2), as ROS 2's (design.ros2.org "Managed nodes",
-lifecycle_msgs): unconfigured -> inactive -> active, and back; shutdown from any of them to
-finalized. Pure: the node (hmr_runtime.node.GraphNode, managed=True) serves it on the standard
-services (~/change_state, ~/get_state, ~/get_available_states, ~/get_available_transitions) and
-publishes each transition on ~/transition_event - the services `ros2 lifecycle get/set` call; the
+lifecycle_msgs; rcl_lifecycle's default state machine): unconfigured -> inactive -> active, and
+back; shutdown from any of them to finalized. Each requested transition passes through its
+transition state (configuring, activating, deactivating, cleaningup, shuttingdown) while the node's
+part runs, and leaves it by transition_success (to the goal), transition_failure (back where it
+came from; shutdown: finalized) or transition_error (an exception: errorprocessing, then
+unconfigured) - every one of them published, as rcl does. Pure: the node (hmr_runtime.node.GraphNode,
+managed=True) serves it on the standard services (~/change_state, ~/get_state,
+~/get_available_states, ~/get_available_transitions, ~/get_transition_graph) and publishes each
+transition on ~/transition_event - the services `ros2 lifecycle get/set` call; the
 launcher arms every managed node (configure, activate) before the start gate opens.
 
 What a node does while not active is its own (docs/lifecycle.md): every node that commands
@@ -16,32 +21,65 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-# lifecycle_msgs/msg/State's primary states and lifecycle_msgs/msg/Transition's ids (the same numbers)
-UNCONFIGURED, INACTIVE, ACTIVE, FINALIZED = 1, 2, 3, 4
-STATE_LABELS = {UNCONFIGURED: "unconfigured", INACTIVE: "inactive", ACTIVE: "active", FINALIZED: "finalized"}
+# lifecycle_msgs/msg/State's states and lifecycle_msgs/msg/Transition's ids (the same numbers)
+UNKNOWN, UNCONFIGURED, INACTIVE, ACTIVE, FINALIZED = 0, 1, 2, 3, 4
+CONFIGURING, CLEANINGUP, SHUTTINGDOWN, ACTIVATING, DEACTIVATING, ERRORPROCESSING = 10, 11, 12, 13, 14, 15
+STATE_LABELS = {
+    UNKNOWN: "unknown",
+    UNCONFIGURED: "unconfigured",
+    INACTIVE: "inactive",
+    ACTIVE: "active",
+    FINALIZED: "finalized",
+    CONFIGURING: "configuring",
+    CLEANINGUP: "cleaningup",
+    SHUTTINGDOWN: "shuttingdown",
+    ACTIVATING: "activating",
+    DEACTIVATING: "deactivating",
+    ERRORPROCESSING: "errorprocessing",
+}
+PRIMARY = (UNCONFIGURED, INACTIVE, ACTIVE, FINALIZED)
 CONFIGURE, CLEANUP, ACTIVATE, DEACTIVATE = 1, 2, 3, 4
 UNCONFIGURED_SHUTDOWN, INACTIVE_SHUTDOWN, ACTIVE_SHUTDOWN = 5, 6, 7
-# transition id -> (label, start state, goal state)
-TRANSITIONS: dict[int, tuple[str, int, int]] = {
-    CONFIGURE: ("configure", UNCONFIGURED, INACTIVE),
-    CLEANUP: ("cleanup", INACTIVE, UNCONFIGURED),
-    ACTIVATE: ("activate", INACTIVE, ACTIVE),
-    DEACTIVATE: ("deactivate", ACTIVE, INACTIVE),
-    UNCONFIGURED_SHUTDOWN: ("shutdown", UNCONFIGURED, FINALIZED),
-    INACTIVE_SHUTDOWN: ("shutdown", INACTIVE, FINALIZED),
-    ACTIVE_SHUTDOWN: ("shutdown", ACTIVE, FINALIZED),
+# the transitions a user requests: id -> (label, start state, transition state, goal state)
+TRANSITIONS: dict[int, tuple[str, int, int, int]] = {
+    CONFIGURE: ("configure", UNCONFIGURED, CONFIGURING, INACTIVE),
+    CLEANUP: ("cleanup", INACTIVE, CLEANINGUP, UNCONFIGURED),
+    ACTIVATE: ("activate", INACTIVE, ACTIVATING, ACTIVE),
+    DEACTIVATE: ("deactivate", ACTIVE, DEACTIVATING, INACTIVE),
+    UNCONFIGURED_SHUTDOWN: ("shutdown", UNCONFIGURED, SHUTTINGDOWN, FINALIZED),
+    INACTIVE_SHUTDOWN: ("shutdown", INACTIVE, SHUTTINGDOWN, FINALIZED),
+    ACTIVE_SHUTDOWN: ("shutdown", ACTIVE, SHUTTINGDOWN, FINALIZED),
+}
+SUCCESS, FAILURE, ERROR = "transition_success", "transition_failure", "transition_error"
+# how each transition state is left: state -> {outcome: (transition id, goal)}; failure goes back
+# where the transition came from (start: resolved when it happens), shutdown's to finalized
+_BACK = -1
+LEAVE: dict[int, dict[str, tuple[int, int]]] = {
+    CONFIGURING: {SUCCESS: (10, INACTIVE), FAILURE: (11, UNCONFIGURED), ERROR: (12, ERRORPROCESSING)},
+    CLEANINGUP: {SUCCESS: (20, UNCONFIGURED), FAILURE: (21, INACTIVE), ERROR: (22, ERRORPROCESSING)},
+    ACTIVATING: {SUCCESS: (30, ACTIVE), FAILURE: (31, INACTIVE), ERROR: (32, ERRORPROCESSING)},
+    DEACTIVATING: {SUCCESS: (40, INACTIVE), FAILURE: (41, ACTIVE), ERROR: (42, ERRORPROCESSING)},
+    SHUTTINGDOWN: {SUCCESS: (50, FINALIZED), FAILURE: (51, FINALIZED), ERROR: (52, ERRORPROCESSING)},
+    ERRORPROCESSING: {SUCCESS: (60, UNCONFIGURED), FAILURE: (61, FINALIZED), ERROR: (62, FINALIZED)},
+}
+# every transition of the graph (~/get_transition_graph): id -> (label, start, goal)
+GRAPH: dict[int, tuple[str, int, int]] = {
+    **{t: (label, start, via) for t, (label, start, via, _) in TRANSITIONS.items()},
+    **{t: (outcome, st, goal) for st, ways in LEAVE.items() for outcome, (t, goal) in ways.items()},
 }
 
 
 @dataclass
 class Lifecycle:
-    """The state and its transitions. `hook(label, start, goal)` is the node's part of a transition:
-    it returns None to let it happen, or why not (the state then stays where it was, as a ROS
-    callback's FAILURE does); an exception in it counts as a refusal too."""
+    """The state and its transitions. `hook(label, start, goal)` is the node's part of a requested
+    transition (label, from primary state start to primary state goal): it returns None to let it
+    happen, or why not (transition_failure: back to start, as a ROS callback's FAILURE); an
+    exception in it is transition_error (errorprocessing, then unconfigured, as rcl's default
+    on_error)."""
 
     hook: Callable[[str, int, int], str | None] = lambda label, start, goal: None
     state: int = UNCONFIGURED
-    # every transition that happened: (transition id, label, start, goal)
+    # every transition taken, the transition states' too: (transition id, label, start, goal)
     history: list[tuple[int, str, int, int]] = field(default_factory=list)
 
     @property
@@ -53,8 +91,8 @@ class Lifecycle:
         return self.state == ACTIVE
 
     def available(self) -> list[int]:
-        """The transition ids that can be taken from the current state."""
-        return [tid for tid, (_, start, _) in TRANSITIONS.items() if start == self.state]
+        """The transition ids that can be requested from the current state."""
+        return [tid for tid, (_, start, _, _) in TRANSITIONS.items() if start == self.state]
 
     def resolve(self, tid: int, label: str = "") -> int | None:
         """A change_state request's transition - by label when it has one (as rclcpp takes it), else
@@ -63,21 +101,33 @@ class Lifecycle:
             return next((t for t in self.available() if TRANSITIONS[t][0] == label), None)
         return tid if tid in self.available() else None
 
+    def _take(self, tid: int, label: str, goal: int) -> None:
+        self.history.append((tid, label, self.state, goal))
+        self.state = goal
+
+    def _leave(self, outcome: str) -> None:
+        tid, goal = LEAVE[self.state][outcome]
+        self._take(tid, outcome, goal)
+
     def trigger(self, tid: int, label: str = "") -> tuple[bool, str]:
-        """Take a transition: (done, why not). Nothing changes when it is refused."""
+        """Request a transition: (done, why not). A transition not available changes nothing; one
+        the node refuses or fails in is taken to its failure's or error's end (module docstring)."""
         t = self.resolve(tid, label)
         if t is None:
             what = label or str(tid)
             return False, f"transition {what!r} is not available from state {self.label!r}"
-        name, start, goal = TRANSITIONS[t]
+        name, start, via, goal = TRANSITIONS[t]
+        self._take(t, name, via)
         try:
             why = self.hook(name, start, goal)
-        except Exception as e:  # (a node's part that fails: refused, reported)
-            why = f"{type(e).__name__}: {e}"
+        except Exception as e:  # (a node's part that fails: transition_error, reported)
+            self._leave(ERROR)
+            self._leave(SUCCESS)  # (errorprocessing: nothing of the node's to recover - to unconfigured)
+            return False, f"{name} failed: {type(e).__name__}: {e} (errorprocessing -> {self.label})"
         if why is not None:
+            self._leave(FAILURE)
             return False, f"{name} refused: {why}"
-        self.state = goal
-        self.history.append((t, name, start, goal))
+        self._leave(SUCCESS)
         return True, ""
 
     def arm(self) -> tuple[bool, str]:

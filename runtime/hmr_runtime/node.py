@@ -35,8 +35,7 @@ from rclpy.subscription import Subscription
 
 from . import auth, link_faults, memory, node_faults
 from .join import StampJoin
-from .lifecycle import ACTIVE, FINALIZED, STATE_LABELS, Lifecycle
-from .lifecycle import TRANSITIONS as LIFECYCLE_TRANSITIONS
+from .lifecycle import ACTIVE, FINALIZED, GRAPH, STATE_LABELS, Lifecycle
 from .params import INTS, STRS, ParamSpec, check_given, records, ros_type
 from .timing import NodeTiming
 from .topics import BEST_EFFORT_QOS, DATA_QOS, DIAGNOSTICS, LATCHED_QOS, READY, in_namespace
@@ -676,29 +675,30 @@ class GraphNode(Node):
         why = self.on_lifecycle(label, goal)
         if why is None:
             self.get_logger().info(f"lifecycle: {label}: {STATE_LABELS[start]} -> {STATE_LABELS[goal]}")
-            if goal == FINALIZED and self._bus is None:  # (shut down: the process ends, as a lost node)
-                STOP.set()
         return why
 
     def change_lifecycle(self, tid: int, label: str = "") -> tuple[bool, str]:
         """Take a lifecycle transition (by id, or by label with id 0); published on ~/transition_event."""
         if self.lifecycle is None:
             return False, f"{self.get_name()} is not a managed node"
+        seen = len(self.lifecycle.history)
         ok, why = self.lifecycle.trigger(tid, label)
         if not ok:
             self.get_logger().warning(f"lifecycle: {why}")
-        elif self._bus is None:
+        if self._bus is None:  # every transition taken, through its transition state, as rcl publishes them
             from lifecycle_msgs.msg import State, Transition, TransitionEvent
 
-            taken, name, start, goal = self.lifecycle.history[-1]
-            self._transition_pub.publish(
-                TransitionEvent(
-                    timestamp=time.time_ns(),
-                    transition=Transition(id=taken, label=name),
-                    start_state=State(id=start, label=STATE_LABELS[start]),
-                    goal_state=State(id=goal, label=STATE_LABELS[goal]),
+            for taken, name, start, goal in self.lifecycle.history[seen:]:
+                self._transition_pub.publish(
+                    TransitionEvent(
+                        timestamp=time.time_ns(),
+                        transition=Transition(id=taken, label=name),
+                        start_state=State(id=start, label=STATE_LABELS[start]),
+                        goal_state=State(id=goal, label=STATE_LABELS[goal]),
+                    )
                 )
-            )
+            if self.lifecycle.state == FINALIZED:  # (shut down: the process ends, as a lost node)
+                STOP.set()
         return ok, why
 
     def _serve_lifecycle(self) -> None:
@@ -727,9 +727,9 @@ class GraphNode(Node):
         def descriptions(tids: list[int]) -> list[Any]:
             return [
                 TransitionDescription(
-                    transition=Transition(id=t, label=LIFECYCLE_TRANSITIONS[t][0]),
-                    start_state=state(LIFECYCLE_TRANSITIONS[t][1]),
-                    goal_state=state(LIFECYCLE_TRANSITIONS[t][2]),
+                    transition=Transition(id=t, label=GRAPH[t][0]),
+                    start_state=state(GRAPH[t][1]),
+                    goal_state=state(GRAPH[t][2]),
                 )
                 for t in tids
             ]
@@ -739,7 +739,7 @@ class GraphNode(Node):
             return resp
 
         def get_transition_graph(req: Any, resp: Any) -> Any:
-            resp.available_transitions = descriptions(list(LIFECYCLE_TRANSITIONS))
+            resp.available_transitions = descriptions(list(GRAPH))
             return resp
 
         self.create_service(ChangeState, "~/change_state", change_state)

@@ -220,6 +220,12 @@ def check_namespace(ns: str) -> str:
     return ns
 
 
+# The node kinds a hardware driver stands where at a rig (HIL): the sensors (position, load cells)
+# and the valve drivers (their valves' states; a clamp valve driver's command to its valve). The
+# topics they publish are the HIL boundary: in real time read best effort by default (qos.best_effort_topics).
+HIL_DRIVER_KINDS = ("sensors", "valve", "clamp_valve")
+
+
 def kind_of(node_name: str) -> str:
     """valve_front_1 -> valve, clamp_valve_pos -> clamp_valve, plant -> plant."""
     for kind in ("clamp_valve", "actuator", "valve"):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import HMR, REPO, pause, stepping, wait_for
+from conftest import HMR, REPO, pause, wait_for, wait_stepping
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.serialization import deserialize_message
 
@@ -53,7 +53,7 @@ PAUSE_S = 8.0  # longer than the 5 s DDS lease of before, shorter than lockstep.
 )
 def test_a_node_paused_for_less_than_the_lockstep_timeout_carries_on_with_nothing_lost(runs, scenario_file, node, sets):
     p, bag = runs.start(scenario_file, *sets, "lockstep.timeout_s=20", name="pause")
-    wait_for(lambda: stepping(bag), 120, "the run to step")
+    wait_stepping(p, bag)
     pause(bag, node, PAUSE_S)
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err

@@ -99,6 +99,21 @@ def test_full_graph_lockstep_is_deterministic_complete_and_readable(runs):
             reader.deserialize(raw, conn.msgtype)
             n += 1
     assert n == sum(counts.values())
+    # and the schemas as the recorder wrote them into this bag (item 7): each passes the strict
+    # ros2msg reader (every dependency named as its field refers to it, as Foxglove requires), and
+    # mcap_ros2's decoder, built from those records alone, decodes every message
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from test_recording import strict_ros2msg_check
+
+    (mcap_file,) = bag1.glob("*.mcap")
+    with open(mcap_file, "rb") as f:
+        r = make_reader(f, decoder_factories=[DecoderFactory()])
+        schemas = r.get_summary().schemas.values()
+        assert schemas and {s.encoding for s in schemas} == {"ros2msg"}
+        for s in schemas:
+            strict_ros2msg_check(s.name, s.data.decode())
+        assert sum(1 for _ in r.iter_decoded_messages()) == n
 
 
 @pytest.mark.slow  # (a study: make test-all)

@@ -113,12 +113,15 @@ def test_the_launcher_arms_every_managed_node_and_a_deactivated_valve_closes_whi
             sup.append((stamp_ns(st.header.stamp), st.status[0].message))
         if m.topic.endswith("/transition_event"):
             ev = deserialize_message(m.data, message_type(m.type))
-            events.setdefault(m.topic.split("/")[1], []).append(ev.transition.label)
+            events.setdefault(m.topic.split("/")[1], []).append(ev.goal_state.label)
         elif m.topic == T.valve_state("front_1").name:
             states.append(deserialize_message(m.data, message_type(m.type)))
-    for n in MANAGED:  # armed by the launcher before the start; recorded although published before it
-        assert events.get(n, [])[:2] == ["configure", "activate"], (n, events.get(n))
-    assert events["valve_front_1"] == ["configure", "activate", "deactivate"]
+    # armed by the launcher before the start (recorded although published before it), each
+    # transition through its transition state, as rcl publishes them
+    arming = ["configuring", "inactive", "activating", "active"]
+    for n in MANAGED:
+        assert events.get(n, [])[:4] == arming, (n, events.get(n))
+    assert events["valve_front_1"] == [*arming, "deactivating", "inactive"]
     assert "plant" not in events and "sensors" not in events  # (the simulator is not managed)
     # the valve followed its commands, then - from one step on, to the end - refused every one
     k = next(

@@ -11,7 +11,7 @@ import json
 import subprocess
 
 import pytest
-from conftest import HMR, pause, stepping, wait_for
+from conftest import HMR, pause, wait_stepping
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.serialization import deserialize_message
 
@@ -33,7 +33,7 @@ def test_a_real_time_run_whose_commands_come_late_says_so_and_exits_non_zero(run
         extra=("--mode", "realtime"),
         name="late",
     )
-    wait_for(lambda: stepping(bag), 120, "the run to step")
+    wait_stepping(p, bag)
     pause(bag, "allocator", 2.0)  # 40 steps at 20 Hz without a setpoint, so without a valve command
     out, err = p.communicate(timeout=300)
     assert p.returncode == DEADLINES_MISSED, err
@@ -104,7 +104,7 @@ def test_a_real_time_recording_that_dropped_messages_says_what_and_why_and_exits
         extra=("--mode", "realtime"),
         name="drop",
     )
-    wait_for(lambda: stepping(bag), 120, "the run to step")
+    wait_stepping(p, bag)
     pause(bag, "recorder", 2.5)  # 500 steps: more than the publishers' history (DATA_QOS depth)
     out, err = p.communicate(timeout=300)
     assert p.returncode == DEADLINES_MISSED, err

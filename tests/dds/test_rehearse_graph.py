@@ -62,18 +62,30 @@ def test_a_changed_gain_diverges_first_in_the_allocator_and_is_named_with_both_v
 
 
 def test_a_real_time_rehearsal_reports_its_deadlines_and_what_differs(recorded):
+    """Item 1 in real time, with a changed gain: the first divergence (topic, time, field, the
+    recorded and the new value, each as its bag has it) and the distribution of the differences
+    are reported; upstream of the change nothing differs, on the wall clock too."""
     runs, bag = recorded
-    rc, out, err, new, s = runs.rehearse(bag, name="rt", mode="realtime")
+    rc, out, err, new, s = runs.rehearse(bag, "controller.kp_kn_m=2500", name="rt", mode="realtime")
     assert rc in (0, 4), out + err  # (4: this machine missed more deadlines than allowed - reported, not hidden)
     rt = s["realtime"]
     assert rt["steps"] == s["steps"] == 120 and (rc == 0) == (rt["held"] and not s["recording"]["dropped"])
     assert s["exit"]["code"] == rc and not s["exact"]  # (in real time a difference is no divergence: no exit 5)
     assert s["fed"]["identical"]
-    # the estimator and the allocator take one input each: the same inputs give the same outputs,
-    # on the wall clock too (a message lost on the way would be named as missing)
-    for t in (T.ESTIMATOR_STATE.name, T.SETPOINTS.name):
+    # the estimator takes one input: the same inputs give the same outputs, on the wall clock too
+    # (a message lost on the way would be named as missing)
+    for t in (T.ESTIMATE.name, T.ESTIMATOR_STATE.name):
         tc = s["outputs"]["topics"][t]
         assert tc["differing"] == 0 and tc["missing"] == tc["extra"] == 0, (t, tc)
+    # the allocator's gain changed: its setpoints differ first, each value as the two bags hold it
+    c = s["outputs"]
+    f = c["first_divergence"]
+    assert f["topic"] == T.SETPOINTS.name and f["field"] == "force_demand_n", f
+    assert f["recorded"] == value_at(bag, T.SETPOINTS.name, f["t_s"], "force_demand_n")
+    assert f["new"] == value_at(new, T.SETPOINTS.name, f["t_s"], "force_demand_n")
+    row = next(r for r in c["differences"] if (r["topic"], r["field"]) == (T.SETPOINTS.name, "force_demand_n"))
+    assert 0 < row["differing"] <= row["compared"] and 0 <= row["p50_abs"] <= row["p99_abs"] <= row["max_abs"], row
+    assert row["max_abs"] > 0 and "first divergence" in out and "p99 |d|" in out
     assert ("real time held" in out) or ("DEADLINES missed" in out)
     assert json.loads((new / "stats" / "source.json").read_text())["realtime"]["steps"] == 120
     # the source measures the stack's latency as the plant does: state out -> each valve's state back
