@@ -60,6 +60,7 @@ def run(rate: float, duration: float, out: Path) -> dict:
         "sample_to_command_ms": max(
             (d for n, d in rt["latency_ms"].items() if n.startswith("actuator_") and d.get("n")),
             key=lambda d: d["p99"],
+            default={"n": 0, "p50": float("nan"), "p99": float("nan"), "max": float("nan")},
         ),
         "most_processing": {"node": worst[0], **worst[1]},
     }

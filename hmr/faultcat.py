@@ -170,7 +170,8 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: boo
     to_end = bool(setpoints and plant) and stamp_ns(setpoints[-1].header.stamp) >= stamp_ns(plant[-1].header.stamp)
     held = held and to_end
     # the launcher's non-zero exit: a run stopped before its end, or (real time) its deadlines not held
-    stopped = why_not if why_not and not complete else ""
+    # (a complete run's other non-zero exit - e.g. no summary - is said as well: stopped, though complete)
+    stopped = why_not if why_not and (not complete or code != DEADLINES_MISSED) else ""
     deadlines = why_not if code == DEADLINES_MISSED and complete else ""
     last_s = (stamp_ns(plant[-1].header.stamp) - start_ns) / 1e9 if plant else None
     return Outcome(
@@ -213,7 +214,9 @@ def table(outcomes: list[Outcome]) -> str:
             reaction = "INCOMPLETE: " + ", ".join(
                 w for w, ok in (("valves", o.valves_closed), ("pretension", o.pretension_held)) if not ok
             )
-        if o.stopped:  # (a node fault the graph stops on: the stepper names the node)
+        if o.stopped and o.complete:  # (it ran to its end and exited non-zero all the same)
+            reaction += f"; but the run exits non-zero: {o.stopped}"
+        elif o.stopped:  # (a node fault the graph stops on: the stepper names the node)
             reaction = f"the run stops at {o.stopped_at_s:.2f} s: {o.stopped}"
         name = f"`{o.kind}`" + (f" of {o.target}" if o.target else "")
         name += "" if o.scenario == o.kind else f" ({o.scenario})"
@@ -252,6 +255,7 @@ def main(directory: str | None, overrides: list[str], as_json: bool, graph: bool
         if (
             not o.complete and not (o.target and o.stopped.startswith(f"node {o.target} "))
         )  # (a node fault may stop it, naming it)
+        or (o.complete and bool(o.stopped))
         or (o.fail_safe_s is not None and not o.valves_closed)
         or o.recording_complete is False
     ]

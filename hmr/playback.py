@@ -86,8 +86,8 @@ class PlaybackControl:
 
     def burst(self, n: int, timeout_s: float | None = None) -> int:
         """While paused: release the next n messages (0: every one left) as fast as the player
-        publishes them, and wait until they are out; how many went out (rosbag2's Burst: 0 if
-        not paused). Ends early on a stop, a seek or the bag's end."""
+        publishes them, and wait until the last is released; how many were (rosbag2's Burst: 0 if
+        not paused). Ends early on a stop, a seek or the bag's end (a loop's too)."""
         with self._cv:
             if not self._paused or self._finished or n < 0:
                 return 0
@@ -182,12 +182,16 @@ class PlaybackControl:
             self._anchor_bag, self._anchor_wall = t, self._now()
             return t
 
-    def restart(self, start_ns: int) -> None:
+    def restart(self, start_ns: int, again: bool = False) -> None:
         """Playback starts (over): playback time to start_ns - unless a seek is pending, which wins
-        (wait_due answers SEEK, and take_seek sets the time)."""
+        (wait_due answers SEEK, and take_seek sets the time). again: a loop starting the bag over
+        (a burst in progress ends there)."""
         with self._cv:
             if self._seek is None:
                 self._anchor_bag, self._anchor_wall = int(start_ns), self._now()
+            if again:  # (a burst ends with the bag: a loop starting over does not go on with it)
+                self._steps = 0
+                self._cv.notify_all()
 
 
 MAX_RATE = 1e6  # (a bag's hour in 3.6 ms: faster than anything publishes; a bound keeps the clock's arithmetic finite)

@@ -284,7 +284,7 @@ def play(
                 break
             if loop and (max_messages is None or sent < max_messages):
                 pos = start_ns
-                ctl.restart(start_ns)
+                ctl.restart(start_ns, again=True)
                 continue
             break
         ctl.finished()

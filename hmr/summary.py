@@ -466,6 +466,32 @@ def supervision_text(sv: dict[str, Any]) -> str:
     return text + f"; FAIL-SAFE at {fs['t_s']:.2f} s: {fs['reason']} - {action}"
 
 
+def _recorded_best_effort(bag_dir: Path) -> set[str]:
+    """The topics the run's recorder read best effort (its parameters file in the bag)."""
+    import yaml
+
+    from hmr_runtime.node import BEST_EFFORT_PARAM
+
+    f = bag_dir / "params" / "recorder.yaml"
+    try:
+        (node,) = yaml.safe_load(f.read_text()).values()
+        return {t for t in str(node["ros__parameters"].get(BEST_EFFORT_PARAM, "")).split(",") if t}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, yaml.YAMLError):
+        return set()
+
+
+def _dropped_why(dropped: dict[str, int], best_effort: set[str]) -> str:
+    why = []
+    if set(dropped) - best_effort:
+        why.append(
+            f"not taken by the recorder before its publisher's history (KEEP_LAST {T.DATA_QOS.depth}) was overwritten"
+        )
+    if set(dropped) & best_effort:
+        lost = ", ".join(sorted(set(dropped) & best_effort))
+        why.append(f"{lost}: read best effort (qos.best_effort_topics): lost on the way or overwritten")
+    return "; ".join(why)
+
+
 def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, Any]:
     """Per-topic counts in the bag against what each publisher says it sent. A node that left no
     count (killed: a designed fail-safe loss) makes the sums low: a topic with more in the bag than
@@ -496,13 +522,10 @@ def recording_check(bag_dir: str | Path, stats_dir: Path | None) -> dict[str, An
         "complete": bool(sent) and not mismatched,
         "mismatched": mismatched,
         # published but not in the bag; why: the recorder did not take them before its publisher's
-        # history (KEEP_LAST, DATA_QOS depth) was overwritten - in real time nothing waits for it
+        # history (KEEP_LAST, DATA_QOS depth) was overwritten - in real time nothing waits for it -
+        # or, on a topic it read best effort (qos.best_effort_topics), lost on the way as well
         "dropped": dropped,
-        "dropped_why": (
-            f"not taken by the recorder before its publisher's history (KEEP_LAST {T.DATA_QOS.depth}) was overwritten"
-            if dropped
-            else ""
-        ),
+        "dropped_why": _dropped_why(dropped, _recorded_best_effort(Path(bag_dir))),
         "rejected_inputs": rejected,
         "unreported_nodes": unreported_nodes,  # (started, left no count: killed)
         "unreported": unreported,

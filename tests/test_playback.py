@@ -247,3 +247,27 @@ def test_burst_releases_that_many_while_paused_and_says_how_many_went_out():
     assert out == list(range(8))
     ctl, _ = control()
     assert ctl.burst(3, timeout_s=0.1) == 0  # (playing: not a burst)
+
+
+def test_a_burst_of_the_whole_bag_ends_at_the_bag_s_end_when_looping_too():
+    """burst(0) in a looping player: the rest of this pass, answered at the loop's restart - not
+    the bag again and again with the services blocked (the player's executor waits on it)."""
+    ctl, _ = control(paused=True)
+    out = []
+
+    def player():  # (a looping player: two passes of 5 messages, then stopped)
+        for _ in range(2):
+            for k in range(5):
+                if ctl.wait_due(k * S // 10, max_wait_s=0.01) != PLAY:
+                    break
+                out.append(k)
+            ctl.restart(0, again=True)
+        ctl.stop()
+
+    t = threading.Thread(target=player)
+    t.start()
+    assert ctl.burst(2, timeout_s=10) == 2
+    assert ctl.burst(0, timeout_s=10) == 3  # (the rest of the pass: 2, 3, 4)
+    ctl.stop()
+    t.join(10)
+    assert out[:5] == [0, 1, 2, 3, 4]

@@ -113,26 +113,30 @@ def test_a_node_that_answers_nothing_is_silent_and_one_that_skips_steps_is_missi
 def test_a_node_that_starts_owing_is_said_at_the_step_not_at_the_next_status():
     """Issue 11 item 5 (node_hang in real time): the owner publishes its statuses once a second;
     a node that comes to owe a due step (late), then owes it for the silent time (silent), is
-    said at the step it happens (worse() true once for each, each time the status is published),
-    so the supervisors' detection does not wait up to a second on it."""
-    dt = 0.05
+    said at the step it happens (worse() true once for each), so the supervisors' detection does
+    not wait up to a second on it. Timed as the owner's loop: step k's state out 2 ms after its
+    nominal time (the owner's own step), the check just after step k's deadline. A status that said
+    "late" for a slow answer alone (the node owing nothing) does not hide the hang that follows."""
+    dt, out_s = 0.05, 0.002
     c = ChainTiming(dt, {SENSORS: "sensors", VALVE: "valve_a"}, {VALVE})
     said: list[tuple[int, str]] = []
     for k in range(40):
         t = 10.0 + dt * k
-        c.published(k, t)
-        c.answered(SENSORS, k, t + 0.003)
-        if k < 10:  # valve_a hangs after answering step 9
-            c.answered(VALVE, k, t + 0.01)
-        now = t + dt + 0.001  # (the owner's check, after the step's deadline)
-        if c.worse(now) or k % 20 == 19:  # (the once-a-second status: every 20 steps)
+        c.published(k, t + out_s)
+        c.answered(SENSORS, k, t + out_s + 0.003)
+        if k < 10:  # valve_a hangs after answering step 9; its answer to step 3 is slow (70 ms)
+            c.answered(VALVE, k, t + out_s + (0.07 if k == 3 else 0.01))
+        now = t + dt + 0.0001  # (the owner's check, just after step k's deadline)
+        if c.worse(now) or k % 20 == 5:  # (the once-a-second status: every 20 steps, at 5 and 25)
             st = {s.name: values(s)["state"] for s in c.statuses("plant", lost=set(), now=now)}
             said.append((k, st["plant: latency of valve_a"]))
-    # late at the step its first owed answer came due (step 10, due at its deadline), silent when it had
-    # owed it for silent_after_s (0.5 s: 10 steps), and said at those steps; nothing else in between
-    assert said[:2] == [(10, "late"), (19, "silent")], said
-    assert not c.worse(10.0 + dt * 40) and all(s == "silent" for _, s in said[1:])
-    # it answers again; once a status has said so (ok), the next step it owes is said again at once
+    # step 10 is owed from its publication; at step 10's deadline that is 48 ms (not yet a step),
+    # at step 11's 98 ms: late, said then; silent once owed for silent_after_s (0.5 s): at step 20's
+    # check, said then - neither waits for the status at 25; nothing else is said in between
+    assert said == [(5, "late"), (11, "late"), (20, "silent"), (25, "silent")], said
+    assert not c.worse(10.0 + dt * 40)  # (silent said: nothing worse to say)
+    # it answers again: the status says "late" (its window's misses), yet the next step it owes
+    # is said again at once
     c.published(40, 12.0)
     c.answered(SENSORS, 40, 12.003)
     for k in range(41):
@@ -140,5 +144,4 @@ def test_a_node_that_starts_owing_is_said_at_the_step_not_at_the_next_status():
     assert values(c.statuses("plant", lost=set(), now=12.02)[1])["state"] == "late"  # (the window's misses)
     c.published(41, 12.05)
     c.answered(SENSORS, 41, 12.053)
-    assert {values(s)["state"] for s in c.statuses("plant", lost=set(), now=12.06)} == {"ok"}
     assert not c.worse(12.06) and c.worse(12.05 + dt + 0.001)

@@ -138,9 +138,10 @@ class ChainTiming:
         self.last_answer: dict[str, int] = {t: -1 for t in nodes}  # the latest step each answered
         self.pending: list[int] = []  # steps published, not yet judged by a status (not yet due)
         self.latest = -1  # the latest step published (those kept: latest - KEEP_STEPS + 1 .. latest)
-        self.reported: dict[str, int] = {
-            t: 0 for t in nodes
-        }  # each node's state in the last status (NODE_STATES index)
+        # what each node owed at the last status (NODE_STATES index of _state_now; "silent" for a lost
+        # one): worse() compares with it - not with the status's state, which a window's slow answer
+        # alone can make "late" while the node owes nothing
+        self.reported: dict[str, int] = {t: 0 for t in nodes}
         # a node that owes the answer to a step published this long ago, with none since, is silent
         self.silent_after_s = max(SILENT_AFTER_S, SILENT_AFTER_STEPS * dt_s)
 
@@ -207,7 +208,7 @@ class ChainTiming:
                 state, level, msg = "late", WARN, ", ".join(words)
             else:
                 state, level, msg = "ok", OK, "answers within its step"
-            self.reported[topic] = max(NODE_STATES.index(state), self._state_now(topic, now))
+            self.reported[topic] = 3 if node in lost else self._state_now(topic, now)
             values = {"topic": topic, "state": state, **_flat("latency", d), "steps": len(due), "unanswered": missing}
             out.append(status(level, f"{owner}{LATENCY_OF}{node}", msg, values))
         return out

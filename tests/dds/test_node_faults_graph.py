@@ -47,8 +47,10 @@ def test_a_hung_allocator_in_real_time_is_silent_within_half_a_second_and_every_
     (hmr_runtime.timing) and says a node's worsening at the step it happens: the allocator owes
     step 300 from its publication; it is late when that step is due (a step on, said at the next
     step's deadline) and silent when owed for silent_after_s; each said on /diagnostics at once and
-    judged by the supervisor at its next step. Its fail-safe: every valve closed and holding to the
-    end (the allocator itself publishes nothing more), the run complete, the bag complete; the
+    judged by the supervisor at its next step. Then every valve closed and holding to the end (the
+    allocator itself publishes nothing more) - by the supervisor's fail-safe or by each valve's own
+    watchdog on its commands gone stale (valves.stale_timeout_s, also 0.5 s), whichever comes
+    first: what this test pins is the supervisor's detection - the run complete, the bag complete; the
     deadlines the hang made the run miss are said (exit 4, "real time not held")."""
     from hmr_runtime.timing import ChainTiming
 
