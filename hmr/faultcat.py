@@ -75,7 +75,7 @@ def _through_graph(
     sc: scenario.Scenario,
 ) -> tuple[dict[str, list[Any]], int, str, dict[str, Any] | None, bool | None]:
     """A scenario through the DDS graph (a node fault's: a process to kill): every recorded message
-    by topic, in order, the launcher's exit code and its reason's first line ("" on 0), the messages
+    by topic, in order, the launcher's exit code and its reason ("" on 0; a died node's log tail in it), the messages
     the recording check found missing and whether the recording is complete (None, None: no summary)."""
     import io
     import tempfile
@@ -96,7 +96,7 @@ def _through_graph(
                 continue
             sent.setdefault(m.topic, []).append(deserialize_message(m.data, message_type(m.type)))
     rec = result.summary["recording"] if result.summary else None
-    why = "" if result.exit_code == 0 else result.reason.splitlines()[0]
+    why = "" if result.exit_code == 0 else result.reason  # (whole: a died node's log tail is in it)
     return sent, result.exit_code, why, rec["dropped"] if rec else None, bool(rec["complete"]) if rec else None
 
 
@@ -114,6 +114,7 @@ def run_case(path: Path, overrides: list[str] | tuple[str, ...] = (), graph: boo
     code, why_not, dropped, recorded = 0, "", None, None
     if graph or fault["kind"] in NODE_KINDS:
         sent, code, why_not, dropped, recorded = _through_graph(sc)
+        why_not = why_not.splitlines()[0] if why_not else ""
     else:
         sent = inprocess.run_graph(sc)
     sign_ns, sign, fail_ns, why = None, "", None, ""
