@@ -81,6 +81,21 @@ def call(node, ex, name, req=None, timeout=30):
     return fut.result()
 
 
+def motion_played(node, bag):
+    """The stamps of /sim/relative_motion as a subscriber receives them (a list that fills), and as
+    the bag holds them."""
+    from nav_msgs.msg import Odometry
+
+    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
+    got: list[int] = []
+    node.create_subscription(Odometry, T.RELATIVE_MOTION.name, lambda m: got.append(stamp_ns(m.header.stamp)), qos)
+    recorded = [
+        stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp)
+        for m in read_raw(bag, {T.RELATIVE_MOTION.name})
+    ]
+    return got, recorded
+
+
 def test_paused_playback_is_driven_by_its_services(bag, domain):
     from nav_msgs.msg import Odometry
     from rosbag2_interfaces import srv
@@ -168,18 +183,10 @@ def test_every_key_in_a_terminal_does_what_its_help_says(bag, domain):
     """The player's keys (KEYS_HELP), typed into its terminal (a pty as its stdin): s and -> each
     release one message while paused, up/down the rate x1.1 and back, space resumes, q stops the
     playback before the bag's end - each seen from outside (a subscriber, the services)."""
-    from nav_msgs.msg import Odometry
-
     from hmr.player import KEYS_HELP
 
     domain_id, node, ex = domain
-    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
-    got = []
-    node.create_subscription(Odometry, T.RELATIVE_MOTION.name, lambda m: got.append(stamp_ns(m.header.stamp)), qos)
-    recorded = [
-        stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp)
-        for m in read_raw(bag, {T.RELATIVE_MOTION.name})
-    ]
+    got, recorded = motion_played(node, bag)
     master, slave = pty.openpty()
     # (a quarter of real time: the 4 s bag would take 16 s, so q stops it well before its end)
     p = player(bag, domain_id, "--start-paused", "--rate", "0.25", "--topics", T.RELATIVE_MOTION.name,
@@ -224,17 +231,10 @@ def test_every_key_in_a_terminal_does_what_its_help_says(bag, domain):
 def test_burst_releases_that_many_and_stop_ends_the_playback(bag, domain):
     """rosbag2's Burst (paused: the next N messages as fast as they go, answered once out, with how
     many) and Stop (the playback ends there, the player exits 0)."""
-    from nav_msgs.msg import Odometry
     from rosbag2_interfaces import srv
 
     domain_id, node, ex = domain
-    qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL, depth=1)
-    got = []
-    node.create_subscription(Odometry, T.RELATIVE_MOTION.name, lambda m: got.append(stamp_ns(m.header.stamp)), qos)
-    recorded = [
-        stamp_ns(deserialize_message(m.data, message_type(m.type)).header.stamp)
-        for m in read_raw(bag, {T.RELATIVE_MOTION.name})
-    ]
+    got, recorded = motion_played(node, bag)
     p = player(bag, domain_id, "--start-paused", "--topics", T.RELATIVE_MOTION.name,
                "--wait-for", T.RELATIVE_MOTION.name, "--delay", "0", "--no-keys")  # fmt: skip
     try:
