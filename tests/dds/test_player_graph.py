@@ -81,6 +81,21 @@ def call(node, ex, name, req=None, timeout=30):
     return fut.result()
 
 
+def wait_keys(master):
+    """Until the player reads its keys: it has put its terminal (the pty) in cbreak mode, as the
+    pty's settings read from our side say."""
+    import termios
+
+    wait_for(lambda: not termios.tcgetattr(master)[3] & termios.ICANON, 30, "the player's keys")
+
+
+def drain(ex, seconds=1.0):
+    """Take what is still on its way to the test's subscribers for `seconds`."""
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        ex.spin_once(timeout_sec=0.05)
+
+
 def motion_played(node, bag):
     """The stamps of /sim/relative_motion as a subscriber receives them (a list that fills), and as
     the bag holds them."""
@@ -138,9 +153,7 @@ def test_paused_playback_is_driven_by_its_services(bag, domain):
         if p.poll() is None:
             stop_group(p)
     assert p.returncode == 0, err
-    t_end = time.monotonic() + 1.0
-    while time.monotonic() < t_end:
-        ex.spin_once(timeout_sec=0.05)
+    drain(ex)
     assert got == recorded[:1] + after  # every message from the seek on, once, in order
     assert "played" in out and "on 1 topics" in out  # the regex and the exclusion left one topic
     # the clock ran on from the seek to about the bag's end (its last value, a 50 Hz tick past the last message)
@@ -162,10 +175,7 @@ def test_recorded_qos_duration_and_keys(bag, domain):
         (q,) = offered(T.RELATIVE_MOTION.name)
         assert (q.durability, q.reliability) == (DurabilityPolicy.VOLATILE, ReliabilityPolicy.RELIABLE)
         wait_for(lambda: call(node, ex, "is_paused").paused, 30, "paused")
-        import termios
-
-        # (once the player has put its terminal in cbreak mode - the pty's settings, read from our side)
-        wait_for(lambda: not termios.tcgetattr(master)[3] & termios.ICANON, 30, "the player's keys")
+        wait_keys(master)
         os.write(master, b" ")  # the space key: resume
         out, err = p.communicate(timeout=120)
     finally:
@@ -197,9 +207,7 @@ def test_every_key_in_a_terminal_does_what_its_help_says(bag, domain):
         wait_for(lambda: ex.spin_once(timeout_sec=0.05) or cond(), 30, what)
 
     try:
-        import termios
-
-        wait_for(lambda: not termios.tcgetattr(master)[3] & termios.ICANON, 30, "the player's keys")
+        wait_keys(master)
         wait_for(lambda: call(node, ex, "is_paused").paused, 30, "paused")
         os.write(master, b"s")
         spin_until(lambda: len(got) == 1, "the message s released")
@@ -221,9 +229,7 @@ def test_every_key_in_a_terminal_does_what_its_help_says(bag, domain):
         os.close(master)
     assert p.returncode == 0, err
     assert KEYS_HELP in out and "rate 0.275" in out and "rate 0.25" in out and "playing" in out
-    t_end = time.monotonic() + 1.0
-    while time.monotonic() < t_end:
-        ex.spin_once(timeout_sec=0.05)
+    drain(ex)
     assert 4 <= len(got) < len(recorded) and got == recorded[: len(got)]  # stopped before the end, in order
     assert f"played {len(got)} messages on 1 topics" in out
 
